@@ -1,0 +1,68 @@
+cmake_minimum_required(VERSION 3.25)
+project(tubempc VERSION 0.1.0 LANGUAGES CXX)
+
+# Real-time robust nonlinear MPC with ellipsoidal tubes. See README.md and docs/.
+option(TUBEMPC_NATIVE "Compile with -march=native (fastest, not portable)" OFF)
+option(TUBEMPC_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(TUBEMPC_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(TUBEMPC_BUILD_BENCH "Build the Google Benchmark suite" ON)
+option(TUBEMPC_WITH_IPOPT "Build the Ipopt validation bridge" ON)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+if(TUBEMPC_WITH_IPOPT)
+  pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+endif()
+
+add_library(tubempc_flags INTERFACE)
+target_compile_options(tubempc_flags INTERFACE -Wall -Wextra -Wpedantic)
+if(TUBEMPC_NATIVE)
+  target_compile_options(tubempc_flags INTERFACE -march=native)
+endif()
+if(TUBEMPC_SANITIZE)
+  target_compile_options(tubempc_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
+                                                 -fno-sanitize-recover=undefined)
+  target_link_options(tubempc_flags INTERFACE -fsanitize=address,undefined)
+endif()
+
+# The library: headers under include/tubempc, non-template code under src/.
+file(GLOB_RECURSE TUBEMPC_SOURCES CONFIGURE_DEPENDS src/*.cpp)
+add_library(tubempc STATIC ${TUBEMPC_SOURCES})
+add_library(tubempc::tubempc ALIAS tubempc)
+target_include_directories(tubempc PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(tubempc PUBLIC Eigen3::Eigen Threads::Threads tubempc_flags
+                              PRIVATE nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus)
+if(TUBEMPC_WITH_IPOPT)
+  target_link_libraries(tubempc PRIVATE PkgConfig::IPOPT)
+  target_compile_definitions(tubempc PUBLIC TUBEMPC_HAVE_IPOPT=1)
+endif()
+
+add_executable(tubempc_app apps/tubempc.cpp)
+set_target_properties(tubempc_app PROPERTIES OUTPUT_NAME tubempc)
+target_link_libraries(tubempc_app PRIVATE tubempc CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+if(TUBEMPC_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(TUBEMPC_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,65 @@
+// Derivatives of a model's right-hand side by forward-mode automatic differentiation:
+// A = df/dx, B = df/dw (spec section 1) and the second derivatives. Works at any scalar
+// type T, so that A(q) itself can be differentiated (the tube ODE contains A(q) Q).
+#pragma once
+#include <array>
+
+#include "tubempc/model/dual.hpp"
+#include "tubempc/model/system.hpp"
+
+namespace tubempc {
+
+/// A = df/dx (x, w), B = df/dw (x, w), and optionally fx = f(x, w).
+template <InputAffineModel M, class T>
+void linearize(const M& m, const Vec<M::nx, T>& x, const Vec<M::nw, T>& w,
+               Mat<M::nx, M::nx, T>& A, Mat<M::nx, M::nw, T>& B,
+               Vec<M::nx, T>* fx = nullptr) {
+  constexpr int nx = M::nx, nw = M::nw;
+  using D = Dual<T, nx + nw>;
+  Vec<nx, D> xd;
+  Vec<nw, D> wd;
+  for (int i = 0; i < nx; ++i) xd(i) = D::variable(x(i), i);
+  for (int i = 0; i < nw; ++i) wd(i) = D::variable(w(i), nx + i);
+  Vec<nx, D> out;
+  m.template f<D>(xd, wd, out);
+  for (int i = 0; i < nx; ++i) {
+    for (int j = 0; j < nx; ++j) A(i, j) = out(i).d[j];
+    for (int j = 0; j < nw; ++j) B(i, j) = out(i).d[nx + j];
+    if (fx) (*fx)(i) = out(i).v;
+  }
+}
+
+/// Hessians of every component of f with respect to z = (x, w):
+/// H[i](a, b) = d^2 f_i / dz_a dz_b, (nx + nw) x (nx + nw), by nested duals.
+template <InputAffineModel M>
+void hessians(const M& m, const Vec<M::nx>& x, const Vec<M::nw>& w,
+              std::array<Mat<M::nx + M::nw, M::nx + M::nw>, M::nx>& H) {
+  constexpr int nx = M::nx, nw = M::nw, nz = nx + nw;
+  using D1 = Dual<double, nz>;
+  using D2 = Dual<D1, nz>;
+  Vec<nx, D2> xd;
+  Vec<nw, D2> wd;
+  for (int i = 0; i < nz; ++i) {
+    const double zi = i < nx ? x(i) : w(i - nx);
+    D2 v = D2::variable(D1::variable(zi, i), i);
+    if (i < nx)
+      xd(i) = v;
+    else
+      wd(i - nx) = v;
+  }
+  Vec<nx, D2> out;
+  m.template f<D2>(xd, wd, out);
+  for (int i = 0; i < nx; ++i)
+    for (int a = 0; a < nz; ++a)
+      for (int b = 0; b < nz; ++b) H[i](a, b) = out(i).d[a].d[b];
+}
+
+/// x' = f(x, w) + G u: the full right-hand side at plain doubles.
+template <InputAffineModel M>
+void evalRhs(const M& m, const Vec<M::nx>& x, const Vec<M::nu>& u, const Vec<M::nw>& w,
+             Vec<M::nx>& xdot) {
+  m.template f<double>(x, w, xdot);
+  xdot.noalias() += m.system().G * u;
+}
+
+}  // namespace tubempc
