@@ -48,7 +48,7 @@ file(GLOB_RECURSE TUBEMPC_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 add_library(tubempc STATIC ${TUBEMPC_SOURCES})
 add_library(tubempc::tubempc ALIAS tubempc)
 target_include_directories(tubempc PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
-target_link_libraries(tubempc PUBLIC Eigen3::Eigen Threads::Threads tubempc_flags
+target_link_libraries(tubempc PUBLIC Eigen3::Eigen Threads::Threads tubempc_flags CLI11::CLI11
                               PRIVATE nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus)
 if(TUBEMPC_WITH_IPOPT)
   target_link_libraries(tubempc PRIVATE PkgConfig::IPOPT)

@@ -1,0 +1,76 @@
+// The natural boundary feedback law mu of spec section 5:
+//   mu(t, x) = u_x                              if c^T M c <= tol
+//   mu(t, x) = u_x - M c / sqrt(c^T M c)        otherwise,
+//   M = K Q K^T,  c = G^T Q^-1 (x - q).
+// mu minimises the rate of (x - q)^T Q^-1 (x - q) over the input ellipsoid E(u_x, M),
+// which the tightened bounds (7) keep inside U; so it never leaves the input box and
+// does at least as well as the linear law u_x - K (x - q) that Theorem 1 certifies.
+// Everything independent of x is prepared once per tube sample (FeedbackSample), so one
+// evaluation is about 2 nu nx + 2 nu^2 + nx flops; no allocation, no exceptions.
+#pragma once
+#include <Eigen/Cholesky>
+#include <cmath>
+
+#include "tubempc/core/types.hpp"
+
+namespace tubempc {
+
+template <int NX, int NU>
+struct FeedbackSample {
+  Vec<NX> q = Vec<NX>::Zero();             ///< tube centre q(t)
+  Vec<NU> ux = Vec<NU>::Zero();            ///< centre input u_x(t)
+  Mat<NU, NU> M = Mat<NU, NU>::Zero();     ///< K Q K^T
+  Mat<NU, NX> GtQinv = Mat<NU, NX>::Zero();  ///< G^T Q^-1
+  double zeroTol = 0.0;                    ///< absolute threshold on c^T M c
+};
+
+enum class MuStatus {
+  Boundary,     ///< x - q has a component the input can act on: mu on the boundary of E(u_x, M)
+  Centre,       ///< c^T M c below tolerance (a subspace through q): mu = u_x
+  InvalidState  ///< x is not finite: mu = u_x, the safest input the tube knows
+};
+
+inline const char* to_string(MuStatus s) {
+  switch (s) {
+    case MuStatus::Boundary: return "boundary";
+    case MuStatus::Centre: return "centre";
+    case MuStatus::InvalidState: return "invalid state";
+  }
+  return "?";
+}
+
+/// The default relative tolerance: c^T M c is treated as zero below relTol times its
+/// scale trace(M G^T Q^-1 G) (the largest c^T M c over the unit ball in Q^-1 metric, up
+/// to a factor nu). 1e-20 means |M^(1/2) c| below 1e-10 of its scale: round-off level.
+inline constexpr double kMuRelTol = 1e-20;
+
+/// Prepares the sample of tube time t. Returns false when Q is not positive definite.
+template <int NX, int NU>
+bool prepareFeedback(const Vec<NX>& q, const Mat<NX, NX>& Q, const Vec<NU>& ux,
+                     const Mat<NU, NX>& K, const Mat<NX, NU>& G, FeedbackSample<NX, NU>& s,
+                     double relTol = kMuRelTol) {
+  Eigen::LLT<Mat<NX, NX>> llt(Q);
+  if (llt.info() != Eigen::Success) return false;
+  const Mat<NX, NU> QinvG = llt.solve(G);
+  s.q = q;
+  s.ux = ux;
+  s.M.noalias() = K * Q * K.transpose();
+  s.GtQinv = QinvG.transpose();
+  s.zeroTol = relTol * (s.M * (G.transpose() * QinvG)).trace();
+  return s.M.allFinite() && s.GtQinv.allFinite();
+}
+
+/// Evaluates mu at state x into u.
+template <int NX, int NU>
+MuStatus mu(const FeedbackSample<NX, NU>& s, const Vec<NX>& x, Vec<NU>& u) {
+  u = s.ux;
+  if (!x.allFinite()) return MuStatus::InvalidState;
+  const Vec<NU> c = s.GtQinv * (x - s.q);
+  const Vec<NU> Mc = s.M * c;
+  const double cMc = c.dot(Mc);
+  if (!(cMc > s.zeroTol)) return MuStatus::Centre;
+  u.noalias() -= Mc / std::sqrt(cMc);
+  return MuStatus::Boundary;
+}
+
+}  // namespace tubempc

@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages tubempc needs, only those that are missing.
+# Non-interactive; needs root (or sudo).
+set -euo pipefail
+PKGS=(build-essential cmake pkg-config git ccache
+      libeigen3-dev libgtest-dev libbenchmark-dev libcli11-dev libtomlplusplus-dev
+      nlohmann-json3-dev coinor-libipopt-dev python3 python3-matplotlib)
+missing=()
+for p in "${PKGS[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "deps: all ${#PKGS[@]} packages present"
+  exit 0
+fi
+echo "deps: installing ${missing[*]}"
+SUDO=""
+[ "$(id -u)" -eq 0 ] || SUDO="sudo"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"

@@ -1,0 +1,78 @@
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "tubempc/sim/quadrotor_tube_check.hpp"
+
+using namespace tubempc;
+
+namespace {
+struct Cmd {
+  int status;
+  std::string out;
+};
+Cmd run(const std::string& args) {
+  const std::string cmd = std::string(TUBEMPC_APP_PATH) + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf;
+  while (std::size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
+  const int st = pclose(p);
+  return {WEXITSTATUS(st), out};
+}
+}  // namespace
+
+TEST(TubeCheck, DefaultBounderTubeHoldsFor201Runs) {
+  TubeCheckScenario s;
+  s.check.runs = 201;
+  s.check.jobs = 2;
+  const TubeCheckReport rep = runQuadrotorTubeCheck(s);
+  ASSERT_EQ(rep.status, HeuristicStatus::Ok);
+  const auto& r = rep.result;
+  ASSERT_TRUE(r.ok);
+  EXPECT_LE(r.maxTubeRatio, 1.0 + 1e-6);
+  EXPECT_EQ(r.inputBoundViolations, 0);
+  EXPECT_EQ(r.fineGridViolations7, 0);
+  EXPECT_EQ(r.fineGridIndefinite, 0);
+  // The check has teeth: adversarial disturbances drive the state to the tube boundary.
+  EXPECT_GT(r.maxRatio[2], 0.99);
+  EXPECT_GT(r.maxRatioAfterStart, 0.99);
+  ASSERT_EQ(r.tubeRadiusEnd.size(), 10u);
+  EXPECT_GT(r.tubeRadiusEnd[0], 0.0);
+}
+
+TEST(TubeCheck, DisturbancesBeyondTheDesignSetBreakTheTube) {
+  // Negative control: the check must be able to fail. Simulating with a disturbance set
+  // twice the size of W (the tube was designed for W) drives trajectories out.
+  TubeCheckScenario s;
+  s.check.runs = 30;
+  s.check.disturbanceScale = 2.0;
+  const TubeCheckReport rep = runQuadrotorTubeCheck(s);
+  ASSERT_EQ(rep.status, HeuristicStatus::Ok);
+  EXPECT_GT(rep.result.maxTubeRatio, 1.1);
+}
+
+TEST(TubeCheck, CommandPrintsTheDocumentedJson) {
+  const Cmd c = run("tube-check --runs 9 --seed 3 --json");
+  ASSERT_EQ(c.status, 0) << c.out;
+  const auto j = nlohmann::json::parse(c.out);
+  EXPECT_EQ(j.at("runs"), 9);
+  EXPECT_EQ(j.at("seed"), 3);
+  EXPECT_EQ(j.at("bounder"), "trace");
+  EXPECT_LE(j.at("max_tube_ratio").get<double>(), 1.0 + 1e-6);
+  EXPECT_EQ(j.at("input_bound_violations"), 0);
+  EXPECT_EQ(j.at("tube_radius_end").size(), 10u);
+}
+
+TEST(TubeCheck, BadCommandLineInputExitsWithStatus2) {
+  for (const char* args : {"tube-check --runs 0", "tube-check --runs -3", "tube-check --runs abc",
+                           "tube-check --bogus", "tube-check --bounder box", "",
+                           "tube-check --fine-step 1", "no-such-command"}) {
+    const Cmd c = run(args);
+    EXPECT_EQ(c.status, 2) << args << ": " << c.out;
+    EXPECT_FALSE(c.out.empty()) << args;
+  }
+}

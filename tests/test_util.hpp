@@ -1,0 +1,43 @@
+// Shared helpers for the tests: central finite differences and random SPD matrices.
+#pragma once
+#include <Eigen/Core>
+#include <Eigen/QR>
+#include <random>
+
+#include "tubempc/core/types.hpp"
+
+namespace tubempc::testing {
+
+/// Central finite-difference Jacobian of y = F(x) (F: VectorXd -> VectorXd).
+template <class F>
+Eigen::MatrixXd fdJacobian(const F& fun, const Eigen::VectorXd& x, double h = 1e-6) {
+  const Eigen::VectorXd y0 = fun(x);
+  Eigen::MatrixXd J(y0.size(), x.size());
+  for (Eigen::Index j = 0; j < x.size(); ++j) {
+    Eigen::VectorXd xp = x, xm = x;
+    const double hj = h * std::max(1.0, std::abs(x(j)));
+    xp(j) += hj;
+    xm(j) -= hj;
+    J.col(j) = (fun(xp) - fun(xm)) / (2 * hj);
+  }
+  return J;
+}
+
+/// Random symmetric positive definite matrix with eigenvalues in [lmin, lmax] and a
+/// random orientation (so that it is strongly correlated, not diagonal).
+template <int N>
+Mat<N, N> randomSpd(std::mt19937_64& rng, double lmin, double lmax) {
+  std::normal_distribution<double> g;
+  std::uniform_real_distribution<double> u(std::log(lmin), std::log(lmax));
+  Mat<N, N> X;
+  for (int i = 0; i < N; ++i)
+    for (int j = 0; j < N; ++j) X(i, j) = g(rng);
+  Eigen::HouseholderQR<Mat<N, N>> qr(X);
+  const Mat<N, N> V = qr.householderQ();
+  Vec<N> ev;
+  for (int i = 0; i < N; ++i) ev(i) = std::exp(u(rng));
+  const Mat<N, N> S = V * ev.asDiagonal() * V.transpose();
+  return 0.5 * (S + S.transpose());  // exactly symmetric
+}
+
+}  // namespace tubempc::testing
