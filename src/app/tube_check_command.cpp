@@ -41,6 +41,10 @@ void addTubeCheckOptions(CLI::App& cmd, TubeCheckArgs& a) {
                  "simulate with W scaled by this factor (> 1 leaves the design set)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  cmd.add_option("--centre-margin", s.centreMargin,
+                 "keep the centre input this fraction of each half-range inside U")
+      ->check(CLI::Range(0.0, 0.99))
+      ->capture_default_str();
   cmd.add_option("--eps", s.eps, "Q(0) = eps I")->check(CLI::PositiveNumber)->capture_default_str();
   cmd.add_option("--jobs", s.check.jobs, "worker threads")
       ->check(CLI::PositiveNumber)

@@ -119,3 +119,27 @@ TEST(Heuristics, AlphaIsLimitedByTheLargestQOfTheInterval) {
   EXPECT_GT(startAlpha, endAlpha);  // in units of the chosen gain: the end binds
   EXPECT_GE(endAlpha, 1.0);         // and the chosen gain respects it
 }
+
+TEST(Heuristics, DefaultTraceBounderGivesTheSmallerTubeOnTheTubeCheckPath) {
+  // Why "trace" is the default bounder: the tube cost is trace(P Q), and on the
+  // tube-check path the trace-minimal Omega gives the smaller trace(P Q(T)).
+  PathFixture fx;
+  const QuadrotorTask task;
+  double trPQ[2];
+  int i = 0;
+  for (auto form : {QuadrotorBounder::Form::Trace, QuadrotorBounder::Form::Volume}) {
+    const QuadrotorBounder b(fx.m, form);
+    const Dyn dyn(fx.m, b);
+    const auto& U = fx.m.system().U;
+    const Vec<3> half = 0.5 * (U.hi - U.lo);
+    auto centre = [&](int, const Vec<10>& q) -> Vec<3> {
+      return (fx.m.hoverInput() - fx.Klqr * (q - task.xref))
+          .cwiseMax(U.lo + 0.5 * half)
+          .cwiseMin(U.hi - 0.5 * half);
+    };
+    const auto ht = buildHeuristicTube(dyn, task.x0, 1e-2, 3, 0.2, 3, centre);
+    ASSERT_EQ(ht.status, HeuristicStatus::Ok);
+    trPQ[i++] = (task.Pdiag.asDiagonal() * ht.tube.Q(9)).trace();
+  }
+  EXPECT_LT(trPQ[0], trPQ[1]);
+}

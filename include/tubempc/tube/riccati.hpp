@@ -10,8 +10,8 @@ namespace tubempc {
 
 enum class CareStatus {
   Ok,               ///< stabilising solution found, relative residual <= 1e-10
-  NotStabilizable,  ///< no stabilising solution (Hamiltonian eigenvalues on or near the
-                    ///< imaginary axis, e.g. an uncontrollable unstable mode)
+  NotStabilizable,  ///< no stabilising solution: an uncontrollable unstable mode, Hamiltonian
+                    ///< eigenvalues on the imaginary axis, or a P beyond double precision
   InvalidInput,     ///< NaN/Inf, wrong sizes, R not symmetric PD, Q not symmetric PSD
   NotConverged,     ///< a stabilising P was found but its residual stayed above 1e-10
 };
