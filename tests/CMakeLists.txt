@@ -11,6 +11,9 @@ foreach(dir ${TEST_DIRS})
       add_executable(test_${dir} ${srcs} alloc_counter.cpp)
       target_link_libraries(test_${dir} PRIVATE tubempc GTest::gtest GTest::gtest_main
                                                 nlohmann_json::nlohmann_json)
+      if(TARGET PkgConfig::IPOPT)
+        target_link_libraries(test_${dir} PRIVATE PkgConfig::IPOPT)
+      endif()
       target_include_directories(test_${dir} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
       target_compile_definitions(test_${dir} PRIVATE
         TUBEMPC_APP_PATH="$<TARGET_FILE:tubempc_app>"

@@ -9,7 +9,9 @@
 //                                     ellipse is inscribed in the box, kept as a variant)
 // Both rigorous forms satisfy sum_i om_i^2 / a_i = 1, i.e. contain the box.
 #pragma once
+#include <array>
 #include <cmath>
+#include <utility>
 #include <string_view>
 
 #include "tubempc/core/error.hpp"
@@ -26,6 +28,13 @@ class QuadrotorBounder {
       : g_(m.params().g), form_(form) {}
 
   Form form() const { return form_; }
+
+  /// The tube OCP keeps |q_j| + sqrt(Q_jj) <= domainLimit for j = 7, 8 (spec 8.4: 1.3,
+  /// safely inside Lemma 1's pi/2).
+  std::array<std::pair<int, double>, 2> domainLimits() const {
+    return {{{6, domainLimit_}, {7, domainLimit_}}};
+  }
+  void setDomainLimit(double v) { domainLimit_ = v; }
   const char* name() const { return formName(form_); }
   static const char* formName(Form f) {
     switch (f) {
@@ -76,6 +85,7 @@ class QuadrotorBounder {
  private:
   double g_;
   Form form_;
+  double domainLimit_ = 1.3;
 };
 
 }  // namespace tubempc

@@ -1,0 +1,100 @@
+// One real-time iteration (prepare + feedback) of certainty-equivalent and tube MPC for the
+// quadrotor from the paper's x0, and the feedback phase alone.
+// Run: ./build/bench/tubempc_bench --benchmark_filter=Rti
+#include <benchmark/benchmark.h>
+
+#include <memory>
+
+#include "tubempc/control/tube_init.hpp"
+#include "tubempc/model/quadrotor_bounder.hpp"
+#include "tubempc/model/quadrotor_task.hpp"
+#include "tubempc/ocp/ce_ocp.hpp"
+
+using namespace tubempc;
+using Dyn = TubeDynamics<Quadrotor, QuadrotorBounder>;
+
+namespace {
+CeOcpSettings ceSettings(const Quadrotor& m, int N) {
+  QuadrotorTask task;
+  CeOcpSettings s;
+  s.N = N;
+  s.xref = task.xref;
+  s.uref = m.hoverInput();
+  s.Pdiag = task.Pdiag;
+  s.Rdiag = VecX::Constant(3, 1e-2);
+  return s;
+}
+struct CeSetup {
+  Quadrotor m;
+  QuadrotorTask task;
+  CeOcp<Quadrotor> ocp{m, ceSettings(m, 6)};
+  RtiSolver<CeOcp<Quadrotor>> rti{ocp};
+  CeSetup() {
+    std::vector<VecX> u(6, VecX(m.hoverInput()));
+    rti.setControls(task.x0, u);
+    rti.sqp(task.x0, 50);
+  }
+};
+struct TubeSetup {
+  Quadrotor m;
+  QuadrotorTask task;
+  QuadrotorBounder b{m};
+  TubeOcp<Dyn> ocp{Dyn(m, b), settings()};
+  RtiOptions opt;
+  std::unique_ptr<RtiSolver<TubeOcp<Dyn>>> rti;
+  TubeOcpSettings settings() const {
+    TubeOcpSettings s;
+    s.xref = task.xref;
+    s.uref = m.hoverInput();
+    s.Pdiag = task.Pdiag;
+    s.Rdiag = VecX::Constant(3, 1e-2);
+    return s;
+  }
+  TubeSetup() {
+    opt.rolloutNodes = true;
+    opt.meritLineSearch = true;
+    CeSetup ce;
+    std::vector<VecX> uc(ce.rti.controls().begin(), ce.rti.controls().begin() + 3);
+    const auto init = initialiseTube(ocp, task.x0, uc, opt, 30);
+    rti = std::make_unique<RtiSolver<TubeOcp<Dyn>>>(ocp, opt);
+    rti->setControls(task.x0, init.reduced);
+  }
+};
+void report(benchmark::State& st, const RtiInfo& i) {
+  st.counters["integrate_us"] = i.tIntegrate;
+  st.counters["condense_us"] = i.tCondense;
+  st.counters["qp_us"] = i.tQp;
+  st.counters["feedback_us"] = i.tFeedback;
+}
+}  // namespace
+
+static void BM_RtiCe(benchmark::State& st) {
+  CeSetup s;
+  for (auto _ : st) {
+    s.rti.prepare();
+    s.rti.feedback(s.task.x0);
+  }
+  report(st, s.rti.info());
+}
+BENCHMARK(BM_RtiCe)->Unit(benchmark::kMicrosecond);
+
+static void BM_RtiCeFeedbackOnly(benchmark::State& st) {
+  CeSetup s;
+  for (auto _ : st) {
+    st.PauseTiming();
+    s.rti.prepare();
+    st.ResumeTiming();
+    s.rti.feedback(s.task.x0);
+  }
+}
+BENCHMARK(BM_RtiCeFeedbackOnly)->Unit(benchmark::kMicrosecond);
+
+static void BM_RtiTube(benchmark::State& st) {
+  TubeSetup s;
+  for (auto _ : st) {
+    s.rti->prepare();
+    s.rti->feedback(s.task.x0);
+  }
+  report(st, s.rti->info());
+}
+BENCHMARK(BM_RtiTube)->Unit(benchmark::kMicrosecond);

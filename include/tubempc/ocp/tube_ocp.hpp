@@ -1,0 +1,292 @@
+// The tube optimal control problem (spec section 3) built automatically from any model and
+// bounder: states z = (q, vech Q) (nx + nx(nx+1)/2), controls v = (lambda, kappa, u_x, K)
+// (2 + nu + nu nx), dynamics the tube ODE of tube_dynamics.hpp, and at every integrator node
+// of every interval (spec [fix] in section 2):
+//   cost        h ((q - x_ref)^T P (q - x_ref) + trace(P Q) / (nx + 2))   [exact: trace is linear]
+//   (7)         u_x,i + sqrt(K_i Q K_i^T) <= hi_i,  u_x,i - sqrt(K_i Q K_i^T) >= lo_i
+//   (10)        C_i^T q + sqrt(C_i^T Q C_i) <= c_i
+//   domain      |q_j| + sqrt(Q_jj) <= limit_j for the bounder's domain limits (if it has any)
+// Control bounds: lambda, kappa in [min, max] (spec 8.2), u_x in U, |K_ij| <= Kmax (spec 8.4).
+// Regularisation (spec section 7; without it 32 of the 35 controls have a zero Hessian):
+//   dt (u_x - u_ref)^T R (u_x - u_ref) + w_lk ((lambda - lambda_ref)^2 + (kappa - kappa_ref)^2)
+//   + w_K |K - K_ref|^2, the references being the heuristic values of spec section 4.
+// x_0 embeds the measurement as (x_hat, eps I); the solver rolls the nodes out after each step
+// (RtiOptions::rolloutNodes) so that every node Q stays positive definite (spec 8.1).
+#pragma once
+#include <Eigen/Cholesky>
+#include <array>
+#include <cmath>
+#include <vector>
+
+#include "tubempc/core/error.hpp"
+#include "tubempc/model/dual.hpp"
+#include "tubempc/ocp/ocp.hpp"
+#include "tubempc/tube/tube_dynamics.hpp"
+#include "tubempc/tube/tube_jacobian.hpp"
+
+namespace tubempc {
+
+struct TubeOcpSettings {
+  int N = 3;                 ///< shooting intervals
+  int steps = 3;             ///< RK4 steps per interval
+  double dt = 0.2;           ///< interval length [s]
+  double eps = 1e-4;         ///< Q(0) = eps I
+  VecX xref;                 ///< reference state
+  VecX uref;                 ///< centre-input reference (hover)
+  VecX Pdiag;                ///< state weight P (diagonal)
+  VecX Rdiag;                ///< centre-input weight R (diagonal), small
+  double wLambdaKappa = 1e-4;  ///< weight pulling lambda, kappa to their references
+  double wK = 1e-4;          ///< weight pulling K to its reference
+  double lambdaMin = 0.1, lambdaMax = 100.0;  ///< bounds on lambda (spec 8.2, 8.4)
+  double kappaMin = 0.1, kappaMax = 1000.0;   ///< bounds on kappa
+  double Kmax = 3.0;         ///< |K_ij| <= Kmax (spec 8.4)
+  double sqrtFloor = 1e-12;  ///< sqrt(s) is taken of s + sqrtFloor^2: finite derivatives
+  double stepFactor = 0.3;   ///< trust region: lambda, kappa change by at most this factor per step
+};
+
+/// Detects a bounder that limits its own domain: domainLimits() -> array of {j, limit}
+/// meaning |q_j| + sqrt(Q_jj) <= limit.
+template <class B>
+concept HasDomainLimits = requires(const B& b) { b.domainLimits(); };
+
+template <class Dyn>
+class TubeOcp {
+ public:
+  using Layout = typename Dyn::Layout;
+  static constexpr int mx = Dyn::nx, mu = Dyn::nu, nz = Dyn::nz, nv = Dyn::nv, nQ = Dyn::nQ;
+
+  TubeOcp(const Dyn& dyn, const TubeOcpSettings& s) : dyn_(dyn), jac_(dyn), s_(s) {
+    const auto& sys = dyn_.model().system();
+    auto need = [](const VecX& v, int n, const char* name) {
+      if (v.size() != n)
+        throw InvalidInput(std::string("tube: ") + name + " must have " + std::to_string(n) +
+                           " entries");
+      if (!v.allFinite()) throw InvalidInput(std::string("tube: ") + name + " is not finite");
+    };
+    need(s.xref, mx, "xref");
+    need(s.uref, mu, "uref");
+    need(s.Pdiag, mx, "P");
+    need(s.Rdiag, mu, "R");
+    if (s.N < 1 || s.steps < 1 || !(s.dt > 0) || !(s.eps > 0))
+      throw InvalidInput("tube: N, steps, dt, eps must be positive");
+    if (!(s.lambdaMin > 0 && s.lambdaMin <= s.lambdaMax && s.kappaMin > 0 &&
+          s.kappaMin <= s.kappaMax && s.Kmax > 0))
+      throw InvalidInput("tube: need 0 < lambdaMin <= lambdaMax, 0 < kappaMin <= kappaMax, Kmax > 0");
+    if constexpr (HasDomainLimits<typename std::decay_t<decltype(dyn.bounder())>>)
+      for (const auto& [j, lim] : dyn_.bounder().domainLimits()) domain_.push_back({j, lim});
+    nDomain_ = static_cast<int>(domain_.size());
+    d_.nx = nz;
+    d_.nu = nv;
+    d_.N = s.N;
+    d_.steps = s.steps;
+    d_.dt = s.dt;
+    d_.nr = mx;
+    d_.nh = 2 * mu + sys.X.count() + 2 * nDomain_;
+    d_.nru = nv;
+    d_.nrT = 0;
+    d_.nhT = 0;
+    d_.nxm = mx;
+    sqrtP_ = (2.0 * s.Pdiag).cwiseSqrt();
+    // Control residual weights: sqrt(2 w) so that 1/2 r^2 = w (.)^2.
+    wu_ = VecX::Zero(nv);
+    wu_(Layout::kLambda) = std::sqrt(2.0 * s.wLambdaKappa);
+    wu_(Layout::kKappa) = std::sqrt(2.0 * s.wLambdaKappa);
+    wu_.segment(Layout::kUx, mu) = (2.0 * s.dt * s.Rdiag).cwiseSqrt();
+    wu_.tail(mu * mx).setConstant(std::sqrt(2.0 * s.wK));
+    vref_.assign(s.N, VecX::Zero(nv));
+    flo_.assign(s.N, VecX::Zero(nv));
+    fhi_.assign(s.N, VecX::Zero(nv));
+    for (auto& v : vref_) v.segment(Layout::kUx, mu) = s.uref;
+    ulo_ = VecX(nv);
+    uhi_ = VecX(nv);
+    ulo_(Layout::kLambda) = s.lambdaMin;
+    uhi_(Layout::kLambda) = s.lambdaMax;
+    ulo_(Layout::kKappa) = s.kappaMin;
+    uhi_(Layout::kKappa) = s.kappaMax;
+    ulo_.segment(Layout::kUx, mu) = sys.U.lo;
+    uhi_.segment(Layout::kUx, mu) = sys.U.hi;
+    ulo_.tail(mu * mx).setConstant(-s.Kmax);
+    uhi_.tail(mu * mx).setConstant(s.Kmax);
+    // d trace(P Q) / d vech(Q): P_aa on the diagonal, 2 P_ab off it (P diagonal: zero).
+    gTrace_ = VecX::Zero(nQ);
+    for (int a = 0; a < mx; ++a) gTrace_(symIndex(mx, a, a)) = s.Pdiag(a) / (mx + 2);
+  }
+
+  const OcpDims& dims() const { return d_; }
+  const Dyn& tubeDynamics() const { return dyn_; }
+  const TubeOcpSettings& settings() const { return s_; }
+  const VecX& ulo(int k) const { return frozen_ ? flo_[k] : ulo_; }
+  const VecX& uhi(int k) const { return frozen_ ? fhi_[k] : uhi_; }
+
+  /// The reduced problem of spec section 4: lambda, kappa and K fixed at the references,
+  /// optimisation over u_x alone (on), or the full problem (off).
+  void freezeToReferences(bool on) {
+    frozen_ = on;
+    if (!on) return;
+    for (int k = 0; k < d_.N; ++k) {
+      flo_[k] = vref_[k];
+      fhi_[k] = vref_[k];
+      flo_[k].segment(Layout::kUx, mu) = ulo_.segment(Layout::kUx, mu);
+      fhi_[k].segment(Layout::kUx, mu) = uhi_.segment(Layout::kUx, mu);
+    }
+  }
+  bool frozen() const { return frozen_; }
+
+  /// The heuristic references (lambda, kappa, K) of interval k for the regularisation.
+  void setReference(int k, const VecX& v) { vref_[k] = v; }
+  const VecX& reference(int k) const { return vref_[k]; }
+
+  /// Trust region on lambda and kappa: the tube ODE is far from linear in them (1/lambda),
+  /// so one step may change them by at most the factor (1 + stepFactor) or 1/(1 + ...).
+  template <class L, class H>
+  void limitStep(int, const VecX& v, L&& lo, H&& hi) const {
+    for (int i : {Layout::kLambda, Layout::kKappa}) {
+      const double f = s_.stepFactor;
+      lo(i) = std::max(lo(i), v(i) / (1.0 + f) - v(i));
+      hi(i) = std::min(hi(i), v(i) * f);
+    }
+  }
+
+  bool dynamics(const VecX& z, const VecX& v, VecX& zdot, MatXX* J) const {
+    if (!J) {
+      Vec<nz> zd;
+      if (!dyn_.template rhs<double>(Vec<nz>(z), Vec<nv>(v), zd)) return false;
+      zdot = zd;
+      return zdot.allFinite();
+    }
+    // Structured exact Jacobian (tube/tube_jacobian.hpp), same values as a dual over rhs.
+    if (J->rows() != nz || J->cols() != nz + nv) J->resize(nz, nz + nv);
+    Vec<nz> zd;
+    if (!jac_.eval(Vec<nz>(z), Vec<nv>(v), zd, *J)) return false;
+    zdot = zd;
+    return zdot.allFinite() && J->allFinite();
+  }
+
+  bool node(int, int, const VecX& z, const VecX& v, NodeEval& e, bool) const {
+    const auto& sys = dyn_.model().system();
+    e.r = sqrtP_.cwiseProduct(z.head(mx) - s_.xref);
+    e.Jr.setZero();
+    e.Jr.leftCols(mx).diagonal() = sqrtP_;
+    e.c = gTrace_.dot(z.segment(mx, nQ));
+    e.g.setZero();
+    e.g.segment(mx, nQ) = gTrace_;
+    e.Jh.setZero();
+    int row = 0;
+    // (7): u_x,i +- sqrt(K_i Q K_i^T).
+    for (int i = 0; i < mu; ++i) {
+      Vec<mx> Ki;
+      for (int j = 0; j < mx; ++j) Ki(j) = v(Layout::kIndex(i, j));
+      const double ux = v(Layout::kUx + i);
+      const double s = quadSqrt(z, Ki, e, row, true);
+      e.Jh.row(row + 1) = -e.Jh.row(row);
+      // derivative of s w.r.t. K_i: (Q K_i)^T / s
+      Vec<mx> QK;
+      quadTimes(z, Ki, QK);
+      for (int j = 0; j < mx; ++j) {
+        e.Jh(row, nz + Layout::kIndex(i, j)) = QK(j) / s;
+        e.Jh(row + 1, nz + Layout::kIndex(i, j)) = -QK(j) / s;
+      }
+      e.Jh(row, nz + Layout::kUx + i) = 1.0;
+      e.Jh(row + 1, nz + Layout::kUx + i) = 1.0;
+      e.h(row) = ux + s;
+      e.hlo(row) = -INFINITY;
+      e.hhi(row) = sys.U.hi(i);
+      e.h(row + 1) = ux - s;
+      e.hlo(row + 1) = sys.U.lo(i);
+      e.hhi(row + 1) = INFINITY;
+      row += 2;
+    }
+    // (10): C_i^T q + sqrt(C_i^T Q C_i) <= c_i.
+    for (int i = 0; i < sys.X.count(); ++i) {
+      const Vec<mx> Ci = sys.X.C.col(i);
+      const double s = quadSqrt(z, Ci, e, row, true);
+      e.Jh.row(row).head(mx) = Ci.transpose();
+      e.h(row) = Ci.dot(z.head(mx)) + s;
+      e.hlo(row) = -INFINITY;
+      e.hhi(row) = sys.X.c(i);
+      ++row;
+    }
+    // Bounder domain: +-q_j + sqrt(Q_jj) <= limit.
+    for (const auto& [j, lim] : domain_) {
+      const int p = mx + symIndex(mx, j, j);
+      const double D = std::sqrt(std::max(z(p), 0.0) + s_.sqrtFloor * s_.sqrtFloor);
+      for (int sign : {1, -1}) {
+        e.h(row) = sign * z(j) + D;
+        e.Jh(row, j) = sign;
+        e.Jh(row, p) = 0.5 / D;
+        e.hlo(row) = -INFINITY;
+        e.hhi(row) = lim;
+        ++row;
+      }
+    }
+    return e.h.allFinite() && e.Jh.allFinite();
+  }
+
+  bool terminal(const VecX&, NodeEval& e, bool) const {
+    e.c = 0;
+    e.g.setZero();
+    return true;
+  }
+
+  bool controlResidual(int k, const VecX& v, VecX& r, MatXX& J) const {
+    r = wu_.cwiseProduct(v - vref_[k]);
+    J.setZero();
+    J.diagonal() = wu_;
+    return true;
+  }
+
+  void embed(const VecX& xm, VecX& z0) const {
+    z0.head(mx) = xm;
+    z0.tail(nQ).setZero();
+    for (int a = 0; a < mx; ++a) z0(mx + symIndex(mx, a, a)) = s_.eps;
+  }
+
+  /// Q positive definite and everything finite (spec 8.1).
+  bool stateValid(const VecX& z) const {
+    if (!z.allFinite()) return false;
+    Mat<mx, mx> Q;
+    unpackSym<mx>(z.tail(nQ), Q);
+    Eigen::LLT<Mat<mx, mx>> llt(Q);
+    return llt.info() == Eigen::Success;
+  }
+
+  /// Packs controls; unpacks the tube at a state.
+  static Vec<mx> centre(const VecX& z) { return z.head(mx); }
+  static Mat<mx, mx> shape(const VecX& z) {
+    Mat<mx, mx> Q;
+    unpackSym<mx>(z.tail(nQ), Q);
+    return Q;
+  }
+
+ private:
+  // y = Q a for the packed Q of z.
+  static void quadTimes(const VecX& z, const Vec<mx>& a, Vec<mx>& y) {
+    for (int i = 0; i < mx; ++i) {
+      double acc = 0;
+      for (int j = 0; j < mx; ++j) acc += z(mx + symIndex(mx, i, j)) * a(j);
+      y(i) = acc;
+    }
+  }
+  // s = sqrt(a^T Q a + floor^2); writes ds/dvech(Q) into row `row` of e.Jh.
+  double quadSqrt(const VecX& z, const Vec<mx>& a, NodeEval& e, int row, bool) const {
+    Vec<mx> Qa;
+    quadTimes(z, a, Qa);
+    const double s = std::sqrt(std::max(a.dot(Qa), 0.0) + s_.sqrtFloor * s_.sqrtFloor);
+    for (int i = 0; i < mx; ++i)
+      for (int j = i; j < mx; ++j)
+        e.Jh(row, mx + symIndex(mx, i, j)) = (i == j ? 1.0 : 2.0) * a(i) * a(j) / (2.0 * s);
+    return s;
+  }
+
+  Dyn dyn_;
+  TubeJacobian<Dyn> jac_;  ///< exact structured Jacobian of the tube ODE for dynamics()
+  TubeOcpSettings s_;
+  OcpDims d_;
+  std::vector<std::pair<int, double>> domain_;
+  int nDomain_ = 0;
+  VecX sqrtP_, wu_, ulo_, uhi_, gTrace_;
+  std::vector<VecX> vref_, flo_, fhi_;
+  bool frozen_ = false;
+};
+
+}  // namespace tubempc

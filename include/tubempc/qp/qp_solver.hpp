@@ -1,0 +1,78 @@
+// Dense dual active-set QP solver (Goldfarb-Idnani) for real-time MPC. Problem, options and
+// sign conventions: dense_qp.hpp; algorithm and timings: docs/qp.md.
+//
+// Real-time contract: the constructor allocates every workspace; solve() allocates nothing,
+// throws nothing and prints nothing (tests/qp/qp_alloc_test.cpp proves it).
+#pragma once
+#include <cstdint>
+#include <vector>
+
+#include "tubempc/qp/dense_qp.hpp"
+
+namespace tubempc {
+
+class DenseQpSolver {
+ public:
+  using Solution = QpSolution;
+
+  /// Sizes every workspace for problems with nv variables and nc general constraints.
+  DenseQpSolver(int nv, int nc, QpOptions options = {});
+
+  /// Solves qp (sizes must match the constructor) into sol. With options().warmStart, starts
+  /// from the active set of the last Optimal solve or of setWarmStart(); otherwise (or when
+  /// none is stored) starts from the unconstrained minimiser. Never allocates. Returns
+  /// InvalidInput, leaving x, y and the sets untouched, if qp or sol has other sizes.
+  QpStatus solve(const DenseQp& qp, QpSolution& sol);
+
+  /// Uses sol's boundSet / constrSet as the next warm start (e.g. after shifting a horizon).
+  /// Ignored if sol has other sizes. Rows whose side no longer exists are skipped.
+  void setWarmStart(const QpSolution& sol);
+  /// Forgets the stored active set: the next solve starts cold.
+  void clearWarmStart() { haveWarm_ = false; }
+  bool hasWarmStart() const { return haveWarm_; }
+
+  const QpInfo& info() const { return info_; }
+  const QpOptions& options() const { return opt_; }
+  void setOptions(const QpOptions& o) { opt_ = o; }
+  int nv() const { return n_; }
+  int nc() const { return nc_; }
+
+ private:
+  QpStatus run(const DenseQp& qp);
+  QpStatus checkInput(const DenseQp& qp) const;
+  bool factorize(const MatXX& H);
+  void loadNormal(const DenseQp& qp, int k, int sign);
+  void computeD(int k, int sign);
+  bool dependent() const;
+  void addActive(int k, int sign, bool equality, double u, double b);
+  void dropActive(int j);
+  void solveEqp(const VecX& gv, const VecX& bv, VecX& xo, VecX& uo);
+  void buildWorkingSet(const DenseQp& qp);
+  void refine(const DenseQp& qp);
+  bool computeResiduals(const DenseQp& qp);
+  void computeStationarity(const DenseQp& qp);
+  void backSolveR(VecX& y) const;
+  void writeSolution(const DenseQp& qp, QpSolution& sol) const;
+  double lower(const DenseQp& qp, int k) const { return k < n_ ? qp.lb(k) : qp.lbA(k - n_); }
+  double upper(const DenseQp& qp, int k) const { return k < n_ ? qp.ub(k) : qp.ubA(k - n_); }
+
+  int n_, nc_;
+  QpOptions opt_;
+  QpInfo info_;
+
+  // Factors: H = L L^T and J = L^-T Q with J^T N = [R; 0] for the active normals N.
+  MatXX L_, J_, R_;
+  int q_ = 0;  // active (working-set) size
+  VecX d_, z_, r_, np_, x_, u_, bAct_, w_, v_, tmp_, dx_, du_, res_, rp_, hx_, aty_, yb_, yc_;
+  VecX s_, rowNorm_;         // A x and |A_k| per general row
+  double statScale_ = 1;     // max(1, |Hx|, |g|, |A^T y|) of the last computeStationarity()
+  std::vector<int> actIdx_;  // constraint id per working-set slot
+  std::vector<std::int8_t> actSign_;  // +1: lower side (a^T x >= l), -1: upper side
+  std::vector<std::uint8_t> actEq_;   // equality slots never leave the working set
+  std::vector<ActiveSide> side_;      // per constraint id (bounds then rows)
+  std::vector<ActiveSide> warm_;      // warm-start guess per constraint id
+  bool haveWarm_ = false;
+  bool haveIterate_ = false;  // x_ is a solver iterate (not a rejected input)
+};
+
+}  // namespace tubempc

@@ -1,0 +1,61 @@
+// Options, statuses and per-call information of the real-time iteration solver.
+#pragma once
+#include <cstdint>
+
+#include "tubempc/qp/dense_qp.hpp"
+
+namespace tubempc {
+
+struct RtiOptions {
+  double levenbergMarquardt = 1e-6;  ///< mu I added to the condensed Hessian
+  bool rolloutNodes = false;  ///< after a step, re-integrate the nodes from x_0 (tube MPC,
+                              ///< spec 8.1) instead of the linearised multiple-shooting update
+  int maxStepHalvings = 8;    ///< rollout mode: halve a step whose rollout leaves the domain
+  bool meritLineSearch = false;  ///< rollout mode: also halve until the l1 merit
+                                 ///< cost + sigma * violation does not increase
+  double meritSigma = 1e2;    ///< sigma >= this and >= 2 max |QP multiplier|
+  int sqpIterations = 1;      ///< iterations per sample (1 = RTI)
+  double sqpTol = 1e-9;       ///< sqp(): stop when |dU|_inf and the gaps fall below this
+  QpOptions qp;               ///< options of the dense QP solver
+};
+
+enum class RtiStatus : std::uint8_t {
+  Ok,
+  IntegrationFailed,  ///< the dynamics were undefined along the prediction (kept previous)
+  EvaluationFailed,   ///< a cost or constraint was undefined (kept previous)
+  QpFailed,           ///< the QP was infeasible or failed (kept previous)
+  StepRejected,       ///< rollout mode: no step length kept the rollout in the domain
+  NotPrepared,        ///< feedback() without a successful prepare()
+  InvalidMeasurement  ///< the measurement is not finite (kept previous)
+};
+
+inline const char* to_string(RtiStatus s) {
+  switch (s) {
+    case RtiStatus::Ok: return "ok";
+    case RtiStatus::IntegrationFailed: return "integration failed";
+    case RtiStatus::EvaluationFailed: return "evaluation failed";
+    case RtiStatus::QpFailed: return "QP failed";
+    case RtiStatus::StepRejected: return "step rejected";
+    case RtiStatus::NotPrepared: return "not prepared";
+    case RtiStatus::InvalidMeasurement: return "invalid measurement";
+  }
+  return "?";
+}
+
+/// Per-call figures (microseconds) of the last prepare() + feedback().
+struct RtiInfo {
+  RtiStatus status = RtiStatus::NotPrepared;
+  QpStatus qpStatus = QpStatus::InvalidInput;
+  int qpIterations = 0;
+  double stepLength = 0;   ///< fraction of the QP step taken (rollout mode may halve it)
+  double stepNorm = 0;     ///< |alpha dU|_inf
+  double tIntegrate = 0;   ///< integration and sensitivities
+  double tCondense = 0;    ///< node evaluations and condensing
+  double tPrepare = 0;     ///< the whole preparation phase
+  double tQp = 0;          ///< the QP solve
+  double tFeedback = 0;    ///< the whole feedback phase (embedding, QP, step)
+  double cost = 0;         ///< objective at the linearisation point
+  double violation = 0;    ///< sum of constraint violations at the linearisation point
+};
+
+}  // namespace tubempc

@@ -1,0 +1,470 @@
+// The real-time iteration (spec section 7): multiple shooting with RK4 sensitivities,
+// Gauss-Newton / exact-cost Hessian, constraints linearised at every integrator node,
+// condensing onto the controls, one dense QP, and the preparation / feedback split.
+//
+//   prepare():      integrate every interval with sensitivities, evaluate costs and
+//                   constraints at every node, condense. Everything but the measurement.
+//   feedback(x):    embed x into x_0, finish the QP vectors (a few matrix-vector products),
+//                   solve the QP, take the step. The first control is then u(0).
+//   shift():        move the horizon one interval forward (warm start of the next sample).
+//   sqp(x):         iterate prepare + feedback to convergence (validation, initialisation).
+//
+// Condensing: with dx_0 the embedding offset and dU the stacked control steps,
+//   dx_k = Mx_k dx_0 + Mu_k dU + e_k    (e_k from the multiple-shooting gaps)
+// and every node quantity phi(x_ks, u_k) linearises to phi + Jx S_ks [dx_k; du_k] + Ju du_k.
+// The QP is  min 1/2 dU^T H dU + (g0 + Gx dx_0)^T dU  s.t.  blo - Cx dx_0 <= A dU <= bhi - Cx dx_0,
+// ulo - u <= dU <= uhi - u; feedback() only forms the dx_0 terms.
+//
+// Real-time discipline: all workspace is allocated in the constructor; prepare(), feedback()
+// and shift() allocate nothing, throw nothing and print nothing (tests/rti proves it).
+#pragma once
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "tubempc/core/timer.hpp"
+#include "tubempc/integrator/rk4_sensitivity.hpp"
+#include "tubempc/ocp/ocp.hpp"
+#include "tubempc/qp/qp_solver.hpp"
+#include "tubempc/rti/rti_options.hpp"
+
+namespace tubempc {
+
+template <OcpProblem P>
+class RtiSolver {
+ public:
+  /// Sizes every workspace from the problem's dimensions (the only place that allocates).
+  /// The problem must outlive the solver.
+  RtiSolver(const P& problem, const RtiOptions& opt = {})
+      : p_(problem),
+        d_(problem.dims()),
+        opt_(opt),
+        nU_(d_.N * d_.nu),
+        nc_(d_.N * (d_.steps + 1) * d_.nh + d_.nhT),
+        rk_(d_.nx, d_.nu),
+        qp_(nU_, nc_),
+        sol_(nU_, nc_),
+        qpSolver_(nU_, nc_, opt.qp) {
+    const int nx = d_.nx, nu = d_.nu, S = d_.steps;
+    x_.assign(d_.N + 1, VecX::Zero(nx));
+    u_.assign(d_.N, VecX::Zero(nu));
+    xn_.assign(d_.N * (S + 1), VecX::Zero(nx));
+    Sn_.assign(d_.N * (S + 1), MatXX::Zero(nx, nx + nu));
+    Mx_.assign(d_.N + 1, MatXX::Zero(nx, nx));
+    Mu_.assign(d_.N + 1, MatXX::Zero(nx, nU_));
+    e_.assign(d_.N + 1, VecX::Zero(nx));
+    gap_.assign(d_.N, VecX::Zero(nx));
+    node_ = NodeEval(nx, nu, d_.nr, d_.nh);
+    term_ = NodeEval(nx, nu, d_.nrT, d_.nhT);
+    Gx_ = MatXX::Zero(nU_, nx);
+    g0_ = VecX::Zero(nU_);
+    Cx_ = MatXX::Zero(nc_, nx);
+    b0lo_ = VecX::Zero(nc_);
+    b0hi_ = VecX::Zero(nc_);
+    const int rows = std::max({d_.nr, d_.nh, d_.nrT, d_.nhT, 1});
+    Pk_ = MatXX::Zero(rows, nx);
+    JU_ = MatXX::Zero(rows, nU_);
+    Jx0_ = MatXX::Zero(rows, nx);
+    cst_ = VecX::Zero(rows);
+    JUz_ = MatXX::Zero(nx + nu, nU_);
+    Jx0z_ = MatXX::Zero(nx + nu, nx);
+    cz_ = VecX::Zero(nx + nu);
+    tmpZ_ = VecX::Zero(nx + nu);
+    HJU_ = MatXX::Zero(nx + nu, nU_);
+    HJx0_ = MatXX::Zero(nx + nu, nx);
+    ru_ = VecX::Zero(d_.nru);
+    Jru_ = MatXX::Zero(d_.nru, nu);
+    dx0_ = VecX::Zero(nx);
+    x0new_ = VecX::Zero(nx);
+    xr_ = VecX::Zero(nx);
+    uOld_.assign(d_.N, VecX::Zero(nu));
+    xOld_.assign(d_.N + 1, VecX::Zero(nx));
+  }
+
+  const OcpDims& dims() const { return d_; }
+  const RtiOptions& options() const { return opt_; }
+  const RtiInfo& info() const { return info_; }
+
+  /// Sets the linearisation point: nodes and controls (e.g. from an initial guess).
+  void setTrajectory(const std::vector<VecX>& x, const std::vector<VecX>& u) {
+    for (int k = 0; k <= d_.N; ++k) x_[k] = x[k];
+    for (int k = 0; k < d_.N; ++k) u_[k] = u[k];
+    prepared_ = false;
+  }
+  /// Sets the controls and rolls the nodes out from embed(xm). False if the rollout fails.
+  bool setControls(const VecX& xm, const std::vector<VecX>& u) {
+    for (int k = 0; k < d_.N; ++k) u_[k] = u[k];
+    p_.embed(xm, x_[0]);
+    prepared_ = false;
+    return rollout();
+  }
+  const std::vector<VecX>& nodes() const { return x_; }
+  const std::vector<VecX>& controls() const { return u_; }
+  /// State at node s of interval k of the last preparation (s = 0..steps).
+  const VecX& nodeState(int k, int s) const { return xn_[k * (d_.steps + 1) + s]; }
+  const QpSolution& qpSolution() const { return sol_; }
+  const DenseQp& qp() const { return qp_; }
+
+  /// Preparation phase. Returns Ok or the reason it could not linearise.
+  RtiStatus prepare() {
+    Stopwatch total;
+    prepared_ = false;
+    info_ = RtiInfo{};
+    const int N = d_.N, S = d_.steps, nx = d_.nx, nu = d_.nu;
+    const double h = d_.h();
+    auto dyn = [this](const VecX& x, const VecX& u, VecX& xd, MatXX* J) {
+      return p_.dynamics(x, u, xd, J);
+    };
+    // 1. Integration and sensitivities, interval by interval from each node.
+    Stopwatch sw;
+    for (int k = 0; k < N; ++k) {
+      const int b = k * (S + 1);
+      xn_[b] = x_[k];
+      Sn_[b].setZero();
+      Sn_[b].leftCols(nx).setIdentity();
+      for (int s = 0; s < S; ++s) {
+        xn_[b + s + 1] = xn_[b + s];
+        Sn_[b + s + 1] = Sn_[b + s];
+        if (!rk_.step(dyn, xn_[b + s + 1], Sn_[b + s + 1], u_[k], h))
+          return fail(RtiStatus::IntegrationFailed);
+      }
+      gap_[k] = xn_[b + S] - x_[k + 1];
+    }
+    info_.tIntegrate = sw.us();
+
+    // 2. Condensing of the state sensitivities: dx_k = Mx_k dx_0 + Mu_k dU + e_k.
+    sw.restart();
+    Mx_[0].setIdentity();
+    Mu_[0].setZero();
+    e_[0].setZero();
+    for (int k = 0; k < N; ++k) {
+      const auto A = Sn_[k * (S + 1) + S].leftCols(nx);
+      const auto B = Sn_[k * (S + 1) + S].rightCols(nu);
+      Mx_[k + 1].noalias() = A * Mx_[k];
+      // Only the columns of earlier controls are nonzero in Mu_k.
+      Mu_[k + 1].setZero();
+      if (k > 0) Mu_[k + 1].leftCols(k * nu).noalias() = A * Mu_[k].leftCols(k * nu);
+      Mu_[k + 1].middleCols(k * nu, nu) = B;
+      e_[k + 1].noalias() = A * e_[k];
+      e_[k + 1] += gap_[k];
+    }
+
+    // 3. Costs and constraints at every node, pulled back onto (dx_0, dU).
+    qp_.H.setZero();
+    g0_.setZero();
+    Gx_.setZero();
+    double cost = 0;
+    int row = 0;
+    for (int k = 0; k < N; ++k) {
+      for (int s = 0; s <= S; ++s) {
+        const int n = k * (S + 1) + s;
+        if (!p_.node(k, s, xn_[n], u_[k], node_, true)) return fail(RtiStatus::EvaluationFailed);
+        // Cost on s < S (rectangle rule per interval), constraints on every node.
+        if (s < S) {
+          if (d_.nr > 0) {
+            pullBack(k, n, node_.Jr, d_.nr);
+            accumulateLeastSquares(node_.r, d_.nr, h);
+          }
+          accumulateSmooth(k, n, node_, h);
+          cost += h * (0.5 * node_.r.squaredNorm() + node_.c);
+        }
+        if (d_.nh > 0) {
+          info_.violation += violation(node_, d_.nh);
+          pullBack(k, n, node_.Jh, d_.nh);
+          storeConstraints(node_, d_.nh, row);
+          row += d_.nh;
+        }
+      }
+      // Control residuals.
+      if (d_.nru > 0) {
+        if (!p_.controlResidual(k, u_[k], ru_, Jru_)) return fail(RtiStatus::EvaluationFailed);
+        qp_.H.block(k * nu, k * nu, nu, nu).noalias() += Jru_.transpose() * Jru_;
+        g0_.segment(k * nu, nu).noalias() += Jru_.transpose() * ru_;
+        cost += 0.5 * ru_.squaredNorm();
+      }
+    }
+    // Terminal node.
+    if (!p_.terminal(x_[N], term_, true)) return fail(RtiStatus::EvaluationFailed);
+    if (d_.nrT > 0) {
+      pullBackTerminal(term_.Jr, d_.nrT);
+      accumulateLeastSquares(term_.r, d_.nrT, 1.0);
+      cost += 0.5 * term_.r.squaredNorm();
+    }
+    cost += term_.c;
+    accumulateSmoothTerminal(term_);
+    if (d_.nhT > 0) {
+      info_.violation += violation(term_, d_.nhT);
+      pullBackTerminal(term_.Jh, d_.nhT);
+      storeConstraints(term_, d_.nhT, row);
+      row += d_.nhT;
+    }
+    // Levenberg-Marquardt and the symmetric completion of H (only the upper part is read).
+    qp_.H.diagonal().array() += opt_.levenbergMarquardt;
+    for (int k = 0; k < N; ++k) {
+      qp_.lb.segment(k * nu, nu) = p_.ulo(k) - u_[k];
+      qp_.ub.segment(k * nu, nu) = p_.uhi(k) - u_[k];
+      // A problem may limit the step of strongly nonlinear controls (a trust region).
+      if constexpr (requires(VecX& v) { p_.limitStep(0, u_[0], v, v); })
+        p_.limitStep(k, u_[k], qp_.lb.segment(k * nu, nu), qp_.ub.segment(k * nu, nu));
+    }
+    info_.cost = cost;
+    info_.tCondense = sw.us();
+    info_.tPrepare = total.us();
+    prepared_ = true;
+    info_.status = RtiStatus::Ok;
+    return RtiStatus::Ok;
+  }
+
+  /// Feedback phase for measurement xm (size nxm). On failure the controls and nodes are
+  /// left as they were (the caller keeps its previous solution).
+  RtiStatus feedback(const VecX& xm) {
+    Stopwatch total;
+    if (!prepared_) return fail(RtiStatus::NotPrepared);
+    if (!xm.allFinite()) return fail(RtiStatus::InvalidMeasurement);
+    p_.embed(xm, x0new_);
+    dx0_ = x0new_ - x_[0];
+    qp_.g = g0_;
+    qp_.g.noalias() += Gx_ * dx0_;
+    if (nc_ > 0) {
+      qp_.lbA = b0lo_;
+      qp_.lbA.noalias() -= Cx_ * dx0_;
+      qp_.ubA = b0hi_;
+      qp_.ubA.noalias() -= Cx_ * dx0_;
+    }
+    Stopwatch sw;
+    const QpStatus qs = qpSolver_.solve(qp_, sol_);
+    info_.tQp = sw.us();
+    info_.qpStatus = qs;
+    info_.qpIterations = qpSolver_.info().iterations;
+    if (qs != QpStatus::Optimal) {
+      info_.tFeedback = total.us();
+      return fail(RtiStatus::QpFailed);
+    }
+    const RtiStatus st = takeStep();
+    info_.tFeedback = total.us();
+    prepared_ = false;
+    info_.status = st;
+    return st;
+  }
+
+  /// Shifts controls and nodes one interval forward; the last interval repeats its control
+  /// and its end node is integrated. The QP warm start is kept (the active set shifts with it
+  /// only approximately; the dual active-set solver corrects it).
+  RtiStatus shift() {
+    const int N = d_.N;
+    for (int k = 0; k + 1 < N; ++k) u_[k] = u_[k + 1];
+    for (int k = 0; k < N; ++k) x_[k] = x_[k + 1];
+    auto dyn = [this](const VecX& x, const VecX& u, VecX& xd, MatXX* J) {
+      return p_.dynamics(x, u, xd, J);
+    };
+    for (int s = 0; s < d_.steps; ++s)
+      if (!rk_.step(dyn, x_[N], u_[N - 1], d_.h())) return RtiStatus::IntegrationFailed;
+    prepared_ = false;
+    return RtiStatus::Ok;
+  }
+
+  /// Iterates prepare() + feedback(xm) until the step and the gaps are below sqpTol, at most
+  /// maxIter times. Returns the last status; iterations() tells how many were taken.
+  RtiStatus sqp(const VecX& xm, int maxIter) {
+    RtiStatus st = RtiStatus::Ok;
+    iterations_ = 0;
+    for (int it = 0; it < maxIter; ++it) {
+      if ((st = prepare()) != RtiStatus::Ok) return st;
+      if ((st = feedback(xm)) != RtiStatus::Ok) return st;
+      ++iterations_;
+      double gap = 0;
+      for (const auto& g : gap_) gap = std::max(gap, g.cwiseAbs().maxCoeff());
+      if (info_.stepNorm < opt_.sqpTol && gap < opt_.sqpTol && info_.stepLength == 1.0) break;
+    }
+    return st;
+  }
+  int iterations() const { return iterations_; }
+
+  /// The objective at the current nodes and controls (evaluates, does not linearise).
+  /// Rolls nothing out: call after prepare() or with consistent nodes.
+  double cost() const { return info_.cost; }
+
+ private:
+  RtiStatus fail(RtiStatus s) {
+    info_.status = s;
+    prepared_ = false;
+    return s;
+  }
+
+  // Jacobian rows J (rows x (nx + nu)) of a node quantity at node n of interval k, pulled
+  // back: JU_ = d/dU, Jx0_ = d/dx_0, cst_ = the offset from e_k (to add to the value).
+  void pullBack(int k, int n, const MatXX& J, int rows) {
+    const int nx = d_.nx, nu = d_.nu;
+    auto Pk = Pk_.topRows(rows);
+    Pk.noalias() = J.leftCols(nx) * Sn_[n].leftCols(nx);
+    auto JU = JU_.topRows(rows);
+    JU.setZero();
+    if (k > 0) JU.leftCols(k * nu).noalias() = Pk * Mu_[k].leftCols(k * nu);
+    JU.middleCols(k * nu, nu) = J.rightCols(nu);
+    JU.middleCols(k * nu, nu).noalias() += J.leftCols(nx) * Sn_[n].rightCols(nu);
+    Jx0_.topRows(rows).noalias() = Pk * Mx_[k];
+    cst_.head(rows).noalias() = Pk * e_[k];
+  }
+  void pullBackTerminal(const MatXX& J, int rows) {
+    const int nx = d_.nx;
+    JU_.topRows(rows).noalias() = J.leftCols(nx) * Mu_[d_.N];
+    Jx0_.topRows(rows).noalias() = J.leftCols(nx) * Mx_[d_.N];
+    cst_.head(rows).noalias() = J.leftCols(nx) * e_[d_.N];
+  }
+  // 1/2 w |r + cst + JU dU + Jx0 dx0|^2.
+  void accumulateLeastSquares(const VecX& r, int rows, double w) {
+    auto JU = JU_.topRows(rows);
+    qp_.H.template selfadjointView<Eigen::Upper>().rankUpdate(JU.transpose(), w);
+    cst_.head(rows) += r.head(rows);
+    g0_.noalias() += w * (JU.transpose() * cst_.head(rows));
+    Gx_.noalias() += w * (JU.transpose() * Jx0_.topRows(rows));
+  }
+  // w (g^T dz + 1/2 dz^T H dz) with dz = d(x_ks, u_k) expressed in (dx0, dU).
+  void accumulateSmooth(int k, int n, const NodeEval& e, double w) {
+    const int nx = d_.nx, nu = d_.nu;
+    if (e.g.cwiseAbs().maxCoeff() == 0.0 && !e.hasHessian) return;
+    // Rows of dz: the state part is S_n [dx_k; du_k], the control part du_k.
+    JUz_.topRows(nx).setZero();
+    if (k > 0)
+      JUz_.topRows(nx).leftCols(k * nu).noalias() = Sn_[n].leftCols(nx) * Mu_[k].leftCols(k * nu);
+    JUz_.topRows(nx).middleCols(k * nu, nu) = Sn_[n].rightCols(nu);
+    JUz_.bottomRows(nu).setZero();
+    JUz_.bottomRows(nu).middleCols(k * nu, nu).setIdentity();
+    Jx0z_.topRows(nx).noalias() = Sn_[n].leftCols(nx) * Mx_[k];
+    Jx0z_.bottomRows(nu).setZero();
+    cz_.head(nx).noalias() = Sn_[n].leftCols(nx) * e_[k];
+    cz_.tail(nu).setZero();
+    g0_.noalias() += w * (JUz_.transpose() * e.g);
+    if (e.hasHessian) {
+      // Hessian terms: H += w JU^T Hc JU, g0 += w JU^T Hc cz, Gx += w JU^T Hc Jx0.
+      tmpZ_ = e.H * cz_;
+      g0_.noalias() += w * (JUz_.transpose() * tmpZ_);
+      HJU_.noalias() = e.H * JUz_;
+      qp_.H.noalias() += w * (JUz_.transpose() * HJU_);
+      HJx0_.noalias() = e.H * Jx0z_;
+      Gx_.noalias() += w * (JUz_.transpose() * HJx0_);
+    }
+  }
+  // The terminal smooth term must be linear in x_N (its Hessian is not read).
+  void accumulateSmoothTerminal(const NodeEval& e) {
+    const int nx = d_.nx;
+    if (e.g.head(nx).cwiseAbs().maxCoeff() == 0.0) return;
+    g0_.noalias() += Mu_[d_.N].transpose() * e.g.head(nx);
+  }
+  void storeConstraints(const NodeEval& e, int rows, int row) {
+    qp_.A.middleRows(row, rows) = JU_.topRows(rows);
+    Cx_.middleRows(row, rows) = Jx0_.topRows(rows);
+    // lo <= h + cst + J dU + Jx0 dx0 <= hi
+    b0lo_.segment(row, rows) = e.hlo.head(rows) - e.h.head(rows) - cst_.head(rows);
+    b0hi_.segment(row, rows) = e.hhi.head(rows) - e.h.head(rows) - cst_.head(rows);
+  }
+
+  // Applies the QP step. Multiple-shooting mode: linearised node update. Rollout mode:
+  // nodes re-integrated from the embedded x_0; halve the step while the rollout fails.
+  RtiStatus takeStep() {
+    const int N = d_.N, nu = d_.nu;
+    const VecX& dU = sol_.x;
+    if (!opt_.rolloutNodes) {
+      for (int k = 0; k <= N; ++k) {
+        x_[k] += e_[k];
+        x_[k].noalias() += Mx_[k] * dx0_;
+        x_[k].noalias() += Mu_[k] * dU;
+      }
+      for (int k = 0; k < N; ++k) u_[k] += dU.segment(k * nu, nu);
+      info_.stepLength = 1.0;
+      info_.stepNorm = dU.cwiseAbs().maxCoeff();
+      return RtiStatus::Ok;
+    }
+    for (int k = 0; k < N; ++k) uOld_[k] = u_[k];
+    for (int k = 0; k <= N; ++k) xOld_[k] = x_[k];
+    // The merit at the current point is taken with the measurement already embedded:
+    // re-evaluate it when x_0 moved (the linearisation point is the previous prediction).
+    double sigma = opt_.meritSigma;
+    if (opt_.meritLineSearch) {
+      sigma = std::max(sigma, 2.0 * sol_.yConstr.cwiseAbs().maxCoeff());
+      x_[0] = x0new_;
+      double c0 = 0, v0 = 0;
+      merit0_ = rollout(&c0, &v0) ? c0 + sigma * v0 : INFINITY;
+    }
+    double alpha = 1.0;
+    for (int t = 0; t <= opt_.maxStepHalvings; ++t, alpha *= 0.5) {
+      for (int k = 0; k < N; ++k) u_[k] = uOld_[k] + alpha * dU.segment(k * nu, nu);
+      x_[0] = x0new_;
+      double c = 0, v = 0;
+      if (!rollout(opt_.meritLineSearch ? &c : nullptr, &v)) continue;
+      if (opt_.meritLineSearch && !(c + sigma * v <= merit0_ + 1e-12 * std::abs(merit0_)))
+        continue;
+      info_.stepLength = alpha;
+      info_.stepNorm = alpha * dU.cwiseAbs().maxCoeff();
+      return RtiStatus::Ok;
+    }
+    for (int k = 0; k < N; ++k) u_[k] = uOld_[k];
+    for (int k = 0; k <= N; ++k) x_[k] = xOld_[k];
+    return RtiStatus::StepRejected;
+  }
+
+  static double violation(const NodeEval& e, int rows) {
+    double v = 0;
+    for (int i = 0; i < rows; ++i)
+      v += std::max(0.0, e.h(i) - e.hhi(i)) + std::max(0.0, e.hlo(i) - e.h(i));
+    return v;
+  }
+
+  // x_{k+1} = RK4(x_k, u_k) from x_0; every node must be valid for the problem. With
+  // cost != nullptr also evaluates the objective and the constraint violation (l1).
+  bool rollout(double* cost = nullptr, double* viol = nullptr) {
+    auto dyn = [this](const VecX& x, const VecX& u, VecX& xd, MatXX* J) {
+      return p_.dynamics(x, u, xd, J);
+    };
+    const double h = d_.h();
+    double c = 0, v = 0;
+    for (int k = 0; k < d_.N; ++k) {
+      xr_ = x_[k];
+      for (int s = 0; s <= d_.steps; ++s) {
+        if (cost) {
+          if (!p_.node(k, s, xr_, u_[k], node_, false)) return false;
+          if (s < d_.steps) c += h * (0.5 * node_.r.squaredNorm() + node_.c);
+          v += violation(node_, d_.nh);
+        }
+        if (s == d_.steps) break;
+        if (!rk_.step(dyn, xr_, u_[k], h)) return false;
+        if (!p_.stateValid(xr_)) return false;
+      }
+      x_[k + 1] = xr_;
+      if (cost) {
+        if (!p_.controlResidual(k, u_[k], ru_, Jru_)) return false;
+        c += 0.5 * ru_.squaredNorm();
+      }
+    }
+    if (cost) {
+      if (!p_.terminal(x_[d_.N], term_, false)) return false;
+      c += 0.5 * term_.r.squaredNorm() + term_.c;
+      v += violation(term_, d_.nhT);
+      *cost = c;
+      if (viol) *viol = v;
+    }
+    return true;
+  }
+
+  const P& p_;
+  OcpDims d_;
+  RtiOptions opt_;
+  int nU_, nc_;
+  Rk4Sensitivity rk_;
+  DenseQp qp_;
+  QpSolution sol_;
+  DenseQpSolver qpSolver_;
+  RtiInfo info_;
+  bool prepared_ = false;
+  int iterations_ = 0;
+  double merit0_ = 0;
+
+  std::vector<VecX> x_, u_, xn_, e_, gap_, uOld_, xOld_;
+  std::vector<MatXX> Sn_, Mx_, Mu_;
+  NodeEval node_, term_;
+  MatXX Gx_, Cx_, Pk_, JU_, Jx0_, JUz_, Jx0z_, HJU_, HJx0_;
+  VecX g0_, b0lo_, b0hi_, cst_, cz_, tmpZ_, ru_, dx0_, x0new_, xr_;
+  MatXX Jru_;
+};
+
+}  // namespace tubempc

@@ -1,0 +1,515 @@
+// A fast, exact Jacobian of the tube ODE z' = F(z, v) of tube_dynamics.hpp for any
+// InputAffineModel and NonlinearityBounder, using the structure of F instead of one dual
+// number with nz + nv directions over the whole right-hand side:
+//   q' = f(q, q_w) + G u_x                    dq'/dq = A(q), dq'/du_x = G
+//   Q' = Acl Q + Q Acl^T + c Q + lambda B Qw B^T + kappa Omega(q, Q),
+//        Acl = A - G K, c = 1/lambda + 1/kappa
+//   dQ'/dQ_ab   = Acl E_ab + E_ab Acl^T + c E_ab + kappa dOmega/dQ_ab  (E_ab symmetric unit)
+//   dQ'/dq_j    = M_j + M_j^T + kappa dOmega/dq_j,  M_j = (dA/dq_j) Q + lambda (dB/dq_j) Qw B^T
+//   dQ'/dlambda = -Q/lambda^2 + B Qw B^T,  dQ'/dkappa = -Q/kappa^2 + Omega
+//   dQ'/dK_ij   = -(G e_i)(Q e_j)^T - (Q e_j)(G e_i)^T
+// The derivatives of A, B (second derivatives of f) and of Omega are computed at every call
+// with small dual numbers seeded only along the directions that can contribute. Those
+// directions are found exactly, at the same point, by one evaluation with a dependency-
+// tracing scalar (value + bit masks; branches see the same values as the duals do):
+//   d: the inputs a quantity depends on (first order),
+//   n: the inputs involved in any nonzero second derivative (only nonlinear operations add).
+// Inputs outside these masks have exactly zero derivatives, so nothing is sampled or
+// guessed. For the quadrotor, f is nonlinear in 2 states only and Omega depends on
+// 4 of the 65 tube states. No heap allocation in eval(); workspaces are fixed-size.
+#pragma once
+#include <algorithm>
+#include <array>
+#include <bitset>
+#include <cmath>
+#include <type_traits>
+#include <utility>
+
+#include "tubempc/model/derivatives.hpp"
+#include "tubempc/model/dual.hpp"
+#include "tubempc/tube/tube_dynamics.hpp"
+
+namespace tubempc {
+
+namespace jacobian_detail {
+
+/// Dependency-tracing scalar over N inputs: the plain value plus the masks d (first-order
+/// dependence) and n (inputs in a nonzero second derivative). Supports the operations and
+/// elementary functions that Dual supports, so any model or bounder written for duals runs.
+template <int N>
+struct Trace {
+  double v = 0;
+  std::bitset<N> d, n;
+
+  Trace() = default;
+  template <class S, class = std::enable_if_t<std::is_arithmetic_v<S>>>
+  Trace(S x) : v(static_cast<double>(x)) {}  // NOLINT(google-explicit-constructor)
+
+  static Trace variable(double x, int i) {
+    Trace r(x);
+    r.d.set(i);
+    return r;
+  }
+  explicit operator double() const { return v; }
+
+  Trace& operator+=(const Trace& b) {
+    v += b.v;
+    d |= b.d;
+    n |= b.n;
+    return *this;
+  }
+  Trace& operator-=(const Trace& b) {
+    v -= b.v;
+    d |= b.d;
+    n |= b.n;
+    return *this;
+  }
+  // (ab)'' = a'' b + a' b'^T + b' a'^T + a b''.
+  Trace& operator*=(const Trace& b) {
+    n |= b.n;
+    if (b.d.any()) n |= d;
+    if (d.any()) n |= b.d;
+    d |= b.d;
+    v *= b.v;
+    return *this;
+  }
+  // a / b = a (1/b) with d(1/b) = db, n(1/b) = nb | db.
+  Trace& operator/=(const Trace& b) {
+    n |= b.n;
+    if (b.d.any()) n |= d | b.d;
+    d |= b.d;
+    v /= b.v;
+    return *this;
+  }
+};
+
+#define TUBEMPC_TRACE_BINARY(op, opassign)                                     \
+  template <int N>                                                             \
+  Trace<N> operator op(Trace<N> a, const Trace<N>& b) {                        \
+    return a opassign b;                                                       \
+  }                                                                            \
+  template <int N, class S, class = std::enable_if_t<std::is_arithmetic_v<S>>> \
+  Trace<N> operator op(Trace<N> a, const S& b) {                               \
+    return a opassign Trace<N>(b);                                             \
+  }                                                                            \
+  template <int N, class S, class = std::enable_if_t<std::is_arithmetic_v<S>>> \
+  Trace<N> operator op(const S& a, const Trace<N>& b) {                        \
+    return Trace<N>(a) opassign b;                                             \
+  }
+TUBEMPC_TRACE_BINARY(+, +=)
+TUBEMPC_TRACE_BINARY(-, -=)
+TUBEMPC_TRACE_BINARY(*, *=)
+TUBEMPC_TRACE_BINARY(/, /=)
+#undef TUBEMPC_TRACE_BINARY
+
+template <int N>
+Trace<N> operator-(Trace<N> a) {
+  a.v = -a.v;
+  return a;
+}
+template <int N>
+Trace<N> operator+(const Trace<N>& a) {
+  return a;
+}
+
+#define TUBEMPC_TRACE_COMPARE(op)                                              \
+  template <int N>                                                             \
+  bool operator op(const Trace<N>& a, const Trace<N>& b) {                     \
+    return a.v op b.v;                                                         \
+  }                                                                            \
+  template <int N, class S, class = std::enable_if_t<std::is_arithmetic_v<S>>> \
+  bool operator op(const Trace<N>& a, const S& b) {                            \
+    return a.v op static_cast<double>(b);                                      \
+  }                                                                            \
+  template <int N, class S, class = std::enable_if_t<std::is_arithmetic_v<S>>> \
+  bool operator op(const S& a, const Trace<N>& b) {                            \
+    return static_cast<double>(a) op b.v;                                      \
+  }
+TUBEMPC_TRACE_COMPARE(<)
+TUBEMPC_TRACE_COMPARE(<=)
+TUBEMPC_TRACE_COMPARE(>)
+TUBEMPC_TRACE_COMPARE(>=)
+TUBEMPC_TRACE_COMPARE(==)
+TUBEMPC_TRACE_COMPARE(!=)
+#undef TUBEMPC_TRACE_COMPARE
+
+// A smooth nonlinear function of a: same first-order dependence, every input of a may now
+// appear in a second derivative.
+template <int N>
+Trace<N> nonlinear(const Trace<N>& a, double value) {
+  Trace<N> r(value);
+  r.d = a.d;
+  r.n = a.n | a.d;
+  return r;
+}
+
+template <int N>
+Trace<N> sin(const Trace<N>& a) {
+  return nonlinear(a, std::sin(a.v));
+}
+template <int N>
+Trace<N> cos(const Trace<N>& a) {
+  return nonlinear(a, std::cos(a.v));
+}
+template <int N>
+Trace<N> tan(const Trace<N>& a) {
+  return nonlinear(a, std::tan(a.v));
+}
+template <int N>
+Trace<N> exp(const Trace<N>& a) {
+  return nonlinear(a, std::exp(a.v));
+}
+template <int N>
+Trace<N> log(const Trace<N>& a) {
+  return nonlinear(a, std::log(a.v));
+}
+template <int N>
+Trace<N> sqrt(const Trace<N>& a) {
+  return nonlinear(a, std::sqrt(a.v));
+}
+template <int N>
+Trace<N> pow(const Trace<N>& a, double p) {
+  return nonlinear(a, std::pow(a.v, p));
+}
+template <int N>
+Trace<N> atan(const Trace<N>& a) {
+  return nonlinear(a, std::atan(a.v));
+}
+template <int N>
+Trace<N> tanh(const Trace<N>& a) {
+  return nonlinear(a, std::tanh(a.v));
+}
+// Dual's abs is a or -a (piecewise linear): no new second-order dependence.
+template <int N>
+Trace<N> abs(const Trace<N>& a) {
+  return a.v < 0.0 ? -a : a;
+}
+template <int N>
+bool isfinite(const Trace<N>& a) {
+  return std::isfinite(a.v);
+}
+
+/// Positions of the set bits of m, in increasing order; returns their number.
+template <int N, std::size_t K>
+int setBits(const std::bitset<N>& m, std::array<int, K>& out, int limit = N) {
+  int c = 0;
+  for (int i = 0; i < limit; ++i)
+    if (m.test(i)) out[c++] = i;
+  return c;
+}
+
+/// Packed index of (i, j) (sym_pack.hpp) and its inverse, as tables.
+template <int NX>
+struct SymTables {
+  static constexpr int nQ = symSize(NX);
+  std::array<int, NX * NX> idx{};
+  std::array<int, nQ> row{}, colm{};
+  constexpr SymTables() {
+    for (int i = 0; i < NX; ++i)
+      for (int j = 0; j < NX; ++j) idx[i * NX + j] = symIndex(NX, i, j);
+    for (int i = 0; i < NX; ++i)
+      for (int j = i; j < NX; ++j) {
+        row[symIndex(NX, i, j)] = i;
+        colm[symIndex(NX, i, j)] = j;
+      }
+  }
+  constexpr int at(int i, int j) const { return idx[i * NX + j]; }
+};
+
+}  // namespace jacobian_detail
+}  // namespace tubempc
+
+namespace Eigen {
+template <int N>
+struct NumTraits<tubempc::jacobian_detail::Trace<N>> : NumTraits<double> {
+  using Real = tubempc::jacobian_detail::Trace<N>;
+  using NonInteger = tubempc::jacobian_detail::Trace<N>;
+  using Nested = tubempc::jacobian_detail::Trace<N>;
+  using Literal = tubempc::jacobian_detail::Trace<N>;
+  enum {
+    IsComplex = 0,
+    IsInteger = 0,
+    IsSigned = 1,
+    RequireInitialization = 1,
+    ReadCost = 3,
+    AddCost = 3,
+    MulCost = 3
+  };
+};
+}  // namespace Eigen
+
+namespace tubempc {
+
+template <class Dyn>
+class TubeJacobian {
+ public:
+  using Model = std::decay_t<decltype(std::declval<const Dyn&>().model())>;
+  using Bounder = std::decay_t<decltype(std::declval<const Dyn&>().bounder())>;
+  using Layout = typename Dyn::Layout;
+  static constexpr int nx = Dyn::nx, nu = Dyn::nu, nw = Dyn::nw;
+  static constexpr int nQ = Dyn::nQ, nz = Dyn::nz, nv = Dyn::nv;
+  static constexpr int nxw = nx + nw;  ///< inputs of f: (x, w)
+  static constexpr int nb = nx + nQ;   ///< inputs of the bounder: (q, vech Q) = z
+  static constexpr int kChunk = 8;     ///< dual directions per pass beyond small cases
+
+  explicit TubeJacobian(const Dyn& dyn) : dyn_(dyn) {
+    const auto& G = dyn_.model().system().G;
+    for (int i = 0; i < nu; ++i) {
+      gNnz_[i] = 0;
+      for (int r = 0; r < nx; ++r)
+        if (G(r, i) != 0.0) gRows_[i][gNnz_[i]++] = r;
+    }
+  }
+
+  const Dyn& tubeDynamics() const { return dyn_; }
+
+  /// zdot = F(z, v) and J = [dF/dz dF/dv] (nz x (nz + nv), any outer stride). Returns false
+  /// where F is undefined (the bounder is not valid); zdot and J are then unspecified.
+  bool eval(const Vec<nz>& z, const Vec<nv>& v, Vec<nz>& zdot,
+            Eigen::Ref<Eigen::MatrixXd> J) const {
+    eigen_assert(J.rows() == nz && J.cols() == nz + nv);
+    const Model& m = dyn_.model();
+    const auto& sys = m.system();
+    const Vec<nx> q = z.template head<nx>();
+    Mat<nx, nx> Q;
+    unpackSym<nx>(z.template tail<nQ>(), Q);
+    const double lam = v(Layout::kLambda), kap = v(Layout::kKappa);
+    Mat<nu, nx> K;
+    Layout::unpackK(v, K);
+    const Vec<nw> qw = sys.W.q;
+
+    // Omega and the inputs it depends on.
+    Mat<nx, nx> Om;
+    std::array<int, nb> bdirs;
+    int nbd = 0;
+    if (!traceBounder(q, Q, Om, bdirs, nbd)) return false;
+
+    // f, A, B, and the inputs in nonzero second derivatives of f.
+    Mat<nx, nx> A;
+    Mat<nx, nw> B;
+    Vec<nx> fx;
+    linearize(m, q, qw, A, B, &fx);
+    std::array<int, nxw> fdirs;
+    int nfd = 0, nfx = 0;
+    traceModel(q, qw, fdirs, nfd, nfx);
+
+    J.setZero();
+    // Centre rows. The values repeat TubeDynamics::centre/phi operation by operation, so that
+    // zdot is bitwise the zdot of rhs<double> (the trace and linearize() values are the
+    // plain double arithmetic): integrators see one function with or without J.
+    Vec<nx> qdot = fx;
+    qdot += sys.G * v.template segment<nu>(Layout::kUx);
+    zdot.template head<nx>() = qdot;
+    J.template block<nx, nx>(0, 0) = A;
+    J.template block<nx, nu>(0, nz + Layout::kUx) = sys.G;
+
+    // Shape rows: value.
+    const Mat<nx, nx> Acl = A - sys.G * K;
+    const Mat<nw, nx> W = sys.W.Q * B.transpose();
+    const Mat<nx, nx> BWB = B * sys.W.Q * B.transpose();
+    const Mat<nx, nx> AQ = Acl * Q;
+    const double c = 1.0 / lam + 1.0 / kap;
+    Mat<nx, nx> Qdot = AQ + AQ.transpose();
+    Qdot += c * Q;
+    Qdot += lam * (B * sys.W.Q * B.transpose());  // as phi writes it (same rounding)
+    Qdot += kap * Om;
+    packSym<nx>(Qdot, zdot.template tail<nQ>());
+
+    // d/dlambda, d/dkappa.
+    const double il2 = 1.0 / (lam * lam), ik2 = 1.0 / (kap * kap);
+    for (int r = 0; r < nx; ++r)
+      for (int s = r; s < nx; ++s) {
+        const int row = nx + kSym.at(r, s);
+        J(row, nz + Layout::kLambda) = BWB(r, s) - il2 * Q(r, s);
+        J(row, nz + Layout::kKappa) = Om(r, s) - ik2 * Q(r, s);
+      }
+
+    // d/dK_ij: T1 = -(G e_i)(Q e_j)^T, dQ' = T1 + T1^T; G's nonzeros are fixed.
+    for (int i = 0; i < nu; ++i)
+      for (int j = 0; j < nx; ++j) {
+        const int col = nz + Layout::kIndex(i, j);
+        for (int t = 0; t < gNnz_[i]; ++t) {
+          const int r = gRows_[i][t];
+          const double g = -sys.G(r, i);
+          for (int s = 0; s < nx; ++s) addSym(J, r, s, col, g * Q(s, j));
+        }
+      }
+
+    // d/dQ_ab: T1 = Acl E_ab, dQ' = T1 + T1^T + c E_ab (+ bounder terms below).
+    for (int a = 0; a < nx; ++a)
+      for (int b = a; b < nx; ++b) {
+        const int col = nx + kSym.at(a, b);
+        if (a == b) {
+          for (int i = 0; i < nx; ++i) addSym(J, i, a, col, Acl(i, a));
+        } else {
+          for (int i = 0; i < nx; ++i) {
+            addSym(J, i, b, col, Acl(i, a));
+            addSym(J, i, a, col, Acl(i, b));
+          }
+        }
+        J(nx + kSym.at(a, b), col) += c;
+      }
+
+    // d/dq_j through A(q) and B(q): second derivatives of f along the traced directions.
+    if (nfx > 0) {
+      if (nfd <= 2)
+        modelPass<2, 2>(q, qw, Q, W, lam, fdirs.data(), nfx, fdirs.data(), nfd, J);
+      else if (nfd <= 4)
+        modelPass<4, 4>(q, qw, Q, W, lam, fdirs.data(), nfx, fdirs.data(), nfd, J);
+      else if (nfd <= kChunk)
+        modelPass<kChunk, kChunk>(q, qw, Q, W, lam, fdirs.data(), nfx, fdirs.data(), nfd, J);
+      else
+        for (int off = 0; off < nfx; off += kChunk)
+          modelPass<kChunk, nxw>(q, qw, Q, W, lam, fdirs.data() + off, std::min(kChunk, nfx - off),
+                                 fdirs.data(), nfd, J);
+    }
+
+    // kappa dOmega/dz along the traced directions.
+    for (int off = 0; off < nbd;) {
+      const int rem = nbd - off;
+      bool ok;
+      if (rem <= 2) {
+        ok = bounderPass<2>(q, Q, kap, bdirs.data() + off, rem, J);
+        off += rem;
+      } else if (rem <= 4) {
+        ok = bounderPass<4>(q, Q, kap, bdirs.data() + off, rem, J);
+        off += rem;
+      } else {
+        const int cnt = std::min(rem, kChunk);
+        ok = bounderPass<kChunk>(q, Q, kap, bdirs.data() + off, cnt, J);
+        off += cnt;
+      }
+      if (!ok) return false;
+    }
+    return true;
+  }
+
+ private:
+  static constexpr jacobian_detail::SymTables<nx> kSym{};
+
+  // Adds the entry T1(i, j) = val of a matrix T1 to the packed column of T1 + T1^T.
+  static void addSym(Eigen::Ref<Eigen::MatrixXd>& J, int i, int j, int col, double val) {
+    J(nx + kSym.at(i, j), col) += (i == j) ? 2.0 * val : val;
+  }
+
+  bool traceBounder(const Vec<nx>& q, const Mat<nx, nx>& Q, Mat<nx, nx>& Om,
+                    std::array<int, nb>& dirs, int& nd) const {
+    using T = jacobian_detail::Trace<nb>;
+    Vec<nx, T> qt;
+    Mat<nx, nx, T> Qt, Omt;
+    for (int i = 0; i < nx; ++i) qt(i) = T::variable(q(i), i);
+    for (int i = 0; i < nx; ++i)
+      for (int j = i; j < nx; ++j) {
+        Qt(i, j) = T::variable(Q(i, j), nx + kSym.at(i, j));
+        Qt(j, i) = Qt(i, j);
+      }
+    if (!dyn_.bounder().template omega<T>(qt, Qt, Omt)) return false;
+    std::bitset<nb> used;
+    for (int j = 0; j < nx; ++j)
+      for (int i = 0; i < nx; ++i) {
+        Om(i, j) = Omt(i, j).v;
+        if (i <= j) used |= Omt(i, j).d;
+      }
+    nd = jacobian_detail::setBits<nb>(used, dirs);
+    return true;
+  }
+
+  // fdirs: the inputs of f in any nonzero second derivative (nfd), the first nfx of them
+  // states (the bits are in increasing order and states come first).
+  void traceModel(const Vec<nx>& q, const Vec<nw>& qw, std::array<int, nxw>& dirs, int& nd,
+                  int& ndx) const {
+    using T = jacobian_detail::Trace<nxw>;
+    Vec<nx, T> xt, out;
+    Vec<nw, T> wt;
+    for (int i = 0; i < nx; ++i) xt(i) = T::variable(q(i), i);
+    for (int i = 0; i < nw; ++i) wt(i) = T::variable(qw(i), nx + i);
+    dyn_.model().template f<T>(xt, wt, out);
+    std::bitset<nxw> nl;
+    for (int i = 0; i < nx; ++i) nl |= out(i).n;
+    nd = jacobian_detail::setBits<nxw>(nl, dirs);
+    ndx = 0;
+    while (ndx < nd && dirs[ndx] < nx) ++ndx;
+  }
+
+  // Columns q_j, j in outer[0..no): M_j = dA/dq_j Q + lambda dB/dq_j W (W = Qw B^T),
+  // dQ'/dq_j = M_j + M_j^T. Inner directions: all inputs in nonzero second derivatives.
+  template <int CO, int CI>
+  void modelPass(const Vec<nx>& q, const Vec<nw>& qw, const Mat<nx, nx>& Q, const Mat<nw, nx>& W,
+                 double lam, const int* outer, int no, const int* inner, int ni,
+                 Eigen::Ref<Eigen::MatrixXd>& J) const {
+    using D1 = Dual<double, CI>;
+    using D2 = Dual<D1, CO>;
+    Vec<nx, D2> xd, out;
+    Vec<nw, D2> wd;
+    for (int i = 0; i < nx; ++i) xd(i) = D2(D1(q(i)));
+    for (int i = 0; i < nw; ++i) wd(i) = D2(D1(qw(i)));
+    for (int t = 0; t < ni; ++t) {
+      const int k = inner[t];
+      if (k < nx)
+        xd(k).v.d[t] = 1.0;
+      else
+        wd(k - nx).v.d[t] = 1.0;
+    }
+    for (int p = 0; p < no; ++p) xd(outer[p]).d[p] = D1(1.0);
+    dyn_.model().template f<D2>(xd, wd, out);
+    for (int p = 0; p < no; ++p) {
+      Mat<nx, nx> Mj;
+      Mj.setZero();
+      bool any = false;
+      for (int i = 0; i < nx; ++i) {
+        const D1& h = out(i).d[p];
+        for (int t = 0; t < ni; ++t) {
+          const double hv = h.d[t];
+          if (hv == 0.0) continue;
+          any = true;
+          const int k = inner[t];
+          if (k < nx)
+            Mj.row(i) += hv * Q.row(k);
+          else
+            Mj.row(i) += (lam * hv) * W.row(k - nx);
+        }
+      }
+      if (!any) continue;
+      const int col = outer[p];
+      for (int r = 0; r < nx; ++r)
+        for (int s = r; s < nx; ++s) J(nx + kSym.at(r, s), col) += Mj(r, s) + Mj(s, r);
+    }
+  }
+
+  // kappa dOmega/dz_d for the directions d in dirs[0..nd) (z = (q, vech Q): column d).
+  template <int C>
+  bool bounderPass(const Vec<nx>& q, const Mat<nx, nx>& Q, double kap, const int* dirs, int nd,
+                   Eigen::Ref<Eigen::MatrixXd>& J) const {
+    using D = Dual<double, C>;
+    Vec<nx, D> qd;
+    Mat<nx, nx, D> Qd, Omd;
+    for (int i = 0; i < nx; ++i) qd(i) = D(q(i));
+    for (int j = 0; j < nx; ++j)
+      for (int i = 0; i < nx; ++i) Qd(i, j) = D(Q(i, j));
+    for (int t = 0; t < nd; ++t) {
+      const int d = dirs[t];
+      if (d < nx) {
+        qd(d).d[t] = 1.0;
+      } else {
+        const int a = kSym.row[d - nx], b = kSym.colm[d - nx];
+        Qd(a, b).d[t] = 1.0;
+        Qd(b, a).d[t] = 1.0;
+      }
+    }
+    if (!dyn_.bounder().template omega<D>(qd, Qd, Omd)) return false;
+    for (int r = 0; r < nx; ++r)
+      for (int s = r; s < nx; ++s) {
+        const D& o = Omd(r, s);
+        const int row = nx + kSym.at(r, s);
+        for (int t = 0; t < nd; ++t)
+          if (o.d[t] != 0.0) J(row, dirs[t]) += kap * o.d[t];
+      }
+    return true;
+  }
+
+  Dyn dyn_;
+  std::array<std::array<int, nx>, nu> gRows_{};  ///< nonzero rows of each column of G
+  std::array<int, nu> gNnz_{};
+};
+
+}  // namespace tubempc

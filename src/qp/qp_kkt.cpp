@@ -1,0 +1,113 @@
+// DenseQpSolver: iterative refinement of the final working-set KKT system, KKT residuals and
+// the acceptance test that keeps a numerically broken result from being reported Optimal.
+#include <algorithm>
+#include <cmath>
+
+#include "tubempc/qp/qp_solver.hpp"
+
+namespace tubempc {
+
+void DenseQpSolver::computeStationarity(const DenseQp& qp) {
+  // y = -sign * u turns the internal n^T x >= b multipliers into the documented convention.
+  yb_.setZero();
+  yc_.setZero();
+  for (int j = 0; j < q_; ++j) {
+    const int k = actIdx_[j];
+    const double y = -actSign_[j] * u_(j);
+    if (k < n_)
+      yb_(k) += y;
+    else
+      yc_(k - n_) += y;
+  }
+  // H x from the upper triangle (the only part the solver reads), column by column.
+  hx_.setZero();
+  for (int j = 0; j < n_; ++j) {
+    const auto hj = qp.H.col(j).head(j);
+    hx_.head(j) += x_(j) * hj;
+    hx_(j) += hj.dot(x_.head(j)) + qp.H(j, j) * x_(j);
+  }
+  aty_ = yb_;
+  if (nc_ > 0) aty_.noalias() += qp.A.transpose() * yc_;
+  res_ = hx_ + qp.g + aty_;
+  statScale_ = std::max({1.0, hx_.lpNorm<Eigen::Infinity>(), qp.g.lpNorm<Eigen::Infinity>(),
+                         aty_.lpNorm<Eigen::Infinity>()});
+}
+
+void DenseQpSolver::refine(const DenseQp& qp) {
+  // x and u come from many rank-one updates; one Newton step on the working-set KKT system
+  // with the same factors removes the accumulated error (the factors are accurate to about
+  // cond(H) eps, so each sweep gains that factor).
+  for (int it = 0; it < opt_.refinementSteps; ++it) {
+    computeStationarity(qp);
+    for (int j = 0; j < q_; ++j) {
+      const int k = actIdx_[j];
+      const double val = k < n_ ? x_(k) : qp.A.row(k - n_).dot(x_);
+      rp_(j) = bAct_(j) - actSign_[j] * val;
+    }
+    // Later sweeps only while the residual is above roundoff level.
+    if (it > 0 && res_.lpNorm<Eigen::Infinity>() <= 1e-15 * statScale_ &&
+        (q_ == 0 || rp_.head(q_).lpNorm<Eigen::Infinity>() <=
+                        1e-15 * (1.0 + bAct_.head(q_).lpNorm<Eigen::Infinity>())))
+      break;
+    solveEqp(res_, rp_, dx_, du_);
+    x_ += dx_;
+    u_.head(q_) += du_.head(q_);
+  }
+}
+
+bool DenseQpSolver::computeResiduals(const DenseQp& qp) {
+  computeStationarity(qp);
+  info_.stationarity = res_.lpNorm<Eigen::Infinity>();
+  if (nc_ > 0) s_.noalias() = qp.A * x_;
+  const double xNorm = x_.lpNorm<Eigen::Infinity>();
+  double primal = 0, primalScaled = 0;
+  for (int k = 0; k < n_ + nc_; ++k) {
+    const double val = k < n_ ? x_(k) : s_(k - n_);
+    const double nrm = k < n_ ? 1.0 : rowNorm_(k - n_);
+    const double lo = lower(qp, k), hi = upper(qp, k);
+    const double vLo = lo - val, vHi = val - hi;
+    if (vLo > primal) primal = vLo;
+    if (vHi > primal) primal = vHi;
+    if (vLo > 0) primalScaled = std::max(primalScaled, vLo / (1 + std::abs(lo) + nrm * xNorm));
+    if (vHi > 0) primalScaled = std::max(primalScaled, vHi / (1 + std::abs(hi) + nrm * xNorm));
+    if (!(val == val)) primal = primalScaled = NAN;  // NaN x: reject below
+  }
+  double dual = 0, comp = 0, uNorm = 0;
+  for (int j = 0; j < q_; ++j) {
+    uNorm = std::max(uNorm, std::abs(u_(j)));
+    if (actEq_[j]) continue;
+    if (u_(j) < 0) dual = std::max(dual, -u_(j));
+    const int k = actIdx_[j];
+    const double val = k < n_ ? x_(k) : s_(k - n_);
+    comp = std::max(comp, std::abs(u_(j)) * std::abs(bAct_(j) - actSign_[j] * val));
+  }
+  info_.primalResidual = primal;
+  info_.dualResidual = dual;
+  info_.complementarity = comp;
+  const double tol = opt_.acceptTol;
+  return info_.stationarity <= tol * statScale_ && primalScaled <= tol &&
+         dual <= tol * std::max(1.0, uNorm);
+}
+
+void DenseQpSolver::writeSolution(const DenseQp& qp, QpSolution& sol) const {
+  sol.x = x_;
+  sol.yBound.setZero();
+  sol.yConstr.setZero();
+  for (int j = 0; j < q_; ++j) {
+    const int k = actIdx_[j];
+    const double y = -actSign_[j] * u_(j);
+    if (k < n_)
+      sol.yBound(k) += y;
+    else
+      sol.yConstr(k - n_) += y;
+  }
+  for (int k = 0; k < n_ + nc_; ++k) {
+    const ActiveSide a = lower(qp, k) == upper(qp, k) ? ActiveSide::Equality : side_[k];
+    if (k < n_)
+      sol.boundSet[k] = a;
+    else
+      sol.constrSet[k - n_] = a;
+  }
+}
+
+}  // namespace tubempc

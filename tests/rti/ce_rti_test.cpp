@@ -1,0 +1,85 @@
+#include <gtest/gtest.h>
+
+#include "alloc_counter.hpp"
+#include "tubempc/model/quadrotor_task.hpp"
+#include "tubempc/ocp/ce_ocp.hpp"
+#include "tubempc/rti/rti_solver.hpp"
+
+using namespace tubempc;
+
+namespace {
+CeOcpSettings ceSettings(const Quadrotor& m) {
+  QuadrotorTask task;
+  CeOcpSettings s;
+  s.xref = task.xref;
+  s.uref = m.hoverInput();
+  s.Pdiag = task.Pdiag;
+  s.Rdiag = VecX::Constant(3, 1e-2);
+  return s;
+}
+}  // namespace
+
+TEST(CeRti, SqpConvergesAndKeepsTheWallAtEveryNode) {
+  Quadrotor m;
+  CeOcp<Quadrotor> p(m, ceSettings(m));
+  RtiSolver<CeOcp<Quadrotor>> rti(p);
+  QuadrotorTask task;
+  std::vector<VecX> u(6, VecX(m.hoverInput()));
+  ASSERT_TRUE(rti.setControls(task.x0, u));
+  const RtiStatus st = rti.sqp(task.x0, 50);
+  ASSERT_EQ(st, RtiStatus::Ok) << to_string(st);
+  EXPECT_LT(rti.iterations(), 50);
+  EXPECT_LT(rti.info().stepNorm, 1e-9);
+  ASSERT_EQ(rti.prepare(), RtiStatus::Ok);
+  for (int k = 0; k < 6; ++k) {
+    for (int s = 0; s <= 3; ++s) EXPECT_LE(rti.nodeState(k, s)(0), 4.0 + 1e-7);
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_LE(rti.controls()[k](i), m.system().U.hi(i) + 1e-9);
+      EXPECT_GE(rti.controls()[k](i), m.system().U.lo(i) - 1e-9);
+    }
+  }
+  // It moves toward the reference: the first pitch command is positive (x1: 0 -> 3).
+  EXPECT_GT(rti.controls()[0](0), 0.0);
+}
+
+TEST(CeRti, PrepareFeedbackAndShiftAllocateNothing) {
+  Quadrotor m;
+  CeOcp<Quadrotor> p(m, ceSettings(m));
+  RtiSolver<CeOcp<Quadrotor>> rti(p);
+  QuadrotorTask task;
+  std::vector<VecX> u(6, VecX(m.hoverInput()));
+  ASSERT_TRUE(rti.setControls(task.x0, u));
+  VecX x = task.x0;
+  ASSERT_EQ(rti.prepare(), RtiStatus::Ok);
+  ASSERT_EQ(rti.feedback(x), RtiStatus::Ok);
+  tubempc::testing::AllocationScope scope;
+  for (int i = 0; i < 20; ++i) {
+    rti.shift();
+    rti.prepare();
+    x(0) += 0.01;
+    rti.feedback(x);
+  }
+  EXPECT_EQ(scope.allocations(), 0u);
+  EXPECT_EQ(rti.info().status, RtiStatus::Ok);
+}
+
+TEST(CeRti, BadMeasurementKeepsThePreviousSolution) {
+  Quadrotor m;
+  CeOcp<Quadrotor> p(m, ceSettings(m));
+  RtiSolver<CeOcp<Quadrotor>> rti(p);
+  QuadrotorTask task;
+  std::vector<VecX> u(6, VecX(m.hoverInput()));
+  ASSERT_TRUE(rti.setControls(task.x0, u));
+  ASSERT_EQ(rti.prepare(), RtiStatus::Ok);
+  VecX bad = task.x0;
+  bad(2) = NAN;
+  EXPECT_EQ(rti.feedback(bad), RtiStatus::InvalidMeasurement);
+  EXPECT_EQ((rti.controls()[0] - m.hoverInput()).norm(), 0.0);
+  EXPECT_EQ(rti.feedback(task.x0), RtiStatus::NotPrepared);
+  // A measurement behind the wall makes the QP infeasible: status, previous controls kept.
+  ASSERT_EQ(rti.prepare(), RtiStatus::Ok);
+  VecX behind = task.x0;
+  behind(0) = 4.5;
+  EXPECT_EQ(rti.feedback(behind), RtiStatus::QpFailed);
+  EXPECT_EQ((rti.controls()[0] - m.hoverInput()).norm(), 0.0);
+}

@@ -1,0 +1,133 @@
+#include <gtest/gtest.h>
+
+#include "alloc_counter.hpp"
+#include "tubempc/control/tube_init.hpp"
+#include "tubempc/model/quadrotor_bounder.hpp"
+#include "tubempc/model/quadrotor_task.hpp"
+#include "tubempc/ocp/ce_ocp.hpp"
+
+using namespace tubempc;
+using Dyn = TubeDynamics<Quadrotor, QuadrotorBounder>;
+
+namespace {
+struct TubeFixture {
+  Quadrotor m;
+  QuadrotorTask task;
+  QuadrotorBounder b{m};
+  TubeOcp<Dyn> ocp{Dyn(m, b), settings()};
+  RtiOptions opt;
+  std::vector<VecX> ceU;
+
+  TubeOcpSettings settings() const {
+    TubeOcpSettings s;
+    s.xref = task.xref;
+    s.uref = m.hoverInput();
+    s.Pdiag = task.Pdiag;
+    s.Rdiag = VecX::Constant(3, 1e-2);
+    return s;
+  }
+  TubeFixture() {
+    opt.rolloutNodes = true;
+    opt.meritLineSearch = true;
+    CeOcpSettings cs;
+    cs.xref = task.xref;
+    cs.uref = m.hoverInput();
+    cs.Pdiag = task.Pdiag;
+    cs.Rdiag = VecX::Constant(3, 1e-2);
+    CeOcp<Quadrotor> ce(m, cs);
+    RtiSolver<CeOcp<Quadrotor>> rti(ce);
+    std::vector<VecX> u(6, VecX(m.hoverInput()));
+    rti.setControls(task.x0, u);
+    EXPECT_EQ(rti.sqp(task.x0, 50), RtiStatus::Ok);
+    ceU.assign(rti.controls().begin(), rti.controls().begin() + 3);
+  }
+};
+}  // namespace
+
+namespace {
+// (7) and (10) at every RK4 node of the solver's last preparation.
+double worstNodeViolation(const TubeFixture& fx, const RtiSolver<TubeOcp<Dyn>>& rti) {
+  const auto& sys = fx.m.system();
+  double worst = -INFINITY;
+  for (int k = 0; k < 3; ++k)
+    for (int s = 0; s <= 3; ++s) {
+      const VecX& z = rti.nodeState(k, s);
+      EXPECT_TRUE(fx.ocp.stateValid(z)) << k << " " << s;
+      const Mat<10, 10> Q = TubeOcp<Dyn>::shape(z);
+      const Vec<35> v = rti.controls()[k];
+      Mat<3, 10> K;
+      Dyn::Layout::unpackK(v, K);
+      const Vec<3> ux = v.segment<3>(Dyn::Layout::kUx);
+      worst = std::max(worst, tightenedBoundViolation<10, 3>(sys.U, ux, K, Q));
+      worst = std::max(worst, z(0) + std::sqrt(Q(0, 0)) - 4.0);
+    }
+  return worst;
+}
+}  // namespace
+
+TEST(TubeRti, ReducedProblemOverTheCentreInputsGivesAValidTube) {
+  TubeFixture fx;
+  const auto init = initialiseTube(fx.ocp, fx.task.x0, fx.ceU, fx.opt, 30);
+  ASSERT_EQ(init.status, TubeInitStatus::Ok) << init.detail;
+  EXPECT_LT(init.reducedIterations, 30);  // converged
+  RtiSolver<TubeOcp<Dyn>> rti(fx.ocp, fx.opt);
+  ASSERT_TRUE(rti.setControls(fx.task.x0, init.reduced));
+  ASSERT_EQ(rti.prepare(), RtiStatus::Ok);
+  EXPECT_LE(worstNodeViolation(fx, rti), 1e-7);
+  // The reduced problem only moved u_x: lambda, kappa, K are the heuristic ones.
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(init.reduced[k](0), init.heuristic[k](0));
+    EXPECT_EQ((init.reduced[k].tail(30) - init.heuristic[k].tail(30)).norm(), 0.0);
+  }
+}
+
+TEST(TubeRti, FullProblemIterationsDescendAndKeepTheTubeValid) {
+  // Each accepted SQP step of the full problem does not increase the l1 merit, every node
+  // Q stays positive definite (rollout + step halving), and a rejected step leaves the
+  // previous controls in place. (Convergence of the full tube SQP to high accuracy is
+  // still open: see docs/solver.md.)
+  TubeFixture fx;
+  const auto init = initialiseTube(fx.ocp, fx.task.x0, fx.ceU, fx.opt, 30);
+  ASSERT_EQ(init.status, TubeInitStatus::Ok) << init.detail;
+  RtiSolver<TubeOcp<Dyn>> rti(fx.ocp, fx.opt);
+  ASSERT_TRUE(rti.setControls(fx.task.x0, init.reduced));
+  ASSERT_EQ(rti.prepare(), RtiStatus::Ok);
+  const double cost0 = rti.info().cost;
+  double merit = cost0 + 1e2 * rti.info().violation;
+  int accepted = 0;
+  for (int it = 0; it < 12; ++it) {
+    ASSERT_EQ(rti.prepare(), RtiStatus::Ok);
+    const double m = rti.info().cost + 1e2 * rti.info().violation;
+    EXPECT_LE(m, merit + 1e-9 * std::abs(merit)) << "iteration " << it;
+    merit = m;
+    const std::vector<VecX> before = rti.controls();
+    const RtiStatus st = rti.feedback(fx.task.x0);
+    if (st == RtiStatus::Ok) {
+      ++accepted;
+    } else {
+      EXPECT_EQ(st, RtiStatus::StepRejected);
+      for (int k = 0; k < 3; ++k) EXPECT_EQ((rti.controls()[k] - before[k]).norm(), 0.0);
+      break;
+    }
+  }
+  EXPECT_GE(accepted, 5);
+  ASSERT_EQ(rti.prepare(), RtiStatus::Ok);
+  EXPECT_LT(rti.info().cost, cost0);
+  EXPECT_LE(worstNodeViolation(fx, rti), 1e-3);
+}
+
+TEST(TubeRti, PrepareAndFeedbackAllocateNothing) {
+  TubeFixture fx;
+  const auto init = initialiseTube(fx.ocp, fx.task.x0, fx.ceU, fx.opt, 30);
+  ASSERT_EQ(init.status, TubeInitStatus::Ok) << init.detail;
+  RtiSolver<TubeOcp<Dyn>> rti(fx.ocp, fx.opt);
+  ASSERT_TRUE(rti.setControls(fx.task.x0, init.reduced));
+  VecX x = fx.task.x0;
+  tubempc::testing::AllocationScope scope;
+  for (int i = 0; i < 3; ++i) {
+    rti.prepare();
+    rti.feedback(x);
+    rti.shift();
+  }
+  EXPECT_EQ(scope.allocations(), 0u);
+}

@@ -1,0 +1,297 @@
+// The Ipopt bridge: its derivatives against finite differences of its own evaluation, its
+// objective against RtiSolver's, and its optimum against RtiSolver::sqp on the
+// certainty-equivalent quadrotor (wall inactive and wall active).
+#include "tubempc/validate/ipopt_ocp.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+
+#include "tubempc/control/tube_init.hpp"
+#include "tubempc/model/quadrotor_bounder.hpp"
+#include "tubempc/model/quadrotor_task.hpp"
+#include "tubempc/ocp/ce_ocp.hpp"
+#include "tubempc/rti/rti_solver.hpp"
+
+using namespace tubempc;
+
+namespace {
+
+CeOcpSettings ceSettings(const Quadrotor& m) {
+  QuadrotorTask task;
+  CeOcpSettings s;
+  s.xref = task.xref;
+  s.uref = m.hoverInput();
+  s.Pdiag = task.Pdiag;
+  s.Rdiag = VecX::Constant(3, 1e-2);
+  return s;
+}
+
+// Controls inside U: hover plus a fixed pseudo-random perturbation.
+std::vector<VecX> perturbedControls(const Quadrotor& m, int N, unsigned seed) {
+  std::mt19937 gen(seed);
+  std::uniform_real_distribution<double> d(-1.0, 1.0);
+  std::vector<VecX> u(N, VecX(m.hoverInput()));
+  for (auto& v : u) {
+    v(0) += 0.2 * d(gen);
+    v(1) += 0.2 * d(gen);
+    v(2) += 2.0 * d(gen);
+  }
+  return u;
+}
+
+struct Comparison {
+  double relCost = 0, maxUDiff = 0, sqpViolation = 0;
+};
+
+// Solves with RtiSolver::sqp and Ipopt from hover; compares.
+template <class P>
+Comparison compareWithSqp(const P& p, const VecX& x0, const IpoptOptions& opt, const char* name,
+                          IpoptResult* out = nullptr) {
+  Comparison c;
+  const int N = p.dims().N;
+  RtiSolver<P> rti(p);
+  std::vector<VecX> u0(N, VecX(p.model().hoverInput()));
+  EXPECT_TRUE(rti.setControls(x0, u0));
+  const RtiStatus st = rti.sqp(x0, 100);
+  EXPECT_EQ(st, RtiStatus::Ok) << to_string(st);
+  EXPECT_LT(rti.iterations(), 100);
+  EXPECT_EQ(rti.prepare(), RtiStatus::Ok);  // cost at the converged point
+  const double sqpCost = rti.info().cost;
+
+  const IpoptResult r = solveWithIpopt(p, x0, u0, opt);
+  EXPECT_TRUE(r.ok) << r.status;
+  EXPECT_EQ(static_cast<int>(r.u.size()), N);
+  if (static_cast<int>(r.u.size()) != N) return c;
+  for (int k = 0; k < N; ++k)
+    c.maxUDiff = std::max(c.maxUDiff, (r.u[k] - rti.controls()[k]).cwiseAbs().maxCoeff());
+  c.relCost = std::abs(r.cost - sqpCost) / std::max(1.0, std::abs(sqpCost));
+  ShootingNlp nlp(makeProblemView(p), x0);
+  c.sqpViolation = nlp.maxViolation(ShootingNlp::stack(rti.controls()));
+  std::printf(
+      "[%s] sqp: cost %.12g (%d it)  ipopt: cost %.12g (%s, %d it, %.3f s)  rel cost diff %.3g  "
+      "max|du| %.3g  viol ipopt %.3g sqp %.3g\n",
+      name, sqpCost, rti.iterations(), r.cost, r.status.c_str(), r.iterations, r.seconds, c.relCost,
+      c.maxUDiff, r.maxConstraintViolation, c.sqpViolation);
+  if (out) *out = r;
+  return c;
+}
+
+}  // namespace
+
+TEST(IpoptOcp, CallbacksMatchFiniteDifferencesAndRtiCost) {
+  Quadrotor m;
+  CeOcp<Quadrotor> p(m, ceSettings(m));
+  QuadrotorTask task;
+  const auto u = perturbedControls(m, 6, 7);
+  const VecX U = ShootingNlp::stack(u);
+  const OcpProblemView view = makeProblemView(p);
+  const IpoptCallbackValues cb = evaluateIpoptCallbacks(view, task.x0, U);
+  ASSERT_TRUE(cb.ok);
+  ShootingNlp nlp(view, task.x0);
+  const int n = nlp.numVariables(), mc = nlp.numConstraints();
+  ASSERT_EQ(n, 18);
+  ASSERT_EQ(mc, 6 * 4 * 1 + 1);
+  ASSERT_EQ(cb.grad.size(), n);
+  ASSERT_EQ(cb.jac.rows(), mc);
+
+  // Central differences of our own objective and constraint evaluation.
+  VecX gradFd(n);
+  MatXX jacFd(mc, n);
+  for (int j = 0; j < n; ++j) {
+    const double d = 1e-6 * std::max(1.0, std::abs(U(j)));
+    VecX Up = U, Um = U;
+    Up(j) += d;
+    Um(j) -= d;
+    double fp, fm;
+    VecX gp, gm;
+    ASSERT_TRUE(nlp.objective(Up, fp) && nlp.objective(Um, fm));
+    ASSERT_TRUE(nlp.constraints(Up, gp) && nlp.constraints(Um, gm));
+    gradFd(j) = (fp - fm) / (2 * d);
+    jacFd.col(j) = (gp - gm) / (2 * d);
+  }
+  const double gErr = (cb.grad - gradFd).cwiseAbs().maxCoeff() / std::max(1.0, gradFd.norm());
+  const double jErr = (cb.jac - jacFd).cwiseAbs().maxCoeff() / std::max(1.0, jacFd.norm());
+  std::printf("[fd] |grad - fd| rel %.3g  |jac - fd| rel %.3g\n", gErr, jErr);
+  EXPECT_LT(gErr, 1e-7);
+  EXPECT_LT(jErr, 1e-7);
+
+  // The same objective and constraints as RtiSolver at the same controls.
+  RtiSolver<CeOcp<Quadrotor>> rti(p);
+  ASSERT_TRUE(rti.setControls(task.x0, u));
+  ASSERT_EQ(rti.prepare(), RtiStatus::Ok);
+  EXPECT_NEAR(cb.f, rti.info().cost, 1e-12 * std::max(1.0, std::abs(cb.f)));
+  for (int k = 0; k < 6; ++k)
+    for (int s = 0; s <= 3; ++s)
+      EXPECT_NEAR(cb.g(nlp.row(k, s)), rti.nodeState(k, s)(0), 1e-12) << k << " " << s;
+  EXPECT_NEAR(cb.g(mc - 1), rti.nodes()[6](0), 1e-12);
+  // Bounds: wall x1 <= 4 (no lower bound), the input box.
+  EXPECT_EQ(cb.gu(0), 4.0);
+  EXPECT_LE(cb.gl(0), -1e19);
+  EXPECT_EQ(cb.xl(2), 0.0);
+  EXPECT_EQ(cb.xu(2), 2 * 9.8);
+
+  // The finite-difference Hessian is symmetric and matches differences of the gradient.
+  IpoptOptions fd;
+  fd.exactHessianFd = true;
+  const VecX lam = VecX::Constant(mc, 0.3);
+  const IpoptCallbackValues cbh = evaluateIpoptCallbacks(view, task.x0, U, fd, 0.7, lam);
+  ASSERT_TRUE(cbh.ok);
+  EXPECT_LT((cbh.hess - cbh.hess.transpose()).cwiseAbs().maxCoeff(), 1e-12);
+  // The constraints are linear in the state, the cost quadratic: the Lagrangian's Hessian
+  // is nonzero and bounded.
+  EXPECT_GT(cbh.hess.cwiseAbs().maxCoeff(), 1e-3);
+  EXPECT_TRUE(cbh.hess.allFinite());
+}
+
+TEST(IpoptOcp, CeQuadrotorOptimumMatchesSqp) {
+  Quadrotor m;
+  CeOcp<Quadrotor> p(m, ceSettings(m));
+  QuadrotorTask task;
+  IpoptResult r;
+  const Comparison c = compareWithSqp(p, task.x0, IpoptOptions{}, "ce wall 4", &r);
+  EXPECT_LT(c.relCost, 1e-6);
+  EXPECT_LT(c.maxUDiff, 1e-4);
+  EXPECT_LT(r.maxConstraintViolation, 1e-8);
+  EXPECT_LT(c.sqpViolation, 1e-8);
+}
+
+TEST(IpoptOcp, CeQuadrotorOptimumMatchesSqpWithFdHessian) {
+  Quadrotor m;
+  CeOcp<Quadrotor> p(m, ceSettings(m));
+  QuadrotorTask task;
+  IpoptOptions opt;
+  opt.exactHessianFd = true;
+  const Comparison c = compareWithSqp(p, task.x0, opt, "ce wall 4, fd hessian");
+  EXPECT_LT(c.relCost, 1e-6);
+  EXPECT_LT(c.maxUDiff, 1e-4);
+}
+
+TEST(IpoptOcp, CeQuadrotorWithActiveWallMatchesSqp) {
+  QuadrotorParams qp;
+  // Unconstrained, x1 reaches 0.74 within the 1.2 s horizon (x_ref(1) = 3): a wall at 0.5 is
+  // active, and feasible from x0 (x1 = 0 at rest, hovering stays there).
+  qp.wall = 0.5;
+  Quadrotor m(qp);
+  CeOcp<Quadrotor> p(m, ceSettings(m));
+  QuadrotorTask task;
+  IpoptResult r;
+  const Comparison c = compareWithSqp(p, task.x0, IpoptOptions{}, "ce wall 0.5", &r);
+  EXPECT_LT(c.relCost, 1e-6);
+  EXPECT_LT(c.maxUDiff, 1e-4);
+  EXPECT_LT(r.maxConstraintViolation, 1e-8);
+  // Active: some node is on the wall and its multiplier is nonzero.
+  ShootingNlp nlp(makeProblemView(p), task.x0);
+  VecX g;
+  ASSERT_TRUE(nlp.constraints(ShootingNlp::stack(r.u), g));
+  EXPECT_NEAR(g.maxCoeff(), 0.5, 1e-8);
+  EXPECT_GT(r.lambda.cwiseAbs().maxCoeff(), 1e-3);
+}
+
+namespace {
+using Dyn = TubeDynamics<Quadrotor, QuadrotorBounder>;
+
+// The tube problem of tests/rti/tube_rti_test.cpp (N = 3: 105 controls, 65 states),
+// initialised from the certainty-equivalent solution.
+struct TubeSetup {
+  Quadrotor m;
+  QuadrotorTask task;
+  QuadrotorBounder b{m};
+  TubeOcp<Dyn> ocp{Dyn(m, b), settings()};
+  RtiOptions opt;
+  std::vector<VecX> init;
+
+  TubeOcpSettings settings() const {
+    TubeOcpSettings s;
+    s.xref = task.xref;
+    s.uref = m.hoverInput();
+    s.Pdiag = task.Pdiag;
+    s.Rdiag = VecX::Constant(3, 1e-2);
+    return s;
+  }
+  TubeSetup() {
+    opt.rolloutNodes = true;
+    CeOcp<Quadrotor> ce(m, ceSettings(m));
+    RtiSolver<CeOcp<Quadrotor>> rti(ce);
+    std::vector<VecX> u(6, VecX(m.hoverInput()));
+    rti.setControls(task.x0, u);
+    EXPECT_EQ(rti.sqp(task.x0, 50), RtiStatus::Ok);
+    const std::vector<VecX> ceU(rti.controls().begin(), rti.controls().begin() + 3);
+    const auto r = initialiseTube(ocp, task.x0, ceU, opt, 30);
+    EXPECT_EQ(r.status, TubeInitStatus::Ok) << r.detail;
+    init = r.reduced;
+  }
+};
+}  // namespace
+
+TEST(IpoptOcp, TubeCallbacksMatchFiniteDifferencesAndRtiCost) {
+  TubeSetup t;
+  ASSERT_EQ(t.init.size(), 3u);
+  const VecX U = ShootingNlp::stack(t.init);
+  const OcpProblemView view = makeProblemView(t.ocp);
+  const IpoptCallbackValues cb = evaluateIpoptCallbacks(view, t.task.x0, U);
+  ASSERT_TRUE(cb.ok);
+  ShootingNlp nlp(view, t.task.x0);
+  const int n = nlp.numVariables(), mc = nlp.numConstraints();
+  ASSERT_EQ(n, 105);
+  VecX gradFd(n);
+  MatXX jacFd(mc, n);
+  for (int j = 0; j < n; ++j) {
+    const double d = 1e-6 * std::max(1.0, std::abs(U(j)));
+    VecX Up = U, Um = U;
+    Up(j) += d;
+    Um(j) -= d;
+    double fp, fm;
+    VecX gp, gm;
+    ASSERT_TRUE(nlp.objective(Up, fp) && nlp.objective(Um, fm));
+    ASSERT_TRUE(nlp.constraints(Up, gp) && nlp.constraints(Um, gm));
+    gradFd(j) = (fp - fm) / (2 * d);
+    jacFd.col(j) = (gp - gm) / (2 * d);
+  }
+  const double gErr = (cb.grad - gradFd).cwiseAbs().maxCoeff() / std::max(1.0, gradFd.norm());
+  const double jErr = (cb.jac - jacFd).cwiseAbs().maxCoeff() / std::max(1.0, jacFd.norm());
+  std::printf("[tube fd] n %d m %d  |grad - fd| rel %.3g  |jac - fd| rel %.3g\n", n, mc, gErr,
+              jErr);
+  EXPECT_LT(gErr, 1e-6);
+  EXPECT_LT(jErr, 1e-6);
+
+  RtiSolver<TubeOcp<Dyn>> rti(t.ocp, t.opt);
+  ASSERT_TRUE(rti.setControls(t.task.x0, t.init));
+  ASSERT_EQ(rti.prepare(), RtiStatus::Ok);
+  EXPECT_NEAR(cb.f, rti.info().cost, 1e-12 * std::max(1.0, std::abs(cb.f)));
+}
+
+// Slow (limited-memory BFGS: 3000 iterations, ~150 s without converging; see the report):
+// run by hand with --gtest_also_run_disabled_tests.
+TEST(IpoptOcp, DISABLED_TubeOptimumMatchesSqp) {
+  TubeSetup t;
+  ASSERT_EQ(t.init.size(), 3u);
+  RtiSolver<TubeOcp<Dyn>> rti(t.ocp, t.opt);
+  ASSERT_TRUE(rti.setControls(t.task.x0, t.init));
+  const RtiStatus st = rti.sqp(t.task.x0, 100);
+  ASSERT_EQ(rti.prepare(), RtiStatus::Ok);
+  const double sqpCost = rti.info().cost;
+  IpoptOptions iopt;
+  iopt.exactHessianFd = std::getenv("TUBEMPC_IPOPT_FD") != nullptr;
+  if (const char* it = std::getenv("TUBEMPC_IPOPT_MAXITER")) iopt.maxIter = std::atoi(it);
+  const IpoptResult r = solveWithIpopt(t.ocp, t.task.x0, t.init, iopt);
+  EXPECT_TRUE(r.ok) << r.status;
+  ASSERT_EQ(r.u.size(), 3u);
+  double du = 0;
+  for (int k = 0; k < 3; ++k) du = std::max(du, (r.u[k] - rti.controls()[k]).cwiseAbs().maxCoeff());
+  const double rel = std::abs(r.cost - sqpCost) / std::max(1.0, std::abs(sqpCost));
+  ShootingNlp nlp(makeProblemView(t.ocp), t.task.x0);
+  std::printf(
+      "[tube] sqp (%s): cost %.12g (%d it)  ipopt: cost %.12g (%s, %d it, %.3f s)  rel cost diff "
+      "%.3g  max|du| %.3g  viol ipopt %.3g sqp %.3g\n",
+      to_string(st), sqpCost, rti.iterations(), r.cost, r.status.c_str(), r.iterations, r.seconds,
+      rel, du, r.maxConstraintViolation, nlp.maxViolation(ShootingNlp::stack(rti.controls())));
+  EXPECT_LT(r.maxConstraintViolation, 1e-8);
+  // Ipopt must do at least as well as the SQP; agree when the SQP converged.
+  EXPECT_LE(r.cost, sqpCost * (1 + 1e-9));
+  if (st == RtiStatus::Ok) {
+    EXPECT_LT(rel, 1e-6);
+  }
+}
