@@ -9,7 +9,7 @@ dir=build-test
 flags=(-DCMAKE_BUILD_TYPE=Release)
 if [ "${1:-}" = "--sanitize" ]; then
   dir=build-asan
-  flags=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DTUBEMPC_SANITIZE=ON -DTUBEMPC_BUILD_BENCH=OFF)
+  flags=(-DCMAKE_BUILD_TYPE=Sanitize -DTUBEMPC_SANITIZE=ON -DTUBEMPC_BUILD_BENCH=OFF)
   export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1
   export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 fi
