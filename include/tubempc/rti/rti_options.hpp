@@ -6,14 +6,27 @@
 
 namespace tubempc {
 
+/// The QP Hessian. Gauss-Newton (plus the exact Hessians of the smooth terms) is the RTI
+/// default. Bfgs starts from it and refines it with damped BFGS updates of the Lagrangian
+/// (Powell): it restores the curvature that Gauss-Newton drops (e.g. of trace(P Q(u)),
+/// a linear cost of a state that depends nonlinearly on the controls); use it for SQP at a
+/// fixed measurement (validation, initialisation).
+enum class HessianKind : std::uint8_t { GaussNewton, Bfgs };
+
 struct RtiOptions {
+  HessianKind hessian = HessianKind::GaussNewton;  ///< see HessianKind
   double levenbergMarquardt = 1e-6;  ///< mu I added to the condensed Hessian
   bool rolloutNodes = false;  ///< after a step, re-integrate the nodes from x_0 (tube MPC,
                               ///< spec 8.1) instead of the linearised multiple-shooting update
   int maxStepHalvings = 8;    ///< rollout mode: halve a step whose rollout leaves the domain
   bool meritLineSearch = false;  ///< rollout mode: also halve until the l1 merit
                                  ///< cost + sigma * violation does not increase
-  double meritSigma = 1e2;    ///< sigma >= this and >= 2 max |QP multiplier|
+  double meritSigma = 0.0;    ///< sigma >= this and >= 2 max |QP multiplier|
+  /// Adaptive box trust region: |du_i| <= radius * (uhi_i - ulo_i) (finite spans only);
+  /// the radius halves when a step had to be shortened and doubles after a full step.
+  /// 0 switches it off.
+  double trustRadius = 0.0;
+  double trustRadiusMin = 1e-4;  ///< the radius never shrinks below this
   int sqpIterations = 1;      ///< iterations per sample (1 = RTI)
   double sqpTol = 1e-9;       ///< sqp(): stop when |dU|_inf and the gaps fall below this
   QpOptions qp;               ///< options of the dense QP solver

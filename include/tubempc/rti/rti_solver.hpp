@@ -44,7 +44,8 @@ class RtiSolver {
         rk_(d_.nx, d_.nu),
         qp_(nU_, nc_),
         sol_(nU_, nc_),
-        qpSolver_(nU_, nc_, opt.qp) {
+        qpSolver_(nU_, nc_, opt.qp),
+        radius_(opt.trustRadius) {
     const int nx = d_.nx, nu = d_.nu, S = d_.steps;
     x_.assign(d_.N + 1, VecX::Zero(nx));
     u_.assign(d_.N, VecX::Zero(nu));
@@ -70,6 +71,13 @@ class RtiSolver {
     Jx0z_ = MatXX::Zero(nx + nu, nx);
     cz_ = VecX::Zero(nx + nu);
     tmpZ_ = VecX::Zero(nx + nu);
+    B_ = MatXX::Zero(nU_, nU_);
+    gLold_ = VecX::Zero(nU_);
+    gLnew_ = VecX::Zero(nU_);
+    sB_ = VecX::Zero(nU_);
+    yB_ = VecX::Zero(nU_);
+    Bs_ = VecX::Zero(nU_);
+    yC_ = VecX::Zero(nc_);
     HJU_ = MatXX::Zero(nx + nu, nU_);
     HJx0_ = MatXX::Zero(nx + nu, nx);
     ru_ = VecX::Zero(d_.nru);
@@ -198,11 +206,21 @@ class RtiSolver {
       storeConstraints(term_, d_.nhT, row);
       row += d_.nhT;
     }
-    // Levenberg-Marquardt and the symmetric completion of H (only the upper part is read).
+    // Levenberg-Marquardt (only the upper part of H is read by the QP).
     qp_.H.diagonal().array() += opt_.levenbergMarquardt;
+    if (opt_.hessian == HessianKind::Bfgs) updateBfgs();
     for (int k = 0; k < N; ++k) {
       qp_.lb.segment(k * nu, nu) = p_.ulo(k) - u_[k];
       qp_.ub.segment(k * nu, nu) = p_.uhi(k) - u_[k];
+      if (opt_.trustRadius > 0) {
+        for (int i = 0; i < nu; ++i) {
+          const double span = p_.uhi(k)(i) - p_.ulo(k)(i);
+          if (!std::isfinite(span) || span <= 0) continue;
+          const double r = radius_ * span;
+          qp_.lb(k * nu + i) = std::max(qp_.lb(k * nu + i), -r);
+          qp_.ub(k * nu + i) = std::min(qp_.ub(k * nu + i), r);
+        }
+      }
       // A problem may limit the step of strongly nonlinear controls (a trust region).
       if constexpr (requires(VecX& v) { p_.limitStep(0, u_[0], v, v); })
         p_.limitStep(k, u_[k], qp_.lb.segment(k * nu, nu), qp_.ub.segment(k * nu, nu));
@@ -241,6 +259,18 @@ class RtiSolver {
       return fail(RtiStatus::QpFailed);
     }
     const RtiStatus st = takeStep();
+    if (opt_.trustRadius > 0)
+      radius_ = st == RtiStatus::Ok && info_.stepLength == 1.0
+                    ? std::min(2.0 * radius_, opt_.trustRadius)
+                    : std::max(0.5 * radius_, opt_.trustRadiusMin);
+    if (opt_.hessian == HessianKind::Bfgs && st == RtiStatus::Ok) {
+      // Lagrangian gradient at the old point with the new multipliers, and the step.
+      yC_ = sol_.yConstr;
+      gLold_ = g0_;
+      gLold_.noalias() += qp_.A.transpose() * yC_;
+      sB_ = info_.stepLength * sol_.x;
+      havePair_ = true;
+    }
     info_.tFeedback = total.us();
     prepared_ = false;
     info_.status = st;
@@ -270,7 +300,12 @@ class RtiSolver {
     iterations_ = 0;
     for (int it = 0; it < maxIter; ++it) {
       if ((st = prepare()) != RtiStatus::Ok) return st;
-      if ((st = feedback(xm)) != RtiStatus::Ok) return st;
+      st = feedback(xm);
+      // With a trust region a rejected step is retried from the same point, smaller.
+      if (st == RtiStatus::StepRejected && opt_.trustRadius > 0 &&
+          radius_ > opt_.trustRadiusMin)
+        continue;
+      if (st != RtiStatus::Ok) return st;
       ++iterations_;
       double gap = 0;
       for (const auto& g : gap_) gap = std::max(gap, g.cwiseAbs().maxCoeff());
@@ -403,6 +438,30 @@ class RtiSolver {
     return RtiStatus::StepRejected;
   }
 
+  // Damped BFGS (Powell): B+ = B - B s s^T B / s^T B s + y y^T / s^T y with y blended toward
+  // B s so that s^T y >= 0.2 s^T B s; B starts as the Gauss-Newton Hessian. Writes qp_.H.
+  void updateBfgs() {
+    if (!haveB_) {
+      B_ = qp_.H;  // upper triangle is what counts
+      haveB_ = true;
+    } else if (havePair_) {
+      gLnew_ = g0_;
+      gLnew_.noalias() += qp_.A.transpose() * yC_;
+      yB_ = gLnew_ - gLold_;
+      Bs_.noalias() = B_.template selfadjointView<Eigen::Upper>() * sB_;
+      const double sBs = sB_.dot(Bs_), sy = sB_.dot(yB_);
+      if (sBs > 1e-300) {
+        const double theta = sy >= 0.2 * sBs ? 1.0 : 0.8 * sBs / (sBs - sy);
+        yB_ = theta * yB_ + (1.0 - theta) * Bs_;
+        const double syd = sB_.dot(yB_);
+        B_.template selfadjointView<Eigen::Upper>().rankUpdate(Bs_, -1.0 / sBs);
+        B_.template selfadjointView<Eigen::Upper>().rankUpdate(yB_, 1.0 / syd);
+      }
+      havePair_ = false;
+    }
+    qp_.H = B_;
+  }
+
   static double violation(const NodeEval& e, int rows) {
     double v = 0;
     for (int i = 0; i < rows; ++i)
@@ -458,6 +517,10 @@ class RtiSolver {
   bool prepared_ = false;
   int iterations_ = 0;
   double merit0_ = 0;
+  double radius_ = 0;
+  bool haveB_ = false, havePair_ = false;
+  MatXX B_;
+  VecX gLold_, gLnew_, sB_, yB_, Bs_, yC_;
 
   std::vector<VecX> x_, u_, xn_, e_, gap_, uOld_, xOld_;
   std::vector<MatXX> Sn_, Mx_, Mu_;
