@@ -10,8 +10,8 @@ int main(int argc, char** argv) {
   CLI::App app{"tubempc: real-time robust nonlinear MPC with ellipsoidal tubes"};
   app.require_subcommand(1);
   tubempc::app::TubeCheckArgs tc;
-  auto* check = app.add_subcommand("tube-check",
-                                   "Monte Carlo check of the quadrotor's heuristic tube");
+  auto* check =
+      app.add_subcommand("tube-check", "Monte Carlo check of the quadrotor's heuristic tube");
   tubempc::app::addTubeCheckOptions(*check, tc);
   try {
     app.parse(argc, argv);

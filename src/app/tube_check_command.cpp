@@ -70,9 +70,8 @@ int runTubeCheck(const TubeCheckArgs& a, std::ostream& out) {
                      {"max_tube_ratio", r.maxTubeRatio},
                      {"input_bound_violations", r.inputBoundViolations},
                      {"tube_radius_end", r.tubeRadiusEnd}};
-    j["max_tube_ratio_by_disturbance"] = {{"uniform", r.maxRatio[0]},
-                                          {"boundary", r.maxRatio[1]},
-                                          {"adversarial", r.maxRatio[2]}};
+    j["max_tube_ratio_by_disturbance"] = {
+        {"uniform", r.maxRatio[0]}, {"boundary", r.maxRatio[1]}, {"adversarial", r.maxRatio[2]}};
     j["max_tube_ratio_after_start"] = r.maxRatioAfterStart;
     j["fine_step"] = a.scenario.check.fineStep;
     j["fine_steps"] = r.fineSteps;
@@ -98,9 +97,8 @@ int runTubeCheck(const TubeCheckArgs& a, std::ostream& out) {
         << a.scenario.check.seed << ", fine step " << a.scenario.check.fineStep << " s\n";
     for (std::size_t k = 0; k < rep.intervals.size(); ++k) {
       const auto& h = rep.intervals[k];
-      out << "  interval " << k << ": lambda " << h.lambda << ", kappa " << h.kappa
-          << ", alpha " << h.alpha << (h.hurwitzScaled ? "" : " (A_hat - G K not Hurwitz)")
-          << "\n";
+      out << "  interval " << k << ": lambda " << h.lambda << ", kappa " << h.kappa << ", alpha "
+          << h.alpha << (h.hurwitzScaled ? "" : " (A_hat - G K not Hurwitz)") << "\n";
     }
     out << "  max (x-q)^T Q^-1 (x-q): " << r.maxTubeRatio << " (uniform " << r.maxRatio[0]
         << ", boundary " << r.maxRatio[1] << ", adversarial " << r.maxRatio[2]

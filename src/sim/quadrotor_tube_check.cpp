@@ -57,8 +57,8 @@ TubeCheckReport runQuadrotorTubeCheck(const TubeCheckScenario& s) {
   TubeCheckReport rep;
   rep.bounder = bounder.name();
   const double dt = s.horizon / s.intervals;
-  const auto ht = buildHeuristicTube(dyn, task.x0, s.eps, s.intervals, dt, s.steps, centre,
-                                     s.heuristic);
+  const auto ht =
+      buildHeuristicTube(dyn, task.x0, s.eps, s.intervals, dt, s.steps, centre, s.heuristic);
   rep.status = ht.status;
   rep.intervals = ht.info;
   if (ht.status != HeuristicStatus::Ok) return rep;

@@ -28,7 +28,8 @@ struct Sample {
     for (int i = 0; i < 10; ++i) q(i) = u(rng);
     Q = tubempc::testing::randomSpd<10>(rng, 1e-6, 1e-1);
     const auto& U = m.system().U;
-    for (int i = 0; i < 3; ++i) ux(i) = 0.5 * (U.lo(i) + U.hi(i)) + 0.3 * u(rng) * (U.hi(i) - U.lo(i));
+    for (int i = 0; i < 3; ++i)
+      ux(i) = 0.5 * (U.lo(i) + U.hi(i)) + 0.3 * u(rng) * (U.hi(i) - U.lo(i));
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 10; ++j) K(i, j) = u(rng);
     K *= maxAlpha<10, 3>(U, ux, K, Q);  // (7) active

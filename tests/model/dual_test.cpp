@@ -33,8 +33,8 @@ TEST(Dual, NestedDualsGiveSecondDerivatives) {
   using D2 = Dual<D1, 2>;
   const double x = 0.3, y = 0.5, h = 1e-4;
   const D2 r = g(D2::variable(D1::variable(x, 0), 0), D2::variable(D1::variable(y, 1), 1));
-  const double fxy = (g(x + h, y + h) - g(x + h, y - h) - g(x - h, y + h) + g(x - h, y - h)) /
-                     (4 * h * h);
+  const double fxy =
+      (g(x + h, y + h) - g(x + h, y - h) - g(x - h, y + h) + g(x - h, y - h)) / (4 * h * h);
   const double fxx = (g(x + h, y) - 2 * g(x, y) + g(x - h, y)) / (h * h);
   EXPECT_NEAR(r.d[0].d[1], fxy, 1e-6);
   EXPECT_NEAR(r.d[1].d[0], fxy, 1e-6);

@@ -1,12 +1,12 @@
 // Every bounder is tested by sampling E(q, Q): the linearisation remainder of the
 // quadrotor must lie in E(0, Omega(q, Q)) (spec section 6 and its [fix]).
-#include "tubempc/model/quadrotor_bounder.hpp"
+#include "tubempc/tube/bounder.hpp"
 
 #include <gtest/gtest.h>
 
 #include "test_util.hpp"
 #include "tubempc/model/derivatives.hpp"
-#include "tubempc/tube/bounder.hpp"
+#include "tubempc/model/quadrotor_bounder.hpp"
 
 using namespace tubempc;
 using Form = QuadrotorBounder::Form;

@@ -51,9 +51,9 @@ TEST(TubeDynamics, PhiMatchesTheFormulaTermByTerm) {
   linearize(fx.m, q, Vec<3>::Zero().eval(), A, B);
   ASSERT_TRUE(fx.b.omega<double>(q, Q, Om));
   const auto& G = fx.m.system().G;
-  const Mat<10, 10> expected = A * Q + Q * A.transpose() - G * K * Q - Q * K.transpose() * G.transpose() +
-                               Q / lam + lam * B * fx.m.system().W.Q * B.transpose() + Q / kap +
-                               kap * Om;
+  const Mat<10, 10> expected = A * Q + Q * A.transpose() - G * K * Q -
+                               Q * K.transpose() * G.transpose() + Q / lam +
+                               lam * B * fx.m.system().W.Q * B.transpose() + Q / kap + kap * Om;
   ASSERT_TRUE(fx.dyn.phi<double>(q, Q, lam, kap, K, Qdot));
   EXPECT_LT((Qdot - expected).cwiseAbs().maxCoeff(), 1e-12);
   EXPECT_EQ((Qdot - Qdot.transpose()).cwiseAbs().maxCoeff(), 0.0);
@@ -115,7 +115,9 @@ TEST(TubeDynamics, ExactTubeStaysPositiveDefiniteFromEpsI) {
     fx.random(q, Q, v);
     q.segment<2>(6).setZero();
     Vec<Dyn::nz> z = Layout::packState(q, (1e-6 * Mat<10, 10>::Identity()).eval());
-    auto F = [&](const Vec<Dyn::nz>& zz, Vec<Dyn::nz>& zd) { return fx.dyn.rhs<double>(zz, v, zd); };
+    auto F = [&](const Vec<Dyn::nz>& zz, Vec<Dyn::nz>& zd) {
+      return fx.dyn.rhs<double>(zz, v, zd);
+    };
     for (int s = 0; s < 400; ++s) {
       ASSERT_TRUE(rk4Step<Dyn::nz>(F, z, 5e-4, z));
       Mat<10, 10> S;

@@ -17,11 +17,11 @@ namespace tubempc {
 
 template <int NX, int NU>
 struct FeedbackSample {
-  Vec<NX> q = Vec<NX>::Zero();             ///< tube centre q(t)
-  Vec<NU> ux = Vec<NU>::Zero();            ///< centre input u_x(t)
-  Mat<NU, NU> M = Mat<NU, NU>::Zero();     ///< K Q K^T
+  Vec<NX> q = Vec<NX>::Zero();               ///< tube centre q(t)
+  Vec<NU> ux = Vec<NU>::Zero();              ///< centre input u_x(t)
+  Mat<NU, NU> M = Mat<NU, NU>::Zero();       ///< K Q K^T
   Mat<NU, NX> GtQinv = Mat<NU, NX>::Zero();  ///< G^T Q^-1
-  double zeroTol = 0.0;                    ///< absolute threshold on c^T M c
+  double zeroTol = 0.0;                      ///< absolute threshold on c^T M c
 };
 
 enum class MuStatus {
@@ -32,9 +32,12 @@ enum class MuStatus {
 
 inline const char* to_string(MuStatus s) {
   switch (s) {
-    case MuStatus::Boundary: return "boundary";
-    case MuStatus::Centre: return "centre";
-    case MuStatus::InvalidState: return "invalid state";
+    case MuStatus::Boundary:
+      return "boundary";
+    case MuStatus::Centre:
+      return "centre";
+    case MuStatus::InvalidState:
+      return "invalid state";
   }
   return "?";
 }

@@ -15,9 +15,12 @@ enum class TubeInitStatus { Ok, HeuristicFailed, ReducedProblemFailed };
 
 inline const char* to_string(TubeInitStatus s) {
   switch (s) {
-    case TubeInitStatus::Ok: return "ok";
-    case TubeInitStatus::HeuristicFailed: return "heuristic tube failed";
-    case TubeInitStatus::ReducedProblemFailed: return "reduced problem failed";
+    case TubeInitStatus::Ok:
+      return "ok";
+    case TubeInitStatus::HeuristicFailed:
+      return "heuristic tube failed";
+    case TubeInitStatus::ReducedProblemFailed:
+      return "reduced problem failed";
   }
   return "?";
 }

@@ -12,7 +12,7 @@ namespace tubempc {
 
 template <int N>
 struct Ellipsoid {
-  Vec<N> q = Vec<N>::Zero();  ///< centre
+  Vec<N> q = Vec<N>::Zero();        ///< centre
   Mat<N, N> Q = Mat<N, N>::Zero();  ///< shape, symmetric positive semidefinite
 };
 

@@ -13,8 +13,14 @@ namespace tubempc {
 class Rk4Sensitivity {
  public:
   Rk4Sensitivity(int nx, int nu)
-      : nx_(nx), nu_(nu), xs_(nx), k_(4, VecX(nx)), J_(4, MatXX(nx, nx + nu)),
-        dk_(nx, nx + nu), acc_(nx, nx + nu), Xs_(nx, nx + nu) {}
+      : nx_(nx),
+        nu_(nu),
+        xs_(nx),
+        k_(4, VecX(nx)),
+        J_(4, MatXX(nx, nx + nu)),
+        dk_(nx, nx + nu),
+        acc_(nx, nx + nu),
+        Xs_(nx, nx + nu) {}
 
   /// One step: from (x, X) to (x, X) in place. dyn(x, u, xdot, J*) -> bool.
   template <class Dyn>

@@ -11,9 +11,8 @@ namespace tubempc {
 
 /// A = df/dx (x, w), B = df/dw (x, w), and optionally fx = f(x, w).
 template <InputAffineModel M, class T>
-void linearize(const M& m, const Vec<M::nx, T>& x, const Vec<M::nw, T>& w,
-               Mat<M::nx, M::nx, T>& A, Mat<M::nx, M::nw, T>& B,
-               Vec<M::nx, T>* fx = nullptr) {
+void linearize(const M& m, const Vec<M::nx, T>& x, const Vec<M::nw, T>& w, Mat<M::nx, M::nx, T>& A,
+               Mat<M::nx, M::nw, T>& B, Vec<M::nx, T>* fx = nullptr) {
   constexpr int nx = M::nx, nw = M::nw;
   using D = Dual<T, nx + nw>;
   Vec<nx, D> xd;

@@ -12,8 +12,8 @@ namespace tubempc {
 
 template <class T, int N>
 struct Dual {
-  T v{};                  ///< value
-  std::array<T, N> d{};   ///< derivatives along the N seeded directions
+  T v{};                 ///< value
+  std::array<T, N> d{};  ///< derivatives along the N seeded directions
 
   Dual() = default;
   // Implicit from anything the value type accepts (double, int, inner duals).
@@ -77,18 +77,18 @@ template <class T, int N, class S>
 inline constexpr bool kDualOperand =
     !std::is_same_v<S, Dual<T, N>> && std::is_constructible_v<T, const S&>;
 
-#define TUBEMPC_DUAL_BINARY(op, opassign)                                          \
-  template <class T, int N>                                                        \
-  Dual<T, N> operator op(Dual<T, N> a, const Dual<T, N>& b) {                      \
-    return a opassign b;                                                           \
-  }                                                                                \
+#define TUBEMPC_DUAL_BINARY(op, opassign)                                             \
+  template <class T, int N>                                                           \
+  Dual<T, N> operator op(Dual<T, N> a, const Dual<T, N>& b) {                         \
+    return a opassign b;                                                              \
+  }                                                                                   \
   template <class T, int N, class S, class = std::enable_if_t<kDualOperand<T, N, S>>> \
-  Dual<T, N> operator op(Dual<T, N> a, const S& b) {                               \
-    return a opassign Dual<T, N>(b);                                               \
-  }                                                                                \
+  Dual<T, N> operator op(Dual<T, N> a, const S& b) {                                  \
+    return a opassign Dual<T, N>(b);                                                  \
+  }                                                                                   \
   template <class T, int N, class S, class = std::enable_if_t<kDualOperand<T, N, S>>> \
-  Dual<T, N> operator op(const S& a, const Dual<T, N>& b) {                        \
-    return Dual<T, N>(a) opassign b;                                               \
+  Dual<T, N> operator op(const S& a, const Dual<T, N>& b) {                           \
+    return Dual<T, N>(a) opassign b;                                                  \
   }
 TUBEMPC_DUAL_BINARY(+, +=)
 TUBEMPC_DUAL_BINARY(-, -=)
@@ -105,18 +105,18 @@ Dual<T, N> operator+(const Dual<T, N>& a) {
   return a;
 }
 
-#define TUBEMPC_DUAL_COMPARE(op)                                        \
-  template <class T, int N>                                             \
-  bool operator op(const Dual<T, N>& a, const Dual<T, N>& b) {          \
-    return valueOf(a) op valueOf(b);                                    \
-  }                                                                     \
+#define TUBEMPC_DUAL_COMPARE(op)                                                        \
+  template <class T, int N>                                                             \
+  bool operator op(const Dual<T, N>& a, const Dual<T, N>& b) {                          \
+    return valueOf(a) op valueOf(b);                                                    \
+  }                                                                                     \
   template <class T, int N, class S, class = std::enable_if_t<std::is_arithmetic_v<S>>> \
-  bool operator op(const Dual<T, N>& a, const S& b) {                   \
-    return valueOf(a) op static_cast<double>(b);                        \
-  }                                                                     \
+  bool operator op(const Dual<T, N>& a, const S& b) {                                   \
+    return valueOf(a) op static_cast<double>(b);                                        \
+  }                                                                                     \
   template <class T, int N, class S, class = std::enable_if_t<std::is_arithmetic_v<S>>> \
-  bool operator op(const S& a, const Dual<T, N>& b) {                   \
-    return static_cast<double>(a) op valueOf(b);                        \
+  bool operator op(const S& a, const Dual<T, N>& b) {                                   \
+    return static_cast<double>(a) op valueOf(b);                                        \
   }
 TUBEMPC_DUAL_COMPARE(<)
 TUBEMPC_DUAL_COMPARE(<=)

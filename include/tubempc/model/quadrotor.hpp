@@ -12,13 +12,13 @@
 namespace tubempc {
 
 struct QuadrotorParams {
-  double d0 = 10.0;   ///< attitude-loop stiffness
-  double d1 = 8.0;    ///< attitude-loop damping
-  double n0 = 10.0;   ///< attitude-loop input gain
-  double kT = 0.91;   ///< thrust coefficient
-  double g = 9.8;     ///< gravity [m/s^2]
-  double wall = 4.0;  ///< state constraint x1 <= wall [m]
-  double tiltLimit = M_PI / 9;  ///< |u1|, |u2| <= tiltLimit [rad]
+  double d0 = 10.0;                      ///< attitude-loop stiffness
+  double d1 = 8.0;                       ///< attitude-loop damping
+  double n0 = 10.0;                      ///< attitude-loop input gain
+  double kT = 0.91;                      ///< thrust coefficient
+  double g = 9.8;                        ///< gravity [m/s^2]
+  double wall = 4.0;                     ///< state constraint x1 <= wall [m]
+  double tiltLimit = M_PI / 9;           ///< |u1|, |u2| <= tiltLimit [rad]
   Vec<3> Qw = Vec<3>(0.01, 0.09, 0.25);  ///< diagonal of Q_w (wind), q_w = 0
 };
 

@@ -11,8 +11,8 @@
 #pragma once
 #include <array>
 #include <cmath>
-#include <utility>
 #include <string_view>
+#include <utility>
 
 #include "tubempc/core/error.hpp"
 #include "tubempc/model/quadrotor.hpp"
@@ -38,9 +38,12 @@ class QuadrotorBounder {
   const char* name() const { return formName(form_); }
   static const char* formName(Form f) {
     switch (f) {
-      case Form::Volume: return "volume";
-      case Form::Trace: return "trace";
-      case Form::Printed: return "printed";
+      case Form::Volume:
+        return "volume";
+      case Form::Trace:
+        return "trace";
+      case Form::Printed:
+        return "printed";
     }
     return "?";
   }
@@ -74,9 +77,15 @@ class QuadrotorBounder {
     for (int k = 0; k < 2; ++k) {
       const int i = 3 + k;  // x4, x5
       switch (form_) {
-        case Form::Volume: Omega(i, i) = 2.0 * o[k] * o[k]; break;
-        case Form::Trace: Omega(i, i) = o[k] * (o[0] + o[1]); break;
-        case Form::Printed: Omega(i, i) = o[k] * o[k]; break;
+        case Form::Volume:
+          Omega(i, i) = 2.0 * o[k] * o[k];
+          break;
+        case Form::Trace:
+          Omega(i, i) = o[k] * (o[0] + o[1]);
+          break;
+        case Form::Printed:
+          Omega(i, i) = o[k] * o[k];
+          break;
       }
     }
     return true;

@@ -28,9 +28,9 @@ struct StateConstraints {
 template <int NX, int NU, int NW>
 struct SystemData {
   Mat<NX, NU> G = Mat<NX, NU>::Zero();  ///< constant input matrix
-  InputBox<NU> U;                        ///< input box
-  StateConstraints<NX> X;                ///< state constraints
-  Ellipsoid<NW> W;                       ///< disturbance set E(q_w, Q_w)
+  InputBox<NU> U;                       ///< input box
+  StateConstraints<NX> X;               ///< state constraints
+  Ellipsoid<NW> W;                      ///< disturbance set E(q_w, Q_w)
 };
 
 /// Throws InvalidInput naming the offending item: non-finite numbers, lo > hi,
@@ -46,13 +46,14 @@ void validate(const SystemData<NX, NU, NW>& s, const std::string& who);
 ///   const SystemData<nx,nu,nw>& system() const;
 ///   static constexpr const char* kName;
 template <class M>
-concept InputAffineModel =
-    requires(const M& m, const Vec<M::nx>& x, const Vec<M::nw>& w, Vec<M::nx>& out) {
-      requires M::nx > 0 && M::nu > 0 && M::nw > 0;
-      m.template f<double>(x, w, out);
-      { m.system() } -> std::convertible_to<const SystemData<M::nx, M::nu, M::nw>&>;
-      { M::kName } -> std::convertible_to<const char*>;
-    };
+concept InputAffineModel = requires(const M& m, const Vec<M::nx>& x, const Vec<M::nw>& w,
+                                    Vec<M::nx>& out) {
+  requires M::nx >
+  0 && M::nu > 0 && M::nw > 0;
+  m.template f<double>(x, w, out);
+  { m.system() } -> std::convertible_to<const SystemData<M::nx, M::nu, M::nw>&>;
+  { M::kName } -> std::convertible_to<const char*>;
+};
 
 template <class M>
 using SystemOf = SystemData<M::nx, M::nu, M::nw>;

@@ -47,8 +47,7 @@ void validate(const SystemData<NX, NU, NW>& s, const std::string& who) {
       throw InvalidInput(who + ".U: bound " + std::to_string(i) + " is NaN");
     if (!(s.U.lo(i) <= s.U.hi(i))) {
       std::ostringstream os;
-      os << who << ".U: lo[" << i << "] = " << s.U.lo(i) << " > hi[" << i
-         << "] = " << s.U.hi(i);
+      os << who << ".U: lo[" << i << "] = " << s.U.lo(i) << " > hi[" << i << "] = " << s.U.hi(i);
       throw InvalidInput(os.str());
     }
   }

@@ -12,14 +12,14 @@
 namespace tubempc {
 
 struct CeOcpSettings {
-  int N = 6;            ///< shooting intervals
-  int steps = 3;        ///< RK4 steps per interval
-  double dt = 0.2;      ///< interval length [s]
-  VecX xref;            ///< reference state
-  VecX uref;            ///< input reference (e.g. hover)
-  VecX Pdiag;           ///< state weight (diagonal)
-  VecX Rdiag;           ///< input weight (diagonal): regularises the QP
-  VecX PTdiag;          ///< terminal weight (diagonal; empty: none)
+  int N = 6;        ///< shooting intervals
+  int steps = 3;    ///< RK4 steps per interval
+  double dt = 0.2;  ///< interval length [s]
+  VecX xref;        ///< reference state
+  VecX uref;        ///< input reference (e.g. hover)
+  VecX Pdiag;       ///< state weight (diagonal)
+  VecX Rdiag;       ///< input weight (diagonal): regularises the QP
+  VecX PTdiag;      ///< terminal weight (diagonal; empty: none)
 };
 
 template <InputAffineModel M>
@@ -30,8 +30,9 @@ class CeOcp {
   CeOcp(const M& model, const CeOcpSettings& s) : m_(model), s_(s) {
     const auto& sys = m_.system();
     auto need = [](const VecX& v, int n, const char* name) {
-      if (v.size() != n) throw InvalidInput(std::string("ce: ") + name + " must have " +
-                                            std::to_string(n) + " entries");
+      if (v.size() != n)
+        throw InvalidInput(std::string("ce: ") + name + " must have " + std::to_string(n) +
+                           " entries");
       if (!v.allFinite()) throw InvalidInput(std::string("ce: ") + name + " is not finite");
     };
     need(s.xref, nx, "xref");
@@ -39,7 +40,8 @@ class CeOcp {
     need(s.Pdiag, nx, "P");
     need(s.Rdiag, nu, "R");
     if (s.PTdiag.size() != 0) need(s.PTdiag, nx, "P_T");
-    if (s.N < 1 || s.steps < 1 || !(s.dt > 0)) throw InvalidInput("ce: N, steps, dt must be positive");
+    if (s.N < 1 || s.steps < 1 || !(s.dt > 0))
+      throw InvalidInput("ce: N, steps, dt must be positive");
     if ((s.Pdiag.array() < 0).any() || (s.Rdiag.array() < 0).any())
       throw InvalidInput("ce: weights must be non-negative");
     d_.nx = nx;

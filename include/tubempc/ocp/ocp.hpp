@@ -21,17 +21,17 @@
 namespace tubempc {
 
 struct OcpDims {
-  int nx = 0;      ///< states
-  int nu = 0;      ///< controls per interval
-  int N = 0;       ///< shooting intervals
-  int steps = 1;   ///< RK4 steps per interval
-  double dt = 0;   ///< interval length [s]
-  int nr = 0;      ///< least-squares residuals per node
-  int nh = 0;      ///< path constraints per node
-  int nru = 0;     ///< least-squares residuals on the controls of one interval
-  int nrT = 0;     ///< terminal residuals
-  int nhT = 0;     ///< terminal constraints
-  int nxm = 0;     ///< size of the measurement embedded into x_0 (x_0 = embed(x_hat))
+  int nx = 0;     ///< states
+  int nu = 0;     ///< controls per interval
+  int N = 0;      ///< shooting intervals
+  int steps = 1;  ///< RK4 steps per interval
+  double dt = 0;  ///< interval length [s]
+  int nr = 0;     ///< least-squares residuals per node
+  int nh = 0;     ///< path constraints per node
+  int nru = 0;    ///< least-squares residuals on the controls of one interval
+  int nrT = 0;    ///< terminal residuals
+  int nhT = 0;    ///< terminal constraints
+  int nxm = 0;    ///< size of the measurement embedded into x_0 (x_0 = embed(x_hat))
 
   double h() const { return dt / steps; }
   int nz() const { return nx + nu; }
@@ -49,15 +49,15 @@ struct NodeEval {
         Jh(MatXX::Zero(nh, nx + nu)),
         hlo(VecX::Constant(nh, -INFINITY)),
         hhi(VecX::Constant(nh, INFINITY)) {}
-  VecX r;          ///< residual r
-  MatXX Jr;        ///< dr/d(x, u)
-  double c = 0;    ///< smooth term c
-  VecX g;          ///< dc/d(x, u)
-  MatXX H;         ///< d2c/d(x, u)^2, read only when hasHessian
+  VecX r;        ///< residual r
+  MatXX Jr;      ///< dr/d(x, u)
+  double c = 0;  ///< smooth term c
+  VecX g;        ///< dc/d(x, u)
+  MatXX H;       ///< d2c/d(x, u)^2, read only when hasHessian
   bool hasHessian = false;
-  VecX h;          ///< constraint values
-  MatXX Jh;        ///< dh/d(x, u)
-  VecX hlo, hhi;   ///< constraint bounds
+  VecX h;         ///< constraint values
+  MatXX Jh;       ///< dh/d(x, u)
+  VecX hlo, hhi;  ///< constraint bounds
 };
 
 /// The interface the RTI solver needs (all calls real-time safe: no allocation, no throw;

@@ -27,19 +27,19 @@
 namespace tubempc {
 
 struct TubeOcpSettings {
-  int N = 3;                 ///< shooting intervals
-  int steps = 3;             ///< RK4 steps per interval
-  double dt = 0.2;           ///< interval length [s]
-  double eps = 1e-4;         ///< Q(0) = eps I
-  VecX xref;                 ///< reference state
-  VecX uref;                 ///< centre-input reference (hover)
-  VecX Pdiag;                ///< state weight P (diagonal)
-  VecX Rdiag;                ///< centre-input weight R (diagonal), small
-  double wLambdaKappa = 1e-4;  ///< weight pulling lambda, kappa to their references
-  double wK = 1e-4;          ///< weight pulling K to its reference
+  int N = 3;                                  ///< shooting intervals
+  int steps = 3;                              ///< RK4 steps per interval
+  double dt = 0.2;                            ///< interval length [s]
+  double eps = 1e-4;                          ///< Q(0) = eps I
+  VecX xref;                                  ///< reference state
+  VecX uref;                                  ///< centre-input reference (hover)
+  VecX Pdiag;                                 ///< state weight P (diagonal)
+  VecX Rdiag;                                 ///< centre-input weight R (diagonal), small
+  double wLambdaKappa = 1e-4;                 ///< weight pulling lambda, kappa to their references
+  double wK = 1e-4;                           ///< weight pulling K to its reference
   double lambdaMin = 0.1, lambdaMax = 100.0;  ///< bounds on lambda (spec 8.2, 8.4)
   double kappaMin = 0.1, kappaMax = 1000.0;   ///< bounds on kappa
-  double Kmax = 3.0;         ///< |K_ij| <= Kmax (spec 8.4)
+  double Kmax = 3.0;                          ///< |K_ij| <= Kmax (spec 8.4)
   double sqrtFloor = 1e-12;  ///< sqrt(s) is taken of s + sqrtFloor^2: finite derivatives
   double stepFactor = 0.3;   ///< trust region: lambda, kappa change by at most this factor per step
 };
@@ -47,7 +47,9 @@ struct TubeOcpSettings {
 /// Detects a bounder that limits its own domain: domainLimits() -> array of {j, limit}
 /// meaning |q_j| + sqrt(Q_jj) <= limit.
 template <class B>
-concept HasDomainLimits = requires(const B& b) { b.domainLimits(); };
+concept HasDomainLimits = requires(const B& b) {
+  b.domainLimits();
+};
 
 template <class Dyn>
 class TubeOcp {
@@ -71,7 +73,8 @@ class TubeOcp {
       throw InvalidInput("tube: N, steps, dt, eps must be positive");
     if (!(s.lambdaMin > 0 && s.lambdaMin <= s.lambdaMax && s.kappaMin > 0 &&
           s.kappaMin <= s.kappaMax && s.Kmax > 0))
-      throw InvalidInput("tube: need 0 < lambdaMin <= lambdaMax, 0 < kappaMin <= kappaMax, Kmax > 0");
+      throw InvalidInput(
+          "tube: need 0 < lambdaMin <= lambdaMax, 0 < kappaMin <= kappaMax, Kmax > 0");
     if constexpr (HasDomainLimits<typename std::decay_t<decltype(dyn.bounder())>>)
       for (const auto& [j, lim] : dyn_.bounder().domainLimits()) domain_.push_back({j, lim});
     nDomain_ = static_cast<int>(domain_.size());

@@ -15,21 +15,21 @@ enum class HessianKind : std::uint8_t { GaussNewton, Bfgs };
 
 struct RtiOptions {
   HessianKind hessian = HessianKind::GaussNewton;  ///< see HessianKind
-  double levenbergMarquardt = 1e-6;  ///< mu I added to the condensed Hessian
-  bool rolloutNodes = false;  ///< after a step, re-integrate the nodes from x_0 (tube MPC,
-                              ///< spec 8.1) instead of the linearised multiple-shooting update
-  int maxStepHalvings = 8;    ///< rollout mode: halve a step whose rollout leaves the domain
+  double levenbergMarquardt = 1e-6;                ///< mu I added to the condensed Hessian
+  bool rolloutNodes = false;     ///< after a step, re-integrate the nodes from x_0 (tube MPC,
+                                 ///< spec 8.1) instead of the linearised multiple-shooting update
+  int maxStepHalvings = 8;       ///< rollout mode: halve a step whose rollout leaves the domain
   bool meritLineSearch = false;  ///< rollout mode: also halve until the l1 merit
                                  ///< cost + sigma * violation does not increase
-  double meritSigma = 0.0;    ///< sigma >= this and >= 2 max |QP multiplier|
+  double meritSigma = 0.0;       ///< sigma >= this and >= 2 max |QP multiplier|
   /// Adaptive box trust region: |du_i| <= radius * (uhi_i - ulo_i) (finite spans only);
   /// the radius halves when a step had to be shortened and doubles after a full step.
   /// 0 switches it off.
   double trustRadius = 0.0;
   double trustRadiusMin = 1e-4;  ///< the radius never shrinks below this
-  int sqpIterations = 1;      ///< iterations per sample (1 = RTI)
-  double sqpTol = 1e-9;       ///< sqp(): stop when |dU|_inf and the gaps fall below this
-  QpOptions qp;               ///< options of the dense QP solver
+  int sqpIterations = 1;         ///< iterations per sample (1 = RTI)
+  double sqpTol = 1e-9;          ///< sqp(): stop when |dU|_inf and the gaps fall below this
+  QpOptions qp;                  ///< options of the dense QP solver
 };
 
 enum class RtiStatus : std::uint8_t {
@@ -44,13 +44,20 @@ enum class RtiStatus : std::uint8_t {
 
 inline const char* to_string(RtiStatus s) {
   switch (s) {
-    case RtiStatus::Ok: return "ok";
-    case RtiStatus::IntegrationFailed: return "integration failed";
-    case RtiStatus::EvaluationFailed: return "evaluation failed";
-    case RtiStatus::QpFailed: return "QP failed";
-    case RtiStatus::StepRejected: return "step rejected";
-    case RtiStatus::NotPrepared: return "not prepared";
-    case RtiStatus::InvalidMeasurement: return "invalid measurement";
+    case RtiStatus::Ok:
+      return "ok";
+    case RtiStatus::IntegrationFailed:
+      return "integration failed";
+    case RtiStatus::EvaluationFailed:
+      return "evaluation failed";
+    case RtiStatus::QpFailed:
+      return "QP failed";
+    case RtiStatus::StepRejected:
+      return "step rejected";
+    case RtiStatus::NotPrepared:
+      return "not prepared";
+    case RtiStatus::InvalidMeasurement:
+      return "invalid measurement";
   }
   return "?";
 }
@@ -60,15 +67,15 @@ struct RtiInfo {
   RtiStatus status = RtiStatus::NotPrepared;
   QpStatus qpStatus = QpStatus::InvalidInput;
   int qpIterations = 0;
-  double stepLength = 0;   ///< fraction of the QP step taken (rollout mode may halve it)
-  double stepNorm = 0;     ///< |alpha dU|_inf
-  double tIntegrate = 0;   ///< integration and sensitivities
-  double tCondense = 0;    ///< node evaluations and condensing
-  double tPrepare = 0;     ///< the whole preparation phase
-  double tQp = 0;          ///< the QP solve
-  double tFeedback = 0;    ///< the whole feedback phase (embedding, QP, step)
-  double cost = 0;         ///< objective at the linearisation point
-  double violation = 0;    ///< sum of constraint violations at the linearisation point
+  double stepLength = 0;  ///< fraction of the QP step taken (rollout mode may halve it)
+  double stepNorm = 0;    ///< |alpha dU|_inf
+  double tIntegrate = 0;  ///< integration and sensitivities
+  double tCondense = 0;   ///< node evaluations and condensing
+  double tPrepare = 0;    ///< the whole preparation phase
+  double tQp = 0;         ///< the QP solve
+  double tFeedback = 0;   ///< the whole feedback phase (embedding, QP, step)
+  double cost = 0;        ///< objective at the linearisation point
+  double violation = 0;   ///< sum of constraint violations at the linearisation point
 };
 
 }  // namespace tubempc

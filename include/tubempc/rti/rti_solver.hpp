@@ -222,7 +222,7 @@ class RtiSolver {
         }
       }
       // A problem may limit the step of strongly nonlinear controls (a trust region).
-      if constexpr (requires(VecX& v) { p_.limitStep(0, u_[0], v, v); })
+      if constexpr (requires(VecX & v) { p_.limitStep(0, u_[0], v, v); })
         p_.limitStep(k, u_[k], qp_.lb.segment(k * nu, nu), qp_.ub.segment(k * nu, nu));
     }
     info_.cost = cost;
@@ -302,8 +302,7 @@ class RtiSolver {
       if ((st = prepare()) != RtiStatus::Ok) return st;
       st = feedback(xm);
       // With a trust region a rejected step is retried from the same point, smaller.
-      if (st == RtiStatus::StepRejected && opt_.trustRadius > 0 &&
-          radius_ > opt_.trustRadiusMin)
+      if (st == RtiStatus::StepRejected && opt_.trustRadius > 0 && radius_ > opt_.trustRadiusMin)
         continue;
       if (st != RtiStatus::Ok) return st;
       ++iterations_;
@@ -427,8 +426,7 @@ class RtiSolver {
       x_[0] = x0new_;
       double c = 0, v = 0;
       if (!rollout(opt_.meritLineSearch ? &c : nullptr, &v)) continue;
-      if (opt_.meritLineSearch && !(c + sigma * v <= merit0_ + 1e-12 * std::abs(merit0_)))
-        continue;
+      if (opt_.meritLineSearch && !(c + sigma * v <= merit0_ + 1e-12 * std::abs(merit0_))) continue;
       info_.stepLength = alpha;
       info_.stepNorm = alpha * dU.cwiseAbs().maxCoeff();
       return RtiStatus::Ok;

@@ -14,9 +14,12 @@ enum class DisturbanceKind {
 
 inline const char* to_string(DisturbanceKind k) {
   switch (k) {
-    case DisturbanceKind::Uniform: return "uniform";
-    case DisturbanceKind::Boundary: return "boundary";
-    case DisturbanceKind::Adversarial: return "adversarial";
+    case DisturbanceKind::Uniform:
+      return "uniform";
+    case DisturbanceKind::Boundary:
+      return "boundary";
+    case DisturbanceKind::Adversarial:
+      return "adversarial";
   }
   return "?";
 }
@@ -25,7 +28,8 @@ inline const char* to_string(DisturbanceKind k) {
 template <int NW>
 class PiecewiseDisturbance {
  public:
-  PiecewiseDisturbance(const Ellipsoid<NW>& W, DisturbanceKind kind, double hold, std::uint64_t seed)
+  PiecewiseDisturbance(const Ellipsoid<NW>& W, DisturbanceKind kind, double hold,
+                       std::uint64_t seed)
       : q_(W.q), L_(ellipsoidFactor<NW>(W.Q)), kind_(kind), hold_(hold), rng_(seed) {}
 
   /// The disturbance at time t (times must not decrease).

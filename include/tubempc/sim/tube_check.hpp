@@ -20,26 +20,26 @@
 namespace tubempc {
 
 struct TubeCheckOptions {
-  int runs = 200;                ///< number of simulated trajectories
-  std::uint64_t seed = 1;        ///< base seed; run i uses its own stream
-  double fineStep = 20e-6;       ///< plant, tube and low-level period [s]
-  double disturbanceHold = 0.01; ///< piecewise-constant disturbance period [s]
-  double inputTol = 1e-9;        ///< mu outside U by more than this counts as a violation
-  double disturbanceScale = 1.0; ///< simulate with E(q_w, s^2 Q_w): s > 1 leaves the design set
-  int jobs = 1;                  ///< worker threads
+  int runs = 200;                 ///< number of simulated trajectories
+  std::uint64_t seed = 1;         ///< base seed; run i uses its own stream
+  double fineStep = 20e-6;        ///< plant, tube and low-level period [s]
+  double disturbanceHold = 0.01;  ///< piecewise-constant disturbance period [s]
+  double inputTol = 1e-9;         ///< mu outside U by more than this counts as a violation
+  double disturbanceScale = 1.0;  ///< simulate with E(q_w, s^2 Q_w): s > 1 leaves the design set
+  int jobs = 1;                   ///< worker threads
 };
 
 struct TubeCheckResult {
   int runs = 0;
-  double maxTubeRatio = 0;               ///< max over runs and fine steps
-  double maxRatio[3] = {0, 0, 0};        ///< the same by DisturbanceKind
-  double maxRatioAfterStart = 0;         ///< max over runs and fine steps k >= 1 (t > 0)
-  long inputBoundViolations = 0;         ///< fine steps with mu outside U (+ inputTol)
-  long fineGridViolations7 = 0;          ///< fine tube nodes violating (7)
-  long fineGridIndefinite = 0;           ///< fine tube nodes with Q not positive definite
+  double maxTubeRatio = 0;         ///< max over runs and fine steps
+  double maxRatio[3] = {0, 0, 0};  ///< the same by DisturbanceKind
+  double maxRatioAfterStart = 0;   ///< max over runs and fine steps k >= 1 (t > 0)
+  long inputBoundViolations = 0;   ///< fine steps with mu outside U (+ inputTol)
+  long fineGridViolations7 = 0;    ///< fine tube nodes violating (7)
+  long fineGridIndefinite = 0;     ///< fine tube nodes with Q not positive definite
   int fineSteps = 0;
-  std::vector<double> tubeRadiusEnd;     ///< sqrt(diag Q(T))
-  bool ok = true;                        ///< the fine tube could be integrated
+  std::vector<double> tubeRadiusEnd;  ///< sqrt(diag Q(T))
+  bool ok = true;                     ///< the fine tube could be integrated
 };
 
 /// The fine-grid tube: one prepared feedback sample and Q^-1 per fine step.
@@ -81,7 +81,9 @@ bool buildFineTube(const Dyn& dyn, const TubeTrajectory<Dyn>& tube, double hf, i
     ft.adversary[k] = Lw.transpose() * B.transpose() * ft.Qinv[k];
     ft.Qend = Q;
     if (k == n) break;
-    const auto F = [&](const Vec<nz>& zz, Vec<nz>& zd) { return dyn.template rhs<double>(zz, v, zd); };
+    const auto F = [&](const Vec<nz>& zz, Vec<nz>& zd) {
+      return dyn.template rhs<double>(zz, v, zd);
+    };
     if (!rk4Step<nz>(F, z, hf, z)) return false;
   }
   return true;

@@ -16,11 +16,10 @@ namespace tubempc {
 /// returns false where its bound is not valid (Omega is then unspecified), and
 ///   const char* name() const;
 template <class B, class M>
-concept NonlinearityBounder =
-    requires(const B& b, const Vec<M::nx>& q, const Mat<M::nx, M::nx>& Q,
-             Mat<M::nx, M::nx>& Om) {
-      { b.template omega<double>(q, Q, Om) } -> std::same_as<bool>;
-      { b.name() } -> std::convertible_to<const char*>;
-    };
+concept NonlinearityBounder = requires(const B& b, const Vec<M::nx>& q, const Mat<M::nx, M::nx>& Q,
+                                       Mat<M::nx, M::nx>& Om) {
+  { b.template omega<double>(q, Q, Om) } -> std::same_as<bool>;
+  { b.name() } -> std::convertible_to<const char*>;
+};
 
 }  // namespace tubempc

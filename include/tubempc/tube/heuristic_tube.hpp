@@ -16,11 +16,16 @@ enum class HeuristicStatus { Ok, BounderInvalid, RiccatiFailed, NoInputMargin, A
 
 inline const char* to_string(HeuristicStatus s) {
   switch (s) {
-    case HeuristicStatus::Ok: return "ok";
-    case HeuristicStatus::BounderInvalid: return "bounder outside its domain";
-    case HeuristicStatus::RiccatiFailed: return "Riccati equation has no stabilising solution";
-    case HeuristicStatus::NoInputMargin: return "centre input touches an input bound";
-    case HeuristicStatus::AlphaNotFound: return "no gain scaling keeps the tightened bounds (7)";
+    case HeuristicStatus::Ok:
+      return "ok";
+    case HeuristicStatus::BounderInvalid:
+      return "bounder outside its domain";
+    case HeuristicStatus::RiccatiFailed:
+      return "Riccati equation has no stabilising solution";
+    case HeuristicStatus::NoInputMargin:
+      return "centre input touches an input bound";
+    case HeuristicStatus::AlphaNotFound:
+      return "no gain scaling keeps the tightened bounds (7)";
   }
   return "?";
 }
@@ -103,8 +108,8 @@ HeuristicTube<Dyn> buildHeuristicTube(const Dyn& dyn, const Vec<Dyn::nx>& x0, do
         if (integrateInterval(dyn, nodes[0], v, h, steps, nodes)) {
           for (int s = 0; s <= steps; ++s) {
             const Mat<nx, nx> Qs = tr.Q(k * steps + s);
-            amax = isPositiveDefinite(Qs) ? std::min(amax, maxAlpha<nx, nu>(sys.U, ux, Kt, Qs))
-                                          : 0.0;
+            amax =
+                isPositiveDefinite(Qs) ? std::min(amax, maxAlpha<nx, nu>(sys.U, ux, Kt, Qs)) : 0.0;
           }
         } else {
           amax = 0.0;
@@ -120,8 +125,8 @@ HeuristicTube<Dyn> buildHeuristicTube(const Dyn& dyn, const Vec<Dyn::nx>& x0, do
     }
     hi.alpha = alpha;
     const Mat<nu, nx> K = alpha * Kt;
-    hi.hurwitzScaled = isHurwitz(A + riccatiShift(hi.lambda, hi.kappa) * Mat<nx, nx>::Identity() -
-                                 sys.G * K);
+    hi.hurwitzScaled =
+        isHurwitz(A + riccatiShift(hi.lambda, hi.kappa) * Mat<nx, nx>::Identity() - sys.G * K);
     tr.v[k] = Layout::packControls(hi.lambda, hi.kappa, ux, K);
     hi.worstViolation7 = -INFINITY;
     for (int s = 0; s <= steps; ++s)

@@ -5,8 +5,8 @@
 //            A_hat = A + (1/2)(1/kappa + 1/lambda) I           (spec [fix]: standard CARE)
 //   alpha  = min_i min(hi_i - u_x,i, u_x,i - lo_i) / sqrt(Kt_i Q Kt_i^T),  K = alpha Kt
 #pragma once
-#include <algorithm>
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <cmath>
 
 #include "tubempc/model/system.hpp"
@@ -15,14 +15,14 @@
 namespace tubempc {
 
 struct HeuristicOptions {
-  double lambdaMin = 0.1;    ///< lambda >= this (spec section 8.4: 1/lambda must not explode)
-  double lambdaMax = 1e3;    ///< lambda <= this
-  double kappaMin = 0.1;     ///< kappa >= this
-  double kappaMax = 1e3;     ///< kappa <= this (the cap where Omega vanishes)
-  double alphaSafety = 0.99; ///< alpha = this times the largest alpha that keeps (7)
-  double alphaMax = 1.0;     ///< alpha <= this: never amplify the Riccati gain
-  int alphaIterations = 40;  ///< fixed-point passes of the alpha search per interval
-  int lambdaPasses = 2;      ///< passes that re-evaluate lambda, kappa at the interval end
+  double lambdaMin = 0.1;     ///< lambda >= this (spec section 8.4: 1/lambda must not explode)
+  double lambdaMax = 1e3;     ///< lambda <= this
+  double kappaMin = 0.1;      ///< kappa >= this
+  double kappaMax = 1e3;      ///< kappa <= this (the cap where Omega vanishes)
+  double alphaSafety = 0.99;  ///< alpha = this times the largest alpha that keeps (7)
+  double alphaMax = 1.0;      ///< alpha <= this: never amplify the Riccati gain
+  int alphaIterations = 40;   ///< fixed-point passes of the alpha search per interval
+  int lambdaPasses = 2;       ///< passes that re-evaluate lambda, kappa at the interval end
 };
 
 /// Cholesky succeeds (Q symmetric positive definite to working precision).
@@ -52,8 +52,8 @@ double heuristicKappa(const Mat<NX, NX>& Omega, const Mat<NX, NX>& Q, const Heur
 
 /// The unscaled Riccati gain Kt = G^T P_r for A_hat = A + shift I (Q = I, R = I).
 template <int NX, int NU>
-CareStatus riccatiGain(const Mat<NX, NX>& A, const Mat<NX, NU>& G, double shift,
-                       Mat<NU, NX>& Kt, Mat<NX, NX>* P = nullptr) {
+CareStatus riccatiGain(const Mat<NX, NX>& A, const Mat<NX, NU>& G, double shift, Mat<NU, NX>& Kt,
+                       Mat<NX, NX>* P = nullptr) {
   const MatXX Ahat = A + shift * Mat<NX, NX>::Identity();
   const CareResult r = solveCare(Ahat, MatXX(G), MatXX::Identity(NX, NX), MatXX::Identity(NU, NU));
   if (r.status != CareStatus::Ok) return r.status;

@@ -18,7 +18,7 @@ template <InputAffineModel M>
 struct TubeLayout {
   static constexpr int nx = M::nx, nu = M::nu, nw = M::nw;
   static constexpr int nQ = symSize(nx);
-  static constexpr int nz = nx + nQ;         ///< tube states (65 for the quadrotor)
+  static constexpr int nz = nx + nQ;           ///< tube states (65 for the quadrotor)
   static constexpr int nv = 2 + nu + nu * nx;  ///< tube controls (35 for the quadrotor)
   static constexpr int kLambda = 0, kKappa = 1, kUx = 2, kK = 2 + nu;
 
@@ -26,8 +26,7 @@ struct TubeLayout {
   static constexpr int kIndex(int i, int j) { return kK + i * nx + j; }
 
   template <class T>
-  static Vec<nv, T> packControls(T lambda, T kappa, const Vec<nu, T>& ux,
-                                 const Mat<nu, nx, T>& K) {
+  static Vec<nv, T> packControls(T lambda, T kappa, const Vec<nu, T>& ux, const Mat<nu, nx, T>& K) {
     Vec<nv, T> v;
     v(kLambda) = lambda;
     v(kKappa) = kappa;

@@ -12,10 +12,10 @@ namespace tubempc {
 template <class Dyn>
 struct TubeTrajectory {
   static constexpr int nx = Dyn::nx, nu = Dyn::nu, nz = Dyn::nz, nv = Dyn::nv;
-  double dt = 0.0;            ///< hold-interval length [s]
-  int steps = 1;              ///< RK4 steps per interval
-  std::vector<Vec<nz>> z;     ///< intervals * steps + 1 nodes
-  std::vector<Vec<nv>> v;     ///< one control vector per interval
+  double dt = 0.0;         ///< hold-interval length [s]
+  int steps = 1;           ///< RK4 steps per interval
+  std::vector<Vec<nz>> z;  ///< intervals * steps + 1 nodes
+  std::vector<Vec<nv>> v;  ///< one control vector per interval
 
   int intervals() const { return static_cast<int>(v.size()); }
   double h() const { return dt / steps; }
