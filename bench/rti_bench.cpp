@@ -8,26 +8,16 @@
 #include "tubempc/control/tube_init.hpp"
 #include "tubempc/model/quadrotor_bounder.hpp"
 #include "tubempc/model/quadrotor_task.hpp"
-#include "tubempc/ocp/ce_ocp.hpp"
+#include "tubempc/ocp/quadrotor_settings.hpp"
 
 using namespace tubempc;
 using Dyn = TubeDynamics<Quadrotor, QuadrotorBounder>;
 
 namespace {
-CeOcpSettings ceSettings(const Quadrotor& m, int N) {
-  QuadrotorTask task;
-  CeOcpSettings s;
-  s.N = N;
-  s.xref = task.xref;
-  s.uref = m.hoverInput();
-  s.Pdiag = task.Pdiag;
-  s.Rdiag = VecX::Constant(3, 1e-2);
-  return s;
-}
 struct CeSetup {
   Quadrotor m;
   QuadrotorTask task;
-  CeOcp<Quadrotor> ocp{m, ceSettings(m, 6)};
+  CeOcp<Quadrotor> ocp{m, quadrotorCeSettings(m)};
   RtiSolver<CeOcp<Quadrotor>> rti{ocp};
   CeSetup() {
     std::vector<VecX> u(6, VecX(m.hoverInput()));
@@ -39,22 +29,13 @@ struct TubeSetup {
   Quadrotor m;
   QuadrotorTask task;
   QuadrotorBounder b{m};
-  TubeOcp<Dyn> ocp{Dyn(m, b), settings()};
+  TubeOcp<Dyn> ocp{Dyn(m, b), quadrotorTubeSettings(m)};
   RtiOptions opt;
   std::unique_ptr<RtiSolver<TubeOcp<Dyn>>> rti;
-  TubeOcpSettings settings() const {
-    TubeOcpSettings s;
-    s.xref = task.xref;
-    s.uref = m.hoverInput();
-    s.Pdiag = task.Pdiag;
-    s.Rdiag = VecX::Constant(3, 1e-2);
-    return s;
-  }
   TubeSetup() {
     opt.rolloutNodes = true;
     opt.meritLineSearch = true;
-    CeSetup ce;
-    std::vector<VecX> uc(ce.rti.controls().begin(), ce.rti.controls().begin() + 3);
+    const auto uc = ceCentreInputs(CeOcp<Quadrotor>(m, quadrotorCeSettings(m)), task.x0, 3);
     const auto init = initialiseTube(ocp, task.x0, uc, opt, 30);
     rti = std::make_unique<RtiSolver<TubeOcp<Dyn>>>(ocp, opt);
     rti->setControls(task.x0, init.reduced);

@@ -2,26 +2,14 @@
 
 #include "alloc_counter.hpp"
 #include "tubempc/model/quadrotor_task.hpp"
-#include "tubempc/ocp/ce_ocp.hpp"
+#include "tubempc/ocp/quadrotor_settings.hpp"
 #include "tubempc/rti/rti_solver.hpp"
 
 using namespace tubempc;
 
-namespace {
-CeOcpSettings ceSettings(const Quadrotor& m) {
-  QuadrotorTask task;
-  CeOcpSettings s;
-  s.xref = task.xref;
-  s.uref = m.hoverInput();
-  s.Pdiag = task.Pdiag;
-  s.Rdiag = VecX::Constant(3, 1e-2);
-  return s;
-}
-}  // namespace
-
 TEST(CeRti, SqpConvergesAndKeepsTheWallAtEveryNode) {
   Quadrotor m;
-  CeOcp<Quadrotor> p(m, ceSettings(m));
+  CeOcp<Quadrotor> p(m, quadrotorCeSettings(m));
   RtiSolver<CeOcp<Quadrotor>> rti(p);
   QuadrotorTask task;
   std::vector<VecX> u(6, VecX(m.hoverInput()));
@@ -44,7 +32,7 @@ TEST(CeRti, SqpConvergesAndKeepsTheWallAtEveryNode) {
 
 TEST(CeRti, PrepareFeedbackAndShiftAllocateNothing) {
   Quadrotor m;
-  CeOcp<Quadrotor> p(m, ceSettings(m));
+  CeOcp<Quadrotor> p(m, quadrotorCeSettings(m));
   RtiSolver<CeOcp<Quadrotor>> rti(p);
   QuadrotorTask task;
   std::vector<VecX> u(6, VecX(m.hoverInput()));
@@ -65,7 +53,7 @@ TEST(CeRti, PrepareFeedbackAndShiftAllocateNothing) {
 
 TEST(CeRti, BadMeasurementKeepsThePreviousSolution) {
   Quadrotor m;
-  CeOcp<Quadrotor> p(m, ceSettings(m));
+  CeOcp<Quadrotor> p(m, quadrotorCeSettings(m));
   RtiSolver<CeOcp<Quadrotor>> rti(p);
   QuadrotorTask task;
   std::vector<VecX> u(6, VecX(m.hoverInput()));

@@ -4,7 +4,7 @@
 #include "tubempc/control/tube_init.hpp"
 #include "tubempc/model/quadrotor_bounder.hpp"
 #include "tubempc/model/quadrotor_task.hpp"
-#include "tubempc/ocp/ce_ocp.hpp"
+#include "tubempc/ocp/quadrotor_settings.hpp"
 
 using namespace tubempc;
 using Dyn = TubeDynamics<Quadrotor, QuadrotorBounder>;
@@ -14,34 +14,17 @@ struct TubeFixture {
   Quadrotor m;
   QuadrotorTask task;
   QuadrotorBounder b{m};
-  TubeOcp<Dyn> ocp{Dyn(m, b), settings()};
+  TubeOcp<Dyn> ocp{Dyn(m, b), quadrotorTubeSettings(m)};
   RtiOptions opt;
   std::vector<VecX> ceU;
 
-  TubeOcpSettings settings() const {
-    TubeOcpSettings s;
-    s.xref = task.xref;
-    s.uref = m.hoverInput();
-    s.Pdiag = task.Pdiag;
-    s.Rdiag = VecX::Constant(3, 1e-2);
-    return s;
-  }
   TubeFixture() {
     opt.rolloutNodes = true;
     opt.meritLineSearch = true;
     opt.hessian = HessianKind::Bfgs;
     opt.trustRadius = 0.3;
-    CeOcpSettings cs;
-    cs.xref = task.xref;
-    cs.uref = m.hoverInput();
-    cs.Pdiag = task.Pdiag;
-    cs.Rdiag = VecX::Constant(3, 1e-2);
-    CeOcp<Quadrotor> ce(m, cs);
-    RtiSolver<CeOcp<Quadrotor>> rti(ce);
-    std::vector<VecX> u(6, VecX(m.hoverInput()));
-    rti.setControls(task.x0, u);
-    EXPECT_EQ(rti.sqp(task.x0, 50), RtiStatus::Ok);
-    ceU.assign(rti.controls().begin(), rti.controls().begin() + 3);
+    ceU = ceCentreInputs(CeOcp<Quadrotor>(m, quadrotorCeSettings(m)), task.x0, 3);
+    EXPECT_EQ(ceU.size(), 3u);
   }
 };
 }  // namespace

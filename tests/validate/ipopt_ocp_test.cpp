@@ -12,22 +12,12 @@
 #include "tubempc/control/tube_init.hpp"
 #include "tubempc/model/quadrotor_bounder.hpp"
 #include "tubempc/model/quadrotor_task.hpp"
-#include "tubempc/ocp/ce_ocp.hpp"
+#include "tubempc/ocp/quadrotor_settings.hpp"
 #include "tubempc/rti/rti_solver.hpp"
 
 using namespace tubempc;
 
 namespace {
-
-CeOcpSettings ceSettings(const Quadrotor& m) {
-  QuadrotorTask task;
-  CeOcpSettings s;
-  s.xref = task.xref;
-  s.uref = m.hoverInput();
-  s.Pdiag = task.Pdiag;
-  s.Rdiag = VecX::Constant(3, 1e-2);
-  return s;
-}
 
 // Controls inside U: hover plus a fixed pseudo-random perturbation.
 std::vector<VecX> perturbedControls(const Quadrotor& m, int N, unsigned seed) {
@@ -83,7 +73,7 @@ Comparison compareWithSqp(const P& p, const VecX& x0, const IpoptOptions& opt, c
 
 TEST(IpoptOcp, CallbacksMatchFiniteDifferencesAndRtiCost) {
   Quadrotor m;
-  CeOcp<Quadrotor> p(m, ceSettings(m));
+  CeOcp<Quadrotor> p(m, quadrotorCeSettings(m));
   QuadrotorTask task;
   const auto u = perturbedControls(m, 6, 7);
   const VecX U = ShootingNlp::stack(u);
@@ -148,7 +138,7 @@ TEST(IpoptOcp, CallbacksMatchFiniteDifferencesAndRtiCost) {
 
 TEST(IpoptOcp, CeQuadrotorOptimumMatchesSqp) {
   Quadrotor m;
-  CeOcp<Quadrotor> p(m, ceSettings(m));
+  CeOcp<Quadrotor> p(m, quadrotorCeSettings(m));
   QuadrotorTask task;
   IpoptResult r;
   const Comparison c = compareWithSqp(p, task.x0, IpoptOptions{}, "ce wall 4", &r);
@@ -160,7 +150,7 @@ TEST(IpoptOcp, CeQuadrotorOptimumMatchesSqp) {
 
 TEST(IpoptOcp, CeQuadrotorOptimumMatchesSqpWithFdHessian) {
   Quadrotor m;
-  CeOcp<Quadrotor> p(m, ceSettings(m));
+  CeOcp<Quadrotor> p(m, quadrotorCeSettings(m));
   QuadrotorTask task;
   IpoptOptions opt;
   opt.exactHessianFd = true;
@@ -175,7 +165,7 @@ TEST(IpoptOcp, CeQuadrotorWithActiveWallMatchesSqp) {
   // active, and feasible from x0 (x1 = 0 at rest, hovering stays there).
   qp.wall = 0.5;
   Quadrotor m(qp);
-  CeOcp<Quadrotor> p(m, ceSettings(m));
+  CeOcp<Quadrotor> p(m, quadrotorCeSettings(m));
   QuadrotorTask task;
   IpoptResult r;
   const Comparison c = compareWithSqp(p, task.x0, IpoptOptions{}, "ce wall 0.5", &r);
@@ -199,26 +189,13 @@ struct TubeSetup {
   Quadrotor m;
   QuadrotorTask task;
   QuadrotorBounder b{m};
-  TubeOcp<Dyn> ocp{Dyn(m, b), settings()};
+  TubeOcp<Dyn> ocp{Dyn(m, b), quadrotorTubeSettings(m)};
   RtiOptions opt;
   std::vector<VecX> init;
 
-  TubeOcpSettings settings() const {
-    TubeOcpSettings s;
-    s.xref = task.xref;
-    s.uref = m.hoverInput();
-    s.Pdiag = task.Pdiag;
-    s.Rdiag = VecX::Constant(3, 1e-2);
-    return s;
-  }
   TubeSetup() {
     opt.rolloutNodes = true;
-    CeOcp<Quadrotor> ce(m, ceSettings(m));
-    RtiSolver<CeOcp<Quadrotor>> rti(ce);
-    std::vector<VecX> u(6, VecX(m.hoverInput()));
-    rti.setControls(task.x0, u);
-    EXPECT_EQ(rti.sqp(task.x0, 50), RtiStatus::Ok);
-    const std::vector<VecX> ceU(rti.controls().begin(), rti.controls().begin() + 3);
+    const auto ceU = ceCentreInputs(CeOcp<Quadrotor>(m, quadrotorCeSettings(m)), task.x0, 3);
     const auto r = initialiseTube(ocp, task.x0, ceU, opt, 30);
     EXPECT_EQ(r.status, TubeInitStatus::Ok) << r.detail;
     init = r.reduced;

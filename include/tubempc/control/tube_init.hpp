@@ -5,6 +5,7 @@
 #pragma once
 #include <vector>
 
+#include "tubempc/ocp/ce_ocp.hpp"
 #include "tubempc/ocp/tube_ocp.hpp"
 #include "tubempc/rti/rti_solver.hpp"
 #include "tubempc/tube/heuristic_tube.hpp"
@@ -34,6 +35,18 @@ struct TubeInit {
   std::vector<HeuristicInterval> info;
   int reducedIterations = 0;
 };
+
+/// The centre inputs for the initial guess: certainty-equivalent SQP from xm (started at
+/// u_ref), its first `intervals` controls. Empty if the SQP fails.
+template <InputAffineModel M>
+std::vector<VecX> ceCentreInputs(const CeOcp<M>& ce, const VecX& xm, int intervals,
+                                 int sqpIterations = 50) {
+  RtiSolver<CeOcp<M>> rti(ce);
+  const std::vector<VecX> u(ce.dims().N, ce.settings().uref);
+  if (!rti.setControls(xm, u) || rti.sqp(xm, sqpIterations) != RtiStatus::Ok) return {};
+  const int n = std::min(intervals, ce.dims().N);
+  return std::vector<VecX>(rti.controls().begin(), rti.controls().begin() + n);
+}
 
 /// Sets the references of `ocp` and returns the initial controls. Leaves ocp unfrozen.
 /// The centre inputs are first clipped `centreMargin` of each half-range inside U: a
