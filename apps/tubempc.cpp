@@ -13,6 +13,26 @@ int main(int argc, char** argv) {
   auto* check =
       app.add_subcommand("tube-check", "Monte Carlo check of the quadrotor's heuristic tube");
   tubempc::app::addTubeCheckOptions(*check, tc);
+  tubempc::app::BenchArgs ba;
+  auto* bench = app.add_subcommand("bench", "closed-loop RTI latency of CE and tube MPC");
+  bench->add_option("--ce-rtis", ba.ceRtis, "certainty-equivalent RTIs")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  bench->add_option("--tube-rtis", ba.tubeRtis, "tube RTIs")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  bench->add_option("--seed", ba.seed, "disturbance seed")->capture_default_str();
+  bench->add_flag("--json", ba.json, "print one JSON object");
+  tubempc::app::ValidateArgs va;
+  auto* validate = app.add_subcommand("validate", "our SQP vs Ipopt on the same NLP");
+  validate->add_flag("--json", va.json, "print one JSON object");
+  validate->add_flag("--ce-only", va.ceOnly, "skip the tube comparison");
+  validate->add_option("--sqp-iterations", va.sqpIterations, "tube SQP iterations")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  validate->add_option("--ipopt-iterations", va.ipoptIterations, "Ipopt iteration limit")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -25,6 +45,8 @@ int main(int argc, char** argv) {
   }
   try {
     if (check->parsed()) return tubempc::app::runTubeCheck(tc, std::cout);
+    if (bench->parsed()) return tubempc::app::runBench(ba, std::cout);
+    if (validate->parsed()) return tubempc::app::runValidate(va, std::cout);
   } catch (const tubempc::InvalidInput& e) {
     std::cerr << "error: " << e.what() << "\n";
     return 2;

@@ -19,4 +19,25 @@ void addTubeCheckOptions(CLI::App& cmd, TubeCheckArgs& a);
 /// (max ratio <= 1 + 1e-6, no input-bound violation), 1 otherwise; throws InvalidInput.
 int runTubeCheck(const TubeCheckArgs& a, std::ostream& out);
 
+struct BenchArgs {
+  int ceRtis = 1000;   ///< certainty-equivalent RTIs in the closed loop
+  int tubeRtis = 200;  ///< tube RTIs in the closed loop
+  std::uint64_t seed = 1;
+  bool json = false;
+};
+
+/// Closed-loop RTI latency of both controllers (median, p99, max; Table II split).
+int runBench(const BenchArgs& a, std::ostream& out);
+
+struct ValidateArgs {
+  bool json = false;
+  bool ceOnly = false;         ///< skip the (slow) tube comparison
+  int sqpIterations = 300;     ///< tube SQP iterations
+  int ipoptIterations = 3000;  ///< Ipopt iteration limit
+  double tol = 1e-5;           ///< pass when rel_cost_diff < tol for both
+};
+
+/// Our SQP to convergence vs Ipopt on the same NLP. 0 when both agree, 1 when not.
+int runValidate(const ValidateArgs& a, std::ostream& out);
+
 }  // namespace tubempc::app
