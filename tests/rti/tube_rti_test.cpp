@@ -83,8 +83,9 @@ TEST(TubeRti, FullProblemIterationsDescendAndKeepTheTubeValid) {
     const std::vector<VecX> before = rti.controls();
     const RtiStatus st = rti.feedback(fx.task.x0);
     ASSERT_TRUE(st == RtiStatus::Ok || st == RtiStatus::StepRejected) << to_string(st);
-    if (st == RtiStatus::StepRejected)  // the previous controls are kept
+    if (st == RtiStatus::StepRejected) {  // the previous controls are kept
       for (int k = 0; k < 3; ++k) EXPECT_EQ((rti.controls()[k] - before[k]).norm(), 0.0);
+    }
   }
   ASSERT_EQ(rti.prepare(), RtiStatus::Ok);
   EXPECT_LT(rti.info().cost, cost0 - 0.1);

@@ -6,6 +6,7 @@
 #pragma once
 #include <vector>
 
+#include "tubempc/core/product.hpp"
 #include "tubempc/core/types.hpp"
 
 namespace tubempc {
@@ -38,7 +39,7 @@ class Rk4Sensitivity {
       }
       if (!dyn(xs_, u, k_[i], &J_[i])) return false;
       // dk = F_x Xs + [0 F_u]
-      dk_.noalias() = J_[i].leftCols(nx_) * Xs_;
+      assignProduct(dk_, J_[i].leftCols(nx_), Xs_);
       dk_.rightCols(nu_) += J_[i].rightCols(nu_);
       acc_ += w[i] * dk_;
     }

@@ -22,6 +22,7 @@
 #include <cmath>
 #include <vector>
 
+#include "tubempc/core/product.hpp"
 #include "tubempc/core/timer.hpp"
 #include "tubempc/integrator/rk4_sensitivity.hpp"
 #include "tubempc/ocp/ocp.hpp"
@@ -148,10 +149,10 @@ class RtiSolver {
     for (int k = 0; k < N; ++k) {
       const auto A = Sn_[k * (S + 1) + S].leftCols(nx);
       const auto B = Sn_[k * (S + 1) + S].rightCols(nu);
-      Mx_[k + 1].noalias() = A * Mx_[k];
+      assignProduct(Mx_[k + 1], A, Mx_[k]);
       // Only the columns of earlier controls are nonzero in Mu_k.
       Mu_[k + 1].setZero();
-      if (k > 0) Mu_[k + 1].leftCols(k * nu).noalias() = A * Mu_[k].leftCols(k * nu);
+      if (k > 0) assignProduct(Mu_[k + 1].leftCols(k * nu), A, Mu_[k].leftCols(k * nu));
       Mu_[k + 1].middleCols(k * nu, nu) = B;
       e_[k + 1].noalias() = A * e_[k];
       e_[k + 1] += gap_[k];
@@ -330,19 +331,19 @@ class RtiSolver {
   void pullBack(int k, int n, const MatXX& J, int rows) {
     const int nx = d_.nx, nu = d_.nu;
     auto Pk = Pk_.topRows(rows);
-    Pk.noalias() = J.leftCols(nx) * Sn_[n].leftCols(nx);
+    assignProduct(Pk, J.leftCols(nx), Sn_[n].leftCols(nx));
     auto JU = JU_.topRows(rows);
     JU.setZero();
-    if (k > 0) JU.leftCols(k * nu).noalias() = Pk * Mu_[k].leftCols(k * nu);
+    if (k > 0) assignProduct(JU.leftCols(k * nu), Pk, Mu_[k].leftCols(k * nu));
     JU.middleCols(k * nu, nu) = J.rightCols(nu);
-    JU.middleCols(k * nu, nu).noalias() += J.leftCols(nx) * Sn_[n].rightCols(nu);
-    Jx0_.topRows(rows).noalias() = Pk * Mx_[k];
+    addProduct(JU.middleCols(k * nu, nu), J.leftCols(nx), Sn_[n].rightCols(nu));
+    assignProduct(Jx0_.topRows(rows), Pk, Mx_[k]);
     cst_.head(rows).noalias() = Pk * e_[k];
   }
   void pullBackTerminal(const MatXX& J, int rows) {
     const int nx = d_.nx;
-    JU_.topRows(rows).noalias() = J.leftCols(nx) * Mu_[d_.N];
-    Jx0_.topRows(rows).noalias() = J.leftCols(nx) * Mx_[d_.N];
+    assignProduct(JU_.topRows(rows), J.leftCols(nx), Mu_[d_.N]);
+    assignProduct(Jx0_.topRows(rows), J.leftCols(nx), Mx_[d_.N]);
     cst_.head(rows).noalias() = J.leftCols(nx) * e_[d_.N];
   }
   // 1/2 w |r + cst + JU dU + Jx0 dx0|^2.
@@ -351,7 +352,7 @@ class RtiSolver {
     qp_.H.template selfadjointView<Eigen::Upper>().rankUpdate(JU.transpose(), w);
     cst_.head(rows) += r.head(rows);
     g0_.noalias() += w * (JU.transpose() * cst_.head(rows));
-    Gx_.noalias() += w * (JU.transpose() * Jx0_.topRows(rows));
+    addProduct(Gx_, (w * JU.transpose()), Jx0_.topRows(rows));
   }
   // w (g^T dz + 1/2 dz^T H dz) with dz = d(x_ks, u_k) expressed in (dx0, dU).
   void accumulateSmooth(int k, int n, const NodeEval& e, double w) {
@@ -360,11 +361,12 @@ class RtiSolver {
     // Rows of dz: the state part is S_n [dx_k; du_k], the control part du_k.
     JUz_.topRows(nx).setZero();
     if (k > 0)
-      JUz_.topRows(nx).leftCols(k * nu).noalias() = Sn_[n].leftCols(nx) * Mu_[k].leftCols(k * nu);
+      assignProduct(JUz_.topRows(nx).leftCols(k * nu), Sn_[n].leftCols(nx),
+                    Mu_[k].leftCols(k * nu));
     JUz_.topRows(nx).middleCols(k * nu, nu) = Sn_[n].rightCols(nu);
     JUz_.bottomRows(nu).setZero();
     JUz_.bottomRows(nu).middleCols(k * nu, nu).setIdentity();
-    Jx0z_.topRows(nx).noalias() = Sn_[n].leftCols(nx) * Mx_[k];
+    assignProduct(Jx0z_.topRows(nx), Sn_[n].leftCols(nx), Mx_[k]);
     Jx0z_.bottomRows(nu).setZero();
     cz_.head(nx).noalias() = Sn_[n].leftCols(nx) * e_[k];
     cz_.tail(nu).setZero();

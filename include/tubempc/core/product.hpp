@@ -1,0 +1,30 @@
+// Matrix products into existing storage that pick the kernel by size: Eigen's blocked GEMM
+// pays a fixed overhead that dominates for the small dynamic blocks of certainty-equivalent
+// MPC (10 x 13), where the coefficient-based lazy product is several times faster; the
+// 65 x 100 blocks of tube MPC keep GEMM. No allocation either way.
+#pragma once
+#include <Eigen/Core>
+
+namespace tubempc {
+
+inline constexpr Eigen::Index kLazyProductFlops = 4096;  ///< m n k below this: lazy product
+
+/// dst = A B (dst must not alias A or B).
+template <class D, class A, class B>
+void assignProduct(D&& dst, const A& a, const B& b) {
+  if (a.rows() * a.cols() * b.cols() < kLazyProductFlops)
+    dst.noalias() = a.lazyProduct(b);
+  else
+    dst.noalias() = a * b;
+}
+
+/// dst += A B (dst must not alias A or B).
+template <class D, class A, class B>
+void addProduct(D&& dst, const A& a, const B& b) {
+  if (a.rows() * a.cols() * b.cols() < kLazyProductFlops)
+    dst.noalias() += a.lazyProduct(b);
+  else
+    dst.noalias() += a * b;
+}
+
+}  // namespace tubempc
