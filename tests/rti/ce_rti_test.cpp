@@ -7,13 +7,21 @@
 
 using namespace tubempc;
 
-TEST(CeRti, SqpConvergesAndKeepsTheWallAtEveryNode) {
+namespace {
+// Certainty-equivalent MPC of the paper's quadrotor, started at hover from x0.
+class CeRti : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_TRUE(rti.setControls(task.x0, std::vector<VecX>(6, VecX(m.hoverInput()))));
+  }
   Quadrotor m;
-  CeOcp<Quadrotor> p(m, quadrotorCeSettings(m));
-  RtiSolver<CeOcp<Quadrotor>> rti(p);
   QuadrotorTask task;
-  std::vector<VecX> u(6, VecX(m.hoverInput()));
-  ASSERT_TRUE(rti.setControls(task.x0, u));
+  CeOcp<Quadrotor> p{m, quadrotorCeSettings(m)};
+  RtiSolver<CeOcp<Quadrotor>> rti{p};
+};
+}  // namespace
+
+TEST_F(CeRti, SqpConvergesAndKeepsTheWallAtEveryNode) {
   const RtiStatus st = rti.sqp(task.x0, 50);
   ASSERT_EQ(st, RtiStatus::Ok) << to_string(st);
   EXPECT_LT(rti.iterations(), 50);
@@ -30,13 +38,7 @@ TEST(CeRti, SqpConvergesAndKeepsTheWallAtEveryNode) {
   EXPECT_GT(rti.controls()[0](0), 0.0);
 }
 
-TEST(CeRti, PrepareFeedbackAndShiftAllocateNothing) {
-  Quadrotor m;
-  CeOcp<Quadrotor> p(m, quadrotorCeSettings(m));
-  RtiSolver<CeOcp<Quadrotor>> rti(p);
-  QuadrotorTask task;
-  std::vector<VecX> u(6, VecX(m.hoverInput()));
-  ASSERT_TRUE(rti.setControls(task.x0, u));
+TEST_F(CeRti, PrepareFeedbackAndShiftAllocateNothing) {
   VecX x = task.x0;
   ASSERT_EQ(rti.prepare(), RtiStatus::Ok);
   ASSERT_EQ(rti.feedback(x), RtiStatus::Ok);
@@ -51,13 +53,7 @@ TEST(CeRti, PrepareFeedbackAndShiftAllocateNothing) {
   EXPECT_EQ(rti.info().status, RtiStatus::Ok);
 }
 
-TEST(CeRti, BadMeasurementKeepsThePreviousSolution) {
-  Quadrotor m;
-  CeOcp<Quadrotor> p(m, quadrotorCeSettings(m));
-  RtiSolver<CeOcp<Quadrotor>> rti(p);
-  QuadrotorTask task;
-  std::vector<VecX> u(6, VecX(m.hoverInput()));
-  ASSERT_TRUE(rti.setControls(task.x0, u));
+TEST_F(CeRti, BadMeasurementKeepsThePreviousSolution) {
   ASSERT_EQ(rti.prepare(), RtiStatus::Ok);
   VecX bad = task.x0;
   bad(2) = NAN;
