@@ -1,8 +1,13 @@
 // Shared helpers for the tests: central finite differences and random SPD matrices.
 #pragma once
+#include <sys/wait.h>
+
 #include <Eigen/Core>
 #include <Eigen/QR>
+#include <array>
+#include <cstdio>
 #include <random>
+#include <string>
 
 #include "tubempc/core/types.hpp"
 
@@ -38,6 +43,21 @@ Mat<N, N> randomSpd(std::mt19937_64& rng, double lmin, double lmax) {
   for (int i = 0; i < N; ++i) ev(i) = std::exp(u(rng));
   const Mat<N, N> S = V * ev.asDiagonal() * V.transpose();
   return 0.5 * (S + S.transpose());  // exactly symmetric
+}
+
+/// Runs the tubempc program with args (stderr merged into stdout).
+struct AppRun {
+  int status;
+  std::string out;
+};
+inline AppRun runApp(const std::string& args) {
+  const std::string cmd = std::string(TUBEMPC_APP_PATH) + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf;
+  while (std::size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
+  const int st = pclose(p);
+  return {WEXITSTATUS(st), out};
 }
 
 }  // namespace tubempc::testing

@@ -5,24 +5,12 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-namespace {
-struct Cmd {
-  int status;
-  std::string out;
-};
-Cmd run(const std::string& args) {
-  const std::string cmd = std::string(TUBEMPC_APP_PATH) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  while (std::size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
-  const int st = pclose(p);
-  return {WEXITSTATUS(st), out};
-}
-}  // namespace
+#include "test_util.hpp"
+
+using tubempc::testing::runApp;
 
 TEST(BenchCommand, PrintsTheDocumentedJson) {
-  const Cmd c = run("bench --ce-rtis 30 --tube-rtis 4 --json");
+  const auto c = runApp("bench --ce-rtis 30 --tube-rtis 4 --json");
   ASSERT_EQ(c.status, 0) << c.out;
   const auto j = nlohmann::json::parse(c.out);
   for (const char* ctl : {"ce", "tube"}) {
@@ -41,13 +29,13 @@ TEST(BenchCommand, PrintsTheDocumentedJson) {
 
 TEST(BenchCommand, BadInputExitsWithStatus2) {
   for (const char* args : {"bench --ce-rtis 0", "bench --tube-rtis x", "bench --nope"}) {
-    const Cmd c = run(args);
+    const auto c = runApp(args);
     EXPECT_EQ(c.status, 2) << args << ": " << c.out;
   }
 }
 
 TEST(ValidateCommand, CertaintyEquivalentSqpAgreesWithIpopt) {
-  const Cmd c = run("validate --ce-only --json");
+  const auto c = runApp("validate --ce-only --json");
   ASSERT_EQ(c.status, 0) << c.out;
   const auto j = nlohmann::json::parse(c.out);
   const auto& ce = j.at("ce");

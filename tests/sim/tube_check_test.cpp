@@ -5,25 +5,12 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "test_util.hpp"
 #include "tubempc/sim/quadrotor_tube_check.hpp"
 
 using namespace tubempc;
 
-namespace {
-struct Cmd {
-  int status;
-  std::string out;
-};
-Cmd run(const std::string& args) {
-  const std::string cmd = std::string(TUBEMPC_APP_PATH) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  while (std::size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
-  const int st = pclose(p);
-  return {WEXITSTATUS(st), out};
-}
-}  // namespace
+using tubempc::testing::runApp;
 
 TEST(TubeCheck, DefaultBounderTubeHoldsFor201Runs) {
   TubeCheckScenario s;
@@ -56,7 +43,7 @@ TEST(TubeCheck, DisturbancesBeyondTheDesignSetBreakTheTube) {
 }
 
 TEST(TubeCheck, CommandPrintsTheDocumentedJson) {
-  const Cmd c = run("tube-check --runs 9 --seed 3 --json");
+  const auto c = runApp("tube-check --runs 9 --seed 3 --json");
   ASSERT_EQ(c.status, 0) << c.out;
   const auto j = nlohmann::json::parse(c.out);
   EXPECT_EQ(j.at("runs"), 9);
@@ -71,7 +58,7 @@ TEST(TubeCheck, BadCommandLineInputExitsWithStatus2) {
   for (const char* args : {"tube-check --runs 0", "tube-check --runs -3", "tube-check --runs abc",
                            "tube-check --bogus", "tube-check --bounder box", "",
                            "tube-check --fine-step 1", "no-such-command"}) {
-    const Cmd c = run(args);
+    const auto c = runApp(args);
     EXPECT_EQ(c.status, 2) << args << ": " << c.out;
     EXPECT_FALSE(c.out.empty()) << args;
   }
