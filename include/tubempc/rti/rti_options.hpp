@@ -27,7 +27,6 @@ struct RtiOptions {
   /// 0 switches it off.
   double trustRadius = 0.0;
   double trustRadiusMin = 1e-4;  ///< the radius never shrinks below this
-  int sqpIterations = 1;         ///< iterations per sample (1 = RTI)
   double sqpTol = 1e-9;          ///< sqp(): stop when |dU|_inf and the gaps fall below this
   QpOptions qp;                  ///< options of the dense QP solver
 };

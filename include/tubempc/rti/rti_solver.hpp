@@ -315,8 +315,7 @@ class RtiSolver {
   }
   int iterations() const { return iterations_; }
 
-  /// The objective at the current nodes and controls (evaluates, does not linearise).
-  /// Rolls nothing out: call after prepare() or with consistent nodes.
+  /// The objective at the linearisation point of the last prepare().
   double cost() const { return info_.cost; }
 
  private:
