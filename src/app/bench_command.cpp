@@ -10,6 +10,7 @@
 #include "tubempc/model/quadrotor_bounder.hpp"
 #include "tubempc/ocp/quadrotor_settings.hpp"
 #include "tubempc/sim/disturbance.hpp"
+#include "tubempc/sim/plant.hpp"
 
 namespace tubempc::app {
 
@@ -65,12 +66,7 @@ void closedLoop(RtiSolver<Ocp>& rti, const Quadrotor& m, const VecX& x0, int rti
     const double h = period / sub;
     for (int s = 0; s < sub; ++s, t += h) {
       const Vec<3> w = dist.at(t);
-      const auto F = [&](const Vec<10>& xx, Vec<10>& xd) {
-        m.f<double>(xx, w, xd);
-        xd.noalias() += sys.G * u;
-        return true;
-      };
-      rk4Step<10>(F, x, h, x);
+      plantStep(m, x, u, w, h);
     }
     rti.shift();
   }

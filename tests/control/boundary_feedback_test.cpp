@@ -8,6 +8,7 @@
 #include "test_util.hpp"
 #include "tubempc/integrator/rk4.hpp"
 #include "tubempc/model/quadrotor.hpp"
+#include "tubempc/sim/plant.hpp"
 #include "tubempc/tube/heuristics.hpp"
 
 using namespace tubempc;
@@ -134,12 +135,7 @@ TEST(BoundaryFeedback, MuAndThePlantStepAllocateNothing) {
   tubempc::testing::AllocationScope scope;
   for (int k = 0; k < 1000; ++k) {
     mu<10, 3>(s.fs, x, u);
-    const auto F = [&](const Vec<10>& xx, Vec<10>& xd) {
-      s.m.f<double>(xx, w, xd);
-      xd.noalias() += s.m.system().G * u;
-      return true;
-    };
-    rk4Step<10>(F, x, 2e-5, x);
+    plantStep(s.m, x, u, w, 2e-5);
     acc += u.sum();
   }
   EXPECT_EQ(scope.allocations(), 0u);

@@ -19,6 +19,23 @@ using namespace tubempc;
 
 namespace {
 
+// Central differences (step 1e-6, relative) of the NLP's objective and constraints at U.
+bool centralDifferences(ShootingNlp& nlp, const VecX& U, VecX& grad, MatXX& jac) {
+  for (int j = 0; j < U.size(); ++j) {
+    const double d = 1e-6 * std::max(1.0, std::abs(U(j)));
+    VecX Up = U, Um = U;
+    Up(j) += d;
+    Um(j) -= d;
+    double fp, fm;
+    VecX gp, gm;
+    if (!(nlp.objective(Up, fp) && nlp.objective(Um, fm))) return false;
+    if (!(nlp.constraints(Up, gp) && nlp.constraints(Um, gm))) return false;
+    grad(j) = (fp - fm) / (2 * d);
+    jac.col(j) = (gp - gm) / (2 * d);
+  }
+  return true;
+}
+
 // Controls inside U: hover plus a fixed pseudo-random perturbation.
 std::vector<VecX> perturbedControls(const Quadrotor& m, int N, unsigned seed) {
   std::mt19937 gen(seed);
@@ -90,18 +107,7 @@ TEST(IpoptOcp, CallbacksMatchFiniteDifferencesAndRtiCost) {
   // Central differences of our own objective and constraint evaluation.
   VecX gradFd(n);
   MatXX jacFd(mc, n);
-  for (int j = 0; j < n; ++j) {
-    const double d = 1e-6 * std::max(1.0, std::abs(U(j)));
-    VecX Up = U, Um = U;
-    Up(j) += d;
-    Um(j) -= d;
-    double fp, fm;
-    VecX gp, gm;
-    ASSERT_TRUE(nlp.objective(Up, fp) && nlp.objective(Um, fm));
-    ASSERT_TRUE(nlp.constraints(Up, gp) && nlp.constraints(Um, gm));
-    gradFd(j) = (fp - fm) / (2 * d);
-    jacFd.col(j) = (gp - gm) / (2 * d);
-  }
+  ASSERT_TRUE(centralDifferences(nlp, U, gradFd, jacFd));
   const double gErr = (cb.grad - gradFd).cwiseAbs().maxCoeff() / std::max(1.0, gradFd.norm());
   const double jErr = (cb.jac - jacFd).cwiseAbs().maxCoeff() / std::max(1.0, jacFd.norm());
   std::printf("[fd] |grad - fd| rel %.3g  |jac - fd| rel %.3g\n", gErr, jErr);
@@ -215,18 +221,7 @@ TEST(IpoptOcp, TubeCallbacksMatchFiniteDifferencesAndRtiCost) {
   ASSERT_EQ(n, 105);
   VecX gradFd(n);
   MatXX jacFd(mc, n);
-  for (int j = 0; j < n; ++j) {
-    const double d = 1e-6 * std::max(1.0, std::abs(U(j)));
-    VecX Up = U, Um = U;
-    Up(j) += d;
-    Um(j) -= d;
-    double fp, fm;
-    VecX gp, gm;
-    ASSERT_TRUE(nlp.objective(Up, fp) && nlp.objective(Um, fm));
-    ASSERT_TRUE(nlp.constraints(Up, gp) && nlp.constraints(Um, gm));
-    gradFd(j) = (fp - fm) / (2 * d);
-    jacFd.col(j) = (gp - gm) / (2 * d);
-  }
+  ASSERT_TRUE(centralDifferences(nlp, U, gradFd, jacFd));
   const double gErr = (cb.grad - gradFd).cwiseAbs().maxCoeff() / std::max(1.0, gradFd.norm());
   const double jErr = (cb.jac - jacFd).cwiseAbs().maxCoeff() / std::max(1.0, jacFd.norm());
   std::printf("[tube fd] n %d m %d  |grad - fd| rel %.3g  |jac - fd| rel %.3g\n", n, mc, gErr,

@@ -121,9 +121,7 @@ class RtiSolver {
     info_ = RtiInfo{};
     const int N = d_.N, S = d_.steps, nx = d_.nx, nu = d_.nu;
     const double h = d_.h();
-    auto dyn = [this](const VecX& x, const VecX& u, VecX& xd, MatXX* J) {
-      return p_.dynamics(x, u, xd, J);
-    };
+    const auto dyn = dynamics();
     // 1. Integration and sensitivities, interval by interval from each node.
     Stopwatch sw;
     for (int k = 0; k < N; ++k) {
@@ -285,9 +283,7 @@ class RtiSolver {
     const int N = d_.N;
     for (int k = 0; k + 1 < N; ++k) u_[k] = u_[k + 1];
     for (int k = 0; k < N; ++k) x_[k] = x_[k + 1];
-    auto dyn = [this](const VecX& x, const VecX& u, VecX& xd, MatXX* J) {
-      return p_.dynamics(x, u, xd, J);
-    };
+    const auto dyn = dynamics();
     for (int s = 0; s < d_.steps; ++s)
       if (!rk_.step(dyn, x_[N], u_[N - 1], d_.h())) return RtiStatus::IntegrationFailed;
     prepared_ = false;
@@ -319,6 +315,13 @@ class RtiSolver {
   double cost() const { return info_.cost; }
 
  private:
+  // The problem's dynamics as the callable the integrator takes.
+  auto dynamics() const {
+    return [this](const VecX& x, const VecX& u, VecX& xd, MatXX* J) {
+      return p_.dynamics(x, u, xd, J);
+    };
+  }
+
   RtiStatus fail(RtiStatus s) {
     info_.status = s;
     prepared_ = false;
@@ -471,9 +474,7 @@ class RtiSolver {
   // x_{k+1} = RK4(x_k, u_k) from x_0; every node must be valid for the problem. With
   // cost != nullptr also evaluates the objective and the constraint violation (l1).
   bool rollout(double* cost = nullptr, double* viol = nullptr) {
-    auto dyn = [this](const VecX& x, const VecX& u, VecX& xd, MatXX* J) {
-      return p_.dynamics(x, u, xd, J);
-    };
+    const auto dyn = dynamics();
     const double h = d_.h();
     double c = 0, v = 0;
     for (int k = 0; k < d_.N; ++k) {

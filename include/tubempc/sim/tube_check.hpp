@@ -14,6 +14,7 @@
 
 #include "tubempc/control/boundary_feedback.hpp"
 #include "tubempc/sim/disturbance.hpp"
+#include "tubempc/sim/plant.hpp"
 #include "tubempc/tube/heuristics.hpp"
 #include "tubempc/tube/tube_trajectory.hpp"
 
@@ -147,12 +148,7 @@ TubeCheckResult runTubeCheck(const Dyn& dyn, const TubeTrajectory<Dyn>& tube,
       } else {
         w = dist.at(k * hf);
       }
-      const auto F = [&](const Vec<nx>& xx, Vec<nx>& xd) {
-        dyn.model().template f<double>(xx, w, xd);
-        xd.noalias() += sys.G * u;
-        return true;
-      };
-      rk4Step<nx>(F, x, hf, x);
+      plantStep(dyn.model(), x, u, w, hf);
     }
     stats[r] = s;
   };
