@@ -22,6 +22,7 @@ nlohmann::json compare(const Ocp& ocp, RtiSolver<Ocp>& rti, const VecX& x0,
   Stopwatch sw;
   rti.setControls(x0, uStart);
   const RtiStatus st = rti.sqp(x0, sqpIter);
+  const double lastStep = rti.info().stepNorm;
   rti.prepare();
   const double ours = rti.info().cost, oursViol = rti.info().violation;
   const double tOurs = sw.us() * 1e-6;
@@ -30,7 +31,9 @@ nlohmann::json compare(const Ocp& ocp, RtiSolver<Ocp>& rti, const VecX& x0,
   for (std::size_t k = 0; k < ip.u.size(); ++k)
     dmax = std::max(dmax, (ip.u[k] - rti.controls()[k]).cwiseAbs().maxCoeff());
   const double rel = std::abs(ours - ip.cost) / std::max(1.0, std::abs(ip.cost));
-  pass = pass && ip.ok && st == RtiStatus::Ok && rel < tol;
+  constexpr double kFeasible = 1e-6;  // both answers must satisfy the constraints
+  pass = pass && ip.ok && st == RtiStatus::Ok && rel < tol && oursViol < kFeasible &&
+         ip.maxConstraintViolation < kFeasible;
   return {{"rel_cost_diff", rel},
           {"max_primal_diff", dmax},
           {"ipopt_status", ip.status},
@@ -40,6 +43,8 @@ nlohmann::json compare(const Ocp& ocp, RtiSolver<Ocp>& rti, const VecX& x0,
           {"ipopt_seconds", ip.seconds},
           {"sqp_status", to_string(st)},
           {"sqp_iterations", rti.iterations()},
+          {"sqp_converged", rti.iterations() < sqpIter},
+          {"sqp_last_step_norm", lastStep},
           {"sqp_cost", ours},
           {"sqp_violation", oursViol},
           {"sqp_seconds", tOurs}};
@@ -73,7 +78,8 @@ int runValidate(const ValidateArgs& a, std::ostream& out) {
     if (init.status != TubeInitStatus::Ok)
       throw InvalidInput(std::string("validate: tube initialisation failed: ") + init.detail);
     RtiSolver<TubeOcp<Dyn>> rti(ocp, opt);
-    j["tube"] = compare(ocp, rti, task.x0, init.reduced, a.sqpIterations, io, a.tol, pass);
+    j["tube"] = compare(ocp, rti, task.x0, init.reduced, a.sqpIterations,
+                        stalledObjectiveAcceptance(io), a.tol, pass);
   }
   j["tolerance"] = a.tol;
   j["pass"] = pass;

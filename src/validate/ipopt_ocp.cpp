@@ -401,6 +401,8 @@ IpoptResult solveWithIpopt(const OcpProblemView& view, const VecX& xm,
   o->SetIntegerValue("acceptable_iter", 15);
   o->SetNumericValue("constr_viol_tol", opt.constrViolTol);
   o->SetNumericValue("acceptable_constr_viol_tol", std::max(opt.constrViolTol, 1e-8));
+  o->SetNumericValue("acceptable_obj_change_tol", opt.acceptableObjChangeTol);
+  o->SetNumericValue("acceptable_compl_inf_tol", opt.acceptableComplInfTol);
   o->SetNumericValue("dual_inf_tol", std::max(opt.tol, 1e-10));
   o->SetNumericValue("compl_inf_tol", std::max(opt.tol, 1e-10));
   o->SetNumericValue("bound_relax_factor", opt.boundRelaxFactor);

@@ -45,3 +45,18 @@ TEST(ValidateCommand, CertaintyEquivalentSqpAgreesWithIpopt) {
   EXPECT_EQ(ce.at("sqp_status"), "ok");
   EXPECT_TRUE(j.at("pass").get<bool>());
 }
+
+// The tube NLP (105 controls, 3 intervals): both solvers end feasible at the same cost.
+TEST(ValidateCommand, TubeSqpAgreesWithIpopt) {
+  const auto c = runApp("validate --json");
+  ASSERT_EQ(c.status, 0) << c.out;
+  const auto j = nlohmann::json::parse(c.out);
+  const auto& t = j.at("tube");
+  EXPECT_LT(t.at("rel_cost_diff").get<double>(), 1e-5);
+  EXPECT_LT(t.at("ipopt_violation").get<double>(), 1e-6);
+  EXPECT_LT(t.at("sqp_violation").get<double>(), 1e-6);
+  EXPECT_EQ(t.at("sqp_status"), "ok");
+  const std::string st = t.at("ipopt_status");
+  EXPECT_TRUE(st == "Solve_Succeeded" || st == "Solved_To_Acceptable_Level") << st;
+  EXPECT_TRUE(j.at("pass").get<bool>());
+}

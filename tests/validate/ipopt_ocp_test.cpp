@@ -235,35 +235,4 @@ TEST(IpoptOcp, TubeCallbacksMatchFiniteDifferencesAndRtiCost) {
   EXPECT_NEAR(cb.f, rti.info().cost, 1e-12 * std::max(1.0, std::abs(cb.f)));
 }
 
-// Slow (limited-memory BFGS: 3000 iterations, ~150 s without converging; see the report):
-// run by hand with --gtest_also_run_disabled_tests.
-TEST(IpoptOcp, DISABLED_TubeOptimumMatchesSqp) {
-  TubeSetup t;
-  ASSERT_EQ(t.init.size(), 3u);
-  RtiSolver<TubeOcp<Dyn>> rti(t.ocp, t.opt);
-  ASSERT_TRUE(rti.setControls(t.task.x0, t.init));
-  const RtiStatus st = rti.sqp(t.task.x0, 100);
-  ASSERT_EQ(rti.prepare(), RtiStatus::Ok);
-  const double sqpCost = rti.info().cost;
-  IpoptOptions iopt;
-  iopt.exactHessianFd = std::getenv("TUBEMPC_IPOPT_FD") != nullptr;
-  if (const char* it = std::getenv("TUBEMPC_IPOPT_MAXITER")) iopt.maxIter = std::atoi(it);
-  const IpoptResult r = solveWithIpopt(t.ocp, t.task.x0, t.init, iopt);
-  EXPECT_TRUE(r.ok) << r.status;
-  ASSERT_EQ(r.u.size(), 3u);
-  double du = 0;
-  for (int k = 0; k < 3; ++k) du = std::max(du, (r.u[k] - rti.controls()[k]).cwiseAbs().maxCoeff());
-  const double rel = std::abs(r.cost - sqpCost) / std::max(1.0, std::abs(sqpCost));
-  ShootingNlp nlp(makeProblemView(t.ocp), t.task.x0);
-  std::printf(
-      "[tube] sqp (%s): cost %.12g (%d it)  ipopt: cost %.12g (%s, %d it, %.3f s)  rel cost diff "
-      "%.3g  max|du| %.3g  viol ipopt %.3g sqp %.3g\n",
-      to_string(st), sqpCost, rti.iterations(), r.cost, r.status.c_str(), r.iterations, r.seconds,
-      rel, du, r.maxConstraintViolation, nlp.maxViolation(ShootingNlp::stack(rti.controls())));
-  EXPECT_LT(r.maxConstraintViolation, 1e-8);
-  // Ipopt must do at least as well as the SQP; agree when the SQP converged.
-  EXPECT_LE(r.cost, sqpCost * (1 + 1e-9));
-  if (st == RtiStatus::Ok) {
-    EXPECT_LT(rel, 1e-6);
-  }
-}
+// The tube optimum itself is compared with our SQP by `tubempc validate` (tests/app).

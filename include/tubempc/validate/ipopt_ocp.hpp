@@ -106,6 +106,8 @@ struct IpoptOptions {
                                  ///< (absolute) are set to max(tol, 1e-10)
   double acceptableTol = 1e-8;   ///< acceptable_tol (15 acceptable iterations stop it)
   double constrViolTol = 1e-10;  ///< constr_viol_tol (absolute, unscaled)
+  double acceptableObjChangeTol = 1e20;  ///< acceptable_obj_change_tol (Ipopt's default: off)
+  double acceptableComplInfTol = 1e-2;   ///< acceptable_compl_inf_tol (Ipopt's default)
   int maxIter = 3000;
   bool exactHessianFd = false;  ///< Hessian of the Lagrangian by central differences of the
                                 ///< exact gradients instead of limited-memory BFGS
@@ -114,6 +116,18 @@ struct IpoptOptions {
                                 ///< solution violate bounds by that much)
   int printLevel = 0;           ///< Ipopt print_level (0: silent)
 };
+
+/// For NLPs whose optimum lies in a flat valley (the tube problem: the regularisation gives
+/// the 32 tube controls a curvature of only 2e-4): limited-memory BFGS then never drives the
+/// scaled dual infeasibility below ~1e-3, so convergence is declared when, for 15 iterations
+/// in a row, the objective changes by less than 1e-10 relatively, the iterate is feasible to
+/// 1e-8 and complementarity is below 1e-6 (Ipopt reports Solved_To_Acceptable_Level).
+inline IpoptOptions stalledObjectiveAcceptance(IpoptOptions o) {
+  o.acceptableTol = 1e-2;
+  o.acceptableObjChangeTol = 1e-10;
+  o.acceptableComplInfTol = 1e-6;
+  return o;
+}
 
 struct IpoptResult {
   bool ok = false;     ///< Solve_Succeeded or Solved_To_Acceptable_Level
