@@ -50,6 +50,16 @@ file(GLOB_RECURSE TUBEMPC_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 add_library(tubempc STATIC ${TUBEMPC_SOURCES})
 add_library(tubempc::tubempc ALIAS tubempc)
 target_include_directories(tubempc PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+# scripts/figures.py and examples/quadrotor.toml are embedded in the library, so that
+# `tubempc run` works from any directory and without a source tree.
+set(TUBEMPC_GENERATED ${CMAKE_CURRENT_BINARY_DIR}/generated)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
+             ${CMAKE_CURRENT_SOURCE_DIR}/scripts/figures.py
+             ${CMAKE_CURRENT_SOURCE_DIR}/examples/quadrotor.toml)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/scripts/figures.py TUBEMPC_FIGURES_PY)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/examples/quadrotor.toml TUBEMPC_DEFAULT_TOML)
+configure_file(cmake/embedded.hpp.in ${TUBEMPC_GENERATED}/tubempc/embedded.hpp @ONLY)
+target_include_directories(tubempc PUBLIC $<BUILD_INTERFACE:${TUBEMPC_GENERATED}>)
 target_link_libraries(tubempc PUBLIC Eigen3::Eigen Threads::Threads tubempc_flags CLI11::CLI11
                               PRIVATE nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus)
 if(TUBEMPC_WITH_IPOPT)

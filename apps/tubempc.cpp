@@ -33,6 +33,23 @@ int main(int argc, char** argv) {
   validate->add_option("--ipopt-iterations", va.ipoptIterations, "Ipopt iteration limit")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  tubempc::app::RunArgs ra;
+  auto* run = app.add_subcommand(
+      "run", "the paper's experiment: closed-loop Monte Carlo of CE and tube MPC, report");
+  run->add_option("config", ra.config, "scenario TOML (default: the embedded quadrotor)");
+  run->add_option("--out", ra.out, "output directory (default: results/<scenario>)");
+  run->add_option("--runs", ra.runs, "disturbed runs per controller (overrides sim.runs)")
+      ->check(CLI::NonNegativeNumber);
+  run->add_option("--seed", ra.seed, "random seed (overrides sim.seed)")
+      ->check(CLI::NonNegativeNumber);
+  run->add_option("--controller", ra.controller, "ce, tube or both")
+      ->check(CLI::IsMember({"ce", "tube", "both"}))
+      ->capture_default_str();
+  run->add_option("--jobs,-j", ra.jobs, "worker threads (default: one per core)")
+      ->check(CLI::PositiveNumber);
+  bool noFigures = false, quiet = false;
+  run->add_flag("--no-figures", noFigures, "do not call python3/matplotlib");
+  run->add_flag("--quiet,-q", quiet, "no progress on stderr");
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -47,6 +64,11 @@ int main(int argc, char** argv) {
     if (check->parsed()) return tubempc::app::runTubeCheck(tc, std::cout);
     if (bench->parsed()) return tubempc::app::runBench(ba, std::cout);
     if (validate->parsed()) return tubempc::app::runValidate(va, std::cout);
+    if (run->parsed()) {
+      ra.figures = !noFigures;
+      ra.progress = !quiet;
+      return tubempc::app::runRun(ra, std::cout, std::cerr);
+    }
   } catch (const tubempc::InvalidInput& e) {
     std::cerr << "error: " << e.what() << "\n";
     return 2;

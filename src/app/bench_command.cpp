@@ -5,6 +5,7 @@
 #include <random>
 
 #include "tubempc/app/commands.hpp"
+#include "tubempc/app/rti_samples.hpp"
 #include "tubempc/control/tube_init.hpp"
 #include "tubempc/core/stats.hpp"
 #include "tubempc/model/quadrotor_bounder.hpp"
@@ -17,41 +18,11 @@ namespace tubempc::app {
 namespace {
 using Dyn = TubeDynamics<Quadrotor, QuadrotorBounder>;
 
-struct Samples {
-  std::vector<double> rti, feedback, integrate, condense, qp, other;
-  int failures = 0;
-  void add(const RtiInfo& i) {
-    const double total = i.tPrepare + i.tFeedback;
-    rti.push_back(total);
-    feedback.push_back(i.tFeedback);
-    integrate.push_back(i.tIntegrate);
-    condense.push_back(i.tCondense);
-    qp.push_back(i.tQp);
-    other.push_back(total - i.tIntegrate - i.tCondense - i.tQp);
-  }
-  nlohmann::json json() const {
-    auto pj = [](const std::vector<double>& v) {
-      const Percentiles p = percentiles(v);
-      return nlohmann::json{{"median", p.median}, {"p99", p.p99}, {"max", p.max}};
-    };
-    auto med = [](const std::vector<double>& v) { return percentiles(v).median; };
-    return {{"rti_us", pj(rti)},
-            {"feedback_us", pj(feedback)},
-            {"phases_us",
-             {{"integration", med(integrate)},
-              {"condensing", med(condense)},
-              {"qp", med(qp)},
-              {"other", med(other)}}},
-            {"rtis", rti.size()},
-            {"failed_rtis", failures}};
-  }
-};
-
 // Closed loop: every period, one RTI from the measured state, the plant integrated over the
 // period with the first control and a piecewise-constant disturbance uniform in W, then shift.
 template <class Ocp, class ApplyFn>
 void closedLoop(RtiSolver<Ocp>& rti, const Quadrotor& m, const VecX& x0, int rtis, double period,
-                std::uint64_t seed, const ApplyFn& firstInput, Samples& out) {
+                std::uint64_t seed, const ApplyFn& firstInput, RtiSamples& out) {
   const auto& sys = m.system();
   PiecewiseDisturbance<3> dist(sys.W, DisturbanceKind::Uniform, 0.01, seed);
   Vec<10> x = x0;
@@ -60,7 +31,6 @@ void closedLoop(RtiSolver<Ocp>& rti, const Quadrotor& m, const VecX& x0, int rti
   for (int r = 0; r < rtis; ++r) {
     const RtiStatus ps = rti.prepare();
     const RtiStatus fs = ps == RtiStatus::Ok ? rti.feedback(VecX(x)) : ps;
-    if (fs != RtiStatus::Ok) ++out.failures;
     out.add(rti.info());
     const Vec<3> u = firstInput(rti);
     const double h = period / sub;
@@ -78,7 +48,7 @@ int runBench(const BenchArgs& a, std::ostream& out) {
     throw InvalidInput("bench: --ce-rtis and --tube-rtis must be >= 1");
   const Quadrotor m;
   const QuadrotorTask task;
-  Samples ce, tube;
+  RtiSamples ce, tube;
   {
     const CeOcp<Quadrotor> ocp(m, quadrotorCeSettings(m, task));
     RtiSolver<CeOcp<Quadrotor>> rti(ocp);

@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "tubempc/app/commands.hpp"
+#include "tubempc/control/tube_controller.hpp"
 #include "tubempc/control/tube_init.hpp"
 #include "tubempc/core/timer.hpp"
 #include "tubempc/model/quadrotor_bounder.hpp"
@@ -67,12 +68,7 @@ int runValidate(const ValidateArgs& a, std::ostream& out) {
   if (!a.ceOnly) {
     const QuadrotorBounder b(m);
     TubeOcp<Dyn> ocp(Dyn(m, b), quadrotorTubeSettings(m, task));
-    RtiOptions opt;
-    opt.rolloutNodes = true;
-    opt.meritLineSearch = true;
-    opt.hessian = HessianKind::Bfgs;
-    opt.trustRadius = 0.3;
-    opt.sqpTol = 1e-8;
+    const RtiOptions opt = tubeSqpOptions();
     const auto uc = ceCentreInputs(CeOcp<Quadrotor>(m, quadrotorCeSettings(m, task)), task.x0, 3);
     const auto init = initialiseTube(ocp, task.x0, uc, opt, 30);
     if (init.status != TubeInitStatus::Ok)

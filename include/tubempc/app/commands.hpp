@@ -2,6 +2,7 @@
 #pragma once
 #include <CLI/CLI.hpp>
 #include <ostream>
+#include <string>
 
 #include "tubempc/sim/quadrotor_tube_check.hpp"
 
@@ -39,5 +40,23 @@ struct ValidateArgs {
 
 /// Our SQP to convergence vs Ipopt on the same NLP. 0 when both agree, 1 when not.
 int runValidate(const ValidateArgs& a, std::ostream& out);
+
+struct RunArgs {
+  std::string config;                ///< TOML file; empty: the embedded default scenario
+  std::string out;                   ///< output directory; empty: results/<scenario>
+  int runs = -1;                     ///< >= 0 overrides sim.runs
+  long long seed = -1;               ///< >= 0 overrides sim.seed
+  std::string controller = "both";   ///< ce | tube | both
+  int jobs = 0;                      ///< worker threads; 0: one per core
+  bool figures = true;               ///< call scripts/figures.py (embedded) for the PNGs
+  bool progress = true;              ///< progress on `err`
+};
+
+/// The paper's experiment for a scenario: closed-loop Monte Carlo of both controllers, then
+/// summary.json, trajectory CSVs, figures and report.md in the output directory (written only
+/// once every run has finished). Prints a short outcome on `out`. Returns 0 when the tube
+/// controller (if it ran) kept its guarantees on every run (no constraint crossing, no tube
+/// exit, no input-bound violation), 1 otherwise; throws InvalidInput on bad input.
+int runRun(const RunArgs& a, std::ostream& out, std::ostream& err);
 
 }  // namespace tubempc::app

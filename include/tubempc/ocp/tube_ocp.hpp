@@ -21,6 +21,7 @@
 #include "tubempc/core/error.hpp"
 #include "tubempc/model/dual.hpp"
 #include "tubempc/ocp/ocp.hpp"
+#include "tubempc/ocp/terminal_ingredients.hpp"
 #include "tubempc/tube/tube_dynamics.hpp"
 #include "tubempc/tube/tube_jacobian.hpp"
 
@@ -42,6 +43,14 @@ struct TubeOcpSettings {
   double Kmax = 3.0;                          ///< |K_ij| <= Kmax (spec 8.4)
   double sqrtFloor = 1e-12;  ///< sqrt(s) is taken of s + sqrtFloor^2: finite derivatives
   double stepFactor = 0.3;   ///< trust region: lambda, kappa change by at most this factor per step
+  MatXX PT;                  ///< terminal cost (q(T) - x_ref)^T PT (q(T) - x_ref) (empty: none)
+  TubeTailRows tail;         ///< terminal rows a^T q(T) + sqrt(C^T Q(T) C) <= b (backup tail)
+  /// Back-off of (7) and (10) at the RK4 nodes: the OCP sees the tube only at its coarse RK4
+  /// nodes, the certification (control/tube_certify.hpp) re-integrates it finely and checks
+  /// it everywhere, so the OCP keeps this much room. inputBackoff: per input, as a fraction of
+  /// its half-range (empty: 0); stateBackoff: per state-constraint row, in its units.
+  double inputBackoff = 0.0;
+  double stateBackoff = 0.0;
 };
 
 /// Detects a bounder that limits its own domain: domainLimits() -> array of {j, limit}
@@ -75,6 +84,10 @@ class TubeOcp {
           s.kappaMin <= s.kappaMax && s.Kmax > 0))
       throw InvalidInput(
           "tube: need 0 < lambdaMin <= lambdaMax, 0 < kappaMin <= kappaMax, Kmax > 0");
+    if (!(s.inputBackoff >= 0 && s.inputBackoff < 1 && s.stateBackoff >= 0 &&
+          std::isfinite(s.stateBackoff)))
+      throw InvalidInput("tube: need 0 <= inputBackoff < 1 and a finite stateBackoff >= 0");
+    bu_ = s.inputBackoff * 0.5 * (sys.U.hi - sys.U.lo);
     if constexpr (HasDomainLimits<typename std::decay_t<decltype(dyn.bounder())>>)
       for (const auto& [j, lim] : dyn_.bounder().domainLimits()) domain_.push_back({j, lim});
     nDomain_ = static_cast<int>(domain_.size());
@@ -86,8 +99,21 @@ class TubeOcp {
     d_.nr = mx;
     d_.nh = 2 * mu + sys.X.count() + 2 * nDomain_;
     d_.nru = nv;
-    d_.nrT = 0;
-    d_.nhT = 0;
+    if (s.PT.size() != 0) {
+      if (s.PT.rows() != mx || s.PT.cols() != mx || !s.PT.allFinite())
+        throw InvalidInput("tube: the terminal weight must be a finite nx x nx matrix");
+      Eigen::LLT<MatXX> llt(0.5 * (s.PT + s.PT.transpose()));
+      if (llt.info() != Eigen::Success)
+        throw InvalidInput("tube: the terminal weight is not positive definite");
+      sqrtPT_ = std::sqrt(2.0) * MatXX(llt.matrixU());  // 1/2 |r|^2 = d^T PT d
+    }
+    const auto& tl = s.tail;
+    if (tl.count() && (tl.A.rows() != mx || tl.C.rows() != mx || tl.A.cols() != tl.count() ||
+                       tl.C.cols() != tl.count() || !tl.A.allFinite() || !tl.C.allFinite() ||
+                       !tl.b.allFinite()))
+      throw InvalidInput("tube: malformed terminal tail rows");
+    d_.nrT = s.PT.size() ? mx : 0;
+    d_.nhT = tl.count();
     d_.nxm = mx;
     sqrtP_ = (2.0 * s.Pdiag).cwiseSqrt();
     // Control residual weights: sqrt(2 w) so that 1/2 r^2 = w (.)^2.
@@ -193,9 +219,9 @@ class TubeOcp {
       e.Jh(row + 1, nz + Layout::kUx + i) = 1.0;
       e.h(row) = ux + s;
       e.hlo(row) = -INFINITY;
-      e.hhi(row) = sys.U.hi(i);
+      e.hhi(row) = sys.U.hi(i) - bu_(i);
       e.h(row + 1) = ux - s;
-      e.hlo(row + 1) = sys.U.lo(i);
+      e.hlo(row + 1) = sys.U.lo(i) + bu_(i);
       e.hhi(row + 1) = INFINITY;
       row += 2;
     }
@@ -206,7 +232,7 @@ class TubeOcp {
       e.Jh.row(row).head(mx) = Ci.transpose();
       e.h(row) = Ci.dot(z.head(mx)) + s;
       e.hlo(row) = -INFINITY;
-      e.hhi(row) = sys.X.c(i);
+      e.hhi(row) = sys.X.c(i) - s_.stateBackoff;
       ++row;
     }
     // Bounder domain: +-q_j + sqrt(Q_jj) <= limit.
@@ -225,10 +251,26 @@ class TubeOcp {
     return e.h.allFinite() && e.Jh.allFinite();
   }
 
-  bool terminal(const VecX&, NodeEval& e, bool) const {
+  bool terminal(const VecX& z, NodeEval& e, bool) const {
     e.c = 0;
     e.g.setZero();
-    return true;
+    if (d_.nrT) {
+      e.r.noalias() = sqrtPT_ * (z.head(mx) - s_.xref);
+      e.Jr.setZero();
+      e.Jr.leftCols(mx) = sqrtPT_;
+    }
+    if (d_.nhT) {
+      e.Jh.setZero();
+      const auto& tl = s_.tail;
+      for (int r = 0; r < tl.count(); ++r) {
+        const double hw = quadSqrt(z, Vec<mx>(tl.C.col(r)), e, r, true);
+        e.Jh.row(r).head(mx) = tl.A.col(r).transpose();
+        e.h(r) = tl.A.col(r).dot(z.head(mx)) + hw;
+        e.hlo(r) = -INFINITY;
+        e.hhi(r) = tl.b(r);
+      }
+    }
+    return e.h.allFinite();
   }
 
   bool controlResidual(int k, const VecX& v, VecX& r, MatXX& J) const {
@@ -287,7 +329,8 @@ class TubeOcp {
   OcpDims d_;
   std::vector<std::pair<int, double>> domain_;
   int nDomain_ = 0;
-  VecX sqrtP_, wu_, ulo_, uhi_, gTrace_;
+  VecX sqrtP_, wu_, ulo_, uhi_, gTrace_, bu_;
+  MatXX sqrtPT_;
   std::vector<VecX> vref_, flo_, fhi_;
   bool frozen_ = false;
 };

@@ -1,0 +1,44 @@
+// Per-RTI timing samples and their summary in the shape of paper Table II, shared by
+// `tubempc bench` and `tubempc run` (median / p99 / max of the whole RTI and of the feedback
+// phase; medians of integration, condensing, QP and the rest).
+#pragma once
+#include <nlohmann/json.hpp>
+#include <vector>
+
+#include "tubempc/core/stats.hpp"
+#include "tubempc/rti/rti_options.hpp"
+
+namespace tubempc::app {
+
+struct RtiSamples {
+  std::vector<double> rti, feedback, integrate, condense, qp, other;
+  int failures = 0;
+  void add(const RtiInfo& i) {
+    const double total = i.tPrepare + i.tFeedback;
+    rti.push_back(total);
+    feedback.push_back(i.tFeedback);
+    integrate.push_back(i.tIntegrate);
+    condense.push_back(i.tCondense);
+    qp.push_back(i.tQp);
+    other.push_back(total - i.tIntegrate - i.tCondense - i.tQp);
+    if (i.status != RtiStatus::Ok) ++failures;
+  }
+  static nlohmann::json stats(const std::vector<double>& v) {
+    const Percentiles p = percentiles(v);
+    return {{"median", p.median}, {"p99", p.p99}, {"max", p.max}};
+  }
+  nlohmann::json json() const {
+    auto med = [](const std::vector<double>& v) { return percentiles(v).median; };
+    return {{"rti_us", stats(rti)},
+            {"feedback_us", stats(feedback)},
+            {"phases_us",
+             {{"integration", med(integrate)},
+              {"condensing", med(condense)},
+              {"qp", med(qp)},
+              {"other", med(other)}}},
+            {"rtis", rti.size()},
+            {"failed_rtis", failures}};
+  }
+};
+
+}  // namespace tubempc::app

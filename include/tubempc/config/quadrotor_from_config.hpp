@@ -1,0 +1,26 @@
+// From a ScenarioConfig to the quadrotor model and the settings of its two controllers.
+// Set-up code: allocates, throws InvalidInput (unknown model, terminal ingredients failing).
+#pragma once
+#include "tubempc/config/scenario.hpp"
+#include "tubempc/model/quadrotor.hpp"
+#include "tubempc/ocp/ce_ocp.hpp"
+#include "tubempc/ocp/tube_ocp.hpp"
+#include "tubempc/rti/rti_options.hpp"
+
+namespace tubempc {
+
+/// The Table I parameters of [model]; throws for a model name other than "quadrotor".
+QuadrotorParams quadrotorParams(const ModelConfig& c);
+
+/// Certainty-equivalent OCP settings of [ce] and [task].
+CeOcpSettings ceSettings(const ScenarioConfig& c, const Quadrotor& m);
+
+/// Tube OCP settings of [tube] and [task], with the terminal ingredients it enables (the hover
+/// LQR cost-to-go P_T, the braking backup tail).
+TubeOcpSettings tubeSettings(const ScenarioConfig& c, const Quadrotor& m);
+
+/// RTI options for the tube OCP: roll the nodes out (every node's Q positive definite, spec
+/// 8.1) and a merit line search.
+RtiOptions tubeRtiOptions();
+
+}  // namespace tubempc

@@ -1,0 +1,190 @@
+// The threaded real-time mode: the hierarchical controller of the paper (Fig. 1) on two
+// threads. The MPC thread calls the high level every mpcPeriod and publishes its tube through
+// a TripleBuffer; the calling thread runs the fast loop, which calls the low level every
+// finePeriod with the newest published tube. The fast loop spins on steady_clock until each
+// deadline (sleeping is far too coarse for 20 us) and neither locks nor allocates: the sample
+// vectors are reserved before the threads start, and percentiles are taken after both end.
+// The state the fast loop hands back to the high level is the caller's business (SeqLock).
+#pragma once
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <exception>
+#include <mutex>
+#include <stop_token>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "tubempc/control/triple_buffer.hpp"
+#include "tubempc/core/error.hpp"
+#include "tubempc/core/stats.hpp"
+
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#endif
+
+namespace tubempc {
+
+struct RealtimeOptions {
+  double finePeriod = 20e-6;  ///< s, low-level period
+  double mpcPeriod = 0.2;     ///< s, high-level period
+  double duration = 2.0;      ///< s, wall-clock length of the run
+};
+
+struct RealtimeReport {
+  double fastRateHz = 0;        ///< fast steps per second, from the measured periods
+  Percentiles periodJitterUs;   ///< |actual period - finePeriod| of each fast step, us
+  Percentiles mpcLatencyUs;     ///< from each MPC deadline to the end of high() (+ publish), us
+  int fastSteps = 0;            ///< low() calls
+  int mpcUpdates = 0;           ///< high() calls
+  int published = 0;            ///< high() returned true: the tube was handed over
+  int rejected = 0;             ///< high() returned false: the low level kept its tube
+  int overruns = 0;             ///< fast steps that started late by more than one finePeriod
+  int mpcOverruns = 0;          ///< MPC samples that started late by more than one mpcPeriod
+};
+
+namespace detail {
+
+/// Tells the core a spin-wait is going on (saves power, yields to a hyperthread sibling).
+inline void cpuRelax() {
+#if defined(__x86_64__) || defined(__i386__)
+  _mm_pause();
+#elif defined(__aarch64__)
+  asm volatile("yield");
+#endif
+}
+
+inline void checkRealtimeOptions(const RealtimeOptions& o) {
+  auto positive = [](double v) { return std::isfinite(v) && v > 0; };
+  if (!positive(o.finePeriod)) throw InvalidInput("realtime: finePeriod must be > 0");
+  if (!positive(o.mpcPeriod)) throw InvalidInput("realtime: mpcPeriod must be > 0");
+  if (!positive(o.duration)) throw InvalidInput("realtime: duration must be > 0");
+  if (o.finePeriod > o.mpcPeriod) throw InvalidInput("realtime: finePeriod > mpcPeriod");
+  if (o.duration / o.finePeriod > 1e9) throw InvalidInput("realtime: too many fast steps");
+}
+
+}  // namespace detail
+
+/// Runs the two loops for options.duration seconds and reports their timing.
+///   high(double t, Tube& back) -> bool   on the MPC thread at t = 0, mpcPeriod, 2 mpcPeriod..
+///       (t = seconds since the start on steady_clock, read when the call starts); it fills
+///       back and returns true to publish it. back holds stale data: rewrite all of it.
+///   low(double t, const Tube& front, bool fresh)   on the calling thread every finePeriod;
+///       front is the newest published tube (the prototype until the first publish) and
+///       fresh is true on the first step that sees it.
+/// Missed deadlines are skipped, not replayed in a burst. An exception thrown by either
+/// callable stops both loops and is rethrown here. Throws InvalidInput for bad options.
+template <class Tube, class HighLevel, class LowLevel>
+RealtimeReport runRealtime(const RealtimeOptions& o, const Tube& prototype, HighLevel& high,
+                           LowLevel& low) {
+  using Clock = std::chrono::steady_clock;
+  detail::checkRealtimeOptions(o);
+  const auto fine = std::max(Clock::duration(1), std::chrono::duration_cast<Clock::duration>(
+                                                     std::chrono::duration<double>(o.finePeriod)));
+  const auto slow = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(o.mpcPeriod));
+  const auto length =
+      std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o.duration));
+  auto seconds = [](Clock::duration d) { return std::chrono::duration<double>(d).count(); };
+  auto micros = [](Clock::duration d) {
+    return std::chrono::duration<double, std::micro>(d).count();
+  };
+
+  TripleBuffer<Tube> buffer(prototype);
+  std::vector<double> jitter, latency;
+  jitter.reserve(static_cast<std::size_t>(length / fine) + 2);
+  latency.reserve(static_cast<std::size_t>(length / slow) + 2);
+
+  // A common start a little in the future, so that thread start-up does not make the first
+  // steps late.
+  const Clock::time_point t0 = Clock::now() + std::chrono::milliseconds(2);
+  const Clock::time_point tEnd = t0 + length;
+  // Each thread counts in its own locals and writes them out once at its end (no false
+  // sharing of counters on the fast path); the join orders those writes before the report.
+  struct MpcCounts {
+    int updates = 0, published = 0, rejected = 0, overruns = 0;
+  } mpcOut;
+  std::exception_ptr highError;
+  std::atomic<bool> highFailed{false};
+  int fastSteps = 0, overruns = 0;
+  double periodSumUs = 0;
+
+  {
+    // The MPC thread sleeps between samples; the condition variable only lets a stop request
+    // (end of run, or the fast loop threw) cut the sleep short. The fast loop never touches it.
+    std::mutex m;
+    std::condition_variable_any cv;
+    std::jthread mpc([&](std::stop_token stop) {
+      MpcCounts c;
+      try {
+        for (long k = 0;; ++k) {
+          if (t0 + k * slow >= tEnd) break;
+          {
+            std::unique_lock lock(m);
+            cv.wait_until(lock, stop, t0 + k * slow, [] { return false; });
+          }
+          if (stop.stop_requested()) break;
+          const Clock::time_point start = Clock::now();
+          if (start - (t0 + k * slow) > slow) {  // skip the samples we missed
+            ++c.overruns;
+            k = (start - t0) / slow;
+          }
+          const bool pub = high(seconds(start - t0), buffer.back());
+          if (pub) buffer.publish();
+          ++c.updates;
+          ++(pub ? c.published : c.rejected);
+          if (latency.size() < latency.capacity())
+            latency.push_back(micros(Clock::now() - (t0 + k * slow)));
+        }
+      } catch (...) {
+        highError = std::current_exception();
+        highFailed.store(true, std::memory_order_relaxed);
+      }
+      mpcOut = c;
+    });
+
+    // The fast loop, on this thread. An exception from low() unwinds through the jthread,
+    // whose destructor requests the stop and joins.
+    Clock::time_point prevStart{};
+    for (long k = 0;; ++k) {
+      const Clock::time_point deadline = t0 + k * fine;
+      if (deadline >= tEnd || highFailed.load(std::memory_order_relaxed)) break;
+      Clock::time_point now = Clock::now();
+      while (now < deadline) {
+        detail::cpuRelax();
+        now = Clock::now();
+      }
+      if (now - deadline > fine) {  // skip the steps we missed
+        ++overruns;
+        k = (now - t0) / fine;
+      }
+      if (fastSteps > 0) {
+        const double p = micros(now - prevStart);
+        periodSumUs += p;
+        if (jitter.size() < jitter.capacity()) jitter.push_back(std::abs(p - o.finePeriod * 1e6));
+      }
+      prevStart = now;
+      const bool fresh = buffer.update();
+      low(seconds(now - t0), static_cast<const TripleBuffer<Tube>&>(buffer).front(), fresh);
+      ++fastSteps;
+    }
+  }  // requests the stop and joins the MPC thread
+  if (highError) std::rethrow_exception(highError);
+
+  RealtimeReport rep;
+  rep.fastSteps = fastSteps;
+  rep.overruns = overruns;
+  rep.mpcUpdates = mpcOut.updates;
+  rep.published = mpcOut.published;
+  rep.rejected = mpcOut.rejected;
+  rep.mpcOverruns = mpcOut.overruns;
+  rep.fastRateHz = fastSteps > 1 && periodSumUs > 0 ? 1e6 * (fastSteps - 1) / periodSumUs : 0;
+  rep.periodJitterUs = percentiles(std::move(jitter));
+  rep.mpcLatencyUs = percentiles(std::move(latency));
+  return rep;
+}
+
+}  // namespace tubempc

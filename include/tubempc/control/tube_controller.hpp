@@ -1,0 +1,219 @@
+// The high level of the hierarchical controller (spec section 5): per MPC sample, `iterations`
+// real-time iterations of the tube OCP from the newest measurement, then certification of the
+// re-integrated tube (control/tube_certify.hpp) before it is handed to the low level. A failed
+// RTI or certification publishes nothing: the low level keeps the last certified tube, whose
+// feedback law stays valid while the state is inside it. update() allocates nothing.
+#pragma once
+#include <array>
+#include <vector>
+
+#include "tubempc/control/tube_certify.hpp"
+#include "tubempc/control/tube_init.hpp"
+#include "tubempc/core/timer.hpp"
+#include "tubempc/ocp/tube_ocp.hpp"
+#include "tubempc/rti/rti_solver.hpp"
+
+namespace tubempc {
+
+/// What initialise() found from x0: the reduced-problem controls (the initial suboptimal tube
+/// of the paper's Fig. 3), the regularisation references and the full-problem start.
+struct TubeStart {
+  VecX x0;
+  std::vector<VecX> reduced, references, controls;
+  RtiStatus sqpStatus = RtiStatus::NotPrepared;  ///< how the offline SQP ended
+  int sqpIterations = 0;
+  bool usedReduced = false;  ///< the SQP's result failed certification: controls = reduced
+};
+
+/// Published: the tube certified (the RTI itself may have failed: rtiStatus()). RtiFailed: the
+/// RTI failed and the tube of its kept controls did not certify. CertificationFailed: the RTI
+/// succeeded, its tube did not certify.
+enum class TubeUpdate : std::uint8_t { Published, RtiFailed, CertificationFailed };
+
+inline const char* to_string(TubeUpdate u) {
+  switch (u) {
+    case TubeUpdate::Published:
+      return "published";
+    case TubeUpdate::RtiFailed:
+      return "RTI failed";
+    case TubeUpdate::CertificationFailed:
+      return "certification failed";
+  }
+  return "?";
+}
+
+/// The offline SQP for the tube OCP (initialise(), `tubempc validate`): rolled-out nodes,
+/// damped BFGS Hessian (Gauss-Newton has no curvature for trace(P Q)), trust region and merit
+/// line search, converged when the step and the gaps are below 1e-8 (docs/solver.md).
+inline RtiOptions tubeSqpOptions() {
+  RtiOptions o;
+  o.rolloutNodes = true;
+  o.meritLineSearch = true;
+  o.hessian = HessianKind::Bfgs;
+  o.trustRadius = 0.3;
+  o.sqpTol = 1e-8;
+  return o;
+}
+
+/// The start SQP of the controller: tubeSqpOptions() with a trust radius of 0.03. Measured on
+/// the quadrotor with terminal ingredients: radius 0.3 or 0.1 steps into a linearisation
+/// whose QP is infeasible within 15 iterations; 0.03 descends for 200.
+inline RtiOptions tubeStartSqpOptions() {
+  RtiOptions o = tubeSqpOptions();
+  o.trustRadius = 0.03;
+  return o;
+}
+
+struct TubeControllerOptions {
+  int iterations = 1;         ///< SQP iterations per sample (1 = RTI)
+  bool shift = true;          ///< shift the previous solution before each sample
+  int perInterval = 200;      ///< certification grid: RK4 steps per hold interval
+  int startIterations = 100;  ///< at most this many offline SQP iterations at initialise()
+  RtiOptions startSqp = tubeStartSqpOptions();  ///< options of that offline SQP
+};
+
+template <class Dyn>
+class TubeController {
+ public:
+  using Ocp = TubeOcp<Dyn>;
+  static constexpr int nx = Dyn::nx, nu = Dyn::nu, nz = Dyn::nz;
+  static constexpr int kMaxIterations = 16;
+
+  TubeController(const Ocp& ocp, const RtiOptions& rti, const TubeControllerOptions& o)
+      : ocp_(ocp), opt_(o), rtiOpt_(rti), rti_(ocp_, rti) {
+    if (o.iterations < 1 || o.iterations > kMaxIterations)
+      throw InvalidInput("tube controller: iterations must be in 1.." +
+                         std::to_string(kMaxIterations));
+    if (o.perInterval < 1) throw InvalidInput("tube controller: perInterval must be >= 1");
+    z0_.setZero();
+  }
+  TubeController(const TubeController&) = delete;  // rti_ refers to ocp_
+  TubeController& operator=(const TubeController&) = delete;
+
+  /// The initial guess of spec section 4 from the centre inputs (certainty-equivalent
+  /// controls), then startIterations of the full problem; applied to this controller and
+  /// returned for start() of others (Monte Carlo runs from the same x0). Throws InvalidInput
+  /// when no tube can be started from x0 (the reduced problem or the full SQP fails).
+  TubeStart initialise(const VecX& x0, const std::vector<VecX>& centreInputs) {
+    if (centreInputs.size() < static_cast<std::size_t>(ocp_.dims().N))
+      throw InvalidInput("tube controller: no certainty-equivalent solution from x0");
+    const TubeInit<Dyn> init = initialiseTube(ocp_, x0, centreInputs, rtiOpt_, 30);
+    if (init.status != TubeInitStatus::Ok)
+      throw InvalidInput(std::string("tube controller: cannot start a tube from x0 (") +
+                         to_string(init.status) + ": " + init.detail + ")");
+    TubeStart s;
+    s.x0 = x0;
+    s.reduced = init.reduced;
+    for (int k = 0; k < ocp_.dims().N; ++k) s.references.push_back(ocp_.reference(k));
+    // The offline SQP improves the reduced solution; a start it leaves uncertifiable (a QP
+    // that turned infeasible, a step into a violation) is replaced by the reduced one.
+    RtiSolver<Ocp> offline(ocp_, opt_.startSqp);
+    if (!offline.setControls(x0, init.reduced))
+      throw InvalidInput("tube controller: the initial tube leaves the domain");
+    s.sqpStatus = offline.sqp(x0, opt_.startIterations);
+    s.sqpIterations = offline.iterations();
+    PublishedTube<nx, nu> buf = makeBuffer();
+    s.controls = offline.controls();
+    if (certify(0.0, x0, s.controls, buf).status != CertifyStatus::Ok) {
+      s.controls = init.reduced;
+      s.usedReduced = true;
+      const CertifyReport rep = certify(0.0, x0, s.controls, buf);
+      if (rep.status != CertifyStatus::Ok)
+        throw InvalidInput(std::string("infeasible start: the initial tube from x0 fails "
+                                       "certification (") +
+                           to_string(rep.status) + " in interval " +
+                           std::to_string(rep.interval) + ", worst (7) excess " +
+                           std::to_string(rep.worstInput) + ", worst (10) excess " +
+                           std::to_string(rep.worstState) + ")");
+    }
+    if (!rti_.setControls(x0, s.controls))
+      throw InvalidInput("tube controller: the start tube leaves the domain");
+    first_ = true;
+    return s;
+  }
+
+  /// Starts from a result of initialise() (of this or an identically configured controller).
+  void start(const TubeStart& s) {
+    for (int k = 0; k < ocp_.dims().N; ++k) ocp_.setReference(k, s.references[k]);
+    if (!rti_.setControls(s.x0, s.controls))
+      throw InvalidInput("tube controller: the start tube leaves the domain");
+    first_ = true;
+  }
+
+  /// One MPC sample from measurement x at absolute time t; on Published `out` holds the
+  /// certified tube starting at t. Nothing is written to `out` otherwise... except that a
+  /// failed certification may have overwritten it: pass the back buffer, never the live one.
+  TubeUpdate update(double t, const VecX& x, PublishedTube<nx, nu>& out) {
+    Stopwatch sw;
+    iterationsDone_ = 0;
+    if (opt_.shift && !first_) rti_.shift();
+    first_ = false;
+    // With a trust region a rejected step is retried from the same point, smaller; any other
+    // failure ends the sample's iterations. Either way the solver keeps its last accepted
+    // controls, and those are what certification checks: a failed RTI still publishes when
+    // the tube of its kept (shifted) controls certifies from the new measurement.
+    RtiStatus st = RtiStatus::Ok;
+    for (int it = 0; it < opt_.iterations; ++it) {
+      st = rti_.prepare();
+      if (st == RtiStatus::Ok) st = rti_.feedback(x);
+      info_[static_cast<std::size_t>(it)] = rti_.info();
+      ++iterationsDone_;
+      if (st == RtiStatus::StepRejected && rtiOpt_.trustRadius > 0) continue;
+      if (st != RtiStatus::Ok) break;
+    }
+    rtiStatus_ = st;
+    tRti_ = sw.us();
+    // Follow the solution with the (lambda, kappa, K) regularisation: a proximal term.
+    for (int k = 0; k < ocp_.dims().N; ++k) {
+      ref_ = rti_.controls()[static_cast<std::size_t>(k)];
+      ref_.segment(Dyn::Layout::kUx, nu) = ocp_.settings().uref;
+      ocp_.setReference(k, ref_);
+    }
+    ocp_.embed(x, zx_);
+    z0_ = zx_;
+    Stopwatch sc;
+    cert_ = certifyTube(ocp_.tubeDynamics(), z0_, rti_.controls(), ocp_.dims().N,
+                        ocp_.dims().dt, t, ++id_, out);
+    tCertify_ = sc.us();
+    if (cert_.status == CertifyStatus::Ok) return TubeUpdate::Published;
+    return st == RtiStatus::Ok ? TubeUpdate::CertificationFailed : TubeUpdate::RtiFailed;
+  }
+
+  /// Certifies given controls from x without an RTI (e.g. the initial tube of Fig. 3).
+  CertifyReport certify(double t, const VecX& x, const std::vector<VecX>& controls,
+                        PublishedTube<nx, nu>& out) {
+    ocp_.embed(x, zx_);
+    z0_ = zx_;
+    return certifyTube(ocp_.tubeDynamics(), z0_, controls, ocp_.dims().N, ocp_.dims().dt, t,
+                       ++id_, out);
+  }
+
+  PublishedTube<nx, nu> makeBuffer() const {
+    return PublishedTube<nx, nu>(ocp_.dims().N, opt_.perInterval);
+  }
+  const Ocp& ocp() const { return ocp_; }
+  const RtiSolver<Ocp>& solver() const { return rti_; }
+  int iterationsDone() const { return iterationsDone_; }
+  const RtiInfo& iterationInfo(int i) const { return info_[static_cast<std::size_t>(i)]; }
+  RtiStatus rtiStatus() const { return rtiStatus_; }
+  const CertifyReport& certification() const { return cert_; }
+  double rtiMicros() const { return tRti_; }
+  double certifyMicros() const { return tCertify_; }
+
+ private:
+  Ocp ocp_;
+  TubeControllerOptions opt_;
+  RtiOptions rtiOpt_;
+  RtiSolver<Ocp> rti_;
+  std::array<RtiInfo, kMaxIterations> info_{};
+  int iterationsDone_ = 0;
+  RtiStatus rtiStatus_ = RtiStatus::NotPrepared;
+  CertifyReport cert_;
+  double tRti_ = 0, tCertify_ = 0;
+  bool first_ = true;
+  std::uint64_t id_ = 0;
+  VecX ref_ = VecX::Zero(Dyn::nv), zx_ = VecX::Zero(nz);
+  Vec<nz> z0_;
+};
+
+}  // namespace tubempc

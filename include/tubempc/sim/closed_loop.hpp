@@ -1,0 +1,271 @@
+// Deterministic closed-loop simulation on a simulated clock (issue 4): the plant is integrated
+// by RK4 at the fine period with the input and the disturbance held over each fine step.
+//   tube MPC: every MPC period the high level runs TubeController::update from the measured
+//     state; a certified tube is handed over `delay` later, after checking that the state is
+//     inside it at that instant (else it is rejected and counted). The low level evaluates mu
+//     of the active tube at every fine step. Any unpublished sample keeps the last tube.
+//   certainty-equivalent MPC: the first control, applied `delay` after the measurement, held.
+// The same seed gives both controllers the same disturbance realisation w(t).
+#pragma once
+#include <Eigen/Cholesky>
+#include <cmath>
+#include <vector>
+
+#include "tubempc/control/ce_controller.hpp"
+#include "tubempc/control/tube_controller.hpp"
+#include "tubempc/core/timer.hpp"
+#include "tubempc/sim/disturbance.hpp"
+#include "tubempc/sim/plant.hpp"
+
+namespace tubempc {
+
+struct LoopTiming {
+  double period = 0.2;  ///< MPC period [s]
+  double delay = 0.0;   ///< computation delay [s]
+};
+
+struct ClosedLoopOptions {
+  double duration = 6.0;
+  double finePeriod = 20e-6;
+  std::string disturbance = "uniform";  ///< uniform | boundary | adversarial | none
+  double hold = 0.01;
+  double scale = 1.0;
+  double exitTol = 1e-3;
+  std::uint64_t seed = 1;
+  double recordEvery = 0.0;  ///< > 0: record a trajectory row this often
+  bool recordTubes = false;  ///< record every published tube (every recordEvery)
+};
+
+/// One recorded row: time, state, input and (tube MPC) the tube centre and diag(Q).
+struct TrajectoryRow {
+  double t;
+  std::vector<double> x, u, q, Qdiag;
+};
+
+struct TubeRow {
+  int sample;
+  double t;
+  std::vector<double> q, Qdiag;
+};
+
+/// What one run measured. Times in microseconds.
+struct RunResult {
+  double maxExcess = -INFINITY;  ///< max over fine steps and rows of C^T x - c
+  double maxX1 = -INFINITY;
+  double finalPositionError = 0;
+  int tubeExits = 0;             ///< fine steps with (x-q)^T Q^-1 (x-q) > 1 + exitTol
+  double maxTubeRatio = 0;
+  int inputViolations = 0;       ///< fine steps with u outside U (by more than 1e-9)
+  int samples = 0;               ///< MPC samples
+  int rtiFailures = 0;            ///< samples whose RTI failed (published if its tube certified)
+  int certificationFailures = 0; ///< no tube published: certification or hand-over check failed
+  int handoverRejects = 0;       ///< of which: state outside the new tube at hand-over
+  int fallbacks = 0;             ///< samples that published nothing (the last tube kept)
+  int expiredSteps = 0;          ///< fine steps past the end of the active tube
+  std::vector<RtiInfo> rti;      ///< every RTI iteration
+  std::vector<double> sampleUs;  ///< whole high-level sample (RTIs + certification)
+  std::vector<double> certifyUs;
+  std::vector<TrajectoryRow> rows;
+  std::vector<TubeRow> tubes;
+  bool violated() const { return maxExcess > 0; }
+};
+
+namespace detail {
+
+template <int NW>
+class DisturbanceSource {
+ public:
+  DisturbanceSource(const Ellipsoid<NW>& W, const ClosedLoopOptions& o)
+      : W_(W),
+        kind_(o.disturbance),
+        scale_(o.scale),
+        pw_(W, o.disturbance == "boundary" || o.disturbance == "adversarial"
+                   ? DisturbanceKind::Boundary
+                   : DisturbanceKind::Uniform,
+            o.hold, o.seed) {}
+  /// `push` is the direction in state-rate space to push along (adversarial mode).
+  template <class Bm, class Vx>
+  Vec<NW> at(double t, const Bm& B, const Vx& push) {
+    if (kind_ == "none") return W_.q;
+    if (kind_ == "adversarial") {
+      const Vec<NW> g = B.transpose() * push;
+      const double n = std::sqrt(std::max(g.dot(W_.Q * g), 0.0));
+      if (n > 0) return W_.q + scale_ * (W_.Q * g) / n;
+    }
+    return W_.q + scale_ * (pw_.at(t) - W_.q);
+  }
+
+ private:
+  Ellipsoid<NW> W_;
+  std::string kind_;
+  double scale_;
+  PiecewiseDisturbance<NW> pw_;
+};
+
+template <InputAffineModel M>
+void constraintExcess(const M& m, const Vec<M::nx>& x, RunResult& r) {
+  const auto& X = m.system().X;
+  for (int i = 0; i < X.count(); ++i)
+    r.maxExcess = std::max(r.maxExcess, X.C.col(i).dot(x) - X.c(i));
+  r.maxX1 = std::max(r.maxX1, x(0));
+}
+
+template <InputAffineModel M>
+bool outsideBox(const M& m, const Vec<M::nu>& u) {
+  const auto& U = m.system().U;
+  return ((u - U.hi).array() > 1e-9).any() || ((U.lo - u).array() > 1e-9).any();
+}
+
+template <int NX, class V>
+std::vector<double> toStd(const V& v) {
+  return std::vector<double>(v.data(), v.data() + v.size());
+}
+
+}  // namespace detail
+
+/// Tube MPC closed loop from x0. `ctrl` must have been started (TubeController::start) from x0
+/// and `initial` must hold a certified tube from x0 at t = 0 (the low level's first tube).
+template <class Dyn>
+RunResult runTubeLoop(TubeController<Dyn>& ctrl, const PublishedTube<Dyn::nx, Dyn::nu>& initial,
+                      const VecX& x0, const VecX& xref, const LoopTiming& lt,
+                      const ClosedLoopOptions& o) {
+  constexpr int nx = Dyn::nx, nu = Dyn::nu;
+  const auto& m = ctrl.ocp().tubeDynamics().model();
+  const auto& sys = m.system();
+  RunResult r;
+  PublishedTube<nx, nu> active = initial, back = initial;
+  detail::DisturbanceSource<Dyn::nw> dist(sys.W, o);
+  Mat<nx, Dyn::nw> B;
+  {
+    Mat<nx, nx> A;
+    linearize(m, Vec<nx>(x0), sys.W.q, A, B);  // the wind enters linearly (B constant)
+  }
+  const double hf = o.finePeriod;
+  const long nFine = std::lround(o.duration / hf);
+  const long perSample = std::max(1L, std::lround(lt.period / hf));
+  const long delaySteps = std::lround(lt.delay / hf);
+  const long recordSteps = o.recordEvery > 0 ? std::max(1L, std::lround(o.recordEvery / hf)) : 0;
+  Vec<nx> x = x0, q, g;
+  Mat<nx, nx> Q;
+  Vec<nu> u;
+  typename PublishedTube<nx, nu>::Sample scratch;
+  bool pending = false;
+  long pendingAt = 0;
+  for (long n = 0; n < nFine; ++n) {
+    const double t = n * hf;
+    if (n % perSample == 0) {
+      ++r.samples;
+      Stopwatch sw;
+      const TubeUpdate up = ctrl.update(t, VecX(x), back);
+      r.sampleUs.push_back(sw.us());
+      for (int i = 0; i < ctrl.iterationsDone(); ++i) r.rti.push_back(ctrl.iterationInfo(i));
+      if (ctrl.rtiStatus() != RtiStatus::Ok) ++r.rtiFailures;
+      if (up == TubeUpdate::Published) {
+        r.certifyUs.push_back(ctrl.certifyMicros());
+        pending = true;
+        pendingAt = n + delaySteps;
+        if (o.recordTubes && recordSteps)
+          for (long s = 0; s * hf <= back.tEnd() - back.t0() + 1e-12; s += recordSteps) {
+            back.tubeAt(back.t0() + s * hf, q, Q);
+            r.tubes.push_back({r.samples - 1, back.t0() + s * hf, detail::toStd<nx>(q),
+                               detail::toStd<nx>(Q.diagonal())});
+          }
+      } else {
+        ++r.fallbacks;
+        ++r.certificationFailures;
+      }
+    }
+    if (pending && n >= pendingAt) {
+      pending = false;
+      back.tubeAt(t, q, Q);
+      Eigen::LLT<Mat<nx, nx>> llt(Q);
+      const Vec<nx> d = x - q;
+      const double ratio = llt.info() == Eigen::Success ? d.dot(llt.solve(d)) : INFINITY;
+      if (ratio <= 1.0) {
+        std::swap(active, back);
+      } else {
+        ++r.handoverRejects;
+        ++r.certificationFailures;
+        ++r.fallbacks;
+      }
+    }
+    if (!active.covers(t)) ++r.expiredSteps;
+    active.feedback(t, x, u, scratch);
+    if (detail::outsideBox(m, u)) ++r.inputViolations;
+    active.tubeAt(t, q, Q);
+    Eigen::LLT<Mat<nx, nx>> llt(Q);
+    const Vec<nx> d = x - q;
+    g = llt.solve(d);
+    const double ratio = d.dot(g);
+    r.maxTubeRatio = std::max(r.maxTubeRatio, ratio);
+    if (!(ratio <= 1.0 + o.exitTol)) ++r.tubeExits;
+    detail::constraintExcess(m, x, r);
+    if (recordSteps && n % recordSteps == 0)
+      r.rows.push_back({t, detail::toStd<nx>(x), detail::toStd<nu>(u), detail::toStd<nx>(q),
+                        detail::toStd<nx>(Q.diagonal())});
+    const Vec<Dyn::nw> w = dist.at(t, B, g);
+    plantStep(m, x, u, w, hf);
+  }
+  detail::constraintExcess(m, x, r);
+  r.finalPositionError = (x.template head<3>() - xref.head<3>()).norm();
+  return r;
+}
+
+/// Certainty-equivalent closed loop from x0; `ctrl` must have been initialised from x0.
+template <InputAffineModel M>
+RunResult runCeLoop(CeController<M>& ctrl, const M& m, const VecX& x0, const VecX& xref,
+                    const LoopTiming& lt, const ClosedLoopOptions& o) {
+  constexpr int nx = M::nx, nu = M::nu;
+  const auto& sys = m.system();
+  RunResult r;
+  detail::DisturbanceSource<M::nw> dist(sys.W, o);
+  Mat<nx, M::nw> B;
+  {
+    Mat<nx, nx> A;
+    linearize(m, Vec<nx>(x0), sys.W.q, A, B);
+  }
+  // Adversarial for CE: push along the constraint normals (towards the wall).
+  Vec<nx> push = Vec<nx>::Zero();
+  for (int i = 0; i < sys.X.count(); ++i) push += sys.X.C.col(i);
+  const double hf = o.finePeriod;
+  const long nFine = std::lround(o.duration / hf);
+  const long perSample = std::max(1L, std::lround(lt.period / hf));
+  const long delaySteps = std::lround(lt.delay / hf);
+  const long recordSteps = o.recordEvery > 0 ? std::max(1L, std::lround(o.recordEvery / hf)) : 0;
+  Vec<nx> x = x0;
+  Vec<nu> u = ctrl.input(), pendingU = u;
+  bool pending = false;
+  long pendingAt = 0;
+  for (long n = 0; n < nFine; ++n) {
+    const double t = n * hf;
+    if (n % perSample == 0) {
+      ++r.samples;
+      Stopwatch sw;
+      const bool ok = ctrl.update(VecX(x));
+      r.sampleUs.push_back(sw.us());
+      for (int i = 0; i < ctrl.iterationsDone(); ++i) r.rti.push_back(ctrl.iterationInfo(i));
+      if (!ok) {
+        ++r.rtiFailures;
+        ++r.fallbacks;
+      }
+      pendingU = ctrl.input();
+      pending = true;
+      pendingAt = n + delaySteps;
+    }
+    if (pending && n >= pendingAt) {
+      u = pendingU;
+      pending = false;
+    }
+    if (detail::outsideBox(m, u)) ++r.inputViolations;
+    detail::constraintExcess(m, x, r);
+    if (recordSteps && n % recordSteps == 0)
+      r.rows.push_back({t, detail::toStd<nx>(x), detail::toStd<nu>(u), {}, {}});
+    const Vec<M::nw> w = dist.at(t, B, push);
+    plantStep(m, x, u, w, hf);
+  }
+  detail::constraintExcess(m, x, r);
+  r.finalPositionError = (x.template head<3>() - xref.head<3>()).norm();
+  return r;
+}
+
+}  // namespace tubempc

@@ -1,0 +1,347 @@
+// `tubempc run`: the paper's experiment for a scenario (docs/run.md). Everything is computed
+// before anything is written; the files are then written into DIR/.partial and moved into DIR
+// one by one, so that a failed run leaves DIR as it was.
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "tubempc/app/commands.hpp"
+#include "tubempc/app/report.hpp"
+#include "tubempc/app/rti_samples.hpp"
+#include "tubempc/config/load_scenario.hpp"
+#include "tubempc/core/timer.hpp"
+#include "tubempc/embedded.hpp"
+#include "tubempc/sim/scenario_run.hpp"
+
+namespace tubempc::app {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+json percentileJson(const std::vector<double>& v) {
+  const Percentiles p = percentiles(v);
+  return {{"median", p.median}, {"p99", p.p99}, {"max", p.max}};
+}
+
+// The outcome of one controller over its disturbed runs (the nominal run reported apart).
+json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
+  int violating = 0, exits = 0, inputViol = 0, fallbacks = 0, rtiFail = 0, certFail = 0,
+      rejects = 0, expired = 0, samples = 0;
+  double maxViol = 0, maxRatio = 0, maxX1 = -INFINITY;
+  std::vector<double> finalErr, sampleUs, certifyUs;
+  RtiSamples rti;
+  for (const RunResult& r : c.runs) {
+    violating += r.violated() ? 1 : 0;
+    maxViol = std::max(maxViol, std::max(0.0, r.maxExcess));
+    maxX1 = std::max(maxX1, r.maxX1);
+    exits += r.tubeExits;
+    maxRatio = std::max(maxRatio, r.maxTubeRatio);
+    inputViol += r.inputViolations;
+    fallbacks += r.fallbacks;
+    rtiFail += r.rtiFailures;
+    certFail += r.certificationFailures;
+    rejects += r.handoverRejects;
+    expired += r.expiredSteps;
+    samples += r.samples;
+    finalErr.push_back(r.finalPositionError);
+    for (const RtiInfo& i : r.rti) rti.add(i);
+    sampleUs.insert(sampleUs.end(), r.sampleUs.begin(), r.sampleUs.end());
+    certifyUs.insert(certifyUs.end(), r.certifyUs.begin(), r.certifyUs.end());
+  }
+  json j = rti.json();
+  j["violating_runs"] = violating;
+  j["max_violation"] = maxViol;
+  j["max_x1"] = maxX1;
+  j["final_position_error"] = percentileJson(finalErr);
+  j["input_bound_violations"] = inputViol;
+  j["fallbacks"] = fallbacks;
+  j["rti_failures"] = rtiFail;
+  j["samples"] = samples;
+  j["sample_us"] = percentileJson(sampleUs);
+  const RunResult& n = c.nominal;
+  j["nominal"] = {{"violated", n.violated()},
+                  {"max_violation", std::max(0.0, n.maxExcess)},
+                  {"max_x1", n.maxX1},
+                  {"final_position_error", n.finalPositionError},
+                  {"fallbacks", n.fallbacks}};
+  if (tube) {
+    j["tube_exits"] = exits;
+    j["max_tube_ratio"] = maxRatio;
+    j["exit_tol"] = exitTol;
+    j["certification_failures"] = certFail;
+    j["handover_rejects"] = rejects;
+    j["expired_steps"] = expired;
+    j["certify_us"] = percentileJson(certifyUs);
+    j["nominal"]["tube_exits"] = n.tubeExits;
+    j["nominal"]["max_tube_ratio"] = n.maxTubeRatio;
+  }
+  return j;
+}
+
+json settingsJson(const ScenarioConfig& c) {
+  auto loop = [](const LoopConfig& l) {
+    return json{{"N", l.N},         {"steps", l.steps},   {"dt", l.dt},
+                {"period", l.period}, {"delay", l.delay}, {"iterations", l.iterations}};
+  };
+  json tube = loop(c.tube.loop);
+  tube["terminal_lqr"] = c.tube.terminalLqr;
+  tube["braking"] = c.tube.braking.enabled;
+  tube["bounder"] = c.tube.bounder;
+  return {{"ce", loop(c.ce.loop)},
+          {"tube", tube},
+          {"sim",
+           {{"fine_period", c.sim.finePeriod},
+            {"disturbance", c.sim.disturbance},
+            {"disturbance_scale", c.sim.disturbanceScale},
+            {"disturbance_hold", c.sim.disturbanceHold}}}};
+}
+
+class CsvWriter {
+ public:
+  explicit CsvWriter(const fs::path& p) : path_(p), f_(std::fopen(p.c_str(), "w")) {
+    if (!f_) throw InvalidInput("run: cannot write " + p.string());
+  }
+  ~CsvWriter() {
+    if (f_) std::fclose(f_);
+  }
+  CsvWriter(const CsvWriter&) = delete;
+  CsvWriter& operator=(const CsvWriter&) = delete;
+  void header(const std::string& fixed, int nx, int nu, bool tube) {
+    std::string h = fixed;
+    for (int i = 1; i <= nx; ++i) h += ",x" + std::to_string(i);
+    for (int i = 1; i <= nu; ++i) h += ",u" + std::to_string(i);
+    if (tube) {
+      for (int i = 1; i <= nx; ++i) h += ",q" + std::to_string(i);
+      for (int i = 1; i <= nx; ++i) h += ",Q" + std::to_string(i);
+    }
+    std::fprintf(f_, "%s\n", h.c_str());
+  }
+  void tubeHeader(int nx) {
+    std::string h = "kind,run,sample,t";
+    for (int i = 1; i <= nx; ++i) h += ",q" + std::to_string(i);
+    for (int i = 1; i <= nx; ++i) h += ",Q" + std::to_string(i);
+    std::fprintf(f_, "%s\n", h.c_str());
+  }
+  void begin(const char* s) { std::fprintf(f_, "%s", s); }
+  void begin(int run) { std::fprintf(f_, "%d", run); }
+  void num(double v) { std::fprintf(f_, ",%.10g", v); }
+  void nums(const std::vector<double>& v) {
+    for (double d : v) num(d);
+  }
+  void end() { std::fputc('\n', f_); }
+  void close() {
+    const bool bad = std::ferror(f_) != 0;
+    if (std::fclose(f_) != 0 || bad) {
+      f_ = nullptr;
+      throw InvalidInput("run: error writing " + path_.string());
+    }
+    f_ = nullptr;
+  }
+
+ private:
+  fs::path path_;
+  std::FILE* f_;
+};
+
+void writeTrajectories(const fs::path& p, const ControllerResult& c, int recordRuns, bool tube) {
+  CsvWriter w(p);
+  w.header("run,t", 10, 3, tube);
+  auto put = [&](int run, const RunResult& r) {
+    for (const TrajectoryRow& row : r.rows) {
+      w.begin(run);
+      w.num(row.t);
+      w.nums(row.x);
+      w.nums(row.u);
+      if (tube) {
+        w.nums(row.q);
+        w.nums(row.Qdiag);
+      }
+      w.end();
+    }
+  };
+  put(-1, c.nominal);
+  for (int r = 0; r < std::min<int>(recordRuns, static_cast<int>(c.runs.size())); ++r)
+    put(r, c.runs[static_cast<std::size_t>(r)]);
+  w.close();
+}
+
+void writeTubes(const fs::path& p, const ScenarioResult& res) {
+  CsvWriter w(p);
+  w.tubeHeader(10);
+  for (const auto& [kind, rows] :
+       {std::pair<const char*, const std::vector<TubeRow>*>{"initial", &res.initialTube},
+        {"published", &res.tube.nominal.tubes}}) {
+    for (const TubeRow& row : *rows) {
+      w.begin(kind);
+      w.begin((",-1," + std::to_string(row.sample)).c_str());
+      w.num(row.t);
+      w.nums(row.q);
+      w.nums(row.Qdiag);
+      w.end();
+    }
+  }
+  w.close();
+}
+
+void writeText(const fs::path& p, const std::string& text) {
+  std::ofstream f(p);
+  f << text;
+  f.close();
+  if (!f) throw InvalidInput("run: cannot write " + p.string());
+}
+
+std::string quoted(const fs::path& p) {
+  std::string s = "'";
+  for (char ch : p.string()) s += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+  return s + "'";
+}
+
+// Draws the figures with Debian's python3 (which has python3-matplotlib); returns the names of
+// the PNGs written and a note when figures are missing.
+std::vector<std::string> drawFigures(const fs::path& dir, std::string& note) {
+  const fs::path script = dir / "figures.py";
+  writeText(script, embedded::kFiguresPy);
+  const char* python = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+  const std::string cmd = std::string(python) + " " + quoted(script) + " " + quoted(dir) +
+                          " > " + quoted(dir / "figures.log") + " 2>&1";
+  const int rc = std::system(cmd.c_str());
+  const int code = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  if (code == 3)
+    note = "matplotlib is not installed (apt-get install python3-matplotlib): no figures";
+  else if (code != 0)
+    note = "figures.py failed (exit " + std::to_string(code) + "): see figures.log";
+  std::vector<std::string> pngs;
+  for (const char* f : {"fig2_ce.png", "fig3_initial_tube.png", "fig4_tube_mpc.png",
+                        "x1_wall.png"})
+    if (fs::exists(dir / f)) pngs.emplace_back(f);
+  return pngs;
+}
+
+ScenarioConfig resolveConfig(const RunArgs& a) {
+  ScenarioConfig cfg = a.config.empty() ? defaultScenario() : loadScenario(a.config);
+  const std::string src = a.config.empty() ? "embedded default" : a.config;
+  if (a.runs >= 0) cfg.sim.runs = a.runs;
+  if (a.seed >= 0) cfg.sim.seed = static_cast<std::uint64_t>(a.seed);
+  if (a.controller != "ce" && a.controller != "tube" && a.controller != "both")
+    throw InvalidInput("run: --controller must be ce, tube or both (got '" + a.controller + "')");
+  validateScenario(cfg, src);
+  return cfg;
+}
+
+}  // namespace
+
+int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
+  const ScenarioConfig cfg = resolveConfig(a);
+  const fs::path dir = a.out.empty() ? fs::path("results") / cfg.scenario : fs::path(a.out);
+  if (fs::exists(dir) && !fs::is_directory(dir))
+    throw InvalidInput("run: --out " + dir.string() + " exists and is not a directory");
+  ScenarioRunOptions opt;
+  opt.jobs = a.jobs > 0 ? a.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  opt.ce = a.controller != "tube";
+  opt.tube = a.controller != "ce";
+  std::mutex progressMutex;
+  Stopwatch clock;
+  double lastPrint = -1;
+  if (a.progress)
+    opt.progress = [&](int done, int total) {
+      std::lock_guard<std::mutex> g(progressMutex);
+      const double t = clock.us() * 1e-6;
+      if (done < total && t - lastPrint < 0.5) return;
+      lastPrint = t;
+      err << "\rrun: " << done << "/" << total << " closed loops, " << std::fixed
+          << std::setprecision(0) << t << " s" << (done == total ? "\n" : "") << std::flush;
+    };
+  if (a.progress)
+    err << "run: scenario '" << cfg.scenario << "', " << cfg.sim.runs
+        << " disturbed runs + 1 nominal per controller, " << opt.jobs << " worker(s)\n";
+  const ScenarioResult res = runScenario(cfg, opt);
+
+  json s{{"scenario", cfg.scenario},
+         {"runs", cfg.sim.runs},
+         {"seed", cfg.sim.seed},
+         {"wall", res.wall},
+         {"duration", cfg.sim.duration},
+         {"recorded_runs", std::min(opt.recordRuns, cfg.sim.runs)},
+         {"jobs", opt.jobs},
+         {"config", a.config.empty() ? "embedded default" : a.config},
+         {"settings", settingsJson(cfg)},
+         {"elapsed_s", clock.us() * 1e-6}};
+  if (res.ce.ran) s["ce"] = controllerJson(res.ce, false, cfg.sim.exitTol);
+  if (res.tube.ran) {
+    s["tube"] = controllerJson(res.tube, true, cfg.sim.exitTol);
+    s["tube"]["feedback_law_ns"] = {{"median", res.muNs.median}, {"p99", res.muNs.p99}};
+  }
+
+  const fs::path stage = dir / ".partial";
+  std::error_code ec;
+  fs::remove_all(stage, ec);
+  fs::create_directories(stage, ec);
+  if (ec) throw InvalidInput("run: cannot create " + stage.string() + ": " + ec.message());
+  try {
+    std::vector<std::string> files{"summary.json", "config.toml", "report.md", "figures.py"};
+    writeText(stage / "config.toml", toToml(cfg));
+    if (res.ce.ran) {
+      writeTrajectories(stage / "trajectories_ce.csv", res.ce, opt.recordRuns, false);
+      files.emplace_back("trajectories_ce.csv");
+    }
+    if (res.tube.ran) {
+      writeTrajectories(stage / "trajectories_tube.csv", res.tube, opt.recordRuns, true);
+      writeTubes(stage / "tubes.csv", res);
+      files.emplace_back("trajectories_tube.csv");
+      files.emplace_back("tubes.csv");
+    }
+    writeText(stage / "summary.json", s.dump(2) + "\n");  // the figures read scenario, wall
+    std::string note;
+    if (a.figures) {
+      const auto pngs = drawFigures(stage, note);
+      s["figures"] = pngs;
+      files.insert(files.end(), pngs.begin(), pngs.end());
+      files.emplace_back("figures.log");
+    } else {
+      writeText(stage / "figures.py", embedded::kFiguresPy);
+      note = "figures not drawn (--no-figures)";
+    }
+    if (!note.empty()) s["figures_note"] = note;
+    writeText(stage / "summary.json", s.dump(2) + "\n");
+    writeReport(s, stage.string());
+    for (const std::string& f : files) {
+      fs::rename(stage / f, dir / f, ec);
+      if (ec) throw InvalidInput("run: cannot move " + f + " into " + dir.string());
+    }
+    fs::remove_all(stage, ec);
+  } catch (...) {
+    fs::remove_all(stage, ec);
+    throw;
+  }
+
+  out << std::setprecision(4);
+  for (const char* c : {"ce", "tube"}) {
+    if (!s.contains(c)) continue;
+    const json& j = s[c];
+    out << c << ": " << j["violating_runs"] << " of " << cfg.sim.runs
+        << " runs crossed a state constraint (max " << j["max_violation"].get<double>()
+        << " m), nominal max x1 " << j["nominal"]["max_x1"].get<double>();
+    if (j.contains("tube_exits"))
+      out << ", tube exits " << j["tube_exits"] << " (max ratio "
+          << j["max_tube_ratio"].get<double>() << "), input-bound violations "
+          << j["input_bound_violations"] << ", fallbacks " << j["fallbacks"];
+    out << ", final position error median "
+        << j["final_position_error"]["median"].get<double>() << " m; RTI median "
+        << j["rti_us"]["median"].get<double>() << " us\n";
+  }
+  if (s.contains("figures_note")) out << "figures: " << s["figures_note"].get<std::string>() << "\n";
+  out << "report: " << (dir / "report.md").string() << " (figures and CSVs beside it)\n";
+  if (!s.contains("tube")) return 0;
+  const json& t = s["tube"];
+  const bool held = t["violating_runs"] == 0 && t["tube_exits"] == 0 &&
+                    t["input_bound_violations"] == 0 && !t["nominal"]["violated"].get<bool>();
+  return held ? 0 : 1;
+}
+
+}  // namespace tubempc::app

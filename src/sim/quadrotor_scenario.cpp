@@ -1,0 +1,168 @@
+// runScenario for the models we ship (today: the quadrotor of Table I).
+#include <atomic>
+#include <mutex>
+#include <random>
+#include <thread>
+
+#include "tubempc/core/ellipsoid.hpp"
+#include "tubempc/model/quadrotor_bounder.hpp"
+#include "tubempc/config/quadrotor_from_config.hpp"
+#include "tubempc/sim/scenario_run.hpp"
+
+namespace tubempc {
+
+namespace {
+using Dyn = TubeDynamics<Quadrotor, QuadrotorBounder>;
+
+ClosedLoopOptions loopOptions(const ScenarioConfig& c, std::uint64_t seed, bool nominal,
+                              bool record, double every) {
+  ClosedLoopOptions o;
+  o.duration = c.sim.duration;
+  o.finePeriod = c.sim.finePeriod;
+  o.disturbance = nominal ? "none" : c.sim.disturbance;
+  o.hold = c.sim.disturbanceHold;
+  o.scale = c.sim.disturbanceScale;
+  o.exitTol = c.sim.exitTol;
+  o.seed = seed;
+  o.recordEvery = record ? every : 0.0;
+  o.recordTubes = record && nominal;
+  return o;
+}
+
+// One low-level evaluation (interpolation + mu) on states inside the tube, timed in batches.
+Percentiles timeFeedbackLaw(const PublishedTube<10, 3>& tube) {
+  std::mt19937_64 rng(7);
+  constexpr int kBatch = 1000, kBatches = 200;
+  std::vector<double> ts(kBatch);
+  std::vector<Vec<10>> xs(kBatch);
+  std::uniform_real_distribution<double> ut(tube.t0(), tube.tEnd());
+  Vec<10> q;
+  Mat<10, 10> Q;
+  for (int i = 0; i < kBatch; ++i) {
+    ts[i] = ut(rng);
+    tube.tubeAt(ts[i], q, Q);
+    xs[i] = sampleInside<10>(q, ellipsoidFactor<10>(Q), rng);
+  }
+  PublishedTube<10, 3>::Sample scratch;
+  Vec<3> u, acc = Vec<3>::Zero();
+  std::vector<double> ns;
+  for (int b = 0; b < kBatches; ++b) {
+    Stopwatch sw;
+    for (int i = 0; i < kBatch; ++i) {
+      tube.feedback(ts[i], xs[i], u, scratch);
+      acc += u;
+    }
+    ns.push_back(sw.us() * 1e3 / kBatch);
+  }
+  if (!acc.allFinite()) ns.push_back(INFINITY);  // keeps the loop from being optimised away
+  return percentiles(ns);
+}
+}  // namespace
+
+ScenarioResult runScenario(const ScenarioConfig& cfg, const ScenarioRunOptions& opt) {
+  const Quadrotor m(quadrotorParams(cfg.model));
+  const QuadrotorBounder bounder(m, QuadrotorBounder::parseForm(cfg.tube.bounder));
+  const VecX x0 = cfg.task.x0, xref = cfg.task.xref;
+  const auto& sys = m.system();
+  for (int i = 0; i < sys.X.count(); ++i)
+    if (sys.X.C.col(i).dot(x0) > sys.X.c(i))
+      throw InvalidInput("task.x0: the initial state violates the state constraints");
+  const CeOcp<Quadrotor> ceOcp(m, ceSettings(cfg, m));
+  const bool doCe = opt.ce && cfg.ce.enabled, doTube = opt.tube && cfg.tube.enabled;
+  ScenarioResult res;
+  res.wall = cfg.model.wall;
+  const int perInterval =
+      static_cast<int>(std::lround(cfg.tube.loop.dt / cfg.tube.certifyStep));
+  TubeControllerOptions topt;
+  topt.iterations = cfg.tube.loop.iterations;
+  topt.shift = cfg.tube.loop.shift;
+  topt.perInterval = perInterval;
+  std::unique_ptr<TubeOcp<Dyn>> tubeOcp;
+  TubeStart start;
+  PublishedTube<10, 3> initialTube;
+  if (doTube) {
+    tubeOcp = std::make_unique<TubeOcp<Dyn>>(Dyn(m, bounder), tubeSettings(cfg, m));
+    const auto uc = ceCentreInputs(ceOcp, x0, cfg.tube.loop.N);
+    TubeController<Dyn> c(*tubeOcp, tubeRtiOptions(), topt);
+    start = c.initialise(x0, uc);
+    initialTube = c.makeBuffer();
+    // Fig. 3 shows the initial suboptimal tube (the reduced problem); the low level starts
+    // with the certified tube of the start controls.
+    PublishedTube<10, 3> reducedTube = c.makeBuffer();
+    const bool reducedOk = c.certify(0.0, x0, start.reduced, reducedTube).status == CertifyStatus::Ok;
+    const CertifyReport rep = c.certify(0.0, x0, start.controls, initialTube);
+    if (rep.status != CertifyStatus::Ok)
+      throw InvalidInput(std::string("infeasible start: the start tube fails certification (") +
+                         to_string(rep.status) + ")");
+    Vec<10> q;
+    Mat<10, 10> Q;
+    const PublishedTube<10, 3>& fig3 = reducedOk ? reducedTube : initialTube;
+    for (double t = 0; t <= fig3.tEnd() + 1e-12; t += opt.recordEvery) {
+      fig3.tubeAt(t, q, Q);
+      res.initialTube.push_back({0, t, std::vector<double>(q.data(), q.data() + 10),
+                                 std::vector<double>(Q.diagonal().data(), Q.diagonal().data() + 10)});
+    }
+    res.muNs = timeFeedbackLaw(initialTube);
+  }
+  // Tasks: index -1 is the nominal run; controller 0 = CE, 1 = tube.
+  struct Task {
+    int controller, run;
+  };
+  std::vector<Task> tasks;
+  for (int r = -1; r < cfg.sim.runs; ++r) {
+    if (doCe) tasks.push_back({0, r});
+    if (doTube) tasks.push_back({1, r});
+  }
+  res.ce.ran = doCe;
+  res.tube.ran = doTube;
+  res.ce.runs.resize(doCe ? cfg.sim.runs : 0);
+  res.tube.runs.resize(doTube ? cfg.sim.runs : 0);
+  std::atomic<int> next{0}, done{0};
+  std::mutex errMutex;
+  std::string error;
+  auto worker = [&] {
+    for (;;) {
+      const int i = next++;
+      if (i >= static_cast<int>(tasks.size())) return;
+      const Task tk = tasks[static_cast<std::size_t>(i)];
+      try {
+        const bool nominal = tk.run < 0;
+        const bool record = nominal || tk.run < opt.recordRuns;
+        const ClosedLoopOptions lo =
+            loopOptions(cfg, cfg.sim.seed + static_cast<std::uint64_t>(tk.run + 1), nominal,
+                        record, opt.recordEvery);
+        RunResult rr;
+        if (tk.controller == 0) {
+          CeController<Quadrotor> c(ceOcp, RtiOptions{}, cfg.ce.loop.iterations,
+                                    cfg.ce.loop.shift);
+          c.initialise(x0);
+          rr = runCeLoop(c, m, x0, xref, {cfg.ce.loop.period, cfg.ce.loop.delay}, lo);
+        } else {
+          TubeController<Dyn> c(*tubeOcp, tubeRtiOptions(), topt);
+          c.start(start);
+          rr = runTubeLoop(c, initialTube, x0, xref, {cfg.tube.loop.period, cfg.tube.loop.delay},
+                           lo);
+        }
+        ControllerResult& cr = tk.controller == 0 ? res.ce : res.tube;
+        if (nominal)
+          cr.nominal = std::move(rr);
+        else
+          cr.runs[static_cast<std::size_t>(tk.run)] = std::move(rr);
+      } catch (const std::exception& e) {
+        std::lock_guard<std::mutex> g(errMutex);
+        if (error.empty()) error = e.what();
+      }
+      const int d = ++done;
+      if (opt.progress) opt.progress(d, static_cast<int>(tasks.size()));
+    }
+  };
+  const int jobs = std::max(1, opt.jobs);
+  std::vector<std::thread> pool;
+  for (int j = 1; j < jobs; ++j) pool.emplace_back(worker);
+  worker();
+  for (auto& th : pool) th.join();
+  if (!error.empty()) throw InvalidInput(error);
+  return res;
+}
+
+}  // namespace tubempc
