@@ -50,6 +50,12 @@ int main(int argc, char** argv) {
   bool noFigures = false, quiet = false;
   run->add_flag("--no-figures", noFigures, "do not call python3/matplotlib");
   run->add_flag("--quiet,-q", quiet, "no progress on stderr");
+  tubempc::app::RealtimeArgs rt;
+  auto* realtime =
+      app.add_subcommand("realtime", "the two-rate controller on two threads in real time");
+  realtime->add_option("config", rt.config, "scenario TOML (default: the embedded quadrotor)");
+  realtime->add_option("--duration", rt.duration, "wall-clock seconds")->capture_default_str();
+  realtime->add_flag("--json", rt.json, "print one JSON object");
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -64,6 +70,7 @@ int main(int argc, char** argv) {
     if (check->parsed()) return tubempc::app::runTubeCheck(tc, std::cout);
     if (bench->parsed()) return tubempc::app::runBench(ba, std::cout);
     if (validate->parsed()) return tubempc::app::runValidate(va, std::cout);
+    if (realtime->parsed()) return tubempc::app::runRealtimeCommand(rt, std::cout);
     if (run->parsed()) {
       ra.figures = !noFigures;
       ra.progress = !quiet;

@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
-# The README's first command: install what is missing, build Release, run the main job.
+# The README's first command: install what is missing, build Release, run the main job: the
+# paper's quadrotor experiment (certainty-equivalent vs tube MPC, closed-loop Monte Carlo).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/deps.sh
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DTUBEMPC_BUILD_TESTS=OFF -DTUBEMPC_BUILD_BENCH=ON
 cmake --build build -j"$(nproc)"
 echo
-echo "== main job: Monte Carlo check of the quadrotor's ellipsoidal tube (docs/tube.md) =="
-./build/tubempc tube-check --runs 200 --jobs "$(nproc)"
+echo "== main job: the paper's quadrotor experiment, 50 disturbed runs per controller (docs/run.md) =="
+./build/tubempc run --runs 50 --jobs "$(nproc)"
+echo "== the full experiment (200 runs, about 2 minutes on 2 cores): ./build/tubempc run =="

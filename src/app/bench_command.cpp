@@ -30,7 +30,7 @@ void closedLoop(RtiSolver<Ocp>& rti, const Quadrotor& m, const VecX& x0, int rti
   double t = 0;
   for (int r = 0; r < rtis; ++r) {
     const RtiStatus ps = rti.prepare();
-    const RtiStatus fs = ps == RtiStatus::Ok ? rti.feedback(VecX(x)) : ps;
+    if (ps == RtiStatus::Ok) rti.feedback(VecX(x));
     out.add(rti.info());
     const Vec<3> u = firstInput(rti);
     const double h = period / sub;

@@ -217,17 +217,16 @@ void timingSection(std::ostream& o, const json& s) {
           us(tube, {"phases_us", "integration"}), "tube 77.3 ms", "tube 1.9 ms"});
   row(o, {"condensing", us(ce, {"phases_us", "condensing"}), us(tube, {"phases_us", "condensing"}),
           "tube 3.6 ms", "tube 1.9 ms"});
-  row(o, {"QP", us(ce, {"phases_us", "qp"}), us(tube, {"phases_us", "qp"}),
-          "tube 0.6 ms (qpOASES)", "tube 0.8 ms (qpOASES, 12 iterations)"});
+  row(o, {"QP", us(ce, {"phases_us", "qp"}), us(tube, {"phases_us", "qp"}), "tube 0.6 ms (qpOASES)",
+          "tube 0.8 ms (qpOASES, 12 iterations)"});
   row(o, {"other", us(ce, {"phases_us", "other"}), us(tube, {"phases_us", "other"}), kNone, kNone});
   row(o, {"feedback phase, median", us(ce, {"feedback_us", "median"}),
           us(tube, {"feedback_us", "median"}), kNone, "CE 7 us, tube 0.87 ms"});
   row(o, {"feedback phase, p99", us(ce, {"feedback_us", "p99"}), us(tube, {"feedback_us", "p99"}),
           kNone, kNone});
-  row(o, {"feedback law mu, median", kNone, us(tube, {"feedback_law_ns", "median"}, 1e-3),
-          "20 us", kNone});
-  row(o, {"feedback law mu, p99", kNone, us(tube, {"feedback_law_ns", "p99"}, 1e-3), kNone,
+  row(o, {"feedback law mu, median", kNone, us(tube, {"feedback_law_ns", "median"}, 1e-3), "20 us",
           kNone});
+  row(o, {"feedback law mu, p99", kNone, us(tube, {"feedback_law_ns", "p99"}, 1e-3), kNone, kNone});
   o << "\nPhases are medians over all RTIs of the run, so they need not add up to the median "
        "total. The paper used ACADO code generation with qpOASES (gcc 4.8, 1.7 GHz); the "
        "rebuilt ACADO ran on a 2.6 GHz Xeon (gcc 12, -O3 -march=native).\n\n";
@@ -267,7 +266,8 @@ void figuresSection(std::ostream& o, const json& s, const std::vector<Controller
       if (std::string(c.key) != key) continue;
       double v, n;
       if (!number(find(*c.data, {what}), v)) return "";
-      if (number(find(s, {"runs"}), n)) return " (here " + fmtNumber(v) + " of " + fmtNumber(n) + ")";
+      if (number(find(s, {"runs"}), n))
+        return " (here " + fmtNumber(v) + " of " + fmtNumber(n) + ")";
       return " (here " + fmtNumber(v) + ")";
     }
     return "";

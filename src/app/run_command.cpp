@@ -1,10 +1,13 @@
 // `tubempc run`: the paper's experiment for a scenario (docs/run.md). Everything is computed
 // before anything is written; the files are then written into DIR/.partial and moved into DIR
 // one by one, so that a failed run leaves DIR as it was.
+#include <unistd.h>
+
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <iostream>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -86,7 +89,7 @@ json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
 
 json settingsJson(const ScenarioConfig& c) {
   auto loop = [](const LoopConfig& l) {
-    return json{{"N", l.N},         {"steps", l.steps},   {"dt", l.dt},
+    return json{{"N", l.N},           {"steps", l.steps}, {"dt", l.dt},
                 {"period", l.period}, {"delay", l.delay}, {"iterations", l.iterations}};
   };
   json tube = loop(c.tube.loop);
@@ -208,8 +211,8 @@ std::vector<std::string> drawFigures(const fs::path& dir, std::string& note) {
   const fs::path script = dir / "figures.py";
   writeText(script, embedded::kFiguresPy);
   const char* python = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
-  const std::string cmd = std::string(python) + " " + quoted(script) + " " + quoted(dir) +
-                          " > " + quoted(dir / "figures.log") + " 2>&1";
+  const std::string cmd = std::string(python) + " " + quoted(script) + " " + quoted(dir) + " > " +
+                          quoted(dir / "figures.log") + " 2>&1";
   const int rc = std::system(cmd.c_str());
   const int code = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
   if (code == 3)
@@ -217,8 +220,7 @@ std::vector<std::string> drawFigures(const fs::path& dir, std::string& note) {
   else if (code != 0)
     note = "figures.py failed (exit " + std::to_string(code) + "): see figures.log";
   std::vector<std::string> pngs;
-  for (const char* f : {"fig2_ce.png", "fig3_initial_tube.png", "fig4_tube_mpc.png",
-                        "x1_wall.png"})
+  for (const char* f : {"fig2_ce.png", "fig3_initial_tube.png", "fig4_tube_mpc.png", "x1_wall.png"})
     if (fs::exists(dir / f)) pngs.emplace_back(f);
   return pngs;
 }
@@ -242,20 +244,24 @@ int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
   if (fs::exists(dir) && !fs::is_directory(dir))
     throw InvalidInput("run: --out " + dir.string() + " exists and is not a directory");
   ScenarioRunOptions opt;
-  opt.jobs = a.jobs > 0 ? a.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  opt.jobs =
+      a.jobs > 0 ? a.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   opt.ce = a.controller != "tube";
   opt.tube = a.controller != "ce";
   std::mutex progressMutex;
   Stopwatch clock;
   double lastPrint = -1;
+  // A terminal gets one updating line; a log gets a line every 10 s.
+  const bool tty = &err == &std::cerr && isatty(2);
+  const double every = tty ? 0.5 : 10.0;
   if (a.progress)
     opt.progress = [&](int done, int total) {
       std::lock_guard<std::mutex> g(progressMutex);
       const double t = clock.us() * 1e-6;
-      if (done < total && t - lastPrint < 0.5) return;
+      if (done < total && t - lastPrint < every) return;
       lastPrint = t;
-      err << "\rrun: " << done << "/" << total << " closed loops, " << std::fixed
-          << std::setprecision(0) << t << " s" << (done == total ? "\n" : "") << std::flush;
+      err << (tty ? "\r" : "") << "run: " << done << "/" << total << " closed loops, " << std::fixed
+          << std::setprecision(0) << t << " s" << (done == total || !tty ? "\n" : "") << std::flush;
     };
   if (a.progress)
     err << "run: scenario '" << cfg.scenario << "', " << cfg.sim.runs
@@ -331,11 +337,11 @@ int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
       out << ", tube exits " << j["tube_exits"] << " (max ratio "
           << j["max_tube_ratio"].get<double>() << "), input-bound violations "
           << j["input_bound_violations"] << ", fallbacks " << j["fallbacks"];
-    out << ", final position error median "
-        << j["final_position_error"]["median"].get<double>() << " m; RTI median "
-        << j["rti_us"]["median"].get<double>() << " us\n";
+    out << ", final position error median " << j["final_position_error"]["median"].get<double>()
+        << " m; RTI median " << j["rti_us"]["median"].get<double>() << " us\n";
   }
-  if (s.contains("figures_note")) out << "figures: " << s["figures_note"].get<std::string>() << "\n";
+  if (s.contains("figures_note"))
+    out << "figures: " << s["figures_note"].get<std::string>() << "\n";
   out << "report: " << (dir / "report.md").string() << " (figures and CSVs beside it)\n";
   if (!s.contains("tube")) return 0;
   const json& t = s["tube"];

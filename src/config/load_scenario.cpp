@@ -358,6 +358,7 @@ ScenarioConfig parseScenario(std::string_view toml, const std::string& source) {
     s.number("lqr_state_weight", u.lqrStateWeight);
     s.number("lqr_input_weight", u.lqrInputWeight);
     s.number("certify_step", u.certifyStep);
+    s.number("K_step", u.Kstep);
     s.number("input_backoff", u.inputBackoff);
     s.number("state_backoff", u.stateBackoff);
     if (const auto* bt = s.table("braking")) {
@@ -457,6 +458,7 @@ void validateScenario(const ScenarioConfig& c, const std::string& source) {
   k.positive("tube.lqr_input_weight", u.lqrInputWeight);
   k.positive("tube.certify_step", u.certifyStep);
   k.multiple("tube.dt", u.loop.dt, u.certifyStep, "tube.certify_step");
+  k.nonnegative("tube.K_step", u.Kstep);
   k.nonnegative("tube.input_backoff", u.inputBackoff);
   if (!(u.inputBackoff < 0.5))
     k.fail("tube.input_backoff", "must be < 0.5 (got " + fmt(u.inputBackoff) + ")");
@@ -542,6 +544,7 @@ std::string toToml(const ScenarioConfig& c) {
      << "lqr_state_weight = " << fmtFloat(u.lqrStateWeight) << "\n"
      << "lqr_input_weight = " << fmtFloat(u.lqrInputWeight) << "\n"
      << "certify_step = " << fmtFloat(u.certifyStep) << "\n"
+     << "K_step = " << fmtFloat(u.Kstep) << "\n"
      << "input_backoff = " << fmtFloat(u.inputBackoff) << "\n"
      << "state_backoff = " << fmtFloat(u.stateBackoff) << "\n\n"
      << "[tube.braking]\n"

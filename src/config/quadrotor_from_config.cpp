@@ -21,29 +21,30 @@ QuadrotorParams quadrotorParams(const ModelConfig& c) {
   return p;
 }
 
-CeOcpSettings ceSettings(const ScenarioConfig& c, const Quadrotor& m) {
-  CeOcpSettings s;
-  s.N = c.ce.loop.N;
-  s.steps = c.ce.loop.steps;
-  s.dt = c.ce.loop.dt;
+namespace {
+// The fields both OCP settings share: discretisation, task, input weight.
+template <class S>
+S loopSettings(const LoopConfig& l, const ScenarioConfig& c, const Quadrotor& m) {
+  S s;
+  s.N = l.N;
+  s.steps = l.steps;
+  s.dt = l.dt;
   s.xref = c.task.xref;
   s.uref = m.hoverInput();
   s.Pdiag = c.task.Pdiag;
-  s.Rdiag = c.ce.loop.Rdiag;
+  s.Rdiag = l.Rdiag;
   return s;
+}
+}  // namespace
+
+CeOcpSettings ceSettings(const ScenarioConfig& c, const Quadrotor& m) {
+  return loopSettings<CeOcpSettings>(c.ce.loop, c, m);
 }
 
 TubeOcpSettings tubeSettings(const ScenarioConfig& c, const Quadrotor& m) {
   const TubeConfig& t = c.tube;
-  TubeOcpSettings s;
-  s.N = t.loop.N;
-  s.steps = t.loop.steps;
-  s.dt = t.loop.dt;
+  TubeOcpSettings s = loopSettings<TubeOcpSettings>(t.loop, c, m);
   s.eps = t.eps;
-  s.xref = c.task.xref;
-  s.uref = m.hoverInput();
-  s.Pdiag = c.task.Pdiag;
-  s.Rdiag = t.loop.Rdiag;
   s.wLambdaKappa = t.wLambdaKappa;
   s.wK = t.wK;
   s.lambdaMin = t.lambdaMin;
@@ -51,6 +52,7 @@ TubeOcpSettings tubeSettings(const ScenarioConfig& c, const Quadrotor& m) {
   s.kappaMin = t.kappaMin;
   s.kappaMax = t.kappaMax;
   s.Kmax = t.Kmax;
+  s.Kstep = t.Kstep;
   s.inputBackoff = t.inputBackoff;
   s.stateBackoff = t.stateBackoff;
   if (t.terminalLqr) {
@@ -69,6 +71,21 @@ RtiOptions tubeRtiOptions() {
   RtiOptions o;
   o.rolloutNodes = true;  // every node Q positive definite (spec 8.1)
   o.meritLineSearch = true;
+  o.relaxInfeasible = true;
+  return o;
+}
+
+TubeControllerOptions tubeControllerOptions(const ScenarioConfig& c) {
+  TubeControllerOptions o;
+  o.iterations = c.tube.loop.iterations;
+  o.shift = c.tube.loop.shift;
+  o.perInterval = static_cast<int>(std::lround(c.tube.loop.dt / c.tube.certifyStep));
+  return o;
+}
+
+RtiOptions ceRtiOptions() {
+  RtiOptions o;
+  o.relaxInfeasible = true;
   return o;
 }
 

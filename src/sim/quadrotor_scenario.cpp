@@ -4,9 +4,9 @@
 #include <random>
 #include <thread>
 
+#include "tubempc/config/quadrotor_from_config.hpp"
 #include "tubempc/core/ellipsoid.hpp"
 #include "tubempc/model/quadrotor_bounder.hpp"
-#include "tubempc/config/quadrotor_from_config.hpp"
 #include "tubempc/sim/scenario_run.hpp"
 
 namespace tubempc {
@@ -71,12 +71,7 @@ ScenarioResult runScenario(const ScenarioConfig& cfg, const ScenarioRunOptions& 
   const bool doCe = opt.ce && cfg.ce.enabled, doTube = opt.tube && cfg.tube.enabled;
   ScenarioResult res;
   res.wall = cfg.model.wall;
-  const int perInterval =
-      static_cast<int>(std::lround(cfg.tube.loop.dt / cfg.tube.certifyStep));
-  TubeControllerOptions topt;
-  topt.iterations = cfg.tube.loop.iterations;
-  topt.shift = cfg.tube.loop.shift;
-  topt.perInterval = perInterval;
+  const TubeControllerOptions topt = tubeControllerOptions(cfg);
   std::unique_ptr<TubeOcp<Dyn>> tubeOcp;
   TubeStart start;
   PublishedTube<10, 3> initialTube;
@@ -89,7 +84,8 @@ ScenarioResult runScenario(const ScenarioConfig& cfg, const ScenarioRunOptions& 
     // Fig. 3 shows the initial suboptimal tube (the reduced problem); the low level starts
     // with the certified tube of the start controls.
     PublishedTube<10, 3> reducedTube = c.makeBuffer();
-    const bool reducedOk = c.certify(0.0, x0, start.reduced, reducedTube).status == CertifyStatus::Ok;
+    const bool reducedOk =
+        c.certify(0.0, x0, start.reduced, reducedTube).status == CertifyStatus::Ok;
     const CertifyReport rep = c.certify(0.0, x0, start.controls, initialTube);
     if (rep.status != CertifyStatus::Ok)
       throw InvalidInput(std::string("infeasible start: the start tube fails certification (") +
@@ -99,8 +95,9 @@ ScenarioResult runScenario(const ScenarioConfig& cfg, const ScenarioRunOptions& 
     const PublishedTube<10, 3>& fig3 = reducedOk ? reducedTube : initialTube;
     for (double t = 0; t <= fig3.tEnd() + 1e-12; t += opt.recordEvery) {
       fig3.tubeAt(t, q, Q);
-      res.initialTube.push_back({0, t, std::vector<double>(q.data(), q.data() + 10),
-                                 std::vector<double>(Q.diagonal().data(), Q.diagonal().data() + 10)});
+      res.initialTube.push_back(
+          {0, t, std::vector<double>(q.data(), q.data() + 10),
+           std::vector<double>(Q.diagonal().data(), Q.diagonal().data() + 10)});
     }
     res.muNs = timeFeedbackLaw(initialTube);
   }
@@ -129,11 +126,11 @@ ScenarioResult runScenario(const ScenarioConfig& cfg, const ScenarioRunOptions& 
         const bool nominal = tk.run < 0;
         const bool record = nominal || tk.run < opt.recordRuns;
         const ClosedLoopOptions lo =
-            loopOptions(cfg, cfg.sim.seed + static_cast<std::uint64_t>(tk.run + 1), nominal,
-                        record, opt.recordEvery);
+            loopOptions(cfg, cfg.sim.seed + static_cast<std::uint64_t>(tk.run + 1), nominal, record,
+                        opt.recordEvery);
         RunResult rr;
         if (tk.controller == 0) {
-          CeController<Quadrotor> c(ceOcp, RtiOptions{}, cfg.ce.loop.iterations,
+          CeController<Quadrotor> c(ceOcp, ceRtiOptions(), cfg.ce.loop.iterations,
                                     cfg.ce.loop.shift);
           c.initialise(x0);
           rr = runCeLoop(c, m, x0, xref, {cfg.ce.loop.period, cfg.ce.loop.delay}, lo);

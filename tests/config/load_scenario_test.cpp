@@ -65,6 +65,9 @@ std::vector<std::string> differences(const ScenarioConfig& a, const ScenarioConf
   cmp("tube.lqr_state_weight", t.lqrStateWeight, u.lqrStateWeight);
   cmp("tube.lqr_input_weight", t.lqrInputWeight, u.lqrInputWeight);
   cmp("tube.certify_step", t.certifyStep, u.certifyStep);
+  cmp("tube.K_step", t.Kstep, u.Kstep);
+  cmp("tube.input_backoff", t.inputBackoff, u.inputBackoff);
+  cmp("tube.state_backoff", t.stateBackoff, u.stateBackoff);
   cmp("tube.braking.enabled", t.braking.enabled, u.braking.enabled);
   vec("tube.braking.input", t.braking.input, u.braking.input);
   cmp("tube.braking.horizon", t.braking.horizon, u.braking.horizon);
@@ -132,11 +135,12 @@ TEST(LoadScenario, EmptyFileGivesTheDefaults) {
 
 TEST(LoadScenario, PaperExampleDiffersExactlyWhereStated) {
   const ScenarioConfig p = loadScenario(kExamples + "quadrotor-paper.toml");
-  const std::vector<std::string> expected{"scenario", "tube.iterations", "tube.terminal_lqr",
-                                          "tube.braking.enabled"};
+  const std::vector<std::string> expected{"scenario", "tube.steps", "tube.iterations",
+                                          "tube.terminal_lqr", "tube.braking.enabled"};
   EXPECT_EQ(differences(p, ScenarioConfig{}), expected) << join(differences(p, ScenarioConfig{}));
   EXPECT_EQ(p.scenario, "quadrotor-paper");
   EXPECT_EQ(p.tube.loop.iterations, 1);
+  EXPECT_EQ(p.tube.loop.steps, 3);
   EXPECT_EQ(p.ce.loop.iterations, 1);
   EXPECT_FALSE(p.tube.terminalLqr);
   EXPECT_FALSE(p.tube.braking.enabled);

@@ -219,9 +219,9 @@ TEST(Realtime, ExceptionsStopBothLoopsAndPropagate) {
 TEST(Realtime, RejectsBadOptions) {
   auto high = [](double, Toy&) { return false; };
   auto low = [](double, const Toy&, bool) {};
-  for (RealtimeOptions o : {RealtimeOptions{0, 0.2, 1}, RealtimeOptions{1e-4, -1, 1},
-                            RealtimeOptions{1e-4, 0.2, 0}, RealtimeOptions{0.5, 0.2, 1},
-                            RealtimeOptions{std::nan(""), 0.2, 1}})
+  for (RealtimeOptions o :
+       {RealtimeOptions{0, 0.2, 1}, RealtimeOptions{1e-4, -1, 1}, RealtimeOptions{1e-4, 0.2, 0},
+        RealtimeOptions{0.5, 0.2, 1}, RealtimeOptions{std::nan(""), 0.2, 1}})
     EXPECT_THROW(runRealtime(o, Toy{}, high, low), InvalidInput);
 }
 

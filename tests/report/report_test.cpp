@@ -1,4 +1,6 @@
 // report.md from a synthetic summary: the key lines, units, and a missing controller.
+#include "tubempc/app/report.hpp"
+
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -8,7 +10,6 @@
 #include <sstream>
 #include <string>
 
-#include "tubempc/app/report.hpp"
 #include "tubempc/core/error.hpp"
 
 namespace {
@@ -39,16 +40,18 @@ class ReportTest : public ::testing::Test {
 };
 
 json timing(double rti, double feedback) {
-  return {{"rti_us", {{"median", rti}, {"p99", 1.3 * rti}, {"max", 2 * rti}}},
-          {"phases_us",
-           {{"integration", 0.5 * rti}, {"condensing", 0.3 * rti}, {"qp", 0.1 * rti}, {"other", 1.5}}},
-          {"feedback_us", {{"median", feedback}, {"p99", 2 * feedback}, {"max", 3 * feedback}}},
-          {"final_position_error", {{"median", 0.021}, {"max", 0.0375}}}};
+  return {
+      {"rti_us", {{"median", rti}, {"p99", 1.3 * rti}, {"max", 2 * rti}}},
+      {"phases_us",
+       {{"integration", 0.5 * rti}, {"condensing", 0.3 * rti}, {"qp", 0.1 * rti}, {"other", 1.5}}},
+      {"feedback_us", {{"median", feedback}, {"p99", 2 * feedback}, {"max", 3 * feedback}}},
+      {"final_position_error", {{"median", 0.021}, {"max", 0.0375}}}};
 }
 
 json fullSummary() {
   json ce = timing(143.0, 6.6);
-  ce.update({{"violating_runs", 37}, {"max_violation", 0.39}, {"rti_failures", 51}, {"max_x1", 4.39}});
+  ce.update(
+      {{"violating_runs", 37}, {"max_violation", 0.39}, {"rti_failures", 51}, {"max_x1", 4.39}});
   json tube = timing(3900.0, 220.0);
   tube.update({{"violating_runs", 0},
                {"max_violation", 0.0},
@@ -68,7 +71,8 @@ json fullSummary() {
           {"duration", 6.0},
           {"settings",
            {{"ce", {{"N", 6}, {"steps", 18}, {"period", 0.2}, {"shift", true}}},
-            {"tube", {{"N", 3}, {"iterations", 1}, {"terminal", {{"braking", 0.6}, {"cost", "lqr"}}}}}}},
+            {"tube",
+             {{"N", 3}, {"iterations", 1}, {"terminal", {{"braking", 0.6}, {"cost", "lqr"}}}}}}},
           {"ce", ce},
           {"tube", tube},
           {"figures", {"fig2_ce.png", "x1_wall.png"}},
@@ -82,8 +86,8 @@ bool has(const std::string& text, const std::string& line) {
 TEST_F(ReportTest, WritesEverySectionWithBothControllers) {
   const std::string r = write(fullSummary());
   EXPECT_TRUE(has(r, "# tubempc run: quadrotor-terminal\n")) << r;
-  for (const char* s : {"## Scenario", "### Settings", "## Outcome", "## Timing (Table II)",
-                        "## Figures"})
+  for (const char* s :
+       {"## Scenario", "### Settings", "## Outcome", "## Timing (Table II)", "## Figures"})
     EXPECT_TRUE(has(r, std::string("\n") + s + "\n")) << s << "\n" << r;
   EXPECT_TRUE(has(r, "| runs | 200 |")) << r;
   EXPECT_TRUE(has(r, "| seed | 7 |")) << r;
@@ -107,15 +111,18 @@ TEST_F(ReportTest, WritesEverySectionWithBothControllers) {
   EXPECT_TRUE(has(r, "| final position error, median (m) | 0.021 | 0.021 |")) << r;
   EXPECT_TRUE(has(r, "| final position error, max (m) | 0.0375 | 0.0375 |")) << r;
   // Timing, with units chosen per value, and the reference columns.
-  EXPECT_TRUE(has(r, "| phase | this machine (CE) | this machine (tube) | paper (ACADO, 1.7 GHz) | "
-                     "ACADO rebuilt on a machine like ours |"))
+  EXPECT_TRUE(has(r,
+                  "| phase | this machine (CE) | this machine (tube) | paper (ACADO, 1.7 GHz) | "
+                  "ACADO rebuilt on a machine like ours |"))
       << r;
-  EXPECT_TRUE(has(r, "| total RTI, median | 143 us | 3.9 ms | CE 159 us (mean), tube 81.6 ms | "
-                     "CE 19 us (preparation 12 us + feedback 7 us), tube 4.9 ms |"))
+  EXPECT_TRUE(has(r,
+                  "| total RTI, median | 143 us | 3.9 ms | CE 159 us (mean), tube 81.6 ms | "
+                  "CE 19 us (preparation 12 us + feedback 7 us), tube 4.9 ms |"))
       << r;
   EXPECT_TRUE(has(r, "| total RTI, max | 286 us | 7.8 ms |")) << r;
-  EXPECT_TRUE(has(r, "| integration and sensitivities | 71.5 us | 1.95 ms | tube 77.3 ms | "
-                     "tube 1.9 ms |"))
+  EXPECT_TRUE(has(r,
+                  "| integration and sensitivities | 71.5 us | 1.95 ms | tube 77.3 ms | "
+                  "tube 1.9 ms |"))
       << r;
   EXPECT_TRUE(has(r, "| QP | 14.3 us | 390 us | tube 0.6 ms (qpOASES) |")) << r;
   EXPECT_TRUE(has(r, "| feedback phase, median | 6.6 us | 220 us | - | CE 7 us, tube 0.87 ms |"))

@@ -67,3 +67,36 @@ TEST_F(CeRti, BadMeasurementKeepsThePreviousSolution) {
   EXPECT_EQ(rti.feedback(behind), RtiStatus::QpFailed);
   EXPECT_EQ((rti.controls()[0] - m.hoverInput()).norm(), 0.0);
 }
+
+// Past the wall every QP is infeasible: without relaxation the RTI fails; with it the RTI
+// takes a step that does not increase any linearised violation, and allocates nothing.
+TEST_F(CeRti, RelaxedQpSteersBackFromBeyondTheWall) {
+  ASSERT_EQ(rti.sqp(task.x0, 50), RtiStatus::Ok);
+  VecX past = task.x0;
+  past(0) = 4.2;  // 0.2 m beyond the wall, flying towards it
+  past(3) = 1.0;
+  ASSERT_EQ(rti.prepare(), RtiStatus::Ok);
+  EXPECT_EQ(rti.feedback(past), RtiStatus::QpFailed);
+
+  RtiOptions o;
+  o.relaxInfeasible = true;
+  RtiSolver<CeOcp<Quadrotor>> relaxed(p, o);
+  ASSERT_TRUE(relaxed.setControls(task.x0, rti.controls()));
+  ASSERT_EQ(relaxed.prepare(), RtiStatus::Ok);
+  ASSERT_EQ(relaxed.feedback(past), RtiStatus::Ok);
+  EXPECT_TRUE(relaxed.info().relaxed);
+  // The relaxed QP solution satisfies lbA' <= A x <= ubA' with the relaxed bounds.
+  const DenseQp& qp = relaxed.qp();
+  const VecX Ax = qp.A * relaxed.qpSolution().x;
+  EXPECT_LE((Ax - qp.ubA).maxCoeff(), 1e-8);
+  EXPECT_LE((qp.lbA - Ax).maxCoeff(), 1e-8);
+  EXPECT_GE(qp.ubA.minCoeff(), 0.0);
+  // It pitches away from the wall (u1 < 0 decelerates x1).
+  EXPECT_LT(relaxed.controls()[0](0), 0.0);
+  tubempc::testing::AllocationScope scope;
+  for (int i = 0; i < 5; ++i) {
+    relaxed.prepare();
+    relaxed.feedback(past);
+  }
+  EXPECT_EQ(scope.allocations(), 0u);
+}

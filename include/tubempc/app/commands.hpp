@@ -42,14 +42,14 @@ struct ValidateArgs {
 int runValidate(const ValidateArgs& a, std::ostream& out);
 
 struct RunArgs {
-  std::string config;                ///< TOML file; empty: the embedded default scenario
-  std::string out;                   ///< output directory; empty: results/<scenario>
-  int runs = -1;                     ///< >= 0 overrides sim.runs
-  long long seed = -1;               ///< >= 0 overrides sim.seed
-  std::string controller = "both";   ///< ce | tube | both
-  int jobs = 0;                      ///< worker threads; 0: one per core
-  bool figures = true;               ///< call scripts/figures.py (embedded) for the PNGs
-  bool progress = true;              ///< progress on `err`
+  std::string config;               ///< TOML file; empty: the embedded default scenario
+  std::string out;                  ///< output directory; empty: results/<scenario>
+  int runs = -1;                    ///< >= 0 overrides sim.runs
+  long long seed = -1;              ///< >= 0 overrides sim.seed
+  std::string controller = "both";  ///< ce | tube | both
+  int jobs = 0;                     ///< worker threads; 0: one per core
+  bool figures = true;              ///< call scripts/figures.py (embedded) for the PNGs
+  bool progress = true;             ///< progress on `err`
 };
 
 /// The paper's experiment for a scenario: closed-loop Monte Carlo of both controllers, then
@@ -58,5 +58,15 @@ struct RunArgs {
 /// controller (if it ran) kept its guarantees on every run (no constraint crossing, no tube
 /// exit, no input-bound violation), 1 otherwise; throws InvalidInput on bad input.
 int runRun(const RunArgs& a, std::ostream& out, std::ostream& err);
+
+struct RealtimeArgs {
+  std::string config;     ///< TOML file; empty: the embedded default scenario
+  double duration = 2.0;  ///< wall-clock seconds
+  bool json = false;
+};
+
+/// The two-rate controller on two threads in real time with a simulated plant: fast-loop
+/// rate and jitter, MPC latency, hand-overs. Returns 0; throws InvalidInput on bad input.
+int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out);
 
 }  // namespace tubempc::app

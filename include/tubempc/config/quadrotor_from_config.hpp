@@ -2,6 +2,7 @@
 // Set-up code: allocates, throws InvalidInput (unknown model, terminal ingredients failing).
 #pragma once
 #include "tubempc/config/scenario.hpp"
+#include "tubempc/control/tube_controller.hpp"
 #include "tubempc/model/quadrotor.hpp"
 #include "tubempc/ocp/ce_ocp.hpp"
 #include "tubempc/ocp/tube_ocp.hpp"
@@ -20,7 +21,14 @@ CeOcpSettings ceSettings(const ScenarioConfig& c, const Quadrotor& m);
 TubeOcpSettings tubeSettings(const ScenarioConfig& c, const Quadrotor& m);
 
 /// RTI options for the tube OCP: roll the nodes out (every node's Q positive definite, spec
-/// 8.1) and a merit line search.
+/// 8.1), a merit line search, and the relaxed QP when the linearisation is infeasible.
 RtiOptions tubeRtiOptions();
+
+/// RTI options for certainty-equivalent MPC: the relaxed QP when it is infeasible (past the
+/// wall every QP is), so that the controller keeps steering instead of replaying old plans.
+RtiOptions ceRtiOptions();
+
+/// The high level's options of [tube]: iterations, shift, certification grid.
+TubeControllerOptions tubeControllerOptions(const ScenarioConfig& c);
 
 }  // namespace tubempc

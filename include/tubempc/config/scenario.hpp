@@ -16,8 +16,8 @@ namespace tubempc {
 struct ModelConfig {
   std::string name = "quadrotor";
   double d0 = 10.0, d1 = 8.0, n0 = 10.0, kT = 0.91, g = 9.8;
-  double wall = 4.0;              ///< state constraint x1 <= wall [m]
-  double tiltLimit = M_PI / 9;    ///< |u1|, |u2| <= tiltLimit [rad]; thrust in [0, 2g]
+  double wall = 4.0;            ///< state constraint x1 <= wall [m]
+  double tiltLimit = M_PI / 9;  ///< |u1|, |u2| <= tiltLimit [rad]; thrust in [0, 2g]
   VecX Qw = (VecX(3) << 0.01, 0.09, 0.25).finished();  ///< diagonal of Q_w (q_w = 0)
 };
 
@@ -30,14 +30,14 @@ struct TaskConfig {
 
 /// Settings common to both controllers' OCPs and their place in the loop.
 struct LoopConfig {
-  int N = 3;                ///< shooting intervals
-  int steps = 3;            ///< RK4 steps per interval
-  double dt = 0.2;          ///< interval length [s]
+  int N = 3;                             ///< shooting intervals
+  int steps = 3;                         ///< RK4 steps per interval
+  double dt = 0.2;                       ///< interval length [s]
   VecX Rdiag = VecX::Constant(3, 1e-2);  ///< input weight on u - u_hover
-  double period = 0.2;      ///< MPC period [s] (a multiple of the fine period)
-  double delay = 0.0;       ///< modelled computation delay [s] (< period)
-  int iterations = 1;       ///< SQP iterations per sample (1 = RTI)
-  bool shift = true;        ///< shift the previous solution before each sample
+  double period = 0.2;                   ///< MPC period [s] (a multiple of the fine period)
+  double delay = 0.0;                    ///< modelled computation delay [s] (< period)
+  int iterations = 1;                    ///< SQP iterations per sample (1 = RTI)
+  bool shift = true;                     ///< shift the previous solution before each sample
 };
 
 struct CeConfig {
@@ -51,36 +51,37 @@ struct CeConfig {
 struct BrakingConfig {
   bool enabled = true;
   VecX input = (VecX(3) << -0.6 * M_PI / 9, 0.0, 9.8 / 0.91).finished();  ///< 0.6 lo1, hover
-  double horizon = 3.0;  ///< [s]
+  double horizon = 3.0;                                                   ///< [s]
   int points = 30;       ///< constraint instants, evenly spaced in (0, horizon]
   double margin = 0.05;  ///< [m] (spec: x1 <= 3.95)
 };
 
 struct TubeConfig {
   bool enabled = true;
-  LoopConfig loop{3, 3, 0.2, VecX::Constant(3, 1e-2), 0.2, 0.0, 2, true};
+  LoopConfig loop{3, 6, 0.2, VecX::Constant(3, 1e-2), 0.2, 0.0, 2, true};
   std::string bounder = "trace";  ///< trace | volume | printed
   double eps = 1e-4;              ///< Q(0) = eps I
   double wLambdaKappa = 1e-4, wK = 1e-4;
   double lambdaMin = 0.1, lambdaMax = 100.0, kappaMin = 0.1, kappaMax = 1000.0, Kmax = 3.0;
-  bool terminalLqr = true;        ///< terminal cost: the hover LQR cost-to-go of the centre
-  double lqrStateWeight = 1e-3;   ///< LQR state weight diag(P) + this I
-  double lqrInputWeight = 1e-2;   ///< LQR input weight this I
+  bool terminalLqr = true;       ///< terminal cost: the hover LQR cost-to-go of the centre
+  double lqrStateWeight = 1e-3;  ///< LQR state weight diag(P) + this I
+  double lqrInputWeight = 1e-2;  ///< LQR input weight this I
   BrakingConfig braking;
-  double certifyStep = 1e-3;      ///< certification / publication grid [s] (divides dt)
-  double inputBackoff = 0.01;     ///< (7) kept this fraction of each half-range inside U
-  double stateBackoff = 0.005;    ///< (10) kept this far inside X [m]
+  double certifyStep = 1e-3;    ///< certification / publication grid [s] (divides dt)
+  double Kstep = 0.02;          ///< a gain entry changes by at most this per RTI step
+  double inputBackoff = 0.01;   ///< (7) kept this fraction of each half-range inside U
+  double stateBackoff = 0.005;  ///< (10) kept this far inside X [m]
 };
 
 struct SimConfig {
-  double duration = 6.0;      ///< simulated time [s]
-  double finePeriod = 20e-6;  ///< low-level period [s]
+  double duration = 6.0;                ///< simulated time [s]
+  double finePeriod = 20e-6;            ///< low-level period [s]
   std::string disturbance = "uniform";  ///< uniform | boundary | adversarial | none
   double disturbanceHold = 0.01;        ///< a new disturbance every this many seconds
   double disturbanceScale = 1.0;        ///< w = q_w + scale (w' - q_w), w' in W (1: in W)
   int runs = 200;
   std::uint64_t seed = 1;
-  double exitTol = 1e-3;      ///< a tube exit is (x-q)^T Q^-1 (x-q) > 1 + exitTol
+  double exitTol = 1e-3;  ///< a tube exit is (x-q)^T Q^-1 (x-q) > 1 + exitTol
 };
 
 struct ScenarioConfig {

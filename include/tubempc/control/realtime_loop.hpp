@@ -35,15 +35,15 @@ struct RealtimeOptions {
 };
 
 struct RealtimeReport {
-  double fastRateHz = 0;        ///< fast steps per second, from the measured periods
-  Percentiles periodJitterUs;   ///< |actual period - finePeriod| of each fast step, us
-  Percentiles mpcLatencyUs;     ///< from each MPC deadline to the end of high() (+ publish), us
-  int fastSteps = 0;            ///< low() calls
-  int mpcUpdates = 0;           ///< high() calls
-  int published = 0;            ///< high() returned true: the tube was handed over
-  int rejected = 0;             ///< high() returned false: the low level kept its tube
-  int overruns = 0;             ///< fast steps that started late by more than one finePeriod
-  int mpcOverruns = 0;          ///< MPC samples that started late by more than one mpcPeriod
+  double fastRateHz = 0;       ///< fast steps per second, from the measured periods
+  Percentiles periodJitterUs;  ///< |actual period - finePeriod| of each fast step, us
+  Percentiles mpcLatencyUs;    ///< from each MPC deadline to the end of high() (+ publish), us
+  int fastSteps = 0;           ///< low() calls
+  int mpcUpdates = 0;          ///< high() calls
+  int published = 0;           ///< high() returned true: the tube was handed over
+  int rejected = 0;            ///< high() returned false: the low level kept its tube
+  int overruns = 0;            ///< fast steps that started late by more than one finePeriod
+  int mpcOverruns = 0;         ///< MPC samples that started late by more than one mpcPeriod
 };
 
 namespace detail {
@@ -84,8 +84,8 @@ RealtimeReport runRealtime(const RealtimeOptions& o, const Tube& prototype, High
   detail::checkRealtimeOptions(o);
   const auto fine = std::max(Clock::duration(1), std::chrono::duration_cast<Clock::duration>(
                                                      std::chrono::duration<double>(o.finePeriod)));
-  const auto slow = std::chrono::duration_cast<Clock::duration>(
-      std::chrono::duration<double>(o.mpcPeriod));
+  const auto slow =
+      std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o.mpcPeriod));
   const auto length =
       std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o.duration));
   auto seconds = [](Clock::duration d) { return std::chrono::duration<double>(d).count(); };

@@ -21,11 +21,11 @@ namespace tubempc {
 
 enum class CertifyStatus : std::uint8_t {
   Ok,
-  IntegrationFailed,   ///< the tube ODE was undefined (e.g. the bounder left its domain)
-  NotPositiveDefinite, ///< Q lost positive definiteness on the grid
-  InputBound,          ///< (7) violated at a grid node
-  StateConstraint,     ///< (10) violated on a grid segment
-  Capacity             ///< the tube does not fit the publication buffer
+  IntegrationFailed,    ///< the tube ODE was undefined (e.g. the bounder left its domain)
+  NotPositiveDefinite,  ///< Q lost positive definiteness on the grid
+  InputBound,           ///< (7) violated at a grid node
+  StateConstraint,      ///< (10) violated on a grid segment
+  Capacity              ///< the tube does not fit the publication buffer
 };
 
 inline const char* to_string(CertifyStatus s) {
@@ -57,8 +57,8 @@ struct CertifyReport {
 /// (out.perInterval() RK4 steps per interval of length dt), checks it and fills `out` (t0,
 /// id). `tol` absorbs round-off in the checks.
 template <class Dyn, class Controls>
-CertifyReport certifyTube(const Dyn& dyn, const Vec<Dyn::nz>& z0, const Controls& controls,
-                          int N, double dt, double t0, std::uint64_t id,
+CertifyReport certifyTube(const Dyn& dyn, const Vec<Dyn::nz>& z0, const Controls& controls, int N,
+                          double dt, double t0, std::uint64_t id,
                           PublishedTube<Dyn::nx, Dyn::nu>& out, double tol = 1e-9) {
   constexpr int nx = Dyn::nx, nu = Dyn::nu, nz = Dyn::nz, nv = Dyn::nv;
   using Layout = typename Dyn::Layout;
@@ -100,7 +100,7 @@ CertifyReport certifyTube(const Dyn& dyn, const Vec<Dyn::nz>& z0, const Controls
         const double s = std::sqrt(std::max(smp.M(i, i), 0.0));
         const double ex = std::max(ux(i) + s - sys.U.hi(i), sys.U.lo(i) - (ux(i) - s));
         rep.worstInput = std::max(rep.worstInput, ex);
-        if (ex > tol) return fail(CertifyStatus::InputBound, k, j);
+        if (!(ex <= tol)) return fail(CertifyStatus::InputBound, k, j);
       }
       // (10) on the segment ending here.
       if (j > 0) {
@@ -112,7 +112,7 @@ CertifyReport certifyTube(const Dyn& dyn, const Vec<Dyn::nz>& z0, const Controls
           const double quad = std::max(C.dot(Qa * C), C.dot(Q * C));
           const double ex = lin + std::sqrt(std::max(quad, 0.0)) - sys.X.c(r);
           rep.worstState = std::max(rep.worstState, ex);
-          if (ex > tol) return fail(CertifyStatus::StateConstraint, k, j);
+          if (!(ex <= tol)) return fail(CertifyStatus::StateConstraint, k, j);
         }
       }
     }

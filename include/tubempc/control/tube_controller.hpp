@@ -121,10 +121,9 @@ class TubeController {
       if (rep.status != CertifyStatus::Ok)
         throw InvalidInput(std::string("infeasible start: the initial tube from x0 fails "
                                        "certification (") +
-                           to_string(rep.status) + " in interval " +
-                           std::to_string(rep.interval) + ", worst (7) excess " +
-                           std::to_string(rep.worstInput) + ", worst (10) excess " +
-                           std::to_string(rep.worstState) + ")");
+                           to_string(rep.status) + " in interval " + std::to_string(rep.interval) +
+                           ", worst (7) excess " + std::to_string(rep.worstInput) +
+                           ", worst (10) excess " + std::to_string(rep.worstState) + ")");
     }
     if (!rti_.setControls(x0, s.controls))
       throw InvalidInput("tube controller: the start tube leaves the domain");
@@ -172,8 +171,8 @@ class TubeController {
     ocp_.embed(x, zx_);
     z0_ = zx_;
     Stopwatch sc;
-    cert_ = certifyTube(ocp_.tubeDynamics(), z0_, rti_.controls(), ocp_.dims().N,
-                        ocp_.dims().dt, t, ++id_, out);
+    cert_ = certifyTube(ocp_.tubeDynamics(), z0_, rti_.controls(), ocp_.dims().N, ocp_.dims().dt, t,
+                        ++id_, out);
     tCertify_ = sc.us();
     if (cert_.status == CertifyStatus::Ok) return TubeUpdate::Published;
     return st == RtiStatus::Ok ? TubeUpdate::CertificationFailed : TubeUpdate::RtiFailed;
@@ -184,8 +183,8 @@ class TubeController {
                         PublishedTube<nx, nu>& out) {
     ocp_.embed(x, zx_);
     z0_ = zx_;
-    return certifyTube(ocp_.tubeDynamics(), z0_, controls, ocp_.dims().N, ocp_.dims().dt, t,
-                       ++id_, out);
+    return certifyTube(ocp_.tubeDynamics(), z0_, controls, ocp_.dims().N, ocp_.dims().dt, t, ++id_,
+                       out);
   }
 
   PublishedTube<nx, nu> makeBuffer() const {

@@ -60,7 +60,8 @@ TubeTailRows brakingTail(const M& m, const VecX& xref, const VecX& uref, const V
   requireEquilibrium(m, xref, uref, "braking tail");
   if (ub.size() != M::nu || !ub.allFinite())
     throw InvalidInput("braking tail: the backup input must have nu finite entries");
-  if (!(horizon > 0) || points < 1) throw InvalidInput("braking tail: need horizon > 0, points >= 1");
+  if (!(horizon > 0) || points < 1)
+    throw InvalidInput("braking tail: need horizon > 0, points >= 1");
   const auto& sys = m.system();
   for (int i = 0; i < M::nu; ++i)
     if (ub(i) < sys.U.lo(i) || ub(i) > sys.U.hi(i))

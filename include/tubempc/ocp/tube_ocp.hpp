@@ -43,8 +43,9 @@ struct TubeOcpSettings {
   double Kmax = 3.0;                          ///< |K_ij| <= Kmax (spec 8.4)
   double sqrtFloor = 1e-12;  ///< sqrt(s) is taken of s + sqrtFloor^2: finite derivatives
   double stepFactor = 0.3;   ///< trust region: lambda, kappa change by at most this factor per step
-  MatXX PT;                  ///< terminal cost (q(T) - x_ref)^T PT (q(T) - x_ref) (empty: none)
-  TubeTailRows tail;         ///< terminal rows a^T q(T) + sqrt(C^T Q(T) C) <= b (backup tail)
+  double Kstep = 0.0;  ///< trust region: a gain entry changes by at most this per step (0: off)
+  MatXX PT;            ///< terminal cost (q(T) - x_ref)^T PT (q(T) - x_ref) (empty: none)
+  TubeTailRows tail;   ///< terminal rows a^T q(T) + sqrt(C^T Q(T) C) <= b (backup tail)
   /// Back-off of (7) and (10) at the RK4 nodes: the OCP sees the tube only at its coarse RK4
   /// nodes, the certification (control/tube_certify.hpp) re-integrates it finely and checks
   /// it everywhere, so the OCP keeps this much room. inputBackoff: per input, as a fraction of
@@ -108,9 +109,9 @@ class TubeOcp {
       sqrtPT_ = std::sqrt(2.0) * MatXX(llt.matrixU());  // 1/2 |r|^2 = d^T PT d
     }
     const auto& tl = s.tail;
-    if (tl.count() && (tl.A.rows() != mx || tl.C.rows() != mx || tl.A.cols() != tl.count() ||
-                       tl.C.cols() != tl.count() || !tl.A.allFinite() || !tl.C.allFinite() ||
-                       !tl.b.allFinite()))
+    if (tl.count() &&
+        (tl.A.rows() != mx || tl.C.rows() != mx || tl.A.cols() != tl.count() ||
+         tl.C.cols() != tl.count() || !tl.A.allFinite() || !tl.C.allFinite() || !tl.b.allFinite()))
       throw InvalidInput("tube: malformed terminal tail rows");
     d_.nrT = s.PT.size() ? mx : 0;
     d_.nhT = tl.count();
@@ -174,6 +175,11 @@ class TubeOcp {
       lo(i) = std::max(lo(i), v(i) / (1.0 + f) - v(i));
       hi(i) = std::min(hi(i), v(i) * f);
     }
+    if (s_.Kstep > 0)
+      for (int i = Layout::kK; i < nv; ++i) {
+        lo(i) = std::max(lo(i), -s_.Kstep);
+        hi(i) = std::min(hi(i), s_.Kstep);
+      }
   }
 
   bool dynamics(const VecX& z, const VecX& v, VecX& zdot, MatXX* J) const {

@@ -28,7 +28,14 @@ struct RtiOptions {
   double trustRadius = 0.0;
   double trustRadiusMin = 1e-4;  ///< the radius never shrinks below this
   double sqpTol = 1e-9;          ///< sqp(): stop when |dU|_inf and the gaps fall below this
-  QpOptions qp;                  ///< options of the dense QP solver
+  /// When the QP is infeasible, solve it once more with every general constraint relaxed to
+  /// what the zero step already achieves (lbA <- min(lbA, 0), ubA <- max(ubA, 0)): always
+  /// feasible (u inside its box), its step never increases a linearised violation and
+  /// satisfied rows stay satisfied. The RTI then succeeds with RtiInfo::relaxed set, instead
+  /// of failing with QpFailed. A certainty-equivalent controller past its constraint, or a
+  /// tube whose linearisation lost feasibility, keeps getting a descent step.
+  bool relaxInfeasible = false;
+  QpOptions qp;  ///< options of the dense QP solver
 };
 
 enum class RtiStatus : std::uint8_t {
@@ -75,6 +82,7 @@ struct RtiInfo {
   double tFeedback = 0;   ///< the whole feedback phase (embedding, QP, step)
   double cost = 0;        ///< objective at the linearisation point
   double violation = 0;   ///< sum of constraint violations at the linearisation point
+  bool relaxed = false;   ///< the QP was infeasible and its relaxation was solved
 };
 
 }  // namespace tubempc

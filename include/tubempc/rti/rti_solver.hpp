@@ -249,7 +249,13 @@ class RtiSolver {
       qp_.ubA.noalias() -= Cx_ * dx0_;
     }
     Stopwatch sw;
-    const QpStatus qs = qpSolver_.solve(qp_, sol_);
+    QpStatus qs = qpSolver_.solve(qp_, sol_);
+    if (qs == QpStatus::Infeasible && opt_.relaxInfeasible && nc_ > 0) {
+      qp_.lbA = qp_.lbA.cwiseMin(0.0);
+      qp_.ubA = qp_.ubA.cwiseMax(0.0);
+      qs = qpSolver_.solve(qp_, sol_);
+      info_.relaxed = true;
+    }
     info_.tQp = sw.us();
     info_.qpStatus = qs;
     info_.qpIterations = qpSolver_.info().iterations;

@@ -53,17 +53,17 @@ struct RunResult {
   double maxExcess = -INFINITY;  ///< max over fine steps and rows of C^T x - c
   double maxX1 = -INFINITY;
   double finalPositionError = 0;
-  int tubeExits = 0;             ///< fine steps with (x-q)^T Q^-1 (x-q) > 1 + exitTol
+  int tubeExits = 0;  ///< fine steps with (x-q)^T Q^-1 (x-q) > 1 + exitTol
   double maxTubeRatio = 0;
-  int inputViolations = 0;       ///< fine steps with u outside U (by more than 1e-9)
-  int samples = 0;               ///< MPC samples
+  int inputViolations = 0;        ///< fine steps with u outside U (by more than 1e-9)
+  int samples = 0;                ///< MPC samples
   int rtiFailures = 0;            ///< samples whose RTI failed (published if its tube certified)
-  int certificationFailures = 0; ///< no tube published: certification or hand-over check failed
-  int handoverRejects = 0;       ///< of which: state outside the new tube at hand-over
-  int fallbacks = 0;             ///< samples that published nothing (the last tube kept)
-  int expiredSteps = 0;          ///< fine steps past the end of the active tube
-  std::vector<RtiInfo> rti;      ///< every RTI iteration
-  std::vector<double> sampleUs;  ///< whole high-level sample (RTIs + certification)
+  int certificationFailures = 0;  ///< no tube published: certification or hand-over check failed
+  int handoverRejects = 0;        ///< of which: state outside the new tube at hand-over
+  int fallbacks = 0;              ///< samples that published nothing (the last tube kept)
+  int expiredSteps = 0;           ///< fine steps past the end of the active tube
+  std::vector<RtiInfo> rti;       ///< every RTI iteration
+  std::vector<double> sampleUs;   ///< whole high-level sample (RTIs + certification)
   std::vector<double> certifyUs;
   std::vector<TrajectoryRow> rows;
   std::vector<TubeRow> tubes;
@@ -79,9 +79,10 @@ class DisturbanceSource {
       : W_(W),
         kind_(o.disturbance),
         scale_(o.scale),
-        pw_(W, o.disturbance == "boundary" || o.disturbance == "adversarial"
-                   ? DisturbanceKind::Boundary
-                   : DisturbanceKind::Uniform,
+        pw_(W,
+            o.disturbance == "boundary" || o.disturbance == "adversarial"
+                ? DisturbanceKind::Boundary
+                : DisturbanceKind::Uniform,
             o.hold, o.seed) {}
   /// `push` is the direction in state-rate space to push along (adversarial mode).
   template <class Bm, class Vx>
@@ -116,6 +117,26 @@ bool outsideBox(const M& m, const Vec<M::nu>& u) {
   return ((u - U.hi).array() > 1e-9).any() || ((U.lo - u).array() > 1e-9).any();
 }
 
+/// The fine-step counts of a closed loop: steps in all, per MPC sample, of delay, per record.
+struct FineClock {
+  FineClock(const ClosedLoopOptions& o, const LoopTiming& lt)
+      : nFine(std::lround(o.duration / o.finePeriod)),
+        perSample(std::max(1L, std::lround(lt.period / o.finePeriod))),
+        delaySteps(std::lround(lt.delay / o.finePeriod)),
+        recordSteps(o.recordEvery > 0 ? std::max(1L, std::lround(o.recordEvery / o.finePeriod))
+                                      : 0) {}
+  long nFine, perSample, delaySteps, recordSteps;
+};
+
+/// B = df/dw at x0: the disturbance enters the quadrotor linearly, so B is constant.
+template <InputAffineModel M>
+Mat<M::nx, M::nw> disturbanceMatrix(const M& m, const VecX& x0) {
+  Mat<M::nx, M::nx> A;
+  Mat<M::nx, M::nw> B;
+  linearize(m, Vec<M::nx>(x0), m.system().W.q, A, B);
+  return B;
+}
+
 template <int NX, class V>
 std::vector<double> toStd(const V& v) {
   return std::vector<double>(v.data(), v.data() + v.size());
@@ -135,25 +156,18 @@ RunResult runTubeLoop(TubeController<Dyn>& ctrl, const PublishedTube<Dyn::nx, Dy
   RunResult r;
   PublishedTube<nx, nu> active = initial, back = initial;
   detail::DisturbanceSource<Dyn::nw> dist(sys.W, o);
-  Mat<nx, Dyn::nw> B;
-  {
-    Mat<nx, nx> A;
-    linearize(m, Vec<nx>(x0), sys.W.q, A, B);  // the wind enters linearly (B constant)
-  }
+  const Mat<nx, Dyn::nw> B = detail::disturbanceMatrix(m, x0);
   const double hf = o.finePeriod;
-  const long nFine = std::lround(o.duration / hf);
-  const long perSample = std::max(1L, std::lround(lt.period / hf));
-  const long delaySteps = std::lround(lt.delay / hf);
-  const long recordSteps = o.recordEvery > 0 ? std::max(1L, std::lround(o.recordEvery / hf)) : 0;
+  const detail::FineClock clk(o, lt);
   Vec<nx> x = x0, q, g;
   Mat<nx, nx> Q;
   Vec<nu> u;
   typename PublishedTube<nx, nu>::Sample scratch;
   bool pending = false;
   long pendingAt = 0;
-  for (long n = 0; n < nFine; ++n) {
+  for (long n = 0; n < clk.nFine; ++n) {
     const double t = n * hf;
-    if (n % perSample == 0) {
+    if (n % clk.perSample == 0) {
       ++r.samples;
       Stopwatch sw;
       const TubeUpdate up = ctrl.update(t, VecX(x), back);
@@ -163,9 +177,9 @@ RunResult runTubeLoop(TubeController<Dyn>& ctrl, const PublishedTube<Dyn::nx, Dy
       if (up == TubeUpdate::Published) {
         r.certifyUs.push_back(ctrl.certifyMicros());
         pending = true;
-        pendingAt = n + delaySteps;
-        if (o.recordTubes && recordSteps)
-          for (long s = 0; s * hf <= back.tEnd() - back.t0() + 1e-12; s += recordSteps) {
+        pendingAt = n + clk.delaySteps;
+        if (o.recordTubes && clk.recordSteps)
+          for (long s = 0; s * hf <= back.tEnd() - back.t0() + 1e-12; s += clk.recordSteps) {
             back.tubeAt(back.t0() + s * hf, q, Q);
             r.tubes.push_back({r.samples - 1, back.t0() + s * hf, detail::toStd<nx>(q),
                                detail::toStd<nx>(Q.diagonal())});
@@ -200,7 +214,7 @@ RunResult runTubeLoop(TubeController<Dyn>& ctrl, const PublishedTube<Dyn::nx, Dy
     r.maxTubeRatio = std::max(r.maxTubeRatio, ratio);
     if (!(ratio <= 1.0 + o.exitTol)) ++r.tubeExits;
     detail::constraintExcess(m, x, r);
-    if (recordSteps && n % recordSteps == 0)
+    if (clk.recordSteps && n % clk.recordSteps == 0)
       r.rows.push_back({t, detail::toStd<nx>(x), detail::toStd<nu>(u), detail::toStd<nx>(q),
                         detail::toStd<nx>(Q.diagonal())});
     const Vec<Dyn::nw> w = dist.at(t, B, g);
@@ -219,26 +233,19 @@ RunResult runCeLoop(CeController<M>& ctrl, const M& m, const VecX& x0, const Vec
   const auto& sys = m.system();
   RunResult r;
   detail::DisturbanceSource<M::nw> dist(sys.W, o);
-  Mat<nx, M::nw> B;
-  {
-    Mat<nx, nx> A;
-    linearize(m, Vec<nx>(x0), sys.W.q, A, B);
-  }
+  const Mat<nx, M::nw> B = detail::disturbanceMatrix(m, x0);
   // Adversarial for CE: push along the constraint normals (towards the wall).
   Vec<nx> push = Vec<nx>::Zero();
   for (int i = 0; i < sys.X.count(); ++i) push += sys.X.C.col(i);
   const double hf = o.finePeriod;
-  const long nFine = std::lround(o.duration / hf);
-  const long perSample = std::max(1L, std::lround(lt.period / hf));
-  const long delaySteps = std::lround(lt.delay / hf);
-  const long recordSteps = o.recordEvery > 0 ? std::max(1L, std::lround(o.recordEvery / hf)) : 0;
+  const detail::FineClock clk(o, lt);
   Vec<nx> x = x0;
   Vec<nu> u = ctrl.input(), pendingU = u;
   bool pending = false;
   long pendingAt = 0;
-  for (long n = 0; n < nFine; ++n) {
+  for (long n = 0; n < clk.nFine; ++n) {
     const double t = n * hf;
-    if (n % perSample == 0) {
+    if (n % clk.perSample == 0) {
       ++r.samples;
       Stopwatch sw;
       const bool ok = ctrl.update(VecX(x));
@@ -250,7 +257,7 @@ RunResult runCeLoop(CeController<M>& ctrl, const M& m, const VecX& x0, const Vec
       }
       pendingU = ctrl.input();
       pending = true;
-      pendingAt = n + delaySteps;
+      pendingAt = n + clk.delaySteps;
     }
     if (pending && n >= pendingAt) {
       u = pendingU;
@@ -258,7 +265,7 @@ RunResult runCeLoop(CeController<M>& ctrl, const M& m, const VecX& x0, const Vec
     }
     if (detail::outsideBox(m, u)) ++r.inputViolations;
     detail::constraintExcess(m, x, r);
-    if (recordSteps && n % recordSteps == 0)
+    if (clk.recordSteps && n % clk.recordSteps == 0)
       r.rows.push_back({t, detail::toStd<nx>(x), detail::toStd<nu>(u), {}, {}});
     const Vec<M::nw> w = dist.at(t, B, push);
     plantStep(m, x, u, w, hf);

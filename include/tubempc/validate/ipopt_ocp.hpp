@@ -102,10 +102,10 @@ class ShootingNlp {
 };
 
 struct IpoptOptions {
-  double tol = 1e-10;            ///< Ipopt's (scaled) tol; dual_inf_tol and compl_inf_tol
-                                 ///< (absolute) are set to max(tol, 1e-10)
-  double acceptableTol = 1e-8;   ///< acceptable_tol (15 acceptable iterations stop it)
-  double constrViolTol = 1e-10;  ///< constr_viol_tol (absolute, unscaled)
+  double tol = 1e-10;                    ///< Ipopt's (scaled) tol; dual_inf_tol and compl_inf_tol
+                                         ///< (absolute) are set to max(tol, 1e-10)
+  double acceptableTol = 1e-8;           ///< acceptable_tol (15 acceptable iterations stop it)
+  double constrViolTol = 1e-10;          ///< constr_viol_tol (absolute, unscaled)
   double acceptableObjChangeTol = 1e20;  ///< acceptable_obj_change_tol (Ipopt's default: off)
   double acceptableComplInfTol = 1e-2;   ///< acceptable_compl_inf_tol (Ipopt's default)
   int maxIter = 3000;

@@ -1,0 +1,140 @@
+// `tubempc run`: bad configurations exit with status 2 and write nothing; a small run writes
+// summary.json in the documented shape, the trajectory CSVs and report.md, and its exit
+// status says whether the tube controller kept its guarantees.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "test_util.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using tubempc::testing::runApp;
+
+fs::path scratch(const std::string& name) {
+  const fs::path p = fs::path(::testing::TempDir()) / ("tubempc_run_" + name);
+  fs::remove_all(p);
+  return p;
+}
+
+fs::path writeConfig(const std::string& name, const std::string& toml) {
+  const fs::path p = scratch(name + ".toml");
+  std::ofstream(p) << toml;
+  return p;
+}
+
+TEST(RunCommand, BadConfigurationExitsWithStatus2AndWritesNothing) {
+  const struct {
+    const char* name;
+    const char* toml;
+    const char* message;
+  } cases[] = {
+      {"unknown", "[sim]\nrunz = 3\n", "sim.runz"},
+      {"type", "[sim]\nruns = \"many\"\n", "sim.runs"},
+      {"order", "[tube]\nlambda_min = 5.0\nlambda_max = 1.0\n", "tube.lambda_min"},
+      {"qw", "[model]\nQw = [0.01, -0.09, 0.25]\n", "model.Qw"},
+      {"wall", "[task]\nx0 = [4.5, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]\n", "task.x0"},
+      {"syntax", "[sim\nruns = 3\n", "line"},
+  };
+  for (const auto& c : cases) {
+    const fs::path cfg = writeConfig(c.name, c.toml);
+    const fs::path out = scratch(std::string(c.name) + "_out");
+    const auto r = runApp("run " + cfg.string() + " --out " + out.string() + " -q --no-figures");
+    EXPECT_EQ(r.status, 2) << c.name << ": " << r.out;
+    EXPECT_NE(r.out.find(c.message), std::string::npos) << c.name << ": " << r.out;
+    EXPECT_FALSE(fs::exists(out)) << c.name << ": something was written";
+  }
+  const auto missing = runApp("run /nonexistent/scenario.toml -q --no-figures");
+  EXPECT_EQ(missing.status, 2) << missing.out;
+  const auto badController = runApp("run --controller mpc -q --no-figures");
+  EXPECT_EQ(badController.status, 2) << badController.out;
+}
+
+TEST(RunCommand, WritesTheDocumentedSummaryCsvsAndReport) {
+  // Two seconds of simulated time at a 0.1 ms fine period, two disturbed runs.
+  const fs::path cfg = writeConfig("small", R"(scenario = "small"
+[sim]
+duration = 2.0
+fine_period = 1e-4
+runs = 2
+)");
+  const fs::path out = scratch("small_out");
+  const auto r = runApp("run " + cfg.string() + " --out " + out.string() + " -q --no-figures");
+  ASSERT_TRUE(r.status == 0 || r.status == 1) << r.out;
+  std::ifstream f(out / "summary.json");
+  ASSERT_TRUE(f.good()) << r.out;
+  const auto s = nlohmann::json::parse(f);
+  EXPECT_EQ(s.at("scenario"), "small");
+  EXPECT_EQ(s.at("runs"), 2);
+  EXPECT_EQ(s.at("seed"), 1);
+  auto expectStats = [](const nlohmann::json& j, const char* key) {
+    for (const char* k : {"median", "max"}) EXPECT_TRUE(j.at(key).at(k).is_number()) << key;
+  };
+  for (const char* c : {"ce", "tube"}) {
+    const auto& j = s.at(c);
+    EXPECT_GE(j.at("violating_runs").get<int>(), 0);
+    EXPECT_LE(j.at("violating_runs").get<int>(), 2);
+    EXPECT_GE(j.at("max_violation").get<double>(), 0.0);
+    expectStats(j, "final_position_error");
+    expectStats(j, "rti_us");
+    EXPECT_TRUE(j.at("rti_us").at("p99").is_number());
+  }
+  const auto& t = s.at("tube");
+  for (const char* k : {"tube_exits", "input_bound_violations", "fallbacks"})
+    EXPECT_GE(t.at(k).get<int>(), 0) << k;
+  EXPECT_GE(t.at("max_tube_ratio").get<double>(), 0.0);
+  for (const char* k : {"integration", "condensing", "qp", "other"})
+    EXPECT_TRUE(t.at("phases_us").at(k).is_number()) << k;
+  EXPECT_GT(t.at("feedback_law_ns").at("median").get<double>(), 0.0);
+  EXPECT_GE(t.at("feedback_law_ns").at("p99").get<double>(),
+            t.at("feedback_law_ns").at("median").get<double>());
+  // The exit status is the tube controller's verdict.
+  const bool held = t.at("violating_runs") == 0 && t.at("tube_exits") == 0 &&
+                    t.at("input_bound_violations") == 0 &&
+                    !t.at("nominal").at("violated").get<bool>();
+  EXPECT_EQ(r.status, held ? 0 : 1);
+  // CSVs: the header, then rows of the nominal run (-1) and the recorded runs.
+  for (const char* name : {"trajectories_ce.csv", "trajectories_tube.csv", "tubes.csv"}) {
+    std::ifstream csv(out / name);
+    std::string header, row;
+    ASSERT_TRUE(std::getline(csv, header)) << name;
+    ASSERT_TRUE(std::getline(csv, row)) << name;
+    EXPECT_EQ(std::count(header.begin(), header.end(), ','),
+              std::count(row.begin(), row.end(), ','))
+        << name;
+  }
+  std::ifstream report(out / "report.md");
+  const std::string text((std::istreambuf_iterator<char>(report)), {});
+  EXPECT_NE(text.find("small"), std::string::npos);
+  EXPECT_NE(text.find("159"), std::string::npos) << "the paper's CE RTI beside ours";
+  EXPECT_FALSE(fs::exists(out / ".partial"));
+}
+
+// Acceptance on a smaller run of the default scenario (issue 4): the tube controller keeps
+// the wall, its tubes and its input bounds in every run and settles near hover; the
+// certainty-equivalent controller crosses the wall, as in the paper's Fig. 2.
+TEST(RunCommand, DefaultScenarioTubeKeepsTheWallAndCertaintyEquivalentCrossesIt) {
+  const fs::path cfg = writeConfig("accept", "[sim]\nruns = 4\nfine_period = 1e-4\n");
+  const fs::path out = scratch("accept_out");
+  const auto r = runApp("run " + cfg.string() + " --out " + out.string() + " -q --no-figures");
+  EXPECT_EQ(r.status, 0) << r.out;
+  std::ifstream f(out / "summary.json");
+  ASSERT_TRUE(f.good()) << r.out;
+  const auto s = nlohmann::json::parse(f);
+  const auto& t = s.at("tube");
+  EXPECT_EQ(t.at("violating_runs"), 0);
+  EXPECT_FALSE(t.at("nominal").at("violated").get<bool>());
+  EXPECT_EQ(t.at("tube_exits"), 0);
+  EXPECT_LE(t.at("max_tube_ratio").get<double>(), 1.0);
+  EXPECT_EQ(t.at("input_bound_violations"), 0);
+  EXPECT_LT(t.at("final_position_error").at("max").get<double>(), 0.2);
+  EXPECT_LT(t.at("max_x1").get<double>(), 4.0);
+  EXPECT_GT(s.at("ce").at("violating_runs").get<int>(), 0);
+  EXPECT_TRUE(s.at("ce").at("nominal").at("violated").get<bool>());
+}
+
+}  // namespace
