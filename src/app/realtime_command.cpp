@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "tubempc/app/commands.hpp"
+#include "tubempc/app/rti_samples.hpp"
 #include "tubempc/config/load_scenario.hpp"
 #include "tubempc/config/quadrotor_from_config.hpp"
 #include "tubempc/control/realtime_loop.hpp"
@@ -27,9 +28,6 @@ struct State {
   std::array<double, 10> v;
 };
 
-nlohmann::json stats(const Percentiles& p) {
-  return {{"median", p.median}, {"p99", p.p99}, {"max", p.max}};
-}
 }  // namespace
 
 int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
@@ -42,11 +40,8 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
   TubeController<Dyn> ctrl(ocp, tubeRtiOptions(), tubeControllerOptions(cfg));
   const VecX x0 = cfg.task.x0;
   const auto uc = ceCentreInputs(CeOcp<Quadrotor>(m, ceSettings(cfg, m)), x0, cfg.tube.loop.N);
-  const TubeStart start = ctrl.initialise(x0, uc);
   Tube initial = ctrl.makeBuffer();
-  if (ctrl.certify(0.0, x0, start.controls, initial).status != CertifyStatus::Ok)
-    throw InvalidInput("realtime: the start tube from task.x0 fails certification");
-  ctrl.start(start);
+  ctrl.initialise(x0, uc, &initial);
 
   RealtimeOptions ro;
   ro.finePeriod = cfg.sim.finePeriod;
@@ -67,9 +62,8 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
     return ok;
   };
   // The low level's tube times are MPC-clock times: the tube published at t starts at t.
-  Vec<10> x = x0, q;
+  Vec<10> x = x0, g;
   Vec<3> u;
-  Mat<10, 10> Q;
   Tube::Sample scratch;
   PiecewiseDisturbance<3> dist(m.system().W, DisturbanceKind::Uniform, cfg.sim.disturbanceHold,
                                cfg.sim.seed);
@@ -79,9 +73,7 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
   auto low = [&](double t, const Tube& front, bool) {
     front.feedback(t, x, u, scratch);
     if (((u - U.hi).array() > 1e-9).any() || ((U.lo - u).array() > 1e-9).any()) ++inputViolations;
-    front.tubeAt(t, q, Q);
-    const Vec<10> d = x - q;
-    maxRatio = std::max(maxRatio, d.dot(Q.llt().solve(d)));
+    maxRatio = std::max(maxRatio, front.ratio(t, x, g));
     maxX1 = std::max(maxX1, x(0));
     // The plant follows the wall clock: a late step integrates the time it missed.
     while (simT < t + ro.finePeriod - 1e-12) {
@@ -97,9 +89,9 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
                          {"duration_s", ro.duration},
                          {"fast_rate_hz", r.fastRateHz},
                          {"fast_steps", r.fastSteps},
-                         {"period_jitter_us", stats(r.periodJitterUs)},
+                         {"period_jitter_us", percentileJson(r.periodJitterUs)},
                          {"fast_overruns", r.overruns},
-                         {"mpc_latency_us", stats(r.mpcLatencyUs)},
+                         {"mpc_latency_us", percentileJson(r.mpcLatencyUs)},
                          {"mpc_updates", r.mpcUpdates},
                          {"published", r.published},
                          {"not_published", failures},

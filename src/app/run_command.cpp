@@ -6,11 +6,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <iomanip>
 #include <iostream>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <thread>
+#include <utility>
 
 #include "tubempc/app/commands.hpp"
 #include "tubempc/app/report.hpp"
@@ -26,11 +28,6 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
-
-json percentileJson(const std::vector<double>& v) {
-  const Percentiles p = percentiles(v);
-  return {{"median", p.median}, {"p99", p.p99}, {"max", p.max}};
-}
 
 // The outcome of one controller over its disturbed runs (the nominal run reported apart).
 json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
@@ -115,20 +112,10 @@ class CsvWriter {
   }
   CsvWriter(const CsvWriter&) = delete;
   CsvWriter& operator=(const CsvWriter&) = delete;
-  void header(const std::string& fixed, int nx, int nu, bool tube) {
-    std::string h = fixed;
-    for (int i = 1; i <= nx; ++i) h += ",x" + std::to_string(i);
-    for (int i = 1; i <= nu; ++i) h += ",u" + std::to_string(i);
-    if (tube) {
-      for (int i = 1; i <= nx; ++i) h += ",q" + std::to_string(i);
-      for (int i = 1; i <= nx; ++i) h += ",Q" + std::to_string(i);
-    }
-    std::fprintf(f_, "%s\n", h.c_str());
-  }
-  void tubeHeader(int nx) {
-    std::string h = "kind,run,sample,t";
-    for (int i = 1; i <= nx; ++i) h += ",q" + std::to_string(i);
-    for (int i = 1; i <= nx; ++i) h += ",Q" + std::to_string(i);
+  /// The header line: the fixed columns, then each {prefix, count} as prefix1..prefixN.
+  void header(std::string h, std::initializer_list<std::pair<char, int>> groups) {
+    for (const auto& [prefix, count] : groups)
+      for (int i = 1; i <= count; ++i) h += std::string(",") + prefix + std::to_string(i);
     std::fprintf(f_, "%s\n", h.c_str());
   }
   void begin(const char* s) { std::fprintf(f_, "%s", s); }
@@ -154,7 +141,10 @@ class CsvWriter {
 
 void writeTrajectories(const fs::path& p, const ControllerResult& c, int recordRuns, bool tube) {
   CsvWriter w(p);
-  w.header("run,t", 10, 3, tube);
+  if (tube)
+    w.header("run,t", {{'x', 10}, {'u', 3}, {'q', 10}, {'Q', 10}});
+  else
+    w.header("run,t", {{'x', 10}, {'u', 3}});
   auto put = [&](int run, const RunResult& r) {
     for (const TrajectoryRow& row : r.rows) {
       w.begin(run);
@@ -176,7 +166,7 @@ void writeTrajectories(const fs::path& p, const ControllerResult& c, int recordR
 
 void writeTubes(const fs::path& p, const ScenarioResult& res) {
   CsvWriter w(p);
-  w.tubeHeader(10);
+  w.header("kind,run,sample,t", {{'q', 10}, {'Q', 10}});
   for (const auto& [kind, rows] :
        {std::pair<const char*, const std::vector<TubeRow>*>{"initial", &res.initialTube},
         {"published", &res.tube.nominal.tubes}}) {
@@ -207,9 +197,9 @@ std::string quoted(const fs::path& p) {
 
 // Draws the figures with Debian's python3 (which has python3-matplotlib); returns the names of
 // the PNGs written and a note when figures are missing.
+// dir/figures.py must exist.
 std::vector<std::string> drawFigures(const fs::path& dir, std::string& note) {
   const fs::path script = dir / "figures.py";
-  writeText(script, embedded::kFiguresPy);
   const char* python = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
   const std::string cmd = std::string(python) + " " + quoted(script) + " " + quoted(dir) + " > " +
                           quoted(dir / "figures.log") + " 2>&1";
@@ -292,6 +282,7 @@ int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
   try {
     std::vector<std::string> files{"summary.json", "config.toml", "report.md", "figures.py"};
     writeText(stage / "config.toml", toToml(cfg));
+    writeText(stage / "figures.py", embedded::kFiguresPy);
     if (res.ce.ran) {
       writeTrajectories(stage / "trajectories_ce.csv", res.ce, opt.recordRuns, false);
       files.emplace_back("trajectories_ce.csv");
@@ -310,7 +301,6 @@ int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
       files.insert(files.end(), pngs.begin(), pngs.end());
       files.emplace_back("figures.log");
     } else {
-      writeText(stage / "figures.py", embedded::kFiguresPy);
       note = "figures not drawn (--no-figures)";
     }
     if (!note.empty()) s["figures_note"] = note;

@@ -79,17 +79,14 @@ ScenarioResult runScenario(const ScenarioConfig& cfg, const ScenarioRunOptions& 
     tubeOcp = std::make_unique<TubeOcp<Dyn>>(Dyn(m, bounder), tubeSettings(cfg, m));
     const auto uc = ceCentreInputs(ceOcp, x0, cfg.tube.loop.N);
     TubeController<Dyn> c(*tubeOcp, tubeRtiOptions(), topt);
-    start = c.initialise(x0, uc);
+    // The low level starts with the certified tube of the start controls; Fig. 3 shows the
+    // initial suboptimal tube (the reduced problem's), unless that is the start tube itself.
     initialTube = c.makeBuffer();
-    // Fig. 3 shows the initial suboptimal tube (the reduced problem); the low level starts
-    // with the certified tube of the start controls.
+    start = c.initialise(x0, uc, &initialTube);
     PublishedTube<10, 3> reducedTube = c.makeBuffer();
     const bool reducedOk =
+        !start.usedReduced &&
         c.certify(0.0, x0, start.reduced, reducedTube).status == CertifyStatus::Ok;
-    const CertifyReport rep = c.certify(0.0, x0, start.controls, initialTube);
-    if (rep.status != CertifyStatus::Ok)
-      throw InvalidInput(std::string("infeasible start: the start tube fails certification (") +
-                         to_string(rep.status) + ")");
     Vec<10> q;
     Mat<10, 10> Q;
     const PublishedTube<10, 3>& fig3 = reducedOk ? reducedTube : initialTube;

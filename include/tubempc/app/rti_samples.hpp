@@ -1,6 +1,7 @@
 // Per-RTI timing samples and their summary in the shape of paper Table II, shared by
-// `tubempc bench` and `tubempc run` (median / p99 / max of the whole RTI and of the feedback
-// phase; medians of integration, condensing, QP and the rest).
+// `tubempc bench` and `tubempc run` (and the percentile JSON every command prints) (median / p99 /
+// max of the whole RTI and of the feedback phase; medians of integration, condensing, QP and the
+// rest).
 #pragma once
 #include <nlohmann/json.hpp>
 #include <vector>
@@ -9,6 +10,14 @@
 #include "tubempc/rti/rti_options.hpp"
 
 namespace tubempc::app {
+
+/// {"median", "p99", "max"} of timing samples, as every command reports them.
+inline nlohmann::json percentileJson(const Percentiles& p) {
+  return {{"median", p.median}, {"p99", p.p99}, {"max", p.max}};
+}
+inline nlohmann::json percentileJson(const std::vector<double>& v) {
+  return percentileJson(percentiles(v));
+}
 
 struct RtiSamples {
   std::vector<double> rti, feedback, integrate, condense, qp, other;
@@ -23,14 +32,10 @@ struct RtiSamples {
     other.push_back(total - i.tIntegrate - i.tCondense - i.tQp);
     if (i.status != RtiStatus::Ok) ++failures;
   }
-  static nlohmann::json stats(const std::vector<double>& v) {
-    const Percentiles p = percentiles(v);
-    return {{"median", p.median}, {"p99", p.p99}, {"max", p.max}};
-  }
   nlohmann::json json() const {
     auto med = [](const std::vector<double>& v) { return percentiles(v).median; };
-    return {{"rti_us", stats(rti)},
-            {"feedback_us", stats(feedback)},
+    return {{"rti_us", percentileJson(rti)},
+            {"feedback_us", percentileJson(feedback)},
             {"phases_us",
              {{"integration", med(integrate)},
               {"condensing", med(condense)},

@@ -6,6 +6,7 @@
 // grid segment keeps E(u_x, M) inside U along the segment (sqrt of a linear function is
 // bounded by its larger end value). Fixed capacity: publishing and evaluating never allocate.
 #pragma once
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -80,6 +81,22 @@ class PublishedTube {
     out.M = a.M + th * (b.M - a.M);
     out.GtQinv = a.GtQinv + th * (b.GtQinv - a.GtQinv);
     out.zeroTol = std::max(a.zeroTol, b.zeroTol);
+  }
+
+  /// (x - q)^T Q^-1 (x - q) of the interpolated tube at absolute time t (<= 1: inside), with
+  /// g = Q^-1 (x - q); +inf (and g = 0) when the interpolated Q is not positive definite.
+  double ratio(double t, const Vec<NX>& x, Vec<NX>& g) const {
+    Vec<NX> q;
+    Mat<NX, NX> Q;
+    tubeAt(t, q, Q);
+    const Eigen::LLT<Mat<NX, NX>> llt(Q);
+    if (llt.info() != Eigen::Success) {
+      g.setZero();
+      return INFINITY;
+    }
+    const Vec<NX> d = x - q;
+    g = llt.solve(d);
+    return d.dot(g);
   }
 
   /// mu of the tube at absolute time t and state x.

@@ -92,9 +92,12 @@ class TubeController {
 
   /// The initial guess of spec section 4 from the centre inputs (certainty-equivalent
   /// controls), then startIterations of the full problem; applied to this controller and
-  /// returned for start() of others (Monte Carlo runs from the same x0). Throws InvalidInput
-  /// when no tube can be started from x0 (the reduced problem or the full SQP fails).
-  TubeStart initialise(const VecX& x0, const std::vector<VecX>& centreInputs) {
+  /// returned for start() of others (Monte Carlo runs from the same x0). `startTube`, when
+  /// given, receives the certified tube of the start controls (the low level's first tube).
+  /// Throws InvalidInput when no tube can be started from x0 (the reduced problem or the full
+  /// SQP fails, or no start tube certifies).
+  TubeStart initialise(const VecX& x0, const std::vector<VecX>& centreInputs,
+                       PublishedTube<nx, nu>* startTube = nullptr) {
     if (centreInputs.size() < static_cast<std::size_t>(ocp_.dims().N))
       throw InvalidInput("tube controller: no certainty-equivalent solution from x0");
     const TubeInit<Dyn> init = initialiseTube(ocp_, x0, centreInputs, rtiOpt_, 30);
@@ -112,7 +115,9 @@ class TubeController {
       throw InvalidInput("tube controller: the initial tube leaves the domain");
     s.sqpStatus = offline.sqp(x0, opt_.startIterations);
     s.sqpIterations = offline.iterations();
-    PublishedTube<nx, nu> buf = makeBuffer();
+    PublishedTube<nx, nu> local;
+    if (!startTube) local = makeBuffer();
+    PublishedTube<nx, nu>& buf = startTube ? *startTube : local;
     s.controls = offline.controls();
     if (certify(0.0, x0, s.controls, buf).status != CertifyStatus::Ok) {
       s.controls = init.reduced;

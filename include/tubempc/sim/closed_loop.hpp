@@ -7,7 +7,6 @@
 //   certainty-equivalent MPC: the first control, applied `delay` after the measurement, held.
 // The same seed gives both controllers the same disturbance realisation w(t).
 #pragma once
-#include <Eigen/Cholesky>
 #include <cmath>
 #include <vector>
 
@@ -191,11 +190,7 @@ RunResult runTubeLoop(TubeController<Dyn>& ctrl, const PublishedTube<Dyn::nx, Dy
     }
     if (pending && n >= pendingAt) {
       pending = false;
-      back.tubeAt(t, q, Q);
-      Eigen::LLT<Mat<nx, nx>> llt(Q);
-      const Vec<nx> d = x - q;
-      const double ratio = llt.info() == Eigen::Success ? d.dot(llt.solve(d)) : INFINITY;
-      if (ratio <= 1.0) {
+      if (back.ratio(t, x, g) <= 1.0) {
         std::swap(active, back);
       } else {
         ++r.handoverRejects;
@@ -206,17 +201,15 @@ RunResult runTubeLoop(TubeController<Dyn>& ctrl, const PublishedTube<Dyn::nx, Dy
     if (!active.covers(t)) ++r.expiredSteps;
     active.feedback(t, x, u, scratch);
     if (detail::outsideBox(m, u)) ++r.inputViolations;
-    active.tubeAt(t, q, Q);
-    Eigen::LLT<Mat<nx, nx>> llt(Q);
-    const Vec<nx> d = x - q;
-    g = llt.solve(d);
-    const double ratio = d.dot(g);
+    const double ratio = active.ratio(t, x, g);
     r.maxTubeRatio = std::max(r.maxTubeRatio, ratio);
     if (!(ratio <= 1.0 + o.exitTol)) ++r.tubeExits;
     detail::constraintExcess(m, x, r);
-    if (clk.recordSteps && n % clk.recordSteps == 0)
+    if (clk.recordSteps && n % clk.recordSteps == 0) {
+      active.tubeAt(t, q, Q);
       r.rows.push_back({t, detail::toStd<nx>(x), detail::toStd<nu>(u), detail::toStd<nx>(q),
                         detail::toStd<nx>(Q.diagonal())});
+    }
     const Vec<Dyn::nw> w = dist.at(t, B, g);
     plantStep(m, x, u, w, hf);
   }
