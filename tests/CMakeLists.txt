@@ -19,7 +19,13 @@ foreach(dir ${TEST_DIRS})
         TUBEMPC_APP_PATH="$<TARGET_FILE:tubempc_app>"
         TUBEMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
       add_dependencies(test_${dir} tubempc_app)
-      gtest_discover_tests(test_${dir} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 1200)
+      # The real-time tests spin a fast loop on one core: they run alone (RUN_SERIAL).
+      set(serial FALSE)
+      if(dir STREQUAL "realtime")
+        set(serial TRUE)
+      endif()
+      gtest_discover_tests(test_${dir} DISCOVERY_TIMEOUT 60
+                           PROPERTIES TIMEOUT 1200 RUN_SERIAL ${serial})
     endif()
   endif()
 endforeach()

@@ -1,8 +1,12 @@
 // `tubempc realtime`: the hierarchical controller on two threads in real time
-// (control/realtime_loop.hpp). The MPC thread runs the tube controller's high level from the
-// newest state (handed over by a seqlock) every MPC period; the calling thread runs the fast
-// loop every fine period: the feedback law of the newest published tube, and a simulated
-// plant advanced by one fine period with a disturbance uniform in W.
+// (control/realtime_loop.hpp, docs/realtime.md). The MPC thread runs the tube controller's
+// high level every MPC period from the newest state (handed over by a seqlock together with
+// the id of the tube the low level runs); its tube starts at the sample's start plus the
+// latency bound tube.delay from an initial set that holds the state there (docs/handover.md),
+// and is handed over at exactly that instant, or dropped (a deadline miss) when the
+// computation overran it. The calling thread runs the fast loop every fine period: the
+// feedback law of the active tube and a simulated plant with the scenario's disturbance,
+// checked at every step (tube exits, constraint and input-bound violations).
 #include <array>
 #include <iomanip>
 #include <nlohmann/json.hpp>
@@ -14,8 +18,7 @@
 #include "tubempc/control/realtime_loop.hpp"
 #include "tubempc/control/seqlock.hpp"
 #include "tubempc/model/quadrotor_bounder.hpp"
-#include "tubempc/sim/disturbance.hpp"
-#include "tubempc/sim/plant.hpp"
+#include "tubempc/sim/closed_loop.hpp"
 
 namespace tubempc::app {
 
@@ -23,9 +26,12 @@ namespace {
 using Dyn = TubeDynamics<Quadrotor, QuadrotorBounder>;
 using Tube = PublishedTube<10, 3>;
 
-// The plant state as the seqlock copies it: bytewise.
+// What the fast loop hands the MPC thread: the plant state at plant time t and the id of the
+// tube it runs (copied bytewise by the seqlock).
 struct State {
-  std::array<double, 10> v;
+  std::array<double, 10> x;
+  double t;
+  std::uint64_t tube;
 };
 
 }  // namespace
@@ -34,6 +40,10 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
   const ScenarioConfig cfg = a.config.empty() ? defaultScenario() : loadScenario(a.config);
   if (!(a.duration > 0 && a.duration <= 600))
     throw InvalidInput("realtime: --duration must be in (0, 600] s");
+  if (!(cfg.tube.loop.delay > 0))
+    throw InvalidInput(
+        "tube.delay: the real-time mode needs a latency bound > 0 (the hand-over instant after "
+        "each sample's start; docs/realtime.md)");
   const Quadrotor m(quadrotorParams(cfg.model));
   const QuadrotorBounder bounder(m, QuadrotorBounder::parseForm(cfg.tube.bounder));
   const TubeOcp<Dyn> ocp(Dyn(m, bounder), tubeSettings(cfg, m));
@@ -47,58 +57,116 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
   ro.finePeriod = cfg.sim.finePeriod;
   ro.mpcPeriod = cfg.tube.loop.period;
   ro.duration = a.duration;
+  ro.latencyBound = cfg.tube.loop.delay;
   SeqLock<State> state;
-  auto publishState = [&](const Vec<10>& x) {
+  auto publishState = [&](const Vec<10>& x, double t, std::uint64_t id) {
     State st;
-    Eigen::Map<Vec<10>>(st.v.data()) = x;
+    Eigen::Map<Vec<10>>(st.x.data()) = x;
+    st.t = t;
+    st.tube = id;
     state.store(st);
   };
-  publishState(x0);
-  int failures = 0;
+  publishState(x0, 0.0, initial.id());
+
+  // The MPC thread keeps a copy of the tube it computed last: when the low level reports that
+  // it runs that tube, the hand-over set may use it (its input envelope, its cross-section);
+  // otherwise (a dropped or rejected tube) only the input box U is known.
+  Tube shadow = initial;
+  int notPublished = 0;
+  std::array<int, 5> byOutcome{};  // by TubeUpdate
+  std::array<int, 6> byCause{};    // certification failures by CertifyStatus
   auto high = [&](double t, Tube& back) {
-    const bool ok = ctrl.update(t, VecX(Eigen::Map<const Vec<10>>(state.load().v.data())), back) ==
-                    TubeUpdate::Published;
-    if (!ok) ++failures;
-    return ok;
+    const State s = state.load();
+    const Tube* active = s.tube == shadow.id() ? &shadow : nullptr;
+    const TubeUpdate up = ctrl.update(t, VecX(Eigen::Map<const Vec<10>>(s.x.data())),
+                                      {ro.latencyBound, active}, back);
+    ++byOutcome[static_cast<std::size_t>(up)];
+    if (up == TubeUpdate::CertificationFailed || up == TubeUpdate::RtiFailed)
+      ++byCause[static_cast<std::size_t>(ctrl.certification().status)];
+    if (up != TubeUpdate::Published) {
+      ++notPublished;
+      return false;
+    }
+    shadow = back;  // same capacity: copies, never allocates
+    return true;
   };
-  // The low level's tube times are MPC-clock times: the tube published at t starts at t.
-  Vec<10> x = x0, g;
+  Vec<10> gq;
+  auto guard = [&](double, const Tube& back) {
+    const State s = state.load();
+    return back.ratio(s.t, Eigen::Map<const Vec<10>>(s.x.data()), gq) <= 1.0;
+  };
+
+  // The low level's tube times are MPC-clock times: the tube published for t starts at t.
+  const auto& sys = m.system();
+  Vec<10> x = x0, g = Vec<10>::Zero();
   Vec<3> u;
   Tube::Sample scratch;
-  PiecewiseDisturbance<3> dist(m.system().W, DisturbanceKind::Uniform, cfg.sim.disturbanceHold,
-                               cfg.sim.seed);
-  double maxRatio = 0, maxX1 = -INFINITY, simT = 0;
-  int inputViolations = 0;
-  const auto& U = m.system().U;
+  const ClosedLoopOptions lo = [&] {
+    ClosedLoopOptions o;
+    o.disturbance = cfg.sim.disturbance;
+    o.hold = cfg.sim.disturbanceHold;
+    o.scale = cfg.sim.disturbanceScale;
+    o.seed = cfg.sim.seed;
+    return o;
+  }();
+  detail::DisturbanceSource<3> dist(sys.W, lo);
+  const Mat<10, 3> B = detail::disturbanceMatrix(m, x0);
+  RunResult res;  // the fast loop's checks, as in the simulated closed loop
+  double simT = 0;
   auto low = [&](double t, const Tube& front, bool) {
     front.feedback(t, x, u, scratch);
-    if (((u - U.hi).array() > 1e-9).any() || ((U.lo - u).array() > 1e-9).any()) ++inputViolations;
-    maxRatio = std::max(maxRatio, front.ratio(t, x, g));
-    maxX1 = std::max(maxX1, x(0));
+    if (detail::outsideBox(m, u)) ++res.inputViolations;
+    const double ratio = front.ratio(t, x, g);
+    if (front.covers(t)) {
+      if (t > front.tailStart()) ++res.tailSteps;
+      res.maxTubeRatio = std::max(res.maxTubeRatio, ratio);
+      if (!(ratio <= 1.0 + cfg.sim.exitTol)) ++res.tubeExits;
+    } else {
+      ++res.expiredSteps;
+    }
+    detail::constraintExcess(m, x, res);
     // The plant follows the wall clock: a late step integrates the time it missed.
     while (simT < t + ro.finePeriod - 1e-12) {
       const double h = std::min(ro.finePeriod, t + ro.finePeriod - simT);
-      plantStep(m, x, u, dist.at(simT), h);
+      plantStep(m, x, u, dist.at(simT, B, g), h);
       simT += h;
     }
-    publishState(x);
+    publishState(x, simT, front.id());
   };
-  const RealtimeReport r = runRealtime(ro, initial, high, low);
-  const nlohmann::json j{{"fine_period_us", ro.finePeriod * 1e6},
+  const RealtimeReport r = runRealtime(ro, initial, high, low, guard);
+  detail::constraintExcess(m, x, res);
+  auto ms = [](const Percentiles& p) {
+    return nlohmann::json{{"median", p.median * 1e-3}, {"p99", p.p99 * 1e-3}, {"max", p.max * 1e-3}};
+  };
+  const bool failed = res.tubeExits > 0 || res.maxExcess > 0 || res.inputViolations > 0;
+  nlohmann::json why = nlohmann::json::object();
+  for (int i = 1; i < 5; ++i) why[to_string(static_cast<TubeUpdate>(i))] = byOutcome[i];
+  for (int i = 1; i < 6; ++i) why[to_string(static_cast<CertifyStatus>(i))] = byCause[i];
+  const nlohmann::json j{{"duration_s", ro.duration},
+                         {"fine_period_us", ro.finePeriod * 1e6},
                          {"mpc_period_s", ro.mpcPeriod},
-                         {"duration_s", ro.duration},
-                         {"fast_rate_hz", r.fastRateHz},
+                         {"latency_bound_s", ro.latencyBound},
+                         {"disturbance", cfg.sim.disturbance},
+                         {"disturbance_scale", cfg.sim.disturbanceScale},
+                         {"fast_loop_hz", r.fastRateHz},
                          {"fast_steps", r.fastSteps},
-                         {"period_jitter_us", percentileJson(r.periodJitterUs)},
                          {"fast_overruns", r.overruns},
-                         {"mpc_latency_us", percentileJson(r.mpcLatencyUs)},
+                         {"jitter_us", percentileJson(r.periodJitterUs)},
                          {"mpc_updates", r.mpcUpdates},
+                         {"mpc_latency_ms", ms(r.mpcLatencyUs)},
+                         {"deadline_misses", r.deadlineMisses},
                          {"published", r.published},
-                         {"not_published", failures},
+                         {"not_published", notPublished},
+                         {"not_published_by_reason", why},
+                         {"handover_rejects", r.handoverRejects},
                          {"mpc_overruns", r.mpcOverruns},
-                         {"max_tube_ratio", maxRatio},
-                         {"max_x1", maxX1},
-                         {"input_bound_violations", inputViolations}};
+                         {"tube_exits", res.tubeExits},
+                         {"max_tube_ratio", res.maxTubeRatio},
+                         {"max_violation", res.maxExcess},
+                         {"input_bound_violations", res.inputViolations},
+                         {"tail_steps", res.tailSteps},
+                         {"expired_steps", res.expiredSteps},
+                         {"ok", !failed}};
   if (a.json) {
     out << j.dump() << "\n";
   } else {
@@ -106,12 +174,18 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
         << 1.0 / ro.finePeriod << "), period jitter median " << r.periodJitterUs.median
         << " us, p99 " << r.periodJitterUs.p99 << ", max " << r.periodJitterUs.max << ", "
         << r.overruns << " overruns\nMPC: " << r.mpcUpdates << " samples, latency median "
-        << r.mpcLatencyUs.median << " us, p99 " << r.mpcLatencyUs.p99 << ", " << r.published
-        << " published, " << failures << " not published\nplant: max x1 " << maxX1
-        << " m, max (x-q)^T Q^-1 (x-q) " << maxRatio << ", " << inputViolations
-        << " input-bound violations\n";
+        << r.mpcLatencyUs.median * 1e-3 << " ms, p99 " << r.mpcLatencyUs.p99 * 1e-3 << ", max "
+        << r.mpcLatencyUs.max * 1e-3 << " (bound " << ro.latencyBound * 1e3 << " ms); "
+        << r.published << " published, " << notPublished << " not published, "
+        << r.deadlineMisses << " deadline misses, " << r.handoverRejects
+        << " hand-over rejects\nplant (" << cfg.sim.disturbance << " disturbance): "
+        << res.tubeExits << " tube exits (max (x-q)^T Q^-1 (x-q) " << res.maxTubeRatio
+        << "), max constraint value " << res.maxExcess << ", " << res.inputViolations
+        << " input-bound violations, " << res.tailSteps << " steps on a backup tail, "
+        << res.expiredSteps << " expired\n"
+        << (failed ? "FAILED: the tube guarantee was broken\n" : "ok\n");
   }
-  return 0;
+  return failed ? 1 : 0;
 }
 
 }  // namespace tubempc::app

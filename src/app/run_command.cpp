@@ -34,6 +34,8 @@ json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
   int violating = 0, exits = 0, inputViol = 0, fallbacks = 0, rtiFail = 0, certFail = 0,
       rejects = 0, expired = 0, samples = 0;
   double maxViol = 0, maxRatio = 0, maxX1 = -INFINITY;
+  int byMethod[3] = {0, 0, 0}, byCause[6] = {0, 0, 0, 0, 0, 0}, inTail = 0, hoFail = 0,
+      tailSteps = 0, invalid = 0;
   std::vector<double> finalErr, sampleUs, certifyUs;
   RtiSamples rti;
   for (const RunResult& r : c.runs) {
@@ -49,6 +51,12 @@ json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
     rejects += r.handoverRejects;
     expired += r.expiredSteps;
     samples += r.samples;
+    for (int i = 0; i < 3; ++i) byMethod[i] += r.handoverByMethod[i];
+    for (int i = 0; i < 6; ++i) byCause[i] += r.certifyFailureByCause[i];
+    inTail += r.certifyFailureInTail;
+    hoFail += r.handoverFailures;
+    tailSteps += r.tailSteps;
+    invalid += r.invalidMeasurements;
     finalErr.push_back(r.finalPositionError);
     for (const RtiInfo& i : r.rti) rti.add(i);
     sampleUs.insert(sampleUs.end(), r.sampleUs.begin(), r.sampleUs.end());
@@ -78,6 +86,14 @@ json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
     j["handover_rejects"] = rejects;
     j["expired_steps"] = expired;
     j["certify_us"] = percentileJson(certifyUs);
+    json causes = json::object();
+    for (int i = 1; i < 6; ++i) causes[to_string(static_cast<CertifyStatus>(i))] = byCause[i];
+    j["certification_failures_by_cause"] = causes;
+    j["certification_failures_in_tail"] = inTail;
+    j["handover"] = {{"enclose", byMethod[0]}, {"inherit", byMethod[1]}, {"fuse", byMethod[2]},
+                     {"no_set", hoFail},       {"rejects", rejects}};
+    j["tail_steps"] = tailSteps;
+    j["invalid_measurements"] = invalid;
     j["nominal"]["tube_exits"] = n.tubeExits;
     j["nominal"]["max_tube_ratio"] = n.maxTubeRatio;
   }
@@ -93,6 +109,7 @@ json settingsJson(const ScenarioConfig& c) {
   tube["terminal_lqr"] = c.tube.terminalLqr;
   tube["braking"] = c.tube.braking.enabled;
   tube["bounder"] = c.tube.bounder;
+  tube["handover"] = c.tube.handover;
   return {{"ce", loop(c.ce.loop)},
           {"tube", tube},
           {"sim",

@@ -361,6 +361,7 @@ ScenarioConfig parseScenario(std::string_view toml, const std::string& source) {
     s.number("K_step", u.Kstep);
     s.number("input_backoff", u.inputBackoff);
     s.number("state_backoff", u.stateBackoff);
+    s.string("handover", u.handover);
     if (const auto* bt = s.table("braking")) {
       Section b(*bt, "tube.braking", source);
       b.boolean("enabled", u.braking.enabled);
@@ -463,6 +464,7 @@ void validateScenario(const ScenarioConfig& c, const std::string& source) {
   if (!(u.inputBackoff < 0.5))
     k.fail("tube.input_backoff", "must be < 0.5 (got " + fmt(u.inputBackoff) + ")");
   k.nonnegative("tube.state_backoff", u.stateBackoff);
+  k.oneOf("tube.handover", u.handover, {"fuse", "enclose", "inherit"});
 
   const BrakingConfig& b = u.braking;
   k.finiteEntries("tube.braking.input", b.input, 3);
@@ -546,7 +548,8 @@ std::string toToml(const ScenarioConfig& c) {
      << "certify_step = " << fmtFloat(u.certifyStep) << "\n"
      << "K_step = " << fmtFloat(u.Kstep) << "\n"
      << "input_backoff = " << fmtFloat(u.inputBackoff) << "\n"
-     << "state_backoff = " << fmtFloat(u.stateBackoff) << "\n\n"
+     << "state_backoff = " << fmtFloat(u.stateBackoff) << "\n"
+     << "handover = " << quote(u.handover) << "\n\n"
      << "[tube.braking]\n"
      << "enabled = " << boolean(u.braking.enabled) << "\n"
      << "input = " << array(u.braking.input) << "\n"

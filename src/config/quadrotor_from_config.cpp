@@ -80,6 +80,19 @@ TubeControllerOptions tubeControllerOptions(const ScenarioConfig& c) {
   o.iterations = c.tube.loop.iterations;
   o.shift = c.tube.loop.shift;
   o.perInterval = static_cast<int>(std::lround(c.tube.loop.dt / c.tube.certifyStep));
+  const std::string& h = c.tube.handover;
+  o.handover = h == "enclose"   ? HandoverMethod::Enclose
+               : h == "inherit" ? HandoverMethod::Inherit
+                                : HandoverMethod::Fuse;
+  if (c.tube.braking.enabled) {
+    o.tail.input = c.tube.braking.input;
+    o.tail.intervals =
+        static_cast<int>(std::ceil(c.tube.braking.horizon / c.tube.loop.dt - 1e-9));
+    o.tail.bounds.lambdaMin = c.tube.lambdaMin;
+    o.tail.bounds.lambdaMax = c.tube.lambdaMax;
+    o.tail.bounds.kappaMin = c.tube.kappaMin;
+    o.tail.bounds.kappaMax = c.tube.kappaMax;
+  }
   return o;
 }
 

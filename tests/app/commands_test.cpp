@@ -61,18 +61,3 @@ TEST(ValidateCommand, TubeSqpAgreesWithIpopt) {
   EXPECT_TRUE(j.at("pass").get<bool>());
 }
 
-// The threaded mode runs both loops and reports them; its plant never gets an input outside U.
-TEST(RealtimeCommand, RunsBothLoopsAndReportsThem) {
-  const auto c = runApp("realtime --duration 0.5 --json");
-  ASSERT_EQ(c.status, 0) << c.out;
-  const auto j = nlohmann::json::parse(c.out);
-  EXPECT_GT(j.at("fast_rate_hz").get<double>(), 0.0);
-  EXPECT_LE(j.at("fast_rate_hz").get<double>(), 5.01e4);
-  EXPECT_GE(j.at("mpc_updates").get<int>(), 1);
-  EXPECT_EQ(j.at("published").get<int>() + j.at("not_published").get<int>(),
-            j.at("mpc_updates").get<int>());
-  for (const char* k : {"median", "p99", "max"})
-    EXPECT_GE(j.at("period_jitter_us").at(k).get<double>(), 0.0) << k;
-  EXPECT_EQ(j.at("input_bound_violations"), 0);
-  EXPECT_EQ(runApp("realtime --duration 0").status, 2);
-}

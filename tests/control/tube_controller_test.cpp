@@ -116,7 +116,7 @@ void expectSameTube(const Tube& a, const Tube& b) {
   EXPECT_EQ(a.dt(), b.dt());
   EXPECT_EQ(a.id(), b.id());
   for (int k = 0; k < a.intervals(); ++k)
-    for (int j = 0; j <= a.perInterval(); ++j) {
+    for (int j = 0; j <= a.perInterval(k); ++j) {
       const Tube::Sample &sa = a.sample(k, j), &sb = b.sample(k, j);
       const bool same = sa.q == sb.q && sa.ux == sb.ux && sa.M == sb.M && sa.GtQinv == sb.GtQinv &&
                         sa.zeroTol == sb.zeroTol && a.shape(k, j) == b.shape(k, j);
@@ -221,7 +221,7 @@ TEST_F(TubeControllerTest, PublishedNodesMatchAFineReintegration) {
   for (int k = 0; k < tube.intervals(); ++k) {
     const Vec<Dyn::nv> v = w().st.controls[static_cast<std::size_t>(k)];
     const auto F = [&](const Vec<nz>& zz, Vec<nz>& zd) { return dyn.rhs<double>(zz, v, zd); };
-    for (int j = 0; j <= tube.perInterval(); ++j) {
+    for (int j = 0; j <= tube.perInterval(k); ++j) {
       for (int i = 0; j > 0 && i < sub; ++i) ASSERT_TRUE(rk4Step<nz>(F, z, hf, z));
       Mat<nx, nx> Qf;
       unpackSym<nx>(z.tail<Dyn::nQ>(), Qf);

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <stdexcept>
+#include <chrono>
 #include <thread>
 
 #include "tubempc/control/realtime_loop.hpp"
@@ -216,12 +217,57 @@ TEST(Realtime, ExceptionsStopBothLoopsAndPropagate) {
   EXPECT_LE(highCalls, 2);  // stopped long before the 6 samples of a full run
 }
 
+TEST(Realtime, LatencyBoundHandsOverOnTimeDropsOverrunsAndAsksTheGuard) {
+  // A tube computed from the sample started at t is published at t + bound, not before; a
+  // computation that overruns the bound is dropped (deadline miss), and the guard can refuse.
+  RealtimeOptions opt;
+  opt.finePeriod = 100e-6;
+  opt.mpcPeriod = 0.05;
+  opt.duration = 0.5;
+  opt.latencyBound = 0.02;
+  std::atomic<int> calls{0};
+  std::atomic<double> handAt{0};
+  auto high = [&](double t, Toy& back) {
+    const int c = ++calls;
+    if (c % 4 == 2) std::this_thread::sleep_for(std::chrono::milliseconds(30));  // overruns
+    back.id = c;
+    back.copy.fill(c);
+    handAt = t + opt.latencyBound;
+    return true;
+  };
+  int guardCalls = 0;
+  auto guard = [&](double t, const Toy& back) {
+    ++guardCalls;
+    EXPECT_GE(t, handAt.load() - 1e-9);  // never before the hand-over instant
+    return back.id % 4 != 3;             // refuse some
+  };
+  int early = 0;
+  double seenAt = -1;
+  std::int64_t last = 0;
+  auto low = [&](double t, const Toy& front, bool fresh) {
+    if (fresh && front.id != last) {
+      last = front.id;
+      seenAt = t;
+      if (t < handAt.load() - 1e-9) ++early;
+    }
+  };
+  const RealtimeReport r = runRealtime(opt, Toy{}, high, low, guard);
+  EXPECT_EQ(early, 0);
+  EXPECT_GE(seenAt, 0.0);
+  EXPECT_GE(r.deadlineMisses, 1);
+  EXPECT_GE(r.handoverRejects, 1);
+  EXPECT_GE(r.published, 1);
+  EXPECT_EQ(r.published + r.rejected + r.deadlineMisses + r.handoverRejects, r.mpcUpdates);
+  EXPECT_EQ(guardCalls, r.published + r.handoverRejects);
+}
+
 TEST(Realtime, RejectsBadOptions) {
   auto high = [](double, Toy&) { return false; };
   auto low = [](double, const Toy&, bool) {};
   for (RealtimeOptions o :
        {RealtimeOptions{0, 0.2, 1}, RealtimeOptions{1e-4, -1, 1}, RealtimeOptions{1e-4, 0.2, 0},
-        RealtimeOptions{0.5, 0.2, 1}, RealtimeOptions{std::nan(""), 0.2, 1}})
+        RealtimeOptions{0.5, 0.2, 1}, RealtimeOptions{std::nan(""), 0.2, 1},
+        RealtimeOptions{1e-4, 0.2, 1, 0.2}, RealtimeOptions{1e-4, 0.2, 1, -0.01}})
     EXPECT_THROW(runRealtime(o, Toy{}, high, low), InvalidInput);
 }
 

@@ -45,20 +45,23 @@ struct CeConfig {
   LoopConfig loop{6, 3, 0.2, VecX::Constant(3, 1e-2), 0.2, 0.0, 1, true};
 };
 
-/// The backup tail of spec 8.4 in its linear form: from the terminal tube, apply the
-/// constant input `input` to the model linearised at x_ref for `horizon` seconds and keep
-/// C^T x + sqrt(C^T Q(T) C) <= c - margin at `points` instants of the tail.
+/// The backup tail of spec 8.4: in the OCP in its linear form (from the terminal tube, apply
+/// the constant input `input` to the model linearised at x_ref for `horizon` seconds and keep
+/// C^T x + sqrt(C^T Q(T) C) <= c - margin at `points` instants of the tail); every published
+/// tube carries the tail itself, integrated and certified like the horizon
+/// (docs/handover.md), horizon rounded up to whole intervals.
 struct BrakingConfig {
   bool enabled = true;
   VecX input = (VecX(3) << -0.6 * M_PI / 9, 0.0, 9.8 / 0.91).finished();  ///< 0.6 lo1, hover
   double horizon = 3.0;                                                   ///< [s]
   int points = 30;       ///< constraint instants, evenly spaced in (0, horizon]
-  double margin = 0.05;  ///< [m] (spec: x1 <= 3.95)
+  double margin = 0.25;  ///< [m] (measured: 0.05 left 3 % of the tubes' tails uncertifiable)
 };
 
 struct TubeConfig {
   bool enabled = true;
-  LoopConfig loop{3, 6, 0.2, VecX::Constant(3, 1e-2), 0.2, 0.0, 2, true};
+  /// delay 0.05 s: the latency `tubempc realtime` measures here, rounded up (docs/realtime.md).
+  LoopConfig loop{3, 6, 0.2, VecX::Constant(3, 1e-2), 0.2, 0.05, 2, true};
   std::string bounder = "trace";  ///< trace | volume | printed
   double eps = 1e-4;              ///< Q(0) = eps I
   double wLambdaKappa = 1e-4, wK = 1e-4;
@@ -69,8 +72,9 @@ struct TubeConfig {
   BrakingConfig braking;
   double certifyStep = 1e-3;    ///< certification / publication grid [s] (divides dt)
   double Kstep = 0.02;          ///< a gain entry changes by at most this per RTI step
-  double inputBackoff = 0.01;   ///< (7) kept this fraction of each half-range inside U
+  double inputBackoff = 0.02;   ///< (7) kept this fraction of each half-range inside U
   double stateBackoff = 0.005;  ///< (10) kept this far inside X [m]
+  std::string handover = "fuse";  ///< initial set under a delay: fuse | enclose | inherit
 };
 
 struct SimConfig {

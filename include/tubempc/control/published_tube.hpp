@@ -22,20 +22,32 @@ class PublishedTube {
   using Sample = FeedbackSample<NX, NU>;
 
   PublishedTube() = default;
-  /// Room for `intervals` hold intervals of `perInterval` grid segments each (allocates
-  /// here, never afterwards). Interval k holds perInterval + 1 samples, its two ends
-  /// included, so the jump of u_x and K at an interval boundary is kept.
-  PublishedTube(int intervals, int perInterval)
+  /// Room for `intervals` hold intervals of `perInterval` grid segments each, followed by
+  /// a backup tail of up to `tailIntervals` intervals of `tailPerInterval` segments
+  /// (allocates here, never afterwards). Interval k holds perInterval(k) + 1 samples, its
+  /// two ends included, so the jump of u_x and K at an interval boundary is kept.
+  PublishedTube(int intervals, int perInterval, int tailIntervals = 0, int tailPerInterval = 1)
       : m_(perInterval),
+        mt_(tailPerInterval),
         cap_(intervals),
-        s_(static_cast<std::size_t>(intervals * (perInterval + 1))),
+        capTail_(tailIntervals),
+        s_(static_cast<std::size_t>(intervals * (perInterval + 1) +
+                                    tailIntervals * (tailPerInterval + 1))),
         Q_(s_.size(), Mat<NX, NX>::Zero()) {}
 
   int capacityIntervals() const { return cap_; }
+  int capacityTail() const { return capTail_; }
+  /// Grid segments per horizon interval; perInterval(k) for interval k (tail included).
   int perInterval() const { return m_; }
+  int perInterval(int k) const { return k < nh_ ? m_ : mt_; }
   int intervals() const { return n_; }
+  /// Intervals of the optimised horizon; those after it are the certified backup tail.
+  int horizonIntervals() const { return nh_; }
+  /// The first instant of the backup tail (tEnd() when there is none).
+  double tailStart() const { return t0_ + dt_ * nh_; }
   double t0() const { return t0_; }
   double dt() const { return dt_; }
+  /// The grid step of the horizon.
   double h() const { return dt_ / m_; }
   /// The last instant the tube covers.
   double tEnd() const { return t0_ + dt_ * n_; }
@@ -43,13 +55,14 @@ class PublishedTube {
   bool covers(double t) const { return valid() && t >= t0_ - 1e-12 && t <= tEnd() + 1e-12; }
   std::uint64_t id() const { return id_; }
 
-  /// Starts a new tube of `intervals` hold intervals of length dt at absolute time t0; fill
-  /// it with sample(k, j). False when it does not fit.
-  bool reset(double t0, double dt, int intervals, std::uint64_t id) {
-    if (intervals < 1 || intervals > cap_ || !(dt > 0)) return false;
+  /// Starts a new tube at absolute time t0: `horizon` optimised hold intervals of length dt,
+  /// then `tail` backup-tail intervals; fill it with sample(k, j). False when it does not fit.
+  bool reset(double t0, double dt, int horizon, int tail, std::uint64_t id) {
+    if (horizon < 1 || horizon > cap_ || tail < 0 || tail > capTail_ || !(dt > 0)) return false;
     t0_ = t0;
     dt_ = dt;
-    n_ = intervals;
+    n_ = horizon + tail;
+    nh_ = horizon;
     id_ = id;
     return true;
   }
@@ -99,6 +112,27 @@ class PublishedTube {
     return d.dot(g);
   }
 
+  /// The box every input of the feedback law lies in over [ta, tb]: per input, the extremes
+  /// of u_x,i -+ sqrt(M_ii) over the grid samples bracketing the window (mu lies in E(u_x, M)
+  /// of the interpolated sample; u_x is constant and M linear on each grid segment, so the
+  /// segment's ends bound it).
+  void inputEnvelope(double ta, double tb, Vec<NU>& lo, Vec<NU>& hi) const {
+    int ka, ja, kb, jb;
+    double th;
+    locate(ta, ka, ja, th);
+    locate(tb, kb, jb, th);
+    lo.setConstant(INFINITY);
+    hi.setConstant(-INFINITY);
+    for (std::size_t i = index(ka, ja); i <= index(kb, jb + 1); ++i) {
+      const Sample& s = s_[i];
+      for (int r = 0; r < NU; ++r) {
+        const double w = std::sqrt(std::max(s.M(r, r), 0.0));
+        lo(r) = std::min(lo(r), s.ux(r) - w);
+        hi(r) = std::max(hi(r), s.ux(r) + w);
+      }
+    }
+  }
+
   /// mu of the tube at absolute time t and state x.
   MuStatus feedback(double t, const Vec<NX>& x, Vec<NU>& u, Sample& scratch) const {
     at(t, scratch);
@@ -109,12 +143,16 @@ class PublishedTube {
   void locate(double t, int& k, int& j, double& th) const {
     const double r = std::max(0.0, (t - t0_) / dt_);
     k = std::min(static_cast<int>(r), n_ - 1);
-    const double loc = std::clamp((r - k) * m_, 0.0, static_cast<double>(m_));
-    j = std::min(static_cast<int>(loc), m_ - 1);
+    const int m = perInterval(k);
+    const double loc = std::clamp((r - k) * m, 0.0, static_cast<double>(m));
+    j = std::min(static_cast<int>(loc), m - 1);
     th = loc - j;
   }
-  std::size_t index(int k, int j) const { return static_cast<std::size_t>(k * (m_ + 1) + j); }
-  int m_ = 1, cap_ = 0, n_ = 0;
+  std::size_t index(int k, int j) const {
+    const int base = k < nh_ ? k * (m_ + 1) : nh_ * (m_ + 1) + (k - nh_) * (mt_ + 1);
+    return static_cast<std::size_t>(base + j);
+  }
+  int m_ = 1, mt_ = 1, cap_ = 0, capTail_ = 0, n_ = 0, nh_ = 0;
   std::vector<Sample> s_;
   std::vector<Mat<NX, NX>> Q_;
   double t0_ = 0.0, dt_ = 1.0;

@@ -5,6 +5,10 @@
 // deadline (sleeping is far too coarse for 20 us) and neither locks nor allocates: the sample
 // vectors are reserved before the threads start, and percentiles are taken after both end.
 // The state the fast loop hands back to the high level is the caller's business (SeqLock).
+// With a latency bound d > 0 (docs/handover.md), a tube computed from the state read at t is
+// handed over at exactly t + d: the MPC thread sleeps until then, asks guard() (the state is
+// inside the new tube), and publishes; a computation that ends after t + d is dropped and
+// counted as a deadline miss, and the low level goes on with its tube (or its backup tail).
 #pragma once
 #include <algorithm>
 #include <atomic>
@@ -16,6 +20,7 @@
 #include <stop_token>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "tubempc/control/triple_buffer.hpp"
@@ -32,18 +37,31 @@ struct RealtimeOptions {
   double finePeriod = 20e-6;  ///< s, low-level period
   double mpcPeriod = 0.2;     ///< s, high-level period
   double duration = 2.0;      ///< s, wall-clock length of the run
+  double latencyBound = 0.0;  ///< s, hand-over at (start of the sample) + this; 0: at once
 };
 
 struct RealtimeReport {
   double fastRateHz = 0;       ///< fast steps per second, from the measured periods
   Percentiles periodJitterUs;  ///< |actual period - finePeriod| of each fast step, us
-  Percentiles mpcLatencyUs;    ///< from each MPC deadline to the end of high() (+ publish), us
+  Percentiles mpcLatencyUs;    ///< from the start to the end of each high() call, us
   int fastSteps = 0;           ///< low() calls
   int mpcUpdates = 0;          ///< high() calls
   int published = 0;           ///< high() returned true: the tube was handed over
   int rejected = 0;            ///< high() returned false: the low level kept its tube
+                               ///< (published + rejected + deadlineMisses + handoverRejects
+                               ///< = mpcUpdates)
   int overruns = 0;            ///< fast steps that started late by more than one finePeriod
   int mpcOverruns = 0;         ///< MPC samples that started late by more than one mpcPeriod
+  int deadlineMisses = 0;      ///< high() returned true after its latency bound: dropped
+  int handoverRejects = 0;     ///< guard() refused the tube at its hand-over instant
+};
+
+/// The default hand-over guard: accept every tube.
+struct AcceptEveryTube {
+  template <class Tube>
+  bool operator()(double, const Tube&) const {
+    return true;
+  }
 };
 
 namespace detail {
@@ -63,6 +81,8 @@ inline void checkRealtimeOptions(const RealtimeOptions& o) {
   if (!positive(o.mpcPeriod)) throw InvalidInput("realtime: mpcPeriod must be > 0");
   if (!positive(o.duration)) throw InvalidInput("realtime: duration must be > 0");
   if (o.finePeriod > o.mpcPeriod) throw InvalidInput("realtime: finePeriod > mpcPeriod");
+  if (!(o.latencyBound >= 0 && o.latencyBound < o.mpcPeriod))
+    throw InvalidInput("realtime: the latency bound must be in [0, mpcPeriod)");
   if (o.duration / o.finePeriod > 1e9) throw InvalidInput("realtime: too many fast steps");
 }
 
@@ -72,14 +92,16 @@ inline void checkRealtimeOptions(const RealtimeOptions& o) {
 ///   high(double t, Tube& back) -> bool   on the MPC thread at t = 0, mpcPeriod, 2 mpcPeriod..
 ///       (t = seconds since the start on steady_clock, read when the call starts); it fills
 ///       back and returns true to publish it. back holds stale data: rewrite all of it.
+///   guard(double t, const Tube& back) -> bool   with a latency bound d, on the MPC thread at
+///       the hand-over instant t (>= start + d): true publishes back, false drops it.
 ///   low(double t, const Tube& front, bool fresh)   on the calling thread every finePeriod;
 ///       front is the newest published tube (the prototype until the first publish) and
 ///       fresh is true on the first step that sees it.
 /// Missed deadlines are skipped, not replayed in a burst. An exception thrown by either
 /// callable stops both loops and is rethrown here. Throws InvalidInput for bad options.
-template <class Tube, class HighLevel, class LowLevel>
+template <class Tube, class HighLevel, class LowLevel, class Guard = AcceptEveryTube>
 RealtimeReport runRealtime(const RealtimeOptions& o, const Tube& prototype, HighLevel& high,
-                           LowLevel& low) {
+                           LowLevel& low, Guard&& guard = Guard{}) {
   using Clock = std::chrono::steady_clock;
   detail::checkRealtimeOptions(o);
   const auto fine = std::max(Clock::duration(1), std::chrono::duration_cast<Clock::duration>(
@@ -105,8 +127,10 @@ RealtimeReport runRealtime(const RealtimeOptions& o, const Tube& prototype, High
   // Each thread counts in its own locals and writes them out once at its end (no false
   // sharing of counters on the fast path); the join orders those writes before the report.
   struct MpcCounts {
-    int updates = 0, published = 0, rejected = 0, overruns = 0;
+    int updates = 0, published = 0, rejected = 0, overruns = 0, misses = 0, guardRejects = 0;
   } mpcOut;
+  const auto bound =
+      std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o.latencyBound));
   std::exception_ptr highError;
   std::atomic<bool> highFailed{false};
   int fastSteps = 0, overruns = 0;
@@ -132,12 +156,28 @@ RealtimeReport runRealtime(const RealtimeOptions& o, const Tube& prototype, High
             ++c.overruns;
             k = (start - t0) / slow;
           }
-          const bool pub = high(seconds(start - t0), buffer.back());
-          if (pub) buffer.publish();
+          bool pub = high(seconds(start - t0), buffer.back());
+          const Clock::time_point done = Clock::now();
+          if (latency.size() < latency.capacity()) latency.push_back(micros(done - start));
           ++c.updates;
-          ++(pub ? c.published : c.rejected);
-          if (latency.size() < latency.capacity())
-            latency.push_back(micros(Clock::now() - (t0 + k * slow)));
+          if (!pub) ++c.rejected;
+          if (pub && o.latencyBound > 0) {
+            const Clock::time_point handAt = start + bound;
+            if (done > handAt) {
+              pub = false;
+              ++c.misses;
+            } else {
+              std::unique_lock lock(m);
+              cv.wait_until(lock, stop, handAt, [] { return false; });
+              if (stop.stop_requested()) break;
+              pub = guard(seconds(Clock::now() - t0), std::as_const(buffer.back()));
+              if (!pub) ++c.guardRejects;
+            }
+          }
+          if (pub) {
+            buffer.publish();
+            ++c.published;
+          }
         }
       } catch (...) {
         highError = std::current_exception();
@@ -181,6 +221,8 @@ RealtimeReport runRealtime(const RealtimeOptions& o, const Tube& prototype, High
   rep.published = mpcOut.published;
   rep.rejected = mpcOut.rejected;
   rep.mpcOverruns = mpcOut.overruns;
+  rep.deadlineMisses = mpcOut.misses;
+  rep.handoverRejects = mpcOut.guardRejects;
   rep.fastRateHz = fastSteps > 1 && periodSumUs > 0 ? 1e6 * (fastSteps - 1) / periodSumUs : 0;
   rep.periodJitterUs = percentiles(std::move(jitter));
   rep.mpcLatencyUs = percentiles(std::move(latency));

@@ -8,6 +8,13 @@
 //     segment, so its larger end bounds it: the nodes certify the segments exactly;
 //   - (10) per segment: max(C^T q_a, C^T q_b) + sqrt(max(C^T Q_a C, C^T Q_b C)) <= c, which
 //     bounds C^T q + sqrt(C^T Q C) at every interpolated point.
+// With a backup tail (docs/handover.md), the tube goes on past the horizon for tail.intervals
+// more hold intervals with the centre input tail.input, the last interval's K and, per tail
+// interval, the heuristic (lambda, kappa) of spec section 4 at its start (a long tail needs
+// multipliers that follow Q: Theorem 1 holds for any positive ones), and the tail is checked
+// exactly like the horizon: a tube is published with its
+// tail certified, or not at all, so a high level that stops publishing leaves the low level a
+// certified law for the horizon plus the tail.
 // The certified samples are written straight into the PublishedTube. No allocation.
 #pragma once
 #include <Eigen/Cholesky>
@@ -15,6 +22,7 @@
 
 #include "tubempc/control/published_tube.hpp"
 #include "tubempc/integrator/rk4.hpp"
+#include "tubempc/tube/heuristics.hpp"
 #include "tubempc/tube/tube_dynamics.hpp"
 
 namespace tubempc {
@@ -50,16 +58,27 @@ struct CertifyReport {
   CertifyStatus status = CertifyStatus::Ok;
   double worstInput = -INFINITY;  ///< max over nodes and inputs of the (7) excess (<= 0: ok)
   double worstState = -INFINITY;  ///< max over segments and rows of the (10) excess
-  int interval = -1, node = -1;   ///< where the first failure occurred
+  int interval = -1, node = -1;   ///< where the first failure occurred (>= N: in the tail)
 };
 
-/// Re-integrates the tube from z0 with `controls` (N entries, each nv) on the grid of `out`
-/// (out.perInterval() RK4 steps per interval of length dt), checks it and fills `out` (t0,
-/// id). `tol` absorbs round-off in the checks.
+/// The backup tail appended to a certified horizon: `intervals` hold intervals with centre
+/// input `input` (nu entries), the horizon's last K and heuristic (lambda, kappa) within
+/// `bounds`. None when 0.
+struct BackupTail {
+  VecX input;
+  int intervals = 0;
+  int perInterval = 40;  ///< certification grid of the tail: RK4 steps per interval
+  HeuristicOptions bounds;
+};
+
+/// Re-integrates the tube from z0 with `controls` (N entries, each nv) and then the backup
+/// tail on the grid of `out` (out.perInterval(k) RK4 steps per interval of length dt: the
+/// tail's grid is coarser, its controls being constant), checks it and fills `out` (t0, id). `tol` absorbs round-off in the checks.
 template <class Dyn, class Controls>
 CertifyReport certifyTube(const Dyn& dyn, const Vec<Dyn::nz>& z0, const Controls& controls, int N,
                           double dt, double t0, std::uint64_t id,
-                          PublishedTube<Dyn::nx, Dyn::nu>& out, double tol = 1e-9) {
+                          PublishedTube<Dyn::nx, Dyn::nu>& out, const BackupTail& tail = {},
+                          double tol = 1e-9) {
   constexpr int nx = Dyn::nx, nu = Dyn::nu, nz = Dyn::nz, nv = Dyn::nv;
   using Layout = typename Dyn::Layout;
   CertifyReport rep;
@@ -69,17 +88,33 @@ CertifyReport certifyTube(const Dyn& dyn, const Vec<Dyn::nz>& z0, const Controls
     rep.node = j;
     return rep;
   };
-  if (!out.reset(t0, dt, N, id)) return fail(CertifyStatus::Capacity, -1, -1);
+  if (tail.intervals > 0 && tail.input.size() != Dyn::nu)
+    return fail(CertifyStatus::Capacity, -1, -1);
+  if (!out.reset(t0, dt, N, tail.intervals, id)) return fail(CertifyStatus::Capacity, -1, -1);
   const auto& sys = dyn.model().system();
-  const int m = out.perInterval();
-  const double h = dt / m;
   Vec<nz> z = z0, zn;
   Mat<nx, nx> Q;
   Mat<nu, nx> K;
-  for (int k = 0; k < N; ++k) {
-    const Vec<nv> v = controls[k];
+  Vec<nv> v;
+  for (int k = 0; k < N + tail.intervals; ++k) {
+    if (k < N) {
+      v = controls[k];
+    } else {
+      v.template segment<nu>(Layout::kUx) = tail.input;  // the last K stays
+      Mat<nx, nx> A, Om;
+      Mat<nx, Dyn::nw> B;
+      const Vec<nx> q = z.template head<nx>();
+      unpackSym<nx>(z.template tail<Dyn::nQ>(), Q);
+      linearize(dyn.model(), q, sys.W.q, A, B);
+      if (!dyn.bounder().template omega<double>(q, Q, Om))
+        return fail(CertifyStatus::IntegrationFailed, k, 0);
+      v(Layout::kLambda) = heuristicLambda<nx, Dyn::nw>(B, sys.W.Q, Q, tail.bounds);
+      v(Layout::kKappa) = heuristicKappa<nx>(Om, Q, tail.bounds);
+    }
     const Vec<nu> ux = v.template segment<nu>(Layout::kUx);
     Layout::unpackK(v, K);
+    const int m = out.perInterval(k);
+    const double h = dt / m;
     const auto F = [&](const Vec<nz>& zz, Vec<nz>& zd) {
       return dyn.template rhs<double>(zz, v, zd);
     };

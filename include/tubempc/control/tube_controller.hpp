@@ -3,10 +3,14 @@
 // re-integrated tube (control/tube_certify.hpp) before it is handed to the low level. A failed
 // RTI or certification publishes nothing: the low level keeps the last certified tube, whose
 // feedback law stays valid while the state is inside it. update() allocates nothing.
+// With a computation delay d the tube starts at t + d from an initial set that holds the
+// state there by construction (control/handover.hpp, docs/handover.md), and it carries its
+// certified backup tail (control/tube_certify.hpp).
 #pragma once
 #include <array>
 #include <vector>
 
+#include "tubempc/control/handover.hpp"
 #include "tubempc/control/tube_certify.hpp"
 #include "tubempc/control/tube_init.hpp"
 #include "tubempc/core/timer.hpp"
@@ -27,8 +31,15 @@ struct TubeStart {
 
 /// Published: the tube certified (the RTI itself may have failed: rtiStatus()). RtiFailed: the
 /// RTI failed and the tube of its kept controls did not certify. CertificationFailed: the RTI
-/// succeeded, its tube did not certify.
-enum class TubeUpdate : std::uint8_t { Published, RtiFailed, CertificationFailed };
+/// succeeded, its tube did not certify. InvalidMeasurement: the state is not finite (nothing
+/// was computed). HandoverFailed: no initial set holding the state at hand-over was found.
+enum class TubeUpdate : std::uint8_t {
+  Published,
+  RtiFailed,
+  CertificationFailed,
+  InvalidMeasurement,
+  HandoverFailed
+};
 
 inline const char* to_string(TubeUpdate u) {
   switch (u) {
@@ -38,6 +49,10 @@ inline const char* to_string(TubeUpdate u) {
       return "RTI failed";
     case TubeUpdate::CertificationFailed:
       return "certification failed";
+    case TubeUpdate::InvalidMeasurement:
+      return "invalid measurement";
+    case TubeUpdate::HandoverFailed:
+      return "no hand-over set";
   }
   return "?";
 }
@@ -70,6 +85,16 @@ struct TubeControllerOptions {
   int perInterval = 200;      ///< certification grid: RK4 steps per hold interval
   int startIterations = 100;  ///< at most this many offline SQP iterations at initialise()
   RtiOptions startSqp = tubeStartSqpOptions();  ///< options of that offline SQP
+  HandoverMethod handover = HandoverMethod::Fuse;  ///< initial set under a delay
+  BackupTail tail;  ///< certified backup tail published with every tube (none: 0 intervals)
+};
+
+/// What the low level does while the high level computes one sample: it runs `active` (if
+/// known) for `delay` seconds, after which the new tube takes over.
+template <int NX, int NU>
+struct HandoverContext {
+  double delay = 0.0;
+  const PublishedTube<NX, NU>* active = nullptr;
 };
 
 template <class Dyn>
@@ -85,6 +110,9 @@ class TubeController {
       throw InvalidInput("tube controller: iterations must be in 1.." +
                          std::to_string(kMaxIterations));
     if (o.perInterval < 1) throw InvalidInput("tube controller: perInterval must be >= 1");
+    if (o.tail.intervals < 0 || o.tail.perInterval < 1 ||
+        (o.tail.intervals > 0 && (o.tail.input.size() != nu || !o.tail.input.allFinite())))
+      throw InvalidInput("tube controller: the backup tail needs nu finite inputs and a grid");
     z0_.setZero();
   }
   TubeController(const TubeController&) = delete;  // rti_ refers to ocp_
@@ -104,6 +132,7 @@ class TubeController {
     if (init.status != TubeInitStatus::Ok)
       throw InvalidInput(std::string("tube controller: cannot start a tube from x0 (") +
                          to_string(init.status) + ": " + init.detail + ")");
+    ocp_.resetInitialShape();
     TubeStart s;
     s.x0 = x0;
     s.reduced = init.reduced;
@@ -138,28 +167,47 @@ class TubeController {
 
   /// Starts from a result of initialise() (of this or an identically configured controller).
   void start(const TubeStart& s) {
+    ocp_.resetInitialShape();
     for (int k = 0; k < ocp_.dims().N; ++k) ocp_.setReference(k, s.references[k]);
     if (!rti_.setControls(s.x0, s.controls))
       throw InvalidInput("tube controller: the start tube leaves the domain");
     first_ = true;
   }
 
-  /// One MPC sample from measurement x at absolute time t; on Published `out` holds the
-  /// certified tube starting at t. Nothing is written to `out` otherwise... except that a
-  /// failed certification may have overwritten it: pass the back buffer, never the live one.
+  /// One MPC sample from measurement x at absolute time t, handed over at once.
   TubeUpdate update(double t, const VecX& x, PublishedTube<nx, nu>& out) {
+    return update(t, x, HandoverContext<nx, nu>{}, out);
+  }
+
+  /// One MPC sample from measurement x at absolute time t, handed over at t + ho.delay; on
+  /// Published `out` holds the certified tube (horizon plus backup tail) starting at t +
+  /// ho.delay from an initial set that holds the state there (docs/handover.md). A failed
+  /// certification may have overwritten `out`: pass the back buffer, never the live one.
+  TubeUpdate update(double t, const VecX& x, const HandoverContext<nx, nu>& ho,
+                    PublishedTube<nx, nu>& out) {
     Stopwatch sw;
     iterationsDone_ = 0;
+    tRti_ = tCertify_ = 0;
+    if (x.size() != nx || !x.allFinite()) {
+      rtiStatus_ = RtiStatus::InvalidMeasurement;
+      return TubeUpdate::InvalidMeasurement;
+    }
+    if (!initialSet(t, x, ho)) {
+      rtiStatus_ = RtiStatus::NotPrepared;
+      return TubeUpdate::HandoverFailed;
+    }
+    ocp_.setInitialShape(Q0_);
+    xm_ = q0_;
     if (opt_.shift && !first_) rti_.shift();
     first_ = false;
     // With a trust region a rejected step is retried from the same point, smaller; any other
     // failure ends the sample's iterations. Either way the solver keeps its last accepted
     // controls, and those are what certification checks: a failed RTI still publishes when
-    // the tube of its kept (shifted) controls certifies from the new measurement.
+    // the tube of its kept (shifted) controls certifies from the new initial set.
     RtiStatus st = RtiStatus::Ok;
     for (int it = 0; it < opt_.iterations; ++it) {
       st = rti_.prepare();
-      if (st == RtiStatus::Ok) st = rti_.feedback(x);
+      if (st == RtiStatus::Ok) st = rti_.feedback(xm_);
       info_[static_cast<std::size_t>(it)] = rti_.info();
       ++iterationsDone_;
       if (st == RtiStatus::StepRejected && rtiOpt_.trustRadius > 0) continue;
@@ -173,11 +221,11 @@ class TubeController {
       ref_.segment(Dyn::Layout::kUx, nu) = ocp_.settings().uref;
       ocp_.setReference(k, ref_);
     }
-    ocp_.embed(x, zx_);
+    ocp_.embed(xm_, zx_);
     z0_ = zx_;
     Stopwatch sc;
-    cert_ = certifyTube(ocp_.tubeDynamics(), z0_, rti_.controls(), ocp_.dims().N, ocp_.dims().dt, t,
-                        ++id_, out);
+    cert_ = certifyTube(ocp_.tubeDynamics(), z0_, rti_.controls(), ocp_.dims().N, ocp_.dims().dt,
+                        t + ho.delay, ++id_, out, opt_.tail);
     tCertify_ = sc.us();
     if (cert_.status == CertifyStatus::Ok) return TubeUpdate::Published;
     return st == RtiStatus::Ok ? TubeUpdate::CertificationFailed : TubeUpdate::RtiFailed;
@@ -186,15 +234,22 @@ class TubeController {
   /// Certifies given controls from x without an RTI (e.g. the initial tube of Fig. 3).
   CertifyReport certify(double t, const VecX& x, const std::vector<VecX>& controls,
                         PublishedTube<nx, nu>& out) {
+    ocp_.resetInitialShape();
     ocp_.embed(x, zx_);
     z0_ = zx_;
     return certifyTube(ocp_.tubeDynamics(), z0_, controls, ocp_.dims().N, ocp_.dims().dt, t, ++id_,
-                       out);
+                       out, opt_.tail);
   }
 
+  /// A publication buffer: the horizon plus the backup tail.
   PublishedTube<nx, nu> makeBuffer() const {
-    return PublishedTube<nx, nu>(ocp_.dims().N, opt_.perInterval);
+    return PublishedTube<nx, nu>(ocp_.dims().N, opt_.perInterval, opt_.tail.intervals,
+                                 opt_.tail.perInterval);
   }
+  /// The construction that gave the last sample's initial set, and that set.
+  HandoverMethod handoverMethod() const { return used_; }
+  const Vec<nx>& initialCentre() const { return q0_; }
+  const Mat<nx, nx>& initialShape() const { return Q0_; }
   const Ocp& ocp() const { return ocp_; }
   const RtiSolver<Ocp>& solver() const { return rti_; }
   int iterationsDone() const { return iterationsDone_; }
@@ -205,6 +260,63 @@ class TubeController {
   double certifyMicros() const { return tCertify_; }
 
  private:
+  // The initial set E(q0_, Q0_) at t + d (control/handover.hpp): the construction of
+  // opt_.handover, or the other one where it is not available.
+  bool initialSet(double t, const VecX& x, const HandoverContext<nx, nu>& ho) {
+    const Vec<nx> xh = x;
+    const double eps = ocp_.settings().eps;
+    if (!(ho.delay > 0)) {
+      q0_ = xh;
+      Q0_ = eps * Mat<nx, nx>::Identity();
+      used_ = HandoverMethod::Enclose;
+      return true;
+    }
+    const auto& m = ocp_.tubeDynamics().model();
+    const auto& U = m.system().U;
+    const PublishedTube<nx, nu>* a = ho.active;
+    const bool covers = a && a->covers(t) && a->covers(t + ho.delay);
+    Box<nu> ub{U.lo, U.hi};
+    if (covers) {
+      Vec<nu> lo, hi;
+      a->inputEnvelope(t, t + ho.delay, lo, hi);
+      ub.lo = lo.cwiseMax(U.lo).cwiseMin(U.hi);
+      ub.hi = hi.cwiseMin(U.hi).cwiseMax(ub.lo);
+    }
+    Box<nx> path, end;
+    Vec<nx> qe, qi, g;
+    Mat<nx, nx> Qe, Qi;
+    const bool haveE = encloseMotion(m, xh, ho.delay, ub, path, end);
+    if (haveE) {
+      qe = end.mid();
+      Qe = boxEllipsoid<nx>(end.rad(), eps);
+    }
+    const bool haveI = covers && a->ratio(t, xh, g) <= 1.0;
+    if (haveI) a->tubeAt(t + ho.delay, qi, Qi);
+    const HandoverMethod want = opt_.handover;
+    if (haveE && haveI && want == HandoverMethod::Fuse) {
+      if (fuseEllipsoids<nx>(qe, Qe, qi, Qi, q0_, Q0_)) {
+        used_ = HandoverMethod::Fuse;
+      } else {  // numerically empty intersection: the smaller of the two, both valid
+        const bool inherit = Qi.trace() < Qe.trace();
+        q0_ = inherit ? qi : qe;
+        Q0_ = inherit ? Qi : Qe;
+        used_ = inherit ? HandoverMethod::Inherit : HandoverMethod::Enclose;
+      }
+    } else if (haveI && (want != HandoverMethod::Enclose || !haveE)) {
+      q0_ = qi;
+      Q0_ = Qi;
+      used_ = HandoverMethod::Inherit;
+    } else if (haveE) {
+      q0_ = qe;
+      Q0_ = Qe;
+      used_ = HandoverMethod::Enclose;
+    } else {
+      return false;
+    }
+    Q0_ *= 1.0 + 1e-9;  // round-off in the constructions
+    return true;
+  }
+
   Ocp ocp_;
   TubeControllerOptions opt_;
   RtiOptions rtiOpt_;
@@ -216,8 +328,11 @@ class TubeController {
   double tRti_ = 0, tCertify_ = 0;
   bool first_ = true;
   std::uint64_t id_ = 0;
-  VecX ref_ = VecX::Zero(Dyn::nv), zx_ = VecX::Zero(nz);
+  VecX ref_ = VecX::Zero(Dyn::nv), zx_ = VecX::Zero(nz), xm_ = VecX::Zero(nx);
   Vec<nz> z0_;
+  Vec<nx> q0_ = Vec<nx>::Zero();
+  Mat<nx, nx> Q0_ = Mat<nx, nx>::Identity();
+  HandoverMethod used_ = HandoverMethod::Enclose;
 };
 
 }  // namespace tubempc

@@ -10,7 +10,8 @@
 // Regularisation (spec section 7; without it 32 of the 35 controls have a zero Hessian):
 //   dt (u_x - u_ref)^T R (u_x - u_ref) + w_lk ((lambda - lambda_ref)^2 + (kappa - kappa_ref)^2)
 //   + w_K |K - K_ref|^2, the references being the heuristic values of spec section 4.
-// x_0 embeds the measurement as (x_hat, eps I); the solver rolls the nodes out after each step
+// x_0 embeds the measurement as (x_hat, Q_0), Q_0 = eps I unless an initial shape is set
+// (the delay-safe hand-over of docs/handover.md: the tube then starts from E(q_0, Q_0)); the solver rolls the nodes out after each step
 // (RtiOptions::rolloutNodes) so that every node Q stays positive definite (spec 8.1).
 #pragma once
 #include <Eigen/Cholesky>
@@ -140,7 +141,13 @@ class TubeOcp {
     // d trace(P Q) / d vech(Q): P_aa on the diagonal, 2 P_ab off it (P diagonal: zero).
     gTrace_ = VecX::Zero(nQ);
     for (int a = 0; a < mx; ++a) gTrace_(symIndex(mx, a, a)) = s.Pdiag(a) / (mx + 2);
+    Q0_ = s.eps * Mat<mx, mx>::Identity();
   }
+
+  /// The shape Q_0 that embed() puts at x_0 (default eps I). Real-time safe.
+  void setInitialShape(const Mat<mx, mx>& Q0) { Q0_ = Q0; }
+  void resetInitialShape() { Q0_ = s_.eps * Mat<mx, mx>::Identity(); }
+  const Mat<mx, mx>& initialShape() const { return Q0_; }
 
   const OcpDims& dims() const { return d_; }
   const Dyn& tubeDynamics() const { return dyn_; }
@@ -288,8 +295,7 @@ class TubeOcp {
 
   void embed(const VecX& xm, VecX& z0) const {
     z0.head(mx) = xm;
-    z0.tail(nQ).setZero();
-    for (int a = 0; a < mx; ++a) z0(mx + symIndex(mx, a, a)) = s_.eps;
+    packSym<mx>(Q0_, z0.template tail<nQ>());
   }
 
   /// Q positive definite and everything finite (spec 8.1).
@@ -337,6 +343,7 @@ class TubeOcp {
   int nDomain_ = 0;
   VecX sqrtP_, wu_, ulo_, uhi_, gTrace_, bu_;
   MatXX sqrtPT_;
+  Mat<mx, mx> Q0_;
   std::vector<VecX> vref_, flo_, fhi_;
   bool frozen_ = false;
 };

@@ -1,9 +1,11 @@
 // Deterministic closed-loop simulation on a simulated clock (issue 4): the plant is integrated
 // by RK4 at the fine period with the input and the disturbance held over each fine step.
 //   tube MPC: every MPC period the high level runs TubeController::update from the measured
-//     state; a certified tube is handed over `delay` later, after checking that the state is
-//     inside it at that instant (else it is rejected and counted). The low level evaluates mu
-//     of the active tube at every fine step. Any unpublished sample keeps the last tube.
+//     state; the certified tube starts `delay` later from an initial set that holds the state
+//     there by construction (docs/handover.md) and is handed over then, after a guard check
+//     that the state is inside it (a reject is counted). The low level evaluates mu of the
+//     active tube at every fine step. Any unpublished sample keeps the last tube, whose
+//     backup tail goes on after its horizon.
 //   certainty-equivalent MPC: the first control, applied `delay` after the measurement, held.
 // The same seed gives both controllers the same disturbance realisation w(t).
 #pragma once
@@ -33,6 +35,8 @@ struct ClosedLoopOptions {
   std::uint64_t seed = 1;
   double recordEvery = 0.0;  ///< > 0: record a trajectory row this often
   bool recordTubes = false;  ///< record every published tube (every recordEvery)
+  double freezeFrom = INFINITY;  ///< the high level publishes nothing in [freezeFrom,
+  double freezeFor = 0.0;        ///< freezeFrom + freezeFor) (a stalled high level)
 };
 
 /// One recorded row: time, state, input and (tube MPC) the tube centre and diag(Q).
@@ -52,15 +56,24 @@ struct RunResult {
   double maxExcess = -INFINITY;  ///< max over fine steps and rows of C^T x - c
   double maxX1 = -INFINITY;
   double finalPositionError = 0;
-  int tubeExits = 0;  ///< fine steps with (x-q)^T Q^-1 (x-q) > 1 + exitTol
+  int tubeExits = 0;  ///< fine steps inside the active tube's time range with
+                      ///< (x-q)^T Q^-1 (x-q) > 1 + exitTol
   double maxTubeRatio = 0;
   int inputViolations = 0;        ///< fine steps with u outside U (by more than 1e-9)
   int samples = 0;                ///< MPC samples
   int rtiFailures = 0;            ///< samples whose RTI failed (published if its tube certified)
-  int certificationFailures = 0;  ///< no tube published: certification or hand-over check failed
+  int certificationFailures = 0;  ///< samples whose tube did not certify (none published)
   int handoverRejects = 0;        ///< of which: state outside the new tube at hand-over
   int fallbacks = 0;              ///< samples that published nothing (the last tube kept)
-  int expiredSteps = 0;           ///< fine steps past the end of the active tube
+  int handoverFailures = 0;       ///< samples with no initial set at hand-over (none expected)
+  int invalidMeasurements = 0;    ///< samples whose measurement was not finite
+  int handoverByMethod[3] = {0, 0, 0};  ///< initial sets by HandoverMethod (enclose, inherit, fuse)
+  /// Why certification failed, by CertifyStatus (index 0 unused).
+  int certifyFailureByCause[6] = {0, 0, 0, 0, 0, 0};
+  int certifyFailureInTail = 0;   ///< of the certification failures: in the backup tail
+  int frozenSamples = 0;          ///< samples skipped by ClosedLoopOptions::freezeFrom
+  int tailSteps = 0;              ///< fine steps run on the backup tail of the active tube
+  int expiredSteps = 0;           ///< fine steps past the end of the active tube (and its tail)
   std::vector<RtiInfo> rti;       ///< every RTI iteration
   std::vector<double> sampleUs;   ///< whole high-level sample (RTIs + certification)
   std::vector<double> certifyUs;
@@ -164,15 +177,25 @@ RunResult runTubeLoop(TubeController<Dyn>& ctrl, const PublishedTube<Dyn::nx, Dy
   typename PublishedTube<nx, nu>::Sample scratch;
   bool pending = false;
   long pendingAt = 0;
+  const double delay = clk.delaySteps * hf;  // the simulated delay, on the fine grid
   for (long n = 0; n < clk.nFine; ++n) {
     const double t = n * hf;
-    if (n % clk.perSample == 0) {
+    if (n % clk.perSample == 0 && t >= o.freezeFrom && t < o.freezeFrom + o.freezeFor) {
+      ++r.samples;
+      ++r.frozenSamples;
+      ++r.fallbacks;
+    } else if (n % clk.perSample == 0) {
       ++r.samples;
       Stopwatch sw;
-      const TubeUpdate up = ctrl.update(t, VecX(x), back);
+      const TubeUpdate up = ctrl.update(t, VecX(x), {delay, &active}, back);
       r.sampleUs.push_back(sw.us());
       for (int i = 0; i < ctrl.iterationsDone(); ++i) r.rti.push_back(ctrl.iterationInfo(i));
-      if (ctrl.rtiStatus() != RtiStatus::Ok) ++r.rtiFailures;
+      if (up == TubeUpdate::InvalidMeasurement) ++r.invalidMeasurements;
+      if (up == TubeUpdate::HandoverFailed) ++r.handoverFailures;
+      if (up != TubeUpdate::InvalidMeasurement && up != TubeUpdate::HandoverFailed) {
+        ++r.handoverByMethod[static_cast<int>(ctrl.handoverMethod())];
+        if (ctrl.rtiStatus() != RtiStatus::Ok) ++r.rtiFailures;
+      }
       if (up == TubeUpdate::Published) {
         r.certifyUs.push_back(ctrl.certifyMicros());
         pending = true;
@@ -185,7 +208,11 @@ RunResult runTubeLoop(TubeController<Dyn>& ctrl, const PublishedTube<Dyn::nx, Dy
           }
       } else {
         ++r.fallbacks;
-        ++r.certificationFailures;
+        if (up == TubeUpdate::CertificationFailed || up == TubeUpdate::RtiFailed) {
+          ++r.certificationFailures;
+          ++r.certifyFailureByCause[static_cast<int>(ctrl.certification().status)];
+          if (ctrl.certification().interval >= ctrl.ocp().dims().N) ++r.certifyFailureInTail;
+        }
       }
     }
     if (pending && n >= pendingAt) {
@@ -194,16 +221,19 @@ RunResult runTubeLoop(TubeController<Dyn>& ctrl, const PublishedTube<Dyn::nx, Dy
         std::swap(active, back);
       } else {
         ++r.handoverRejects;
-        ++r.certificationFailures;
         ++r.fallbacks;
       }
     }
-    if (!active.covers(t)) ++r.expiredSteps;
+    if (active.covers(t) && t > active.tailStart() + 1e-12) ++r.tailSteps;
     active.feedback(t, x, u, scratch);
     if (detail::outsideBox(m, u)) ++r.inputViolations;
     const double ratio = active.ratio(t, x, g);
-    r.maxTubeRatio = std::max(r.maxTubeRatio, ratio);
-    if (!(ratio <= 1.0 + o.exitTol)) ++r.tubeExits;
+    if (active.covers(t)) {
+      r.maxTubeRatio = std::max(r.maxTubeRatio, ratio);
+      if (!(ratio <= 1.0 + o.exitTol)) ++r.tubeExits;
+    } else {
+      ++r.expiredSteps;  // no tube promises anything here: counted, not an exit
+    }
     detail::constraintExcess(m, x, r);
     if (clk.recordSteps && n % clk.recordSteps == 0) {
       active.tubeAt(t, q, Q);

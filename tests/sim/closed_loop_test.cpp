@@ -1,0 +1,123 @@
+// The tube controller in closed loop where computing takes time (docs/handover.md): with the
+// default scenario's hand-over delay every tube holds the state at hand-over, nothing exits
+// its tube and the wall holds; a frozen high level leaves the plant on the backup tail,
+// safe until the tail ends, after which expired_steps reports what follows; and the checks
+// can fail: a disturbance far outside W breaks the tube and is counted.
+#include "tubempc/sim/closed_loop.hpp"
+
+#include <gtest/gtest.h>
+
+#include <memory>
+#include <string>
+
+#include "tubempc/config/load_scenario.hpp"
+#include "tubempc/config/quadrotor_from_config.hpp"
+#include "tubempc/model/quadrotor_bounder.hpp"
+
+using namespace tubempc;
+using Dyn = TubeDynamics<Quadrotor, QuadrotorBounder>;
+using Tube = PublishedTube<Dyn::nx, Dyn::nu>;
+
+namespace {
+
+// The default scenario, its tube OCP and the start from x0, computed once.
+struct World {
+  ScenarioConfig cfg = defaultScenario();
+  Quadrotor m{quadrotorParams(cfg.model)};
+  QuadrotorBounder b{m};
+  TubeOcp<Dyn> ocp{Dyn(m, b), tubeSettings(cfg, m)};
+  TubeControllerOptions topt = tubeControllerOptions(cfg);
+  TubeStart st;
+  Tube initial;
+
+  World() {
+    const auto uc = ceCentreInputs(CeOcp<Quadrotor>(m, ceSettings(cfg, m)), cfg.task.x0, 3);
+    TubeController<Dyn> c(ocp, tubeRtiOptions(), topt);
+    initial = c.makeBuffer();
+    st = c.initialise(cfg.task.x0, uc, &initial);
+  }
+  RunResult run(const ClosedLoopOptions& o) const {
+    TubeController<Dyn> c(ocp, tubeRtiOptions(), topt);
+    c.start(st);
+    return runTubeLoop(c, initial, cfg.task.x0, cfg.task.xref,
+                       {cfg.tube.loop.period, cfg.tube.loop.delay}, o);
+  }
+};
+
+class ClosedLoop : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { w_ = std::make_unique<World>(); }
+  static void TearDownTestSuite() { w_.reset(); }
+  static const World& w() { return *w_; }
+  static ClosedLoopOptions options(const char* disturbance, std::uint64_t seed = 1) {
+    ClosedLoopOptions o;
+    o.duration = w().cfg.sim.duration;
+    o.finePeriod = w().cfg.sim.finePeriod;
+    o.disturbance = disturbance;
+    o.hold = w().cfg.sim.disturbanceHold;
+    o.seed = seed;
+    return o;
+  }
+
+ private:
+  inline static std::unique_ptr<World> w_;
+};
+
+void expectSafe(const RunResult& r, const char* what) {
+  EXPECT_EQ(r.tubeExits, 0) << what << ": max ratio " << r.maxTubeRatio;
+  EXPECT_LE(r.maxTubeRatio, 1.0 + 1e-3) << what;
+  EXPECT_FALSE(r.violated()) << what << ": max excess " << r.maxExcess;
+  EXPECT_EQ(r.inputViolations, 0) << what;
+  EXPECT_EQ(r.handoverRejects, 0) << what;
+  EXPECT_EQ(r.handoverFailures, 0) << what;
+}
+
+}  // namespace
+
+TEST_F(ClosedLoop, DefaultScenarioHasADelayAndEveryTubeHoldsTheStateAtHandover) {
+  ASSERT_GT(w().cfg.tube.loop.delay, 0.0);  // the shipped default is not zero-delay
+  for (const char* d : {"none", "uniform", "adversarial"}) {
+    const RunResult r = w().run(options(d));
+    expectSafe(r, d);
+    EXPECT_EQ(r.expiredSteps, 0) << d;
+    // Nearly every sample publishes (docs/run.md: fallbacks), and the plant gets to hover.
+    EXPECT_LE(r.fallbacks, 2) << d;
+    EXPECT_LT(r.finalPositionError, 0.3) << d;
+    RecordProperty(std::string(d) + "_max_ratio", std::to_string(r.maxTubeRatio));
+  }
+}
+
+TEST_F(ClosedLoop, FrozenHighLevelRunsOnTheBackupTailUntilItEnds) {
+  const double tail = w().topt.tail.intervals * w().cfg.tube.loop.dt;
+  const double horizon = w().cfg.tube.loop.N * w().cfg.tube.loop.dt;
+  ASSERT_GE(tail, 3.0);
+  for (double from : {1.0, 2.0, 3.0}) {
+    // 0.5 s: the horizon and the start of the tail carry the plant, then MPC resumes.
+    ClosedLoopOptions o = options("uniform", 7);
+    o.freezeFrom = from;
+    o.freezeFor = 0.5;
+    const RunResult shortFreeze = w().run(o);
+    expectSafe(shortFreeze, "0.5 s freeze");
+    EXPECT_EQ(shortFreeze.expiredSteps, 0);
+    EXPECT_EQ(shortFreeze.frozenSamples, 3);
+    // The whole tail: the last tube published before the freeze runs out; until then the
+    // plant stays in it and behind the wall, after it expired_steps counts the rest.
+    o.freezeFor = 100.0;
+    o.duration = from + w().cfg.tube.loop.delay + horizon + tail + 0.2;
+    const RunResult longFreeze = w().run(o);
+    expectSafe(longFreeze, "tail freeze");
+    EXPECT_GT(longFreeze.tailSteps, 0.9 * tail / o.finePeriod);
+    EXPECT_GT(longFreeze.expiredSteps, 0);
+    EXPECT_LE(longFreeze.expiredSteps, 0.45 / o.finePeriod);
+  }
+}
+
+TEST_F(ClosedLoop, DisturbancesFarOutsideWAreCaughtByTheChecks) {
+  // Nothing is promised outside W: the exit count and the guard must see it.
+  ClosedLoopOptions o = options("adversarial", 3);
+  o.scale = 4.0;
+  o.duration = 3.0;
+  const RunResult r = w().run(o);
+  EXPECT_GT(r.tubeExits + r.handoverRejects, 0);
+  EXPECT_GT(r.maxTubeRatio, 1.0);
+}
