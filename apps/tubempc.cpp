@@ -2,8 +2,10 @@
 // check fails, 2 on bad input.
 #include <CLI/CLI.hpp>
 #include <iostream>
+#include <limits>
 
 #include "tubempc/app/commands.hpp"
+#include "tubempc/config/resource_limits.hpp"
 #include "tubempc/core/error.hpp"
 
 int main(int argc, char** argv) {
@@ -15,23 +17,26 @@ int main(int argc, char** argv) {
   tubempc::app::addTubeCheckOptions(*check, tc);
   tubempc::app::BenchArgs ba;
   auto* bench = app.add_subcommand("bench", "closed-loop RTI latency of CE and tube MPC");
+  // Upper limits keep every command's run time and sample memory bounded.
   bench->add_option("--ce-rtis", ba.ceRtis, "certainty-equivalent RTIs")
-      ->check(CLI::PositiveNumber)
+      ->check(CLI::Range(1, 1000000))
       ->capture_default_str();
   bench->add_option("--tube-rtis", ba.tubeRtis, "tube RTIs")
-      ->check(CLI::PositiveNumber)
+      ->check(CLI::Range(1, 100000))
       ->capture_default_str();
-  bench->add_option("--seed", ba.seed, "disturbance seed")->capture_default_str();
+  bench->add_option("--seed", ba.seed, "disturbance seed")
+      ->check(CLI::Range(0LL, std::numeric_limits<long long>::max()))
+      ->capture_default_str();
   bench->add_flag("--json", ba.json, "print one JSON object");
   tubempc::app::ValidateArgs va;
   auto* validate = app.add_subcommand("validate", "our SQP vs Ipopt on the same NLP");
   validate->add_flag("--json", va.json, "print one JSON object");
   validate->add_flag("--ce-only", va.ceOnly, "skip the tube comparison");
   validate->add_option("--sqp-iterations", va.sqpIterations, "tube SQP iterations")
-      ->check(CLI::PositiveNumber)
+      ->check(CLI::Range(1, 100000))
       ->capture_default_str();
   validate->add_option("--ipopt-iterations", va.ipoptIterations, "Ipopt iteration limit")
-      ->check(CLI::PositiveNumber)
+      ->check(CLI::Range(1, 1000000))
       ->capture_default_str();
   tubempc::app::RunArgs ra;
   auto* run = app.add_subcommand(
@@ -39,14 +44,14 @@ int main(int argc, char** argv) {
   run->add_option("config", ra.config, "scenario TOML (default: the embedded quadrotor)");
   run->add_option("--out", ra.out, "output directory (default: results/<scenario>)");
   run->add_option("--runs", ra.runs, "disturbed runs per controller (overrides sim.runs)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(1, tubempc::limits::kMaxRuns));
   run->add_option("--seed", ra.seed, "random seed (overrides sim.seed)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0LL, std::numeric_limits<long long>::max()));
   run->add_option("--controller", ra.controller, "ce, tube or both")
       ->check(CLI::IsMember({"ce", "tube", "both"}))
       ->capture_default_str();
   run->add_option("--jobs,-j", ra.jobs, "worker threads (default: one per core)")
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::Range(1, tubempc::limits::kMaxJobs));
   bool noFigures = false, quiet = false;
   run->add_flag("--no-figures", noFigures, "do not call python3/matplotlib");
   run->add_flag("--quiet,-q", quiet, "no progress on stderr");
@@ -77,6 +82,13 @@ int main(int argc, char** argv) {
       return tubempc::app::runRun(ra, std::cout, std::cerr);
     }
   } catch (const tubempc::InvalidInput& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::bad_alloc&) {
+    // The inputs that size memory are checked beforehand (docs/config.md); this is the rest.
+    std::cerr << "error: out of memory\n";
+    return 2;
+  } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << "\n";
     return 2;
   }

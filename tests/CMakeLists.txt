@@ -23,3 +23,26 @@ foreach(dir ${TEST_DIRS})
     endif()
   endif()
 endforeach()
+
+# Slow tests, labelled `slow` so that the sanitizer pass of .ci/run skips them
+# (`scripts/test.sh --sanitize --fast`, i.e. `ctest -LE slow`); the Release pass and the README's
+# `bash scripts/test.sh` run every test. Chosen by ctest's per-test times with -j2 on 2 cores
+# (Release; ASan + UBSan, where they are 30x slower): Monte Carlo and optimisation runs whose
+# code faster tests exercise too. RunCommand.WritesTheDocumentedSummaryCsvsAndReport (1.6 s,
+# ASan 48 s) and RealtimeCommand.RunsBothLoopsAndReportsThem (1.3 s, ASan 17 s) stay: they are
+# the sanitizers' only run of the `run` and `realtime` commands. The names are matched after
+# gtest discovery by an include file that ctest reads last; SlowLabelsNameExistingTests
+# (check_slow_labels.cmake) fails when a name goes stale.
+set(TUBEMPC_SLOW_TESTS                                                    # Release, ASan
+    ValidateCommand.TubeSqpAgreesWithIpopt                                # 10.6 s, 329 s
+    RunCommand.DefaultScenarioTubeKeepsTheWallAndCertaintyEquivalentCrossesIt  # 3.7 s, 177 s
+    DenseQpIpopt.AgreesWithIpoptOnRandomQps                               # 1.1 s
+    TubeCheck.DefaultBounderTubeHoldsFor201Runs                           # 1.1 s, 83 s
+    TubeCheck.DisturbancesBeyondTheDesignSetBreakTheTube)                 # 0.6 s, 28 s
+set(slow_labels ${CMAKE_CURRENT_BINARY_DIR}/slow_labels.cmake)
+file(WRITE ${slow_labels} "set_tests_properties(${TUBEMPC_SLOW_TESTS} PROPERTIES LABELS slow)\n")
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${slow_labels})
+string(REPLACE ";" "," slow_csv "${TUBEMPC_SLOW_TESTS}")
+add_test(NAME SlowLabelsNameExistingTests
+         COMMAND ${CMAKE_COMMAND} -DTESTS_DIR=${CMAKE_CURRENT_BINARY_DIR} -DSLOW_TESTS=${slow_csv}
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_slow_labels.cmake)

@@ -31,9 +31,10 @@ struct State {
 }  // namespace
 
 int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
-  const ScenarioConfig cfg = a.config.empty() ? defaultScenario() : loadScenario(a.config);
   if (!(a.duration > 0 && a.duration <= 600))
-    throw InvalidInput("realtime: --duration must be in (0, 600] s");
+    throw InvalidInput("realtime: --duration must be in (0, 600] s (got " +
+                       std::to_string(a.duration) + ")");
+  const ScenarioConfig cfg = a.config.empty() ? defaultScenario() : loadScenario(a.config);
   const Quadrotor m(quadrotorParams(cfg.model));
   const QuadrotorBounder bounder(m, QuadrotorBounder::parseForm(cfg.tube.bounder));
   const TubeOcp<Dyn> ocp(Dyn(m, bounder), tubeSettings(cfg, m));

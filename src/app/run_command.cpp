@@ -18,6 +18,7 @@
 #include "tubempc/app/report.hpp"
 #include "tubempc/app/rti_samples.hpp"
 #include "tubempc/config/load_scenario.hpp"
+#include "tubempc/config/resource_limits.hpp"
 #include "tubempc/core/timer.hpp"
 #include "tubempc/embedded.hpp"
 #include "tubempc/sim/scenario_run.hpp"
@@ -226,18 +227,35 @@ ScenarioConfig resolveConfig(const RunArgs& a) {
   return cfg;
 }
 
+// The output directory must be creatable: found out now, not after the whole run.
+void checkOutDir(const fs::path& dir) {
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
+    throw InvalidInput("run: --out " + dir.string() + " exists and is not a directory");
+  fs::path p = fs::absolute(dir, ec);
+  while (!fs::exists(p, ec) && p.has_relative_path()) p = p.parent_path();
+  if (!fs::is_directory(p, ec))
+    throw InvalidInput("run: --out " + dir.string() + ": " + p.string() + " is not a directory");
+  if (access(p.c_str(), W_OK | X_OK) != 0)
+    throw InvalidInput("run: --out " + dir.string() + ": cannot write into " + p.string());
+}
+
 }  // namespace
 
 int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
   const ScenarioConfig cfg = resolveConfig(a);
   const fs::path dir = a.out.empty() ? fs::path("results") / cfg.scenario : fs::path(a.out);
-  if (fs::exists(dir) && !fs::is_directory(dir))
-    throw InvalidInput("run: --out " + dir.string() + " exists and is not a directory");
+  checkOutDir(dir);
   ScenarioRunOptions opt;
+  if (a.jobs < 0 || a.jobs > limits::kMaxJobs)
+    throw InvalidInput("run: --jobs must be in 1.." + std::to_string(limits::kMaxJobs));
   opt.jobs =
       a.jobs > 0 ? a.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  opt.jobs = std::min(opt.jobs, limits::kMaxJobs);
   opt.ce = a.controller != "tube";
   opt.tube = a.controller != "ce";
+  checkMemory(cfg, {opt.jobs, opt.ce, opt.tube, opt.recordRuns, opt.recordEvery},
+              a.config.empty() ? "embedded default" : a.config);
   std::mutex progressMutex;
   Stopwatch clock;
   double lastPrint = -1;

@@ -7,14 +7,19 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <optional>
 #include <set>
 #include <sstream>
 
+#include "tubempc/config/quadrotor_from_config.hpp"
+#include "tubempc/config/resource_limits.hpp"
 #include "tubempc/core/error.hpp"
 #include "tubempc/embedded.hpp"
+#include "tubempc/model/derivatives.hpp"
+#include "tubempc/model/quadrotor_bounder.hpp"
 
 namespace tubempc {
 
@@ -25,6 +30,13 @@ std::string fmt(double v) {
   std::array<char, 64> buf{};
   const auto res = std::to_chars(buf.data(), buf.data() + buf.size(), v);
   return std::string(buf.data(), res.ptr);
+}
+
+// A computed quotient, to 6 digits ("5e+11", not "499999999999.99994").
+std::string approx(double v) {
+  std::array<char, 32> buf{};
+  std::snprintf(buf.data(), buf.size(), "%.6g", v);
+  return buf.data();
 }
 
 // As fmt, but always a TOML float token: "3" would read back as an integer.
@@ -209,6 +221,19 @@ class Checker {
   void atLeast(const std::string& key, long long v, long long lo) const {
     if (v < lo) fail(key, "must be >= " + std::to_string(lo) + " (got " + std::to_string(v) + ")");
   }
+  // lo <= v <= hi; `why` (may be empty) says what the upper limit protects.
+  void inRange(const std::string& key, long long v, long long lo, long long hi,
+               const std::string& why = "") const {
+    atLeast(key, v, lo);
+    if (v > hi)
+      fail(key, "must be <= " + std::to_string(hi) + (why.empty() ? "" : " (" + why + ")") +
+                    " (got " + std::to_string(v) + ")");
+  }
+  // 0 < v <= hi.
+  void positiveAtMost(const std::string& key, double v, double hi) const {
+    positive(key, v);
+    if (!(v <= hi)) fail(key, "must be <= " + fmt(hi) + " (got " + fmt(v) + ")");
+  }
   void size(const std::string& key, const VecX& v, Eigen::Index n) const {
     if (v.size() != n)
       fail(key,
@@ -245,8 +270,8 @@ class Checker {
 };
 
 void checkLoop(const Checker& c, const std::string& p, const LoopConfig& l, double finePeriod) {
-  c.atLeast(p + ".N", l.N, 1);
-  c.atLeast(p + ".steps", l.steps, 1);
+  c.inRange(p + ".N", l.N, 1, limits::kMaxN);
+  c.inRange(p + ".steps", l.steps, 1, limits::kMaxSteps);
   c.positive(p + ".dt", l.dt);
   c.finiteEntries(p + ".R", l.Rdiag, 3);
   for (Eigen::Index i = 0; i < 3; ++i) c.nonnegative(Checker::entry(p + ".R", i), l.Rdiag(i));
@@ -255,11 +280,48 @@ void checkLoop(const Checker& c, const std::string& p, const LoopConfig& l, doub
   if (!(l.delay < l.period))
     c.fail(p + ".delay",
            "must be < " + p + ".period = " + fmt(l.period) + " (got " + fmt(l.delay) + ")");
-  c.atLeast(p + ".iterations", l.iterations, 1);
+  c.inRange(p + ".iterations", l.iterations, 1, limits::kMaxIterations,
+            "the controller's fixed workspace");
   // The loop runs on the fine grid: MPC updates and their delayed application happen at
   // fine steps only.
   c.multiple(p + ".period", l.period, finePeriod, "sim.fine_period");
   c.multiple(p + ".delay", l.delay, finePeriod, "sim.fine_period");
+}
+
+// Bound on |state entries| and |wall| (metres, m/s, rad).
+constexpr double kMaxState = 1e6;
+
+// The checks that need the model itself (today: the quadrotor).
+void checkModelTask(const Checker& k, const ScenarioConfig& c) {
+  const Quadrotor m(quadrotorParams(c.model));
+  // The terminal ingredients linearise at (xref, hover input): it must be a steady state.
+  if (c.tube.terminalLqr || c.tube.braking.enabled) {
+    Vec<Quadrotor::nx> xd;
+    evalRhs(m, Vec<Quadrotor::nx>(c.task.xref), m.hoverInput(), m.system().W.q, xd);
+    Eigen::Index i = 0;
+    xd.cwiseAbs().maxCoeff(&i);
+    if (!(xd.norm() <= 1e-9 * (1.0 + c.task.xref.norm())))
+      k.fail("task.xref",
+             "not an equilibrium of the model with the hover input, which tube.terminal_lqr and "
+             "tube.braking.enabled linearise at: x' = f(xref, q_w) + G u_hover has entry " +
+                 std::to_string(i) + " = " + fmt(xd(i)) +
+                 "; set the velocities, angles and rates xref[3..9] to 0, or disable both");
+  }
+  // The model has tan(pitch), tan(roll); the tube's bounder is defined for
+  // |q_j| + sqrt(Q_jj) <= its limit, and the start tube is E(x0, tube.eps I).
+  const QuadrotorBounder bounder(m);
+  for (const auto& [j, lim] : bounder.domainLimits()) {
+    const double a = std::abs(c.task.x0(j));
+    if (!(a < M_PI / 2))
+      k.fail(Checker::entry("task.x0", j),
+             "an angle must be inside (-pi/2, pi/2) (got " + fmt(c.task.x0(j)) + ")");
+    const double r = std::sqrt(c.tube.eps);
+    if (c.tube.enabled && !(a + r <= lim))
+      k.fail(r > a ? "tube.eps" : Checker::entry("task.x0", j),
+             "the start tube E(x0, tube.eps I) leaves the bounder's domain: |x0[" +
+                 std::to_string(j) + "]| + sqrt(tube.eps) must be <= " + fmt(lim) + " (got " +
+                 fmt(a) + " + " + fmt(r) + ")");
+  }
 }
 
 // TOML basic string with the escapes TOML requires.
@@ -408,7 +470,13 @@ void validateScenario(const ScenarioConfig& c, const std::string& source) {
   k.positive("model.n0", m.n0);
   k.positive("model.kT", m.kT);
   k.positive("model.g", m.g);
+  // The hover thrust g / kT (the controllers' reference input) must lie inside [0, 2 g].
+  if (!(m.kT > 0.5))
+    k.fail("model.kT",
+           "must be > 0.5, for a hover thrust g / kT inside [0, 2 g] (got " + fmt(m.kT) + ")");
   k.finite("model.wall", m.wall);
+  if (!(std::abs(m.wall) <= kMaxState))
+    k.fail("model.wall", "must be in [-1e6, 1e6] (got " + fmt(m.wall) + ")");
   k.positive("model.tilt_limit", m.tiltLimit);
   if (!(m.tiltLimit < M_PI / 2))
     k.fail("model.tilt_limit", "must be < pi/2 (got " + fmt(m.tiltLimit) + ")");
@@ -421,6 +489,11 @@ void validateScenario(const ScenarioConfig& c, const std::string& source) {
   const TaskConfig& t = c.task;
   k.finiteEntries("task.x0", t.x0, 10);
   k.finiteEntries("task.xref", t.xref, 10);
+  // Squared errors of larger states lose the cost's precision (1e300 overflows it).
+  for (const auto& [key, v] : {std::pair{"task.x0", &t.x0}, std::pair{"task.xref", &t.xref}})
+    for (Eigen::Index i = 0; i < 10; ++i)
+      if (!(std::abs((*v)(i)) <= kMaxState))
+        k.fail(Checker::entry(key, i), "must be in [-1e6, 1e6] (got " + fmt((*v)(i)) + ")");
   k.finiteEntries("task.P", t.Pdiag, 10);
   for (Eigen::Index i = 0; i < 10; ++i) k.nonnegative(Checker::entry("task.P", i), t.Pdiag(i));
   if (!(t.x0(0) <= m.wall))
@@ -435,6 +508,13 @@ void validateScenario(const ScenarioConfig& c, const std::string& source) {
   k.positive("sim.fine_period", s.finePeriod);
   checkLoop(k, "ce", c.ce.loop, s.finePeriod);
   checkLoop(k, "tube", c.tube.loop, s.finePeriod);
+  // The tube controller's first guess is the first tube.N controls of the
+  // certainty-equivalent solution from x0 (solved even when ce.enabled = false).
+  if (c.tube.loop.N > c.ce.loop.N)
+    k.fail("tube.N", "must be <= ce.N = " + std::to_string(c.ce.loop.N) +
+                         ": the tube's first guess takes the first tube.N controls of the "
+                         "certainty-equivalent solution from x0 (got " +
+                         std::to_string(c.tube.loop.N) + ")");
   if (!c.ce.enabled && !c.tube.enabled)
     k.fail("ce.enabled", "at least one of ce.enabled and tube.enabled must be true");
 
@@ -458,6 +538,10 @@ void validateScenario(const ScenarioConfig& c, const std::string& source) {
   k.positive("tube.lqr_input_weight", u.lqrInputWeight);
   k.positive("tube.certify_step", u.certifyStep);
   k.multiple("tube.dt", u.loop.dt, u.certifyStep, "tube.certify_step");
+  if (!(std::round(u.loop.dt / u.certifyStep) <= limits::kMaxPerInterval))
+    k.fail("tube.certify_step",
+           "tube.dt / tube.certify_step must be <= " + std::to_string(limits::kMaxPerInterval) +
+               " grid steps per interval (got " + approx(u.loop.dt / u.certifyStep) + ")");
   k.nonnegative("tube.K_step", u.Kstep);
   k.nonnegative("tube.input_backoff", u.inputBackoff);
   if (!(u.inputBackoff < 0.5))
@@ -473,27 +557,55 @@ void validateScenario(const ScenarioConfig& c, const std::string& source) {
       k.fail(Checker::entry("tube.braking.input", i),
              "outside the input box [" + fmt(lo[i]) + ", " + fmt(hi[i]) +
                  "] = [-tilt_limit, tilt_limit]^2 x [0, 2 g] (got " + fmt(b.input(i)) + ")");
-  k.positive("tube.braking.horizon", b.horizon);
-  k.atLeast("tube.braking.points", b.points, 1);
+  k.positiveAtMost("tube.braking.horizon", b.horizon, limits::kMaxHorizon);
+  k.inRange("tube.braking.points", b.points, 1, limits::kMaxPoints);
   k.nonnegative("tube.braking.margin", b.margin);
 
   k.positive("sim.duration", s.duration);
+  if (!(s.duration / s.finePeriod <= limits::kMaxFineSteps))
+    k.fail(s.finePeriod < ScenarioConfig{}.sim.finePeriod ? "sim.fine_period" : "sim.duration",
+           "sim.duration / sim.fine_period must be <= " +
+               std::to_string(static_cast<long long>(limits::kMaxFineSteps)) +
+               " fine steps per run (got " + approx(s.duration / s.finePeriod) + ")");
   for (const auto& [key, period] :
        {std::pair{"ce.period", c.ce.loop.period}, std::pair{"tube.period", u.loop.period}})
     if (!(s.duration >= period))
       k.fail("sim.duration", "must be >= " + std::string(key) + " = " + fmt(period) + " (got " +
                                  fmt(s.duration) + ")");
   k.oneOf("sim.disturbance", s.disturbance, {"uniform", "boundary", "adversarial", "none"});
-  k.positive("sim.disturbance_hold", s.disturbanceHold);
+  // A new disturbance at most every fine step (the plant holds w over each fine step).
+  k.finite("sim.disturbance_hold", s.disturbanceHold);
+  if (!(s.disturbanceHold >= s.finePeriod))
+    k.fail("sim.disturbance_hold", "must be >= sim.fine_period = " + fmt(s.finePeriod) + " (got " +
+                                       fmt(s.disturbanceHold) + ")");
   k.nonnegative("sim.disturbance_scale", s.disturbanceScale);
-  k.atLeast("sim.runs", s.runs, 1);
+  k.inRange("sim.runs", s.runs, 1, limits::kMaxRuns);
   // TOML integers are signed 64-bit: a larger seed could not be written back by toToml.
   if (s.seed > static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max()))
     k.fail("sim.seed", "must be < 2^63 (got " + std::to_string(s.seed) + ")");
   k.nonnegative("sim.exit_tol", s.exitTol);
+
+  checkModelTask(k, c);
+  // Last: the estimate needs every size in range.
+  checkMemory(c, MemoryShape{}, source);
 }
 
 ScenarioConfig loadScenario(const std::string& path) {
+  // A directory opens and reads as empty (the default scenario): refuse anything but a file,
+  // and a size that no scenario has (a device would read forever).
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (ec && ec != std::errc::no_such_file_or_directory)
+    throw InvalidInput(path + ": cannot open the file for reading: " + ec.message());
+  if (!fs::exists(st)) throw InvalidInput(path + ": no such file");
+  if (fs::is_directory(st)) throw InvalidInput(path + ": is a directory, not a scenario file");
+  if (!fs::is_regular_file(st)) throw InvalidInput(path + ": not a regular file");
+  const auto size = fs::file_size(path, ec);
+  if (ec) throw InvalidInput(path + ": cannot read the file: " + ec.message());
+  if (size > static_cast<std::uintmax_t>(limits::kMaxConfigBytes))
+    throw InvalidInput(path + ": larger than " + std::to_string(limits::kMaxConfigBytes) +
+                       " bytes: not a scenario file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InvalidInput(path + ": cannot open the file for reading");
   std::ostringstream text;

@@ -28,6 +28,13 @@ void TubeCheckScenario::validate() const {
     throw InvalidInput("centre-margin must be in [0, 1)");
   if (check.fineStep > horizon / intervals)
     throw InvalidInput("fine-step must not exceed the hold interval");
+  // Bounds on what sizes loops and memory (as for `tubempc run`, docs/config.md).
+  if (check.disturbanceHold < check.fineStep)
+    throw InvalidInput("disturbance-hold must be >= fine-step");
+  if (intervals > 1000 || steps > 1000) throw InvalidInput("intervals and steps must be <= 1000");
+  if (!(horizon / check.fineStep <= 1e8)) throw InvalidInput("horizon / fine-step must be <= 1e8");
+  if (check.runs > 1000000 || check.jobs > 256)
+    throw InvalidInput("runs must be <= 1000000 and jobs <= 256");
 }
 
 TubeCheckReport runQuadrotorTubeCheck(const TubeCheckScenario& s) {

@@ -2,6 +2,8 @@
 
 #include <array>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -75,4 +77,55 @@ TEST(RealtimeCommand, RunsBothLoopsAndReportsThem) {
     EXPECT_GE(j.at("period_jitter_us").at(k).get<double>(), 0.0) << k;
   EXPECT_EQ(j.at("input_bound_violations"), 0);
   EXPECT_EQ(runApp("realtime --duration 0").status, 2);
+}
+
+// Hostile arguments and configurations of every command end with exit status 2 and a message
+// naming the offending key or flag, before any computation (each case takes milliseconds).
+TEST(HostileInput, EveryCommandExitsWithStatus2NamingTheKey) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::path(::testing::TempDir()) / "tubempc_hostile";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  auto config = [&](const std::string& name, const std::string& toml) {
+    std::ofstream(dir / name) << toml;
+    return (dir / name).string();
+  };
+  std::ofstream(dir / "file") << "x";
+  const std::string out = " -q --no-figures --out " + (dir / "out").string();
+  const struct {
+    std::string args, message;
+  } cases[] = {
+      {"run " + dir.string() + out, "is a directory, not a scenario file"},
+      {"run /dev/null" + out, "/dev/null: not a regular file"},
+      {"run --runs 100000000" + out, "--runs"},
+      {"run --runs 0" + out, "--runs"},
+      {"run --jobs 0" + out, "--jobs"},
+      {"run --jobs 10000" + out, "--jobs"},
+      {"run --seed -1" + out, "--seed"},
+      {"run -q --no-figures --out " + (dir / "file").string(), "exists and is not a directory"},
+      {"run -q --no-figures --out " + (dir / "file" / "sub").string(), "is not a directory"},
+      {"run " + config("hold.toml", "[sim]\ndisturbance_hold = 1e-20\n") + out,
+       "sim.disturbance_hold: must be >= sim.fine_period"},
+      {"run " + config("n.toml", "[tube]\nN = 8\n") + out, "tube.N: must be <= ce.N = 6"},
+      {"run " + config("runs.toml", "[sim]\nruns = 1000000\n") + out,
+       "sim.runs: the run would need about"},
+      {"run " + config("nan.toml", "[tube]\neps = nan\n") + out, "tube.eps: must be a finite"},
+      {"run " + config("vec.toml", "[task]\nP = [1, 2]\n") + out, "task.P: expected an array"},
+      // Fits with one worker, not with 256: the run checks again with its worker count.
+      {"run " + config("cs.toml", "[tube]\ncertify_step = 1e-5\n") + " --jobs 256" + out,
+       "tube.certify_step: the run would need about"},
+      {"realtime --duration nan", "--duration must be in (0, 600]"},
+      {"realtime " + dir.string(), "is a directory"},
+      {"bench --seed -1", "--seed"},
+      {"bench --ce-rtis 100000000", "--ce-rtis"},
+      {"tube-check --disturbance-hold 1e-20", "disturbance-hold must be >= fine-step"},
+      {"tube-check --steps 100000000", "steps must be <= 1000"},
+  };
+  for (const auto& c : cases) {
+    const auto r = tubempc::testing::runApp(c.args);
+    EXPECT_EQ(r.status, 2) << c.args << ": " << r.out;
+    EXPECT_NE(r.out.find(c.message), std::string::npos) << c.args << ": " << r.out;
+  }
+  EXPECT_FALSE(fs::exists(dir / "out")) << "something was written";
+  fs::remove_all(dir);
 }

@@ -3,11 +3,14 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <string>
 #include <vector>
 
+#include "tubempc/config/resource_limits.hpp"
 #include "tubempc/core/error.hpp"
+#include "tubempc/sim/scenario_run.hpp"
 
 namespace tubempc {
 namespace {
@@ -155,12 +158,15 @@ TEST(LoadScenario, ToTomlRoundTrips) {
   c.model.d0 = 1.0 / 3.0;
   c.model.tiltLimit = 0.1 + 0.2;  // not the shortest decimal of itself
   c.model.Qw << 1e-300, 7.0, std::nextafter(0.25, 1.0);
-  c.task.x0(0) = -1e10;
-  c.task.xref(9) = 123456789.0;
+  c.task.x0(0) = -1e6;  // the bound on state entries
+  c.task.xref(9) = 123456.789;
+  c.tube.terminalLqr = false;  // xref is no equilibrium now
+  c.tube.braking.enabled = false;
   c.ce.enabled = false;
   c.ce.loop.shift = false;
   c.tube.loop.delay = 0.04;
   c.tube.loop.N = 17;
+  c.ce.loop.N = 17;  // tube.N <= ce.N
   c.tube.bounder = "printed";
   c.tube.braking.input << 0.1, -0.2, 0.0;
   c.tube.braking.points = 1;
@@ -307,6 +313,141 @@ TEST(LoadScenarioErrors, UnreadableFileNamesThePath) {
   } catch (const InvalidInput& e) {
     EXPECT_EQ(std::string(e.what()).rfind(path + ": ", 0), 0u) << e.what();
   }
+}
+
+TEST(LoadScenarioErrors, DirectoryDeviceAndHugeFilesAreNotScenarios) {
+  auto message = [](const std::string& path) {
+    try {
+      loadScenario(path);
+    } catch (const InvalidInput& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  const std::string dir = ::testing::TempDir();
+  EXPECT_NE(message(dir).find(dir + ": is a directory"), std::string::npos) << message(dir);
+  EXPECT_NE(message("/dev/null").find("/dev/null: not a regular file"), std::string::npos);
+  EXPECT_NE(message("/nonexistent-dir/x.toml").find(": no such file"), std::string::npos);
+  const std::string big = dir + "/tubempc_big.toml";
+  {
+    std::ofstream f(big);
+    const std::string comment = "# " + std::string(1000, 'x') + "\n";
+    for (long n = 0; n <= limits::kMaxConfigBytes / 1000; ++n) f << comment;
+  }
+  EXPECT_NE(message(big).find(big + ": larger than"), std::string::npos) << message(big);
+  std::filesystem::remove(big);
+}
+
+// The keys that size loops or memory have upper limits, each named in its message.
+TEST(LoadScenarioErrors, UpperLimitsOfTheSizingKeys) {
+  EXPECT_ERROR("[ce]\nN = 1001\n", "config.toml: ce.N: must be <= 1000 (got 1001)");
+  EXPECT_ERROR("[tube]\nsteps = 1001\n", "config.toml: tube.steps: must be <= 1000");
+  EXPECT_ERROR("[tube]\niterations = 17\n", "config.toml: tube.iterations: must be <= 16");
+  EXPECT_ERROR("[ce]\niterations = 100\n", "config.toml: ce.iterations: must be <= 16");
+  EXPECT_ERROR("[tube.braking]\npoints = 10001\n", "config.toml: tube.braking.points: must be <=");
+  EXPECT_ERROR("[tube.braking]\nhorizon = 1e9\n",
+               "config.toml: tube.braking.horizon: must be <= 100 (got 1e+09)");
+  EXPECT_ERROR("[tube.braking]\nhorizon = inf\n", "tube.braking.horizon: must be a finite");
+  EXPECT_ERROR("[sim]\nruns = 100000000\n", "config.toml: sim.runs: must be <= 1000000");
+  EXPECT_ERROR("[tube]\ncertify_step = 1e-20\n",
+               "config.toml: tube.certify_step: tube.dt / tube.certify_step must be <= 1000000");
+  EXPECT_ERROR(
+      "[sim]\nduration = 1e7\n",
+      "config.toml: sim.duration: sim.duration / sim.fine_period must be <= 100000000 fine "
+      "steps per run (got 5e+11)");
+  EXPECT_ERROR("[sim]\nfine_period = 1e-14\n", "config.toml: sim.fine_period: sim.duration /");
+  // The disturbance changes at most once per fine step (a hold of 1e-20 s used to spin).
+  EXPECT_ERROR("[sim]\ndisturbance_hold = 1e-20\n",
+               "config.toml: sim.disturbance_hold: must be >= sim.fine_period = 2e-05");
+  EXPECT_EQ(errorOf("[sim]\ndisturbance_hold = 2e-5\n"), "");
+}
+
+TEST(LoadScenarioErrors, TubeHorizonNeedsEnoughCertaintyEquivalentControls) {
+  EXPECT_ERROR("[tube]\nN = 8\n", "config.toml: tube.N: must be <= ce.N = 6");
+  EXPECT_EQ(errorOf("[ce]\nN = 8\n[tube]\nN = 8\n"), "");
+}
+
+TEST(LoadScenarioErrors, TerminalIngredientsNeedAnEquilibriumTarget) {
+  const std::string moving = "[task]\nxref = [3, 3, 10, 1, 0, 0, 0, 0, 0, 0]\n";
+  EXPECT_ERROR(moving, "config.toml: task.xref: not an equilibrium of the model");
+  EXPECT_ERROR(moving, "has entry 0 = 1");  // x1' = x4
+  EXPECT_ERROR("[task]\nxref = [3, 3, 10, 0, 0, 0, 0.1, 0, 0, 0]\n[tube]\nterminal_lqr = false\n",
+               "task.xref: not an equilibrium");
+  // Without terminal ingredients nothing linearises at xref.
+  EXPECT_EQ(errorOf(moving + "[tube]\nterminal_lqr = false\n[tube.braking]\nenabled = false\n"),
+            "");
+}
+
+TEST(LoadScenarioErrors, ModelAndStartMustBeInsideTheModelsDomain) {
+  EXPECT_ERROR("[model]\nkT = 0.4\n", "config.toml: model.kT: must be > 0.5, for a hover thrust");
+  EXPECT_ERROR("[task]\nx0 = [0, 2, 0, 0, 0, 0, 1.6, 0, 0, 0]\n",
+               "config.toml: task.x0[6]: an angle must be inside (-pi/2, pi/2)");
+  EXPECT_ERROR("[task]\nx0 = [0, 2, 0, 0, 0, 0, 0, -1.295, 0, 0]\n",
+               "config.toml: task.x0[7]: the start tube E(x0, tube.eps I) leaves the bounder's "
+               "domain: |x0[7]| + sqrt(tube.eps) must be <= 1.3 (got 1.295 + 0.01)");
+  EXPECT_ERROR("[tube]\neps = 4\n", "config.toml: tube.eps: the start tube E(x0, tube.eps I)");
+  EXPECT_ERROR("[task]\nx0 = [-1e300, 2, 0, 0, 0, 0, 0, 0, 0, 0]\n",
+               "config.toml: task.x0[0]: must be in [-1e6, 1e6] (got -1e+300)");
+  EXPECT_ERROR("[task]\nxref = [3, 3, 1e7, 0, 0, 0, 0, 0, 0, 0]\n", "config.toml: task.xref[2]:");
+  EXPECT_ERROR("[model]\nwall = 1e300\n", "config.toml: model.wall: must be in [-1e6, 1e6]");
+  EXPECT_EQ(errorOf("[task]\nx0 = [0, 2, 0, 0, 0, 0, 0, -1.295, 0, 0]\n[tube]\nenabled = false\n"),
+            "");
+}
+
+// The memory estimate: refused above the limit with the key that drives it, before anything
+// is allocated.
+TEST(MemoryEstimate, RefusesRunsThatWouldNotFitAndNamesTheKey) {
+  EXPECT_ERROR("[sim]\nruns = 1000000\n", "config.toml: sim.runs: the run would need about");
+  EXPECT_ERROR("[sim]\nruns = 1000000\n", "GB of memory (limit 4 GB)");
+  EXPECT_ERROR("[tube]\ncertify_step = 2e-7\n",
+               "config.toml: tube.certify_step: the run would need about");
+  EXPECT_ERROR("[ce]\nN = 150\n[tube]\nN = 150\n", "config.toml: tube.N: the run would need");
+  EXPECT_EQ(errorOf("[ce]\nN = 100\n[tube]\nN = 100\n"), "");  // 3.3 GB: slow, but it fits
+  EXPECT_ERROR("[sim]\nduration = 2000\nfine_period = 2e-4\n",
+               "config.toml: sim.duration: the run would need");
+}
+
+TEST(MemoryEstimate, ScalesWithItsKeysAndMatchesTheRunOptions) {
+  const ScenarioRunOptions run;
+  const MemoryShape shape;
+  EXPECT_EQ(shape.recordRuns, run.recordRuns);
+  EXPECT_EQ(shape.recordEvery, run.recordEvery);
+  auto total = [](const ScenarioConfig& c, const MemoryShape& s) {
+    double b = 0;
+    for (const MemoryPart& p : estimateMemory(c, s)) b += p.bytes;
+    return b;
+  };
+  auto part = [](const ScenarioConfig& c, const MemoryShape& s, const std::string& what) {
+    for (const MemoryPart& p : estimateMemory(c, s))
+      if (p.what.find(what) != std::string::npos) return p.bytes;
+    return -1.0;
+  };
+  ScenarioConfig c;
+  const double base = total(c, shape);
+  EXPECT_GT(base, 1e6);  // the default: some MB
+  EXPECT_LT(base, 1e9);
+  // The results grow linearly with the runs (and their key is sim.runs).
+  const double r1 = part(c, shape, "tube MPC samples");
+  c.sim.runs = 2 * c.sim.runs + 1;
+  EXPECT_NEAR(part(c, shape, "tube MPC samples") / r1, 2.0, 1e-9);
+  // Each worker thread has its own publication buffers and solvers.
+  c = ScenarioConfig{};
+  MemoryShape four = shape;
+  four.jobs = 4;
+  EXPECT_GT(part(c, four, "publication buffers"), 1.5 * part(c, shape, "publication buffers"));
+  EXPECT_GT(part(c, four, "tube OCP solvers"), 1.5 * part(c, shape, "tube OCP solvers"));
+  // Without the tube controller only the certainty-equivalent parts remain.
+  MemoryShape ceOnly = shape;
+  ceOnly.tube = false;
+  EXPECT_EQ(part(c, ceOnly, "publication buffers"), -1.0);
+  EXPECT_LT(total(c, ceOnly), base);
+  // The run command checks again with its worker count.
+  EXPECT_NO_THROW(checkMemory(c, shape, "x"));
+  MemoryShape many = shape;
+  many.jobs = limits::kMaxJobs;
+  c.tube.certifyStep = 1e-5;
+  EXPECT_NO_THROW(checkMemory(c, shape, "x"));
+  EXPECT_THROW(checkMemory(c, many, "x"), InvalidInput);
 }
 
 }  // namespace

@@ -1,0 +1,169 @@
+// The memory estimate of a run (include/tubempc/config/resource_limits.hpp). Each part mirrors
+// what the code allocates: sim/quadrotor_scenario.cpp (results, recorded rows, publication
+// buffers), rti/rti_solver.hpp and qp/ (solver workspaces), app/run_command.cpp (the summary's
+// copies of the timing samples).
+#include "tubempc/config/resource_limits.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <initializer_list>
+
+#include "tubempc/core/error.hpp"
+#include "tubempc/model/quadrotor.hpp"
+#include "tubempc/sim/closed_loop.hpp"
+#include "tubempc/tube/tube_dynamics.hpp"
+
+namespace tubempc {
+
+namespace {
+
+using Layout = TubeLayout<Quadrotor>;
+constexpr int kNx = Quadrotor::nx, kNu = Quadrotor::nu;
+constexpr int kStateRows = 1;   // the quadrotor's state constraint x1 <= wall
+constexpr int kDomainRows = 4;  // the bounder's two angle limits, both sides
+constexpr double kMalloc = 16;  // heap bookkeeping per allocation [bytes]
+
+// A key and how far its value is beyond the default, in the direction that costs memory.
+struct Factor {
+  std::string key;
+  double ratio;
+};
+
+std::string culprit(std::initializer_list<Factor> fs) {
+  const Factor* best = fs.begin();
+  for (const Factor& f : fs)
+    if (f.ratio > best->ratio) best = &f;
+  return best->key;
+}
+
+std::string gb(double bytes) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", bytes * 1e-9);
+  return buf;
+}
+
+std::string str(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.0f", v);
+  return buf;
+}
+
+// Workspaces of one RtiSolver (rti_solver.hpp) and its dense QP (qp/): the condensed
+// sensitivities Mu (N+1 nx x nU), the node sensitivities, the constraint rows (nc x (nx + nU))
+// and about six nU x nU matrices (Hessian, BFGS, factors).
+double solverBytes(double N, double steps, double nx, double nu, double nh, double nhT) {
+  const double nU = N * nu, nodes = N * (steps + 1), nc = nodes * nh + nhT;
+  const double doubles = (N + 1) * nx * nU + nodes * nx * (nx + nu + 1) + nc * (nx + nU + 8) +
+                         6 * nU * nU + 4 * (nx + nu) * nU;
+  return 8 * doubles;
+}
+
+double samplesPerRun(const SimConfig& s, const LoopConfig& l) {
+  return std::ceil(s.duration / l.period - 1e-9) + 1;
+}
+
+}  // namespace
+
+std::vector<MemoryPart> estimateMemory(const ScenarioConfig& c, const MemoryShape& shape) {
+  const ScenarioConfig d{};  // the defaults: each part names the key farthest beyond its own
+  const SimConfig& s = c.sim;
+  const bool ce = shape.ce && c.ce.enabled, tube = shape.tube && c.tube.enabled;
+  const double runs = std::max(0, s.runs);
+  const double tasks = (runs + 1) * ((ce ? 1 : 0) + (tube ? 1 : 0));
+  const double workers = std::max(1.0, std::min<double>(std::max(1, shape.jobs), tasks));
+  const double fineSteps = std::floor(s.duration / s.finePeriod + 1e-9);
+  const double recordSteps = std::max(1.0, std::round(shape.recordEvery / s.finePeriod));
+  const double rowsPerRun = std::floor(fineSteps / recordSteps) + 1;
+  const double recorded = std::min<double>(runs, std::max(0, shape.recordRuns)) + 1;
+  std::vector<MemoryPart> parts;
+
+  for (const bool isTube : {false, true}) {
+    if (!(isTube ? tube : ce)) continue;
+    const std::string p = isTube ? "tube" : "ce";
+    const LoopConfig& l = isTube ? c.tube.loop : c.ce.loop;
+    const LoopConfig& dl = isTube ? d.tube.loop : d.ce.loop;
+    const double samples = samplesPerRun(s, l);
+    // Per sample: every RTI's RtiInfo and its six timings in the summary, the sample (and
+    // certification) times twice; vectors grow to at most twice their size.
+    const double perSample =
+        l.iterations * (sizeof(RtiInfo) + 6 * sizeof(double)) + (isTube ? 4 : 2) * sizeof(double);
+    parts.push_back(
+        {culprit({{"sim.runs", runs / d.sim.runs},
+                  {"sim.duration", s.duration / d.sim.duration},
+                  {p + ".period", dl.period / l.period},
+                  {p + ".iterations", double(l.iterations) / dl.iterations}}),
+         "the results of " + str(runs + 1) + " runs of " + str(samples) + " " + p + " MPC samples",
+         (runs + 1) * (sizeof(RunResult) + 2 * samples * perSample)});
+
+    const double rowHeap =
+        isTube ? (2 * kNx + kNx + kNu) * 8 + 4 * kMalloc : (kNx + kNu) * 8 + 2 * kMalloc;
+    parts.push_back({"sim.duration",
+                     "the recorded trajectories of " + str(recorded) + " runs x " +
+                         str(rowsPerRun) + " rows (" + p + ")",
+                     recorded * rowsPerRun * (2 * sizeof(TrajectoryRow) + rowHeap)});
+  }
+
+  if (tube) {
+    const TubeConfig& u = c.tube;
+    const LoopConfig& l = u.loop;
+    // Every published tube of the nominal run, on the recording grid.
+    const double rowsPerTube = std::floor(l.N * l.dt / (recordSteps * s.finePeriod) + 1e-9) + 1;
+    parts.push_back(
+        {culprit({{"sim.duration", s.duration / d.sim.duration},
+                  {"tube.period", d.tube.loop.period / l.period},
+                  {"tube.N", double(l.N) / d.tube.loop.N},
+                  {"tube.dt", l.dt / d.tube.loop.dt}}),
+         "the recorded tubes of the nominal run",
+         samplesPerRun(s, l) * rowsPerTube * (2 * sizeof(TubeRow) + 2 * kNx * 8 + 2 * kMalloc)});
+
+    // Two publication buffers per worker (active, back) beside the start tube and, while
+    // setting up, the Fig. 3 tube; the realtime mode has five. Measured (tube.certify_step =
+    // 1e-5, 74 MB per buffer): peak RSS 231 MB with 1 worker, 378 MB with 2.
+    const double perInterval = std::round(l.dt / u.certifyStep);
+    const double perBuffer =
+        l.N * (perInterval + 1) * (sizeof(FeedbackSample<kNx, kNu>) + sizeof(Mat<kNx, kNx>));
+    parts.push_back({culprit({{"tube.certify_step", d.tube.certifyStep / u.certifyStep},
+                              {"tube.dt", l.dt / d.tube.loop.dt},
+                              {"tube.N", double(l.N) / d.tube.loop.N}}),
+                     "the publication buffers of " + str(l.N) + " x " + str(perInterval + 1) +
+                         " samples (tube.N x tube.dt / tube.certify_step)",
+                     std::max(2 * workers + 2, 5.0) * perBuffer});
+
+    const double nh = 2 * kNu + kStateRows + kDomainRows;
+    const double tail = u.braking.enabled ? u.braking.points * kStateRows : 0;
+    parts.push_back(
+        {culprit({{"tube.N", double(l.N) / d.tube.loop.N},
+                  {"tube.steps", double(l.steps) / d.tube.loop.steps},
+                  {"tube.braking.points",
+                   u.braking.enabled ? double(u.braking.points) / d.tube.braking.points : 0.0}}),
+         "the tube OCP solvers",
+         (workers + 2) * solverBytes(l.N, l.steps, Layout::nz, Layout::nv, nh, tail)});
+  }
+  // The certainty-equivalent OCP is solved once for the tube's first guess even without [ce].
+  if (ce || tube) {
+    const LoopConfig& l = c.ce.loop;
+    parts.push_back(
+        {culprit({{"ce.N", double(l.N) / d.ce.loop.N},
+                  {"ce.steps", double(l.steps) / d.ce.loop.steps}}),
+         "the certainty-equivalent OCP solvers",
+         ((ce ? workers : 0) + 1) * solverBytes(l.N, l.steps, kNx, kNu, kStateRows, kStateRows)});
+  }
+  return parts;
+}
+
+void checkMemory(const ScenarioConfig& c, const MemoryShape& shape, const std::string& source) {
+  const std::vector<MemoryPart> parts = estimateMemory(c, shape);
+  double total = 0;
+  const MemoryPart* largest = nullptr;
+  for (const MemoryPart& p : parts) {
+    total += p.bytes;
+    if (!largest || p.bytes > largest->bytes) largest = &p;
+  }
+  if (!(total <= limits::kMaxMemoryBytes) && largest)
+    throw InvalidInput(source + ": " + largest->key + ": the run would need about " + gb(total) +
+                       " GB of memory (limit " + gb(limits::kMaxMemoryBytes) + " GB), " +
+                       gb(largest->bytes) + " GB of it for " + largest->what);
+}
+
+}  // namespace tubempc
