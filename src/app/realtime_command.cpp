@@ -37,9 +37,10 @@ struct State {
 }  // namespace
 
 int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
-  const ScenarioConfig cfg = a.config.empty() ? defaultScenario() : loadScenario(a.config);
   if (!(a.duration > 0 && a.duration <= 600))
-    throw InvalidInput("realtime: --duration must be in (0, 600] s");
+    throw InvalidInput("realtime: --duration must be in (0, 600] s (got " +
+                       std::to_string(a.duration) + ")");
+  const ScenarioConfig cfg = a.config.empty() ? defaultScenario() : loadScenario(a.config);
   if (!(cfg.tube.loop.delay > 0))
     throw InvalidInput(
         "tube.delay: the real-time mode needs a latency bound > 0 (the hand-over instant after "
