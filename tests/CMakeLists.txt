@@ -35,8 +35,8 @@ endforeach()
 # `bash scripts/test.sh` run every test. Chosen by ctest's per-test times with -j2 on 2 cores
 # (Release; ASan + UBSan, where they are 30x slower): Monte Carlo and optimisation runs whose
 # code faster tests exercise too. RunCommand.WritesTheDocumentedSummaryCsvsAndReport (1.6 s,
-# ASan 48 s) and RealtimeCommand.RunsBothLoopsAndReportsThem (1.3 s, ASan 17 s) stay: they are
-# the sanitizers' only run of the `run` and `realtime` commands. The names are matched after
+# ASan 48 s) and RealtimeCommand.BadInputExitsWithStatus2 and the Realtime.* loop tests stay:
+# they are the sanitizers' run of the `run` and `realtime` commands. The names are matched after
 # gtest discovery by an include file that ctest reads last; SlowLabelsNameExistingTests
 # (check_slow_labels.cmake) fails when a name goes stale.
 set(TUBEMPC_SLOW_TESTS                                                    # Release, ASan
@@ -44,7 +44,13 @@ set(TUBEMPC_SLOW_TESTS                                                    # Rele
     RunCommand.DefaultScenarioTubeKeepsTheWallAndCertaintyEquivalentCrossesIt  # 3.7 s, 177 s
     DenseQpIpopt.AgreesWithIpoptOnRandomQps                               # 1.1 s
     TubeCheck.DefaultBounderTubeHoldsFor201Runs                           # 1.1 s, 83 s
-    TubeCheck.DisturbancesBeyondTheDesignSetBreakTheTube)                 # 0.6 s, 28 s
+    TubeCheck.DisturbancesBeyondTheDesignSetBreakTheTube                  # 0.6 s, 28 s
+    ClosedLoop.DefaultScenarioHasADelayAndEveryTubeHoldsTheStateAtHandover  # 6 s
+    ClosedLoop.FrozenHighLevelRunsOnTheBackupTailUntilItEnds             # 8 s
+    # Wall-clock runs of `tubempc realtime`: under the sanitizers the 20 us fast loop cannot
+    # keep its period, and a starved fast loop really does let the plant leave its tube.
+    RealtimeCommand.TubeHoldsThePlantUnderUniformAndAdversarialDisturbances  # 6 s
+    RealtimeCommand.DisturbancesFarOutsideWAreCountedAndFailTheRun)      # 2 s
 set(slow_labels ${CMAKE_CURRENT_BINARY_DIR}/slow_labels.cmake)
 file(WRITE ${slow_labels} "set_tests_properties(${TUBEMPC_SLOW_TESTS} PROPERTIES LABELS slow)\n")
 set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${slow_labels})

@@ -118,17 +118,21 @@ std::vector<MemoryPart> estimateMemory(const ScenarioConfig& c, const MemoryShap
          samplesPerRun(s, l) * rowsPerTube * (2 * sizeof(TubeRow) + 2 * kNx * 8 + 2 * kMalloc)});
 
     // Two publication buffers per worker (active, back) beside the start tube and, while
-    // setting up, the Fig. 3 tube; the realtime mode has five. Measured (tube.certify_step =
-    // 1e-5, 74 MB per buffer): peak RSS 231 MB with 1 worker, 378 MB with 2.
+    // setting up, the Fig. 3 tube; the realtime mode has six (its triple buffer, the start
+    // tube, the MPC thread's copy, the prototype). Measured (tube.certify_step = 1e-5, 74 MB
+    // per buffer): peak RSS 231 MB with 1 worker, 378 MB with 2.
     const double perInterval = std::round(l.dt / u.certifyStep);
-    const double perBuffer =
-        l.N * (perInterval + 1) * (sizeof(FeedbackSample<kNx, kNu>) + sizeof(Mat<kNx, kNx>));
+    // The certified backup tail rides along on its own coarser grid (tube_certify.hpp).
+    const double tailIntervals =
+        u.braking.enabled ? std::ceil(u.braking.horizon / l.dt - 1e-9) : 0.0;
+    const double perBuffer = (l.N * (perInterval + 1) + tailIntervals * (BackupTail{}.perInterval + 1)) *
+                             (sizeof(FeedbackSample<kNx, kNu>) + sizeof(Mat<kNx, kNx>));
     parts.push_back({culprit({{"tube.certify_step", d.tube.certifyStep / u.certifyStep},
                               {"tube.dt", l.dt / d.tube.loop.dt},
                               {"tube.N", double(l.N) / d.tube.loop.N}}),
                      "the publication buffers of " + str(l.N) + " x " + str(perInterval + 1) +
                          " samples (tube.N x tube.dt / tube.certify_step)",
-                     std::max(2 * workers + 2, 5.0) * perBuffer});
+                     std::max(2 * workers + 2, 6.0) * perBuffer});
 
     const double nh = 2 * kNu + kStateRows + kDomainRows;
     const double tail = u.braking.enabled ? u.braking.points * kStateRows : 0;

@@ -34,7 +34,7 @@ struct ClosedLoopOptions {
   double exitTol = 1e-3;
   std::uint64_t seed = 1;
   double recordEvery = 0.0;  ///< > 0: record a trajectory row this often
-  bool recordTubes = false;  ///< record every published tube (every recordEvery)
+  bool recordTubes = false;  ///< record every published tube's horizon (every recordEvery)
   double freezeFrom = INFINITY;  ///< the high level publishes nothing in [freezeFrom,
   double freezeFor = 0.0;        ///< freezeFrom + freezeFor) (a stalled high level)
 };
@@ -201,7 +201,7 @@ RunResult runTubeLoop(TubeController<Dyn>& ctrl, const PublishedTube<Dyn::nx, Dy
         pending = true;
         pendingAt = n + clk.delaySteps;
         if (o.recordTubes && clk.recordSteps)
-          for (long s = 0; s * hf <= back.tEnd() - back.t0() + 1e-12; s += clk.recordSteps) {
+          for (long s = 0; s * hf <= back.tailStart() - back.t0() + 1e-12; s += clk.recordSteps) {
             back.tubeAt(back.t0() + s * hf, q, Q);
             r.tubes.push_back({r.samples - 1, back.t0() + s * hf, detail::toStd<nx>(q),
                                detail::toStd<nx>(Q.diagonal())});
