@@ -182,6 +182,9 @@ void outcomeSection(std::ostream& o, const std::vector<Controller>& ctl) {
       {"fallbacks", "fallbacks"},
       {"certification failures", "certification_failures"},
       {"RTI failures", "rti_failures"},
+      {"samples with an active slack (soft wall cut into)", "softened_samples"},
+      {"relaxed QPs (infeasible, solved relaxed)", "relaxed_qps"},
+      {"max slack (m)", "max_slack"},
       {"final position error, median (m)", "final_position_error", "median"},
       {"final position error, max (m)", "final_position_error", "max"},
   };
@@ -195,6 +198,44 @@ void outcomeSection(std::ostream& o, const std::vector<Controller>& ctl) {
     row(o, r);
   }
   o << "\n";
+}
+
+// What the certainty-equivalent controller did with its state constraint, and what its
+// soft-constraint weight trades (docs/run.md, "The certainty-equivalent baseline").
+void ceSection(std::ostream& o, const json& s) {
+  const json* ce = find(s, {"ce"});
+  if (!ce || !ce->is_object()) return;
+  o << "## The certainty-equivalent baseline\n\n";
+  auto get = [&](std::initializer_list<const char*> path) -> std::string {
+    double v;
+    const json* j = find(*ce, path);
+    return number(j, v) ? fmtNumber(v) : j && !j->is_null() ? scalar(*j) : kNone;
+  };
+  const json* w = find(s, {"settings", "ce", "soft_weight"});
+  double wv;
+  const bool soft = number(w, wv) && wv > 0;
+  if (soft)
+    o << "State constraints are soft: exact L1 slacks with weight `ce.soft_weight` = "
+      << fmtNumber(wv)
+      << " per metre of excess and second. Where the hard problem is feasible and the weight "
+         "exceeds its multipliers, the solution is the hard one; where it is infeasible, the "
+         "QP stays feasible and trades excess against tracking. ";
+  else
+    o << "State constraints are hard (`ce.soft_weight` = 0 or inf): an infeasible QP is "
+         "solved relaxed to what the zero step achieves, which forbids any step that "
+         "increases a violation (braking while past the wall included). ";
+  o << "Samples whose plan cuts into the wall: " << get({"softened_samples"}) << " of "
+    << get({"samples"}) << " (nominal run " << get({"nominal", "softened_samples"}) << " of "
+    << get({"nominal", "samples"}) << "); relaxed QPs: " << get({"relaxed_qps"}) << " (nominal "
+    << get({"nominal", "relaxed_qps"}) << "). Final position error: median "
+    << get({"final_position_error", "median"}) << " m, max " << get({"final_position_error", "max"})
+    << " m, nominal " << get({"nominal", "final_position_error"}) << " m.\n\n"
+    << "The weight trades excess against tracking: a small weight lets the controller cut "
+       "into the wall when tracking pulls it there; a large one makes it brake, and return "
+       "once past the wall, at saturated inputs, like the hard constraint where that is "
+       "feasible. With a short horizon and no terminal cost a large weight overshoots on the "
+       "way back and can start an oscillation that crosses the wall again (docs/run.md, "
+       "\"The certainty-equivalent baseline\", measures it on the default scenario).\n\n";
 }
 
 void timingSection(std::ostream& o, const json& s) {
@@ -292,6 +333,7 @@ void writeReport(const json& summary, const std::string& dir) {
   o << "# tubempc run: " << scenario << "\n\n";
   scenarioSection(o, summary);
   outcomeSection(o, ctl);
+  ceSection(o, summary);
   timingSection(o, summary);
   figuresSection(o, summary, ctl);
 

@@ -3,6 +3,7 @@
 // one by one, so that a failed run leaves DIR as it was.
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -32,8 +33,8 @@ namespace {
 // The outcome of one controller over its disturbed runs (the nominal run reported apart).
 json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
   int violating = 0, exits = 0, inputViol = 0, fallbacks = 0, rtiFail = 0, certFail = 0,
-      rejects = 0, expired = 0, samples = 0;
-  double maxViol = 0, maxRatio = 0, maxX1 = -INFINITY;
+      rejects = 0, expired = 0, samples = 0, relaxed = 0, softened = 0;
+  double maxViol = 0, maxRatio = 0, maxX1 = -INFINITY, maxSlack = 0;
   std::vector<double> finalErr, sampleUs, certifyUs;
   RtiSamples rti;
   for (const RunResult& r : c.runs) {
@@ -49,6 +50,9 @@ json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
     rejects += r.handoverRejects;
     expired += r.expiredSteps;
     samples += r.samples;
+    relaxed += r.relaxedQps;
+    softened += r.softenedSamples;
+    maxSlack = std::max(maxSlack, r.maxSlack);
     finalErr.push_back(r.finalPositionError);
     for (const RtiInfo& i : r.rti) rti.add(i);
     sampleUs.insert(sampleUs.end(), r.sampleUs.begin(), r.sampleUs.end());
@@ -70,6 +74,16 @@ json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
                   {"max_x1", n.maxX1},
                   {"final_position_error", n.finalPositionError},
                   {"fallbacks", n.fallbacks}};
+  if (!tube) {
+    // Past the wall the hard CE QP is infeasible (relaxed) and the soft one cuts into it
+    // (softened): neither is a plain "ok" sample.
+    j["relaxed_qps"] = relaxed;
+    j["softened_samples"] = softened;
+    j["max_slack"] = maxSlack;
+    j["nominal"]["relaxed_qps"] = n.relaxedQps;
+    j["nominal"]["softened_samples"] = n.softenedSamples;
+    j["nominal"]["samples"] = n.samples;
+  }
   if (tube) {
     j["tube_exits"] = exits;
     j["max_tube_ratio"] = maxRatio;
@@ -93,7 +107,11 @@ json settingsJson(const ScenarioConfig& c) {
   tube["terminal_lqr"] = c.tube.terminalLqr;
   tube["braking"] = c.tube.braking.enabled;
   tube["bounder"] = c.tube.bounder;
-  return {{"ce", loop(c.ce.loop)},
+  json ce = loop(c.ce.loop);
+  const double w = c.ce.softWeight;
+  ce["soft_weight"] = w > 0 && std::isfinite(w) ? json(w) : json("hard");
+  ce["terminal_lqr"] = c.ce.terminalLqr;
+  return {{"ce", ce},
           {"tube", tube},
           {"sim",
            {{"fine_period", c.sim.finePeriod},
@@ -323,6 +341,10 @@ int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
     out << c << ": " << j["violating_runs"] << " of " << cfg.sim.runs
         << " runs crossed a state constraint (max " << j["max_violation"].get<double>()
         << " m), nominal max x1 " << j["nominal"]["max_x1"].get<double>();
+    if (j.contains("softened_samples"))
+      out << ", softened samples " << j["softened_samples"] << " of " << j["samples"]
+          << ", relaxed QPs " << j["relaxed_qps"] << ", nominal final position error "
+          << j["nominal"]["final_position_error"].get<double>() << " m";
     if (j.contains("tube_exits"))
       out << ", tube exits " << j["tube_exits"] << " (max ratio "
           << j["max_tube_ratio"].get<double>() << "), input-bound violations "

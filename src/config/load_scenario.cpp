@@ -339,6 +339,8 @@ ScenarioConfig parseScenario(std::string_view toml, const std::string& source) {
   if (const auto* t = top.table("ce")) {
     Section s(*t, "ce", source);
     readLoop(s, c.ce.enabled, c.ce.loop);
+    s.number("soft_weight", c.ce.softWeight);
+    s.boolean("terminal_lqr", c.ce.terminalLqr);
     s.finish();
   }
   if (const auto* t = top.table("tube")) {
@@ -434,6 +436,8 @@ void validateScenario(const ScenarioConfig& c, const std::string& source) {
   const SimConfig& s = c.sim;
   k.positive("sim.fine_period", s.finePeriod);
   checkLoop(k, "ce", c.ce.loop, s.finePeriod);
+  if (!(c.ce.softWeight >= 0))  // +inf allowed: hard constraints
+    k.fail("ce.soft_weight", "must be >= 0 (0 or inf: hard) (got " + fmt(c.ce.softWeight) + ")");
   checkLoop(k, "tube", c.tube.loop, s.finePeriod);
   if (!c.ce.enabled && !c.tube.enabled)
     k.fail("ce.enabled", "at least one of ce.enabled and tube.enabled must be true");
@@ -529,6 +533,8 @@ std::string toToml(const ScenarioConfig& c) {
      << "P = " << array(c.task.Pdiag) << "\n\n"
      << "[ce]\n";
   writeLoop(os, c.ce.enabled, c.ce.loop);
+  os << "soft_weight = " << fmtFloat(c.ce.softWeight) << "\n"
+     << "terminal_lqr = " << boolean(c.ce.terminalLqr) << "\n";
   os << "\n[tube]\n";
   writeLoop(os, u.enabled, u.loop);
   os << "bounder = " << quote(u.bounder) << "\n"

@@ -35,10 +35,26 @@ S loopSettings(const LoopConfig& l, const ScenarioConfig& c, const Quadrotor& m)
   s.Rdiag = l.Rdiag;
   return s;
 }
+
+// The hover LQR cost-to-go of [tube]'s weights (both controllers' terminal cost).
+MatXX hoverLqrWeight(const ScenarioConfig& c, const Quadrotor& m, const VecX& uref) {
+  const TubeConfig& t = c.tube;
+  const MatXX Q = MatXX(c.task.Pdiag.asDiagonal()) +
+                  t.lqrStateWeight * MatXX::Identity(Quadrotor::nx, Quadrotor::nx);
+  const MatXX R = t.lqrInputWeight * MatXX::Identity(Quadrotor::nu, Quadrotor::nu);
+  return lqrTerminalWeight(m, c.task.xref, uref, Q, R);
+}
 }  // namespace
 
 CeOcpSettings ceSettings(const ScenarioConfig& c, const Quadrotor& m) {
   return loopSettings<CeOcpSettings>(c.ce.loop, c, m);
+}
+
+CeOcpSettings ceControllerSettings(const ScenarioConfig& c, const Quadrotor& m) {
+  CeOcpSettings s = ceSettings(c, m);
+  s.softWeight = c.ce.softWeight;
+  if (c.ce.terminalLqr) s.PT = hoverLqrWeight(c, m, s.uref);
+  return s;
 }
 
 TubeOcpSettings tubeSettings(const ScenarioConfig& c, const Quadrotor& m) {
@@ -55,12 +71,7 @@ TubeOcpSettings tubeSettings(const ScenarioConfig& c, const Quadrotor& m) {
   s.Kstep = t.Kstep;
   s.inputBackoff = t.inputBackoff;
   s.stateBackoff = t.stateBackoff;
-  if (t.terminalLqr) {
-    const MatXX Q = MatXX(c.task.Pdiag.asDiagonal()) +
-                    t.lqrStateWeight * MatXX::Identity(Quadrotor::nx, Quadrotor::nx);
-    const MatXX R = t.lqrInputWeight * MatXX::Identity(Quadrotor::nu, Quadrotor::nu);
-    s.PT = lqrTerminalWeight(m, c.task.xref, s.uref, Q, R);
-  }
+  if (t.terminalLqr) s.PT = hoverLqrWeight(c, m, s.uref);
   if (t.braking.enabled)
     s.tail = brakingTail(m, c.task.xref, s.uref, t.braking.input, t.braking.horizon,
                          t.braking.points, t.braking.margin);

@@ -67,8 +67,9 @@ ScenarioResult runScenario(const ScenarioConfig& cfg, const ScenarioRunOptions& 
   for (int i = 0; i < sys.X.count(); ++i)
     if (sys.X.C.col(i).dot(x0) > sys.X.c(i))
       throw InvalidInput("task.x0: the initial state violates the state constraints");
-  const CeOcp<Quadrotor> ceOcp(m, ceSettings(cfg, m));
+  const CeOcp<Quadrotor> ceOcp(m, ceSettings(cfg, m));  // tube MPC's start guess
   const bool doCe = opt.ce && cfg.ce.enabled, doTube = opt.tube && cfg.tube.enabled;
+  const CeOcp<Quadrotor> ceCtrlOcp(m, doCe ? ceControllerSettings(cfg, m) : ceSettings(cfg, m));
   ScenarioResult res;
   res.wall = cfg.model.wall;
   const TubeControllerOptions topt = tubeControllerOptions(cfg);
@@ -127,7 +128,7 @@ ScenarioResult runScenario(const ScenarioConfig& cfg, const ScenarioRunOptions& 
                         opt.recordEvery);
         RunResult rr;
         if (tk.controller == 0) {
-          CeController<Quadrotor> c(ceOcp, ceRtiOptions(), cfg.ce.loop.iterations,
+          CeController<Quadrotor> c(ceCtrlOcp, ceRtiOptions(), cfg.ce.loop.iterations,
                                     cfg.ce.loop.shift);
           c.initialise(x0);
           rr = runCeLoop(c, m, x0, xref, {cfg.ce.loop.period, cfg.ce.loop.delay}, lo);

@@ -135,6 +135,12 @@ TEST(RunCommand, DefaultScenarioTubeKeepsTheWallAndCertaintyEquivalentCrossesIt)
   EXPECT_LT(t.at("max_x1").get<double>(), 4.0);
   EXPECT_GT(s.at("ce").at("violating_runs").get<int>(), 0);
   EXPECT_TRUE(s.at("ce").at("nominal").at("violated").get<bool>());
+  // ... counts the samples that cut into its soft wall, and returns to the target (issue 8).
+  const auto& c = s.at("ce");
+  EXPECT_GT(c.at("softened_samples").get<int>(), 0);
+  EXPECT_EQ(c.at("relaxed_qps"), 0);
+  EXPECT_LE(c.at("final_position_error").at("median").get<double>(), 0.2);
+  EXPECT_LE(c.at("nominal").at("final_position_error").get<double>(), 0.2);
 }
 
 }  // namespace

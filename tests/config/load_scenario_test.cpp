@@ -49,6 +49,8 @@ std::vector<std::string> differences(const ScenarioConfig& a, const ScenarioConf
   vec("task.P", a.task.Pdiag, b.task.Pdiag);
   cmp("ce.enabled", a.ce.enabled, b.ce.enabled);
   loop("ce", a.ce.loop, b.ce.loop);
+  cmp("ce.soft_weight", a.ce.softWeight, b.ce.softWeight);
+  cmp("ce.terminal_lqr", a.ce.terminalLqr, b.ce.terminalLqr);
   const TubeConfig &t = a.tube, &u = b.tube;
   cmp("tube.enabled", t.enabled, u.enabled);
   loop("tube", t.loop, u.loop);

@@ -13,8 +13,13 @@ namespace tubempc {
 /// The Table I parameters of [model]; throws for a model name other than "quadrotor".
 QuadrotorParams quadrotorParams(const ModelConfig& c);
 
-/// Certainty-equivalent OCP settings of [ce] and [task].
+/// Certainty-equivalent OCP settings of [ce] and [task] with hard constraints and no terminal
+/// cost: the OCP of tube MPC's start guess (ceCentreInputs needs nu controls per interval).
 CeOcpSettings ceSettings(const ScenarioConfig& c, const Quadrotor& m);
+
+/// The certainty-equivalent controller's OCP: ceSettings plus ce.soft_weight (soft state
+/// constraints) and, with ce.terminal_lqr, the hover LQR cost-to-go of tube MPC.
+CeOcpSettings ceControllerSettings(const ScenarioConfig& c, const Quadrotor& m);
 
 /// Tube OCP settings of [tube] and [task], with the terminal ingredients it enables (the hover
 /// LQR cost-to-go P_T, the braking backup tail).
@@ -24,8 +29,9 @@ TubeOcpSettings tubeSettings(const ScenarioConfig& c, const Quadrotor& m);
 /// 8.1), a merit line search, and the relaxed QP when the linearisation is infeasible.
 RtiOptions tubeRtiOptions();
 
-/// RTI options for certainty-equivalent MPC: the relaxed QP when it is infeasible (past the
-/// wall every QP is), so that the controller keeps steering instead of replaying old plans.
+/// RTI options for certainty-equivalent MPC: the relaxed QP when it is infeasible (with hard
+/// constraints past the wall every QP is; soft ones keep it feasible), so that the controller
+/// keeps steering instead of replaying old plans.
 RtiOptions ceRtiOptions();
 
 /// The high level's options of [tube]: iterations, shift, certification grid.

@@ -43,6 +43,12 @@ struct LoopConfig {
 struct CeConfig {
   bool enabled = true;
   LoopConfig loop{6, 3, 0.2, VecX::Constant(3, 1e-2), 0.2, 0.0, 1, true};
+  /// Exact L1 penalty weight of the soft state constraints [per m of excess and s]; 0 or inf:
+  /// hard constraints (the relaxed QP when infeasible). docs/run.md explains the trade.
+  double softWeight = 10.0;
+  /// Terminal cost: the hover LQR cost-to-go of tube MPC (tube.lqr_state_weight,
+  /// tube.lqr_input_weight). Off: the paper's certainty-equivalent cost (positions and R).
+  bool terminalLqr = false;
 };
 
 /// The backup tail of spec 8.4 in its linear form: from the terminal tube, apply the

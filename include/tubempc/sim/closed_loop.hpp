@@ -61,6 +61,9 @@ struct RunResult {
   int handoverRejects = 0;        ///< of which: state outside the new tube at hand-over
   int fallbacks = 0;              ///< samples that published nothing (the last tube kept)
   int expiredSteps = 0;           ///< fine steps past the end of the active tube
+  int relaxedQps = 0;             ///< CE: RTIs whose QP was infeasible and solved relaxed
+  int softenedSamples = 0;        ///< CE: samples whose plan has an active slack (> 1e-9)
+  double maxSlack = 0;            ///< CE: largest slack of any plan [constraint units]
   std::vector<RtiInfo> rti;       ///< every RTI iteration
   std::vector<double> sampleUs;   ///< whole high-level sample (RTIs + certification)
   std::vector<double> certifyUs;
@@ -241,10 +244,15 @@ RunResult runCeLoop(CeController<M>& ctrl, const M& m, const VecX& x0, const Vec
     if (n % clk.perSample == 0) {
       ++r.samples;
       Stopwatch sw;
-      const bool ok = ctrl.update(VecX(x));
+      const CeSample cs = ctrl.update(VecX(x));
       r.sampleUs.push_back(sw.us());
-      for (int i = 0; i < ctrl.iterationsDone(); ++i) r.rti.push_back(ctrl.iterationInfo(i));
-      if (!ok) {
+      for (int i = 0; i < ctrl.iterationsDone(); ++i) {
+        r.rti.push_back(ctrl.iterationInfo(i));
+        r.relaxedQps += ctrl.iterationInfo(i).relaxed ? 1 : 0;
+      }
+      r.softenedSamples += cs.softened ? 1 : 0;
+      r.maxSlack = std::max(r.maxSlack, cs.maxSlack);
+      if (!cs) {
         ++r.rtiFailures;
         ++r.fallbacks;
       }
