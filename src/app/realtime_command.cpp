@@ -8,6 +8,7 @@
 // feedback law of the active tube and a simulated plant with the scenario's disturbance,
 // checked at every step (tube exits, constraint and input-bound violations).
 #include <array>
+#include <utility>
 #include <iomanip>
 #include <nlohmann/json.hpp>
 
@@ -69,10 +70,11 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
   };
   publishState(x0, 0.0, initial.id());
 
-  // The MPC thread keeps a copy of the tube it computed last: when the low level reports that
-  // it runs that tube, the hand-over set may use it (its input envelope, its cross-section);
-  // otherwise (a dropped or rejected tube) only the input box U is known.
-  Tube shadow = initial;
+  // The MPC thread keeps a copy of the tube it handed over last (`shadow`) and of the one it is
+  // handing over (`candidate`, swapped in when the guard accepts it): when the low level
+  // reports that it runs the shadow, the hand-over set may use it (its input envelope, its
+  // cross-section); otherwise only the input box U is known.
+  Tube shadow = initial, candidate = initial;
   int notPublished = 0;
   std::array<int, 5> byOutcome{};  // by TubeUpdate
   std::array<int, 6> byCause{};    // certification failures by CertifyStatus
@@ -88,13 +90,15 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
       ++notPublished;
       return false;
     }
-    shadow = back;  // same capacity: copies, never allocates
+    candidate = back;  // same capacity: copies, never allocates
     return true;
   };
   Vec<10> gq;
   auto guard = [&](double, const Tube& back) {
     const State s = state.load();
-    return back.ratio(s.t, Eigen::Map<const Vec<10>>(s.x.data()), gq) <= 1.0;
+    if (!(back.ratio(s.t, Eigen::Map<const Vec<10>>(s.x.data()), gq) <= 1.0)) return false;
+    std::swap(shadow, candidate);  // swaps the buffers' storage: no copy, no allocation
+    return true;
   };
 
   // The low level's tube times are MPC-clock times: the tube published for t starts at t.
@@ -114,7 +118,16 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
   const Mat<10, 3> B = detail::disturbanceMatrix(m, x0);
   RunResult res;  // the fast loop's checks, as in the simulated closed loop
   double simT = 0;
+  // A sampled plant: between two fast steps it runs under the input of the earlier one (a
+  // zero-order hold), so a late step finds the plant where the wall clock has taken it, and
+  // the checks compare the state at t with the tube at t.
+  initial.feedback(0.0, x, u, scratch);
   auto low = [&](double t, const Tube& front, bool) {
+    while (simT < t - 1e-12) {
+      const double h = std::min(ro.finePeriod, t - simT);
+      plantStep(m, x, u, dist.at(simT, B, g), h);
+      simT += h;
+    }
     front.feedback(t, x, u, scratch);
     if (detail::outsideBox(m, u)) ++res.inputViolations;
     const double ratio = front.ratio(t, x, g);
@@ -126,12 +139,6 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
       ++res.expiredSteps;
     }
     detail::constraintExcess(m, x, res);
-    // The plant follows the wall clock: a late step integrates the time it missed.
-    while (simT < t + ro.finePeriod - 1e-12) {
-      const double h = std::min(ro.finePeriod, t + ro.finePeriod - simT);
-      plantStep(m, x, u, dist.at(simT, B, g), h);
-      simT += h;
-    }
     publishState(x, simT, front.id());
   };
   const RealtimeReport r = runRealtime(ro, initial, high, low, guard);

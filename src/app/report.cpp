@@ -181,6 +181,11 @@ void outcomeSection(std::ostream& o, const std::vector<Controller>& ctl) {
       {"input-bound violations", "input_bound_violations"},
       {"fallbacks", "fallbacks"},
       {"certification failures", "certification_failures"},
+      {"  of which in the backup tail", "certification_failures_in_tail"},
+      {"hand-over guard rejects (state outside the new tube)", "handover", "rejects"},
+      {"samples without a hand-over set", "handover", "no_set"},
+      {"fine steps on a backup tail", "tail_steps"},
+      {"fine steps after every tube expired", "expired_steps"},
       {"RTI failures", "rti_failures"},
       {"samples with an active slack (soft wall cut into)", "softened_samples"},
       {"relaxed QPs (infeasible, solved relaxed)", "relaxed_qps"},
@@ -236,6 +241,38 @@ void ceSection(std::ostream& o, const json& s) {
        "feasible. With a short horizon and no terminal cost a large weight overshoots on the "
        "way back and can start an oscillation that crosses the wall again (docs/run.md, "
        "\"The certainty-equivalent baseline\", measures it on the default scenario).\n\n";
+}
+
+// How the tube controller's tubes were handed over after the computation delay, and what
+// carried the plant when none was (docs/handover.md).
+void tubeSection(std::ostream& o, const json& s) {
+  const json* t = find(s, {"tube"});
+  if (!t || !t->is_object()) return;
+  auto get = [&](const json& from, std::initializer_list<const char*> path) -> std::string {
+    double v;
+    const json* j = find(from, path);
+    return number(j, v) ? fmtNumber(v) : j && !j->is_null() ? scalar(*j) : kNone;
+  };
+  o << "## The tube controller under computation delay\n\n"
+    << "Each tube is planned from the measurement at t and handed over at t + `tube.delay` = "
+    << get(s, {"settings", "tube", "delay"})
+    << " s from an initial set that holds the state there by construction (`tube.handover` = "
+    << get(s, {"settings", "tube", "handover"}) << "; docs/handover.md). Initial sets: "
+    << get(*t, {"handover", "fuse"}) << " fused, " << get(*t, {"handover", "enclose"})
+    << " motion enclosures, " << get(*t, {"handover", "inherit"})
+    << " inherited cross-sections, " << get(*t, {"handover", "no_set"})
+    << " samples without one; the guard at hand-over rejected " << get(*t, {"handover", "rejects"})
+    << ". Every published tube carries its certified backup tail; the plant ran on a tail for "
+    << get(*t, {"tail_steps"}) << " fine steps and past every tube for "
+    << get(*t, {"expired_steps"}) << ". Certification failures by cause: ";
+  const json* c = find(*t, {"certification_failures_by_cause"});
+  bool first = true;
+  if (c && c->is_object())
+    for (const auto& [k, v] : c->items()) {
+      o << (first ? "" : ", ") << k << " " << scalar(v);
+      first = false;
+    }
+  o << " (" << get(*t, {"certification_failures_in_tail"}) << " of them in the tail).\n\n";
 }
 
 void timingSection(std::ostream& o, const json& s) {
@@ -333,6 +370,7 @@ void writeReport(const json& summary, const std::string& dir) {
   o << "# tubempc run: " << scenario << "\n\n";
   scenarioSection(o, summary);
   outcomeSection(o, ctl);
+  tubeSection(o, summary);
   ceSection(o, summary);
   timingSection(o, summary);
   figuresSection(o, summary, ctl);

@@ -140,7 +140,8 @@ TEST(LoadScenario, EmptyFileGivesTheDefaults) {
 
 TEST(LoadScenario, PaperExampleDiffersExactlyWhereStated) {
   const ScenarioConfig p = loadScenario(kExamples + "quadrotor-paper.toml");
-  const std::vector<std::string> expected{"scenario", "tube.steps", "tube.iterations",
+  const std::vector<std::string> expected{"scenario",          "tube.steps",
+                                          "tube.delay",        "tube.iterations",
                                           "tube.terminal_lqr", "tube.braking.enabled"};
   EXPECT_EQ(differences(p, ScenarioConfig{}), expected) << join(differences(p, ScenarioConfig{}));
   EXPECT_EQ(p.scenario, "quadrotor-paper");

@@ -25,7 +25,7 @@ std::string writeConfig(const std::string& name, const std::string& body) {
 nlohmann::json realtime(const std::string& args, int expectStatus) {
   const auto c = runApp("realtime " + args + " --json");
   EXPECT_EQ(c.status, expectStatus) << c.out;
-  const auto nl = c.out.rfind('{');
+  const auto nl = c.out.find('{');
   return nl == std::string::npos ? nlohmann::json{} : nlohmann::json::parse(c.out.substr(nl));
 }
 
