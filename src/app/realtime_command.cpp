@@ -8,9 +8,9 @@
 // feedback law of the active tube and a simulated plant with the scenario's disturbance,
 // checked at every step (tube exits, constraint and input-bound violations).
 #include <array>
-#include <utility>
 #include <iomanip>
 #include <nlohmann/json.hpp>
+#include <utility>
 
 #include "tubempc/app/commands.hpp"
 #include "tubempc/app/rti_samples.hpp"
@@ -144,7 +144,8 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
   const RealtimeReport r = runRealtime(ro, initial, high, low, guard);
   detail::constraintExcess(m, x, res);
   auto ms = [](const Percentiles& p) {
-    return nlohmann::json{{"median", p.median * 1e-3}, {"p99", p.p99 * 1e-3}, {"max", p.max * 1e-3}};
+    return nlohmann::json{
+        {"median", p.median * 1e-3}, {"p99", p.p99 * 1e-3}, {"max", p.max * 1e-3}};
   };
   const bool failed = res.tubeExits > 0 || res.maxExcess > 0 || res.inputViolations > 0;
   nlohmann::json why = nlohmann::json::object();
@@ -184,13 +185,12 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
         << r.overruns << " overruns\nMPC: " << r.mpcUpdates << " samples, latency median "
         << r.mpcLatencyUs.median * 1e-3 << " ms, p99 " << r.mpcLatencyUs.p99 * 1e-3 << ", max "
         << r.mpcLatencyUs.max * 1e-3 << " (bound " << ro.latencyBound * 1e3 << " ms); "
-        << r.published << " published, " << notPublished << " not published, "
-        << r.deadlineMisses << " deadline misses, " << r.handoverRejects
-        << " hand-over rejects\nplant (" << cfg.sim.disturbance << " disturbance): "
-        << res.tubeExits << " tube exits (max (x-q)^T Q^-1 (x-q) " << res.maxTubeRatio
-        << "), max constraint value " << res.maxExcess << ", " << res.inputViolations
-        << " input-bound violations, " << res.tailSteps << " steps on a backup tail, "
-        << res.expiredSteps << " expired\n"
+        << r.published << " published, " << notPublished << " not published, " << r.deadlineMisses
+        << " deadline misses, " << r.handoverRejects << " hand-over rejects\nplant ("
+        << cfg.sim.disturbance << " disturbance): " << res.tubeExits
+        << " tube exits (max (x-q)^T Q^-1 (x-q) " << res.maxTubeRatio << "), max constraint value "
+        << res.maxExcess << ", " << res.inputViolations << " input-bound violations, "
+        << res.tailSteps << " steps on a backup tail, " << res.expiredSteps << " expired\n"
         << (failed ? "FAILED: the tube guarantee was broken\n" : "ok\n");
   }
   return failed ? 1 : 0;

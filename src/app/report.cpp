@@ -257,11 +257,12 @@ void tubeSection(std::ostream& o, const json& s) {
     << "Each tube is planned from the measurement at t and handed over at t + `tube.delay` = "
     << get(s, {"settings", "tube", "delay"})
     << " s from an initial set that holds the state there by construction (`tube.handover` = "
-    << get(s, {"settings", "tube", "handover"}) << "; docs/handover.md). Initial sets: "
-    << get(*t, {"handover", "fuse"}) << " fused, " << get(*t, {"handover", "enclose"})
-    << " motion enclosures, " << get(*t, {"handover", "inherit"})
-    << " inherited cross-sections, " << get(*t, {"handover", "no_set"})
-    << " samples without one; the guard at hand-over rejected " << get(*t, {"handover", "rejects"})
+    << get(s, {"settings", "tube", "handover"})
+    << "; docs/handover.md). Initial sets: " << get(*t, {"handover", "fuse"}) << " fused, "
+    << get(*t, {"handover", "enclose"}) << " motion enclosures, "
+    << get(*t, {"handover", "inherit"}) << " inherited cross-sections, "
+    << get(*t, {"handover", "no_set"}) << " samples without one; the guard at hand-over rejected "
+    << get(*t, {"handover", "rejects"})
     << ". Every published tube carries its certified backup tail; the plant ran on a tail for "
     << get(*t, {"tail_steps"}) << " fine steps and past every tube for "
     << get(*t, {"expired_steps"}) << ". Certification failures by cause: ";

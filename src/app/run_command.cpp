@@ -105,8 +105,11 @@ json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
     for (int i = 1; i < 6; ++i) causes[to_string(static_cast<CertifyStatus>(i))] = byCause[i];
     j["certification_failures_by_cause"] = causes;
     j["certification_failures_in_tail"] = inTail;
-    j["handover"] = {{"enclose", byMethod[0]}, {"inherit", byMethod[1]}, {"fuse", byMethod[2]},
-                     {"no_set", hoFail},       {"rejects", rejects}};
+    j["handover"] = {{"enclose", byMethod[0]},
+                     {"inherit", byMethod[1]},
+                     {"fuse", byMethod[2]},
+                     {"no_set", hoFail},
+                     {"rejects", rejects}};
     j["tail_steps"] = tailSteps;
     j["invalid_measurements"] = invalid;
     j["nominal"]["tube_exits"] = n.tubeExits;

@@ -97,8 +97,7 @@ TubeControllerOptions tubeControllerOptions(const ScenarioConfig& c) {
                                 : HandoverMethod::Fuse;
   if (c.tube.braking.enabled) {
     o.tail.input = c.tube.braking.input;
-    o.tail.intervals =
-        static_cast<int>(std::ceil(c.tube.braking.horizon / c.tube.loop.dt - 1e-9));
+    o.tail.intervals = static_cast<int>(std::ceil(c.tube.braking.horizon / c.tube.loop.dt - 1e-9));
     o.tail.bounds.lambdaMin = c.tube.lambdaMin;
     o.tail.bounds.lambdaMax = c.tube.lambdaMax;
     o.tail.bounds.kappaMin = c.tube.kappaMin;

@@ -125,8 +125,9 @@ std::vector<MemoryPart> estimateMemory(const ScenarioConfig& c, const MemoryShap
     // The certified backup tail rides along on its own coarser grid (tube_certify.hpp).
     const double tailIntervals =
         u.braking.enabled ? std::ceil(u.braking.horizon / l.dt - 1e-9) : 0.0;
-    const double perBuffer = (l.N * (perInterval + 1) + tailIntervals * (BackupTail{}.perInterval + 1)) *
-                             (sizeof(FeedbackSample<kNx, kNu>) + sizeof(Mat<kNx, kNx>));
+    const double perBuffer =
+        (l.N * (perInterval + 1) + tailIntervals * (BackupTail{}.perInterval + 1)) *
+        (sizeof(FeedbackSample<kNx, kNu>) + sizeof(Mat<kNx, kNx>));
     parts.push_back({culprit({{"tube.certify_step", d.tube.certifyStep / u.certifyStep},
                               {"tube.dt", l.dt / d.tube.loop.dt},
                               {"tube.N", double(l.N) / d.tube.loop.N}}),

@@ -38,8 +38,8 @@ void expectEncloses(F iop, G dop, double lo, double hi, int binary) {
     for (int s = 0; s < 20; ++s) {
       const double x = pointIn(rng, a), y = pointIn(rng, b);
       const double v = binary ? dop(x, y) : dop(x, x);
-      ASSERT_TRUE(r.lo <= v && v <= r.hi) << "[" << a.lo << "," << a.hi << "] -> [" << r.lo
-                                          << "," << r.hi << "] misses " << v;
+      ASSERT_TRUE(r.lo <= v && v <= r.hi)
+          << "[" << a.lo << "," << a.hi << "] -> [" << r.lo << "," << r.hi << "] misses " << v;
     }
   }
 }

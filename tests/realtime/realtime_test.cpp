@@ -4,10 +4,10 @@
 
 #include <array>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <stdexcept>
-#include <chrono>
 #include <thread>
 
 #include "tubempc/control/realtime_loop.hpp"

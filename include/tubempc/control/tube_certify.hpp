@@ -73,7 +73,8 @@ struct BackupTail {
 
 /// Re-integrates the tube from z0 with `controls` (N entries, each nv) and then the backup
 /// tail on the grid of `out` (out.perInterval(k) RK4 steps per interval of length dt: the
-/// tail's grid is coarser, its controls being constant), checks it and fills `out` (t0, id). `tol` absorbs round-off in the checks.
+/// tail's grid is coarser, its controls being constant), checks it and fills `out` (t0, id). `tol`
+/// absorbs round-off in the checks.
 template <class Dyn, class Controls>
 CertifyReport certifyTube(const Dyn& dyn, const Vec<Dyn::nz>& z0, const Controls& controls, int N,
                           double dt, double t0, std::uint64_t id,

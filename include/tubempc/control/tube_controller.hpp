@@ -84,7 +84,7 @@ struct TubeControllerOptions {
   bool shift = true;          ///< shift the previous solution before each sample
   int perInterval = 200;      ///< certification grid: RK4 steps per hold interval
   int startIterations = 100;  ///< at most this many offline SQP iterations at initialise()
-  RtiOptions startSqp = tubeStartSqpOptions();  ///< options of that offline SQP
+  RtiOptions startSqp = tubeStartSqpOptions();     ///< options of that offline SQP
   HandoverMethod handover = HandoverMethod::Fuse;  ///< initial set under a delay
   BackupTail tail;  ///< certified backup tail published with every tube (none: 0 intervals)
 };

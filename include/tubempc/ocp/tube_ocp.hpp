@@ -11,8 +11,9 @@
 //   dt (u_x - u_ref)^T R (u_x - u_ref) + w_lk ((lambda - lambda_ref)^2 + (kappa - kappa_ref)^2)
 //   + w_K |K - K_ref|^2, the references being the heuristic values of spec section 4.
 // x_0 embeds the measurement as (x_hat, Q_0), Q_0 = eps I unless an initial shape is set
-// (the delay-safe hand-over of docs/handover.md: the tube then starts from E(q_0, Q_0)); the solver rolls the nodes out after each step
-// (RtiOptions::rolloutNodes) so that every node Q stays positive definite (spec 8.1).
+// (the delay-safe hand-over of docs/handover.md: the tube then starts from E(q_0, Q_0)); the solver
+// rolls the nodes out after each step (RtiOptions::rolloutNodes) so that every node Q stays
+// positive definite (spec 8.1).
 #pragma once
 #include <Eigen/Cholesky>
 #include <array>

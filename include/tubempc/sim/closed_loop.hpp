@@ -33,8 +33,8 @@ struct ClosedLoopOptions {
   double scale = 1.0;
   double exitTol = 1e-3;
   std::uint64_t seed = 1;
-  double recordEvery = 0.0;  ///< > 0: record a trajectory row this often
-  bool recordTubes = false;  ///< record every published tube's horizon (every recordEvery)
+  double recordEvery = 0.0;      ///< > 0: record a trajectory row this often
+  bool recordTubes = false;      ///< record every published tube's horizon (every recordEvery)
   double freezeFrom = INFINITY;  ///< the high level publishes nothing in [freezeFrom,
   double freezeFor = 0.0;        ///< freezeFrom + freezeFor) (a stalled high level)
 };
@@ -70,15 +70,15 @@ struct RunResult {
   int handoverByMethod[3] = {0, 0, 0};  ///< initial sets by HandoverMethod (enclose, inherit, fuse)
   /// Why certification failed, by CertifyStatus (index 0 unused).
   int certifyFailureByCause[6] = {0, 0, 0, 0, 0, 0};
-  int certifyFailureInTail = 0;   ///< of the certification failures: in the backup tail
-  int frozenSamples = 0;          ///< samples skipped by ClosedLoopOptions::freezeFrom
-  int tailSteps = 0;              ///< fine steps run on the backup tail of the active tube
-  int expiredSteps = 0;           ///< fine steps past the end of the active tube (and its tail)
-  int relaxedQps = 0;             ///< CE: RTIs whose QP was infeasible and solved relaxed
-  int softenedSamples = 0;        ///< CE: samples whose plan has an active slack (> 1e-9)
-  double maxSlack = 0;            ///< CE: largest slack of any plan [constraint units]
-  std::vector<RtiInfo> rti;       ///< every RTI iteration
-  std::vector<double> sampleUs;   ///< whole high-level sample (RTIs + certification)
+  int certifyFailureInTail = 0;  ///< of the certification failures: in the backup tail
+  int frozenSamples = 0;         ///< samples skipped by ClosedLoopOptions::freezeFrom
+  int tailSteps = 0;             ///< fine steps run on the backup tail of the active tube
+  int expiredSteps = 0;          ///< fine steps past the end of the active tube (and its tail)
+  int relaxedQps = 0;            ///< CE: RTIs whose QP was infeasible and solved relaxed
+  int softenedSamples = 0;       ///< CE: samples whose plan has an active slack (> 1e-9)
+  double maxSlack = 0;           ///< CE: largest slack of any plan [constraint units]
+  std::vector<RtiInfo> rti;      ///< every RTI iteration
+  std::vector<double> sampleUs;  ///< whole high-level sample (RTIs + certification)
   std::vector<double> certifyUs;
   std::vector<TrajectoryRow> rows;
   std::vector<TubeRow> tubes;
