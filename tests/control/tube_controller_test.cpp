@@ -320,6 +320,26 @@ TEST_F(TubeControllerTest, FailedSampleKeepsTheActiveTubeAndItsFeedbackValid) {
   EXPECT_EQ(outside, 0) << "of " << evaluated;
 }
 
+TEST_F(TubeControllerTest, NonFiniteMeasurementReturnsAStatusAndTouchesNothing) {
+  // A NaN or infinite measurement computes nothing and publishes nothing; the low level
+  // keeps its certified tube, and the next finite measurement is served as usual.
+  auto c = w().controller();
+  Tube active;
+  ASSERT_EQ(certify(*c, w().x0(), w().st.controls, active).status, CertifyStatus::Ok);
+  Tube back = c->makeBuffer();
+  const Tube untouched = back;
+  for (double bad : {std::nan(""), HUGE_VAL, -HUGE_VAL}) {
+    VecX x = w().x0();
+    x(4) = bad;
+    EXPECT_EQ(c->update(0.0, x, {0.05, &active}, back), TubeUpdate::InvalidMeasurement);
+    EXPECT_EQ(c->rtiStatus(), RtiStatus::InvalidMeasurement);
+    EXPECT_EQ(c->iterationsDone(), 0);
+    expectSameTube(back, untouched);
+  }
+  EXPECT_EQ(c->update(0.0, w().x0(), {0.05, &active}, back), TubeUpdate::Published);
+  EXPECT_DOUBLE_EQ(back.t0(), 0.05);
+}
+
 TEST_F(TubeControllerTest, UpdateAndFeedbackAllocateNothing) {
   auto c = w().controller();
   Tube back = c->makeBuffer();
@@ -346,6 +366,19 @@ TEST_F(TubeControllerTest, UpdateAndFeedbackAllocateNothing) {
   TubeUpdate again;
   EXPECT_EQ(allocations([&] { again = c->update(0.0, x0, back); }), 0u);
   EXPECT_EQ(again, TubeUpdate::Published) << to_string(c->certification().status);
+}
+
+TEST_F(TubeControllerTest, DelayedHandoverWithItsBackupTailAllocatesNothing) {
+  // The shipped options: the hand-over set (interval enclosure, fusion) and the certified
+  // backup tail run inside update() too.
+  auto c = w().controller(tubeControllerOptions(w().cfg));
+  ASSERT_GT(tubeControllerOptions(w().cfg).tail.intervals, 0);
+  Tube active = c->makeBuffer(), back = c->makeBuffer();
+  ASSERT_EQ(c->certify(0.0, w().x0(), w().st.controls, active).status, CertifyStatus::Ok);
+  TubeUpdate up;
+  EXPECT_EQ(allocations([&] { up = c->update(0.0, w().x0(), {0.05, &active}, back); }), 0u);
+  EXPECT_EQ(up, TubeUpdate::Published) << to_string(c->certification().status);
+  EXPECT_GT(back.intervals(), back.horizonIntervals());     // it carries its tail
 }
 
 TEST_F(TubeControllerTest, CeUpdateAllocatesNothing) {
