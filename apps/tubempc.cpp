@@ -33,6 +33,12 @@ int main(int argc, char** argv) {
   validate->add_option("--ipopt-iterations", va.ipoptIterations, "Ipopt iteration limit")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  validate
+      ->add_option("--settings", va.settings,
+                   "paper, shipped (the default scenario's), both, or all (+ the full shipped "
+                   "tube problem)")
+      ->check(CLI::IsMember({"paper", "shipped", "both", "all"}))
+      ->capture_default_str();
   tubempc::app::RunArgs ra;
   auto* run = app.add_subcommand(
       "run", "the paper's experiment: closed-loop Monte Carlo of CE and tube MPC, report");

@@ -8,7 +8,11 @@ foreach(dir ${TEST_DIRS})
   if(IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${dir})
     file(GLOB srcs CONFIGURE_DEPENDS ${dir}/*_test.cpp)
     if(srcs)
-      add_executable(test_${dir} ${srcs} alloc_counter.cpp)
+      add_executable(test_${dir} ${srcs} alloc_counter.cpp alloc_counter_test.cpp)
+      # The allocation counter (alloc_counter.hpp) sees the C allocator through the linker.
+      target_link_options(test_${dir} PRIVATE
+        -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free
+        -Wl,--wrap=aligned_alloc,--wrap=posix_memalign)
       target_link_libraries(test_${dir} PRIVATE tubempc GTest::gtest GTest::gtest_main
                                                 nlohmann_json::nlohmann_json)
       if(TARGET PkgConfig::IPOPT)

@@ -92,9 +92,9 @@ ScenarioResult runScenario(const ScenarioConfig& cfg, const ScenarioRunOptions& 
     const PublishedTube<10, 3>& fig3 = reducedOk ? reducedTube : initialTube;
     for (double t = 0; t <= fig3.tEnd() + 1e-12; t += opt.recordEvery) {
       fig3.tubeAt(t, q, Q);
-      res.initialTube.push_back(
-          {0, t, std::vector<double>(q.data(), q.data() + 10),
-           std::vector<double>(Q.diagonal().data(), Q.diagonal().data() + 10)});
+      const Vec<10> d = Q.diagonal();  // contiguous copy: the diagonal view is strided
+      res.initialTube.push_back({0, t, std::vector<double>(q.data(), q.data() + 10),
+                                 std::vector<double>(d.data(), d.data() + 10)});
     }
     res.muNs = timeFeedbackLaw(initialTube);
   }

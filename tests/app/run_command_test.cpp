@@ -76,17 +76,21 @@ runs = 2
   };
   for (const char* c : {"ce", "tube"}) {
     const auto& j = s.at(c);
-    EXPECT_GE(j.at("violating_runs").get<int>(), 0);
-    EXPECT_LE(j.at("violating_runs").get<int>(), 2);
-    EXPECT_GE(j.at("max_violation").get<double>(), 0.0);
+    // A run violates when its largest excess is positive: none do iff the maximum is 0.
+    const int violating = j.at("violating_runs");
+    EXPECT_LE(violating, 2);
+    EXPECT_EQ(violating == 0, j.at("max_violation").get<double>() == 0.0) << c;
     expectStats(j, "final_position_error");
     expectStats(j, "rti_us");
     EXPECT_TRUE(j.at("rti_us").at("p99").is_number());
   }
   const auto& t = s.at("tube");
-  for (const char* k : {"tube_exits", "input_bound_violations", "fallbacks"})
-    EXPECT_GE(t.at(k).get<int>(), 0) << k;
-  EXPECT_GE(t.at("max_tube_ratio").get<double>(), 0.0);
+  // An exit is a fine step with ratio > 1 + exit_tol; the disturbance moves the state off
+  // the centre; at most one fallback per sample.
+  EXPECT_EQ(t.at("tube_exits") == 0,
+            t.at("max_tube_ratio").get<double>() <= 1.0 + t.at("exit_tol").get<double>());
+  EXPECT_GT(t.at("max_tube_ratio").get<double>(), 0.0);
+  EXPECT_LE(t.at("fallbacks").get<int>(), t.at("samples").get<int>());
   for (const char* k : {"integration", "condensing", "qp", "other"})
     EXPECT_TRUE(t.at("phases_us").at(k).is_number()) << k;
   EXPECT_GT(t.at("feedback_law_ns").at("median").get<double>(), 0.0);

@@ -94,12 +94,12 @@ double relDiff(const A& a, const B& b) {
   return (a - b).norm() / b.norm();
 }
 
-// Heap allocations made by f().
+// Heap calls (allocations and frees, malloc's included) made by f().
 template <class F>
-std::size_t allocations(F f) {
+std::size_t heapCalls(F f) {
   tubempc::testing::AllocationScope scope;
   f();
-  return scope.allocations();
+  return scope.heapCalls();
 }
 
 // Short form of a measured value for RecordProperty.
@@ -332,7 +332,7 @@ TEST_F(TubeControllerTest, UpdateAndFeedbackAllocateNothing) {
   Vec<nu> u;
   Tube::Sample scratch;
   TubeUpdate shifted;
-  EXPECT_EQ(allocations([&] {
+  EXPECT_EQ(heapCalls([&] {
               shifted = c->update(0.2, xp, back);
               for (int n = 0; n < 1000; ++n) active.feedback(0.2 + n * 1e-4, xs, u, scratch);
             }),
@@ -344,7 +344,7 @@ TEST_F(TubeControllerTest, UpdateAndFeedbackAllocateNothing) {
   // certification over the whole grid.
   c->start(w().st);
   TubeUpdate again;
-  EXPECT_EQ(allocations([&] { again = c->update(0.0, x0, back); }), 0u);
+  EXPECT_EQ(heapCalls([&] { again = c->update(0.0, x0, back); }), 0u);
   EXPECT_EQ(again, TubeUpdate::Published) << to_string(c->certification().status);
 }
 
@@ -354,7 +354,7 @@ TEST_F(TubeControllerTest, CeUpdateAllocatesNothing) {
   const VecX x = w().x0();
   cc.initialise(x);
   ASSERT_TRUE(cc.update(x));  // warm-up
-  EXPECT_EQ(allocations([&] {
+  EXPECT_EQ(heapCalls([&] {
               for (int i = 0; i < 3; ++i) cc.update(x);
             }),
             0u);

@@ -189,10 +189,8 @@ TEST(Realtime, TwoThreadRunPublishesAndKeepsTheFastRate) {
   EXPECT_LE(r.fastSteps, 3001);
   EXPECT_EQ(r.periodJitterUs.count, r.fastSteps - 1);
   EXPECT_LE(r.periodJitterUs.median, r.periodJitterUs.max);
-  EXPECT_GE(r.periodJitterUs.median, 0.0);
   EXPECT_EQ(r.mpcLatencyUs.count, r.mpcUpdates);
   EXPECT_GT(r.mpcLatencyUs.max, 0.0);
-  EXPECT_GE(r.overruns, 0);
   EXPECT_LT(r.overruns, r.fastSteps);
 }
 

@@ -49,7 +49,7 @@ TEST_F(CeRti, PrepareFeedbackAndShiftAllocateNothing) {
     x(0) += 0.01;
     rti.feedback(x);
   }
-  EXPECT_EQ(scope.allocations(), 0u);
+  EXPECT_EQ(scope.heapCalls(), 0u);
   EXPECT_EQ(rti.info().status, RtiStatus::Ok);
 }
 
@@ -90,7 +90,8 @@ TEST_F(CeRti, RelaxedQpSteersBackFromBeyondTheWall) {
   const VecX Ax = qp.A * relaxed.qpSolution().x;
   EXPECT_LE((Ax - qp.ubA).maxCoeff(), 1e-8);
   EXPECT_LE((qp.lbA - Ax).maxCoeff(), 1e-8);
-  EXPECT_GE(qp.ubA.minCoeff(), 0.0);
+  EXPECT_GE(qp.ubA.minCoeff(), 0.0);  // and the relaxation keeps dU = 0 feasible
+  EXPECT_LE(qp.lbA.maxCoeff(), 0.0);
   // It pitches away from the wall (u1 < 0 decelerates x1).
   EXPECT_LT(relaxed.controls()[0](0), 0.0);
   tubempc::testing::AllocationScope scope;
@@ -98,5 +99,5 @@ TEST_F(CeRti, RelaxedQpSteersBackFromBeyondTheWall) {
     relaxed.prepare();
     relaxed.feedback(past);
   }
-  EXPECT_EQ(scope.allocations(), 0u);
+  EXPECT_EQ(scope.heapCalls(), 0u);
 }

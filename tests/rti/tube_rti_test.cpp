@@ -106,5 +106,5 @@ TEST(TubeRti, PrepareAndFeedbackAllocateNothing) {
     rti.feedback(x);
     rti.shift();
   }
-  EXPECT_EQ(scope.allocations(), 0u);
+  EXPECT_EQ(scope.heapCalls(), 0u);
 }

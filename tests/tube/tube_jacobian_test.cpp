@@ -315,6 +315,6 @@ TEST(TubeJacobian, EvalDoesNotAllocate) {
     ok = jac.eval(z, v, zd, J) && ok;
     ok = tj.eval(tz, tv, tzd, TJ) && ok;
   }
-  EXPECT_EQ(scope.allocations(), 0u);
+  EXPECT_EQ(scope.heapCalls(), 0u);
   EXPECT_TRUE(ok);
 }

@@ -32,10 +32,11 @@ int runBench(const BenchArgs& a, std::ostream& out);
 
 struct ValidateArgs {
   bool json = false;
-  bool ceOnly = false;         ///< skip the (slow) tube comparison
-  int sqpIterations = 300;     ///< tube SQP iterations
-  int ipoptIterations = 3000;  ///< Ipopt iteration limit
-  double tol = 1e-5;           ///< pass when rel_cost_diff < tol for both
+  bool ceOnly = false;            ///< skip the (slow) tube comparison
+  int sqpIterations = 300;        ///< tube SQP iterations
+  int ipoptIterations = 3000;     ///< Ipopt iteration limit
+  double tol = 1e-5;              ///< pass when rel_cost_diff < tol for both
+  std::string settings = "both";  ///< paper, shipped (the default scenario), both, all (+ full)
 };
 
 /// Our SQP to convergence vs Ipopt on the same NLP. 0 when both agree, 1 when not.

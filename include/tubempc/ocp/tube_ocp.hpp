@@ -261,7 +261,8 @@ class TubeOcp {
     e.c = 0;
     e.g.setZero();
     if (d_.nrT) {
-      e.r.noalias() = sqrtPT_ * (z.head(mx) - s_.xref);
+      const Vec<mx> dq = z.head(mx) - s_.xref;  // fixed size: no heap temporary for GEMV
+      e.r.noalias() = sqrtPT_ * dq;
       e.Jr.setZero();
       e.Jr.leftCols(mx) = sqrtPT_;
     }

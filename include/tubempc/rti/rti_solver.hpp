@@ -360,7 +360,7 @@ class RtiSolver {
     qp_.H.template selfadjointView<Eigen::Upper>().rankUpdate(JU.transpose(), w);
     cst_.head(rows) += r.head(rows);
     g0_.noalias() += w * (JU.transpose() * cst_.head(rows));
-    addProduct(Gx_, (w * JU.transpose()), Jx0_.topRows(rows));
+    addProduct(Gx_, JU.transpose(), Jx0_.topRows(rows), w);
   }
   // w (g^T dz + 1/2 dz^T H dz) with dz = d(x_ks, u_k) expressed in (dx0, dU).
   void accumulateSmooth(int k, int n, const NodeEval& e, double w) {

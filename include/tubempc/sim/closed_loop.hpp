@@ -136,9 +136,12 @@ Mat<M::nx, M::nw> disturbanceMatrix(const M& m, const VecX& x0) {
   return B;
 }
 
+// By coefficient: v may be strided (Q.diagonal()), where data() + i is not v(i).
 template <int NX, class V>
 std::vector<double> toStd(const V& v) {
-  return std::vector<double>(v.data(), v.data() + v.size());
+  std::vector<double> out(v.size());
+  for (Eigen::Index i = 0; i < v.size(); ++i) out[i] = v(i);
+  return out;
 }
 
 }  // namespace detail
