@@ -376,7 +376,8 @@ TEST_F(TubeControllerTest, DelayedHandoverWithItsBackupTailAllocatesNothing) {
   Tube active = c->makeBuffer(), back = c->makeBuffer();
   ASSERT_EQ(c->certify(0.0, w().x0(), w().st.controls, active).status, CertifyStatus::Ok);
   TubeUpdate up;
-  EXPECT_EQ(allocations([&] { up = c->update(0.0, w().x0(), {0.05, &active}, back); }), 0u);
+  const VecX x0 = w().x0();  // outside the measured call: x0() returns a copy
+  EXPECT_EQ(heapCalls([&] { up = c->update(0.0, x0, {0.05, &active}, back); }), 0u);
   EXPECT_EQ(up, TubeUpdate::Published) << to_string(c->certification().status);
   EXPECT_GT(back.intervals(), back.horizonIntervals());     // it carries its tail
 }
