@@ -379,7 +379,7 @@ TEST_F(TubeControllerTest, DelayedHandoverWithItsBackupTailAllocatesNothing) {
   const VecX x0 = w().x0();  // outside the measured call: x0() returns a copy
   EXPECT_EQ(heapCalls([&] { up = c->update(0.0, x0, {0.05, &active}, back); }), 0u);
   EXPECT_EQ(up, TubeUpdate::Published) << to_string(c->certification().status);
-  EXPECT_GT(back.intervals(), back.horizonIntervals());     // it carries its tail
+  EXPECT_GT(back.intervals(), back.horizonIntervals());  // it carries its tail
 }
 
 TEST_F(TubeControllerTest, CeUpdateAllocatesNothing) {
