@@ -79,7 +79,7 @@ nlohmann::json benchCe(const Quadrotor& m, const CeOcpSettings& s, const RtiOpti
   return j;
 }
 
-// Tube MPC from the reduced problem's solution (spec section 4); the centre input is applied.
+// Tube MPC from the reduced problem's solution (method section 4); the centre input is applied.
 nlohmann::json benchTube(const Quadrotor& m, const QuadrotorBounder& b, const TubeOcpSettings& s,
                          const CeOcpSettings& ce, const RtiOptions& opt, const VecX& x0, int rtis,
                          const Loop& loop, std::uint64_t seed) {

@@ -114,7 +114,7 @@ nlohmann::json ceBlock(const Settings& s, const IpoptOptions& io, double tol, bo
                  pass);
 }
 
-// The tube NLP from the start of spec section 4 (initialiseTube's reduced solution). With
+// The tube NLP from the start of method section 4 (initialiseTube's reduced solution). With
 // frozenGains, lambda, kappa and K stay at the heuristic tube's values (the reduced problem:
 // only the centre inputs u_x move), from the heuristic controls.
 nlohmann::json tubeBlock(const Settings& s, const RtiOptions& sqp, bool frozenGains,

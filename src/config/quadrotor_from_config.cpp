@@ -80,7 +80,7 @@ TubeOcpSettings tubeSettings(const ScenarioConfig& c, const Quadrotor& m) {
 
 RtiOptions tubeRtiOptions() {
   RtiOptions o;
-  o.rolloutNodes = true;  // every node Q positive definite (spec 8.1)
+  o.rolloutNodes = true;  // every node Q positive definite (method 8.1)
   o.meritLineSearch = true;
   o.relaxInfeasible = true;
   return o;

@@ -47,7 +47,7 @@ TubeCheckReport runQuadrotorTubeCheck(const TubeCheckScenario& s) {
   const auto& sys = model.system();
 
   // Centre path: LQR toward x_ref from the hover linearisation, clipped to a margin
-  // inside U so the tube feedback keeps room (spec (7)).
+  // inside U so the tube feedback keeps room (method (7)).
   Mat<10, 10> A;
   Mat<10, 3> B;
   linearize(model, task.xref, sys.W.q, A, B);

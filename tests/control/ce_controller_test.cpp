@@ -1,5 +1,5 @@
 // The certainty-equivalent controller of the default scenario (soft wall, ce.soft_weight): it
-// crosses the wall undisturbed (its 1.2 s horizon cannot brake in time, spec 8.5), counts the
+// crosses the wall undisturbed (its 1.2 s horizon cannot brake in time, method 8.5), counts the
 // samples that cut into it, and returns to the target; with hard constraints it needs the
 // relaxed QP instead and does not return. A NaN measurement is refused and the input kept.
 #include "tubempc/control/ce_controller.hpp"

@@ -3,7 +3,7 @@
 // level uses and rejects what it must, a failed sample leaves the active tube untouched,
 // update() and the low-level feedback allocate nothing, the published tube interpolates
 // linearly, and the certainty-equivalent controller crosses the wall even undisturbed
-// (spec 8.5).
+// (method 8.5).
 #include "tubempc/control/tube_controller.hpp"
 
 #include <gtest/gtest.h>
@@ -434,7 +434,7 @@ TEST_F(TubeControllerTest, PublishedTubeInterpolatesLinearlyBetweenNodes) {
 }
 
 TEST_F(TubeControllerTest, CertaintyEquivalentLoopCrossesTheWallUndisturbed) {
-  // Spec 8.5: certainty-equivalent MPC crosses the wall even without disturbances, while
+  // Method 8.5: certainty-equivalent MPC crosses the wall even without disturbances, while
   // the inputs it applies stay inside the box.
   const ScenarioConfig& cfg = w().cfg;
   const CeOcp<Quadrotor> ce(m(), ceSettings(cfg, m()));

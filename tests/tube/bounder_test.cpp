@@ -1,5 +1,5 @@
 // Every bounder is tested by sampling E(q, Q): the linearisation remainder of the
-// quadrotor must lie in E(0, Omega(q, Q)) (spec section 6 and its [fix]).
+// quadrotor must lie in E(0, Omega(q, Q)) (method section 6 and its Fix).
 #include "tubempc/tube/bounder.hpp"
 
 #include <gtest/gtest.h>
@@ -93,7 +93,7 @@ INSTANTIATE_TEST_SUITE_P(Forms, RigorousBounder, ::testing::Values(Form::Volume,
 
 TEST(PrintedBounder, FailsForATiltedTube) {
   // Pitch and roll perfectly correlated: the extreme point drives n4 and n5 to their
-  // bounds together, outside the inscribed ellipse diag(om4^2, om5^2) (spec [fix]).
+  // bounds together, outside the inscribed ellipse diag(om4^2, om5^2) (Fix, method section 6).
   Quadrotor m;
   Vec<10> q = Vec<10>::Zero();
   q(6) = q(7) = 0.4;

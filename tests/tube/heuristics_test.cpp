@@ -66,7 +66,7 @@ TEST(Heuristics, RiccatiGainSolvesTheStandardCareAndStabilisesAhat) {
         Mat<3, 10> Kt;
         Mat<10, 10> P;
         ASSERT_EQ((riccatiGain<10, 3>(A, G, shift, Kt, &P)), CareStatus::Ok);
-        // Spec section 4 [fix]: A_hat^T P + P A_hat - P G G^T P + I = 0.
+        // Method section 4, Fix: A_hat^T P + P A_hat - P G G^T P + I = 0.
         const Mat<10, 10> res =
             Ahat.transpose() * P + P * Ahat - P * G * G.transpose() * P + Mat<10, 10>::Identity();
         EXPECT_LT(res.norm() / (1.0 + (P * Ahat).norm()), 1e-12);

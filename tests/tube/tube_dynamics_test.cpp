@@ -106,7 +106,7 @@ TEST(TubeDynamics, AutomaticDerivativesMatchFiniteDifferences) {
 
 TEST(TubeDynamics, ExactTubeStaysPositiveDefiniteFromEpsI) {
   // The forcing terms of Phi are positive semidefinite, so Q(t) stays positive definite
-  // (spec section 8.1): integrate finely with random bounded gains.
+  // (method section 8.1): integrate finely with random bounded gains.
   Fixture fx;
   for (int trial = 0; trial < 5; ++trial) {
     Vec<10> q;

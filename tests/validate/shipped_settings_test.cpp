@@ -30,7 +30,7 @@ struct ShippedTube {
   CeOcp<Quadrotor> ce{m, ceSettings(cfg, m)};
   Ocp ocp{Dyn(m, b), tubeSettings(cfg, m)};
   VecX x0 = cfg.task.x0;
-  std::vector<VecX> start;  // the reduced problem's controls (spec section 4)
+  std::vector<VecX> start;  // the reduced problem's controls (method section 4)
 
   ShippedTube() {
     const auto init =

@@ -25,8 +25,8 @@ CeOcpSettings ceControllerSettings(const ScenarioConfig& c, const Quadrotor& m);
 /// LQR cost-to-go P_T, the braking backup tail).
 TubeOcpSettings tubeSettings(const ScenarioConfig& c, const Quadrotor& m);
 
-/// RTI options for the tube OCP: roll the nodes out (every node's Q positive definite, spec
-/// 8.1), a merit line search, and the relaxed QP when the linearisation is infeasible.
+/// RTI options for the tube OCP: roll the nodes out (every node's Q positive definite,
+/// method 8.1), a merit line search, and the relaxed QP when the linearisation is infeasible.
 RtiOptions tubeRtiOptions();
 
 /// RTI options for certainty-equivalent MPC: the relaxed QP when it is infeasible (with hard

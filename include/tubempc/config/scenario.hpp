@@ -1,6 +1,6 @@
 // A closed-loop scenario: the model and its parameters, the task, both controllers' settings,
 // the disturbance and the Monte Carlo run. The defaults ARE the embedded default scenario (the
-// paper's quadrotor task, Table I, with the terminal ingredients of spec 8.4 that keep the tube
+// paper's quadrotor task, Table I, with the terminal ingredients of method 8.4 that keep the tube
 // controller safe); examples/quadrotor.toml spells the same values out, key by key.
 #pragma once
 #include <cmath>
@@ -51,7 +51,7 @@ struct CeConfig {
   bool terminalLqr = false;
 };
 
-/// The backup tail of spec 8.4: in the OCP in its linear form (from the terminal tube, apply
+/// The backup tail of method 8.4: in the OCP in its linear form (from the terminal tube, apply
 /// the constant input `input` to the model linearised at x_ref for `horizon` seconds and keep
 /// C^T x + sqrt(C^T Q(T) C) <= c - margin at `points` instants of the tail); every published
 /// tube carries the tail itself, integrated and certified like the horizon

@@ -1,4 +1,4 @@
-// The natural boundary feedback law mu of spec section 5:
+// The natural boundary feedback law mu of method section 5:
 //   mu(t, x) = u_x                              if c^T M c <= tol
 //   mu(t, x) = u_x - M c / sqrt(c^T M c)        otherwise,
 //   M = K Q K^T,  c = G^T Q^-1 (x - q).

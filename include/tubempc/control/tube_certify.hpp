@@ -1,4 +1,4 @@
-// Certification before publishing (spec section 5, issue 4): the RTI's linearised prediction
+// Certification before publishing (method section 5, issue 4): the RTI's linearised prediction
 // is not the tube, so the tube is re-integrated from (x_hat, eps I) with the controls the RTI
 // returned, by RK4 on a grid of m steps per hold interval (h = dt / m, 1 ms by default), and
 // checked on that grid together with the linear interpolation the low level uses in between
@@ -10,7 +10,7 @@
 //     bounds C^T q + sqrt(C^T Q C) at every interpolated point.
 // With a backup tail (docs/handover.md), the tube goes on past the horizon for tail.intervals
 // more hold intervals with the centre input tail.input, the last interval's K and, per tail
-// interval, the heuristic (lambda, kappa) of spec section 4 at its start (a long tail needs
+// interval, the heuristic (lambda, kappa) of method section 4 at its start (a long tail needs
 // multipliers that follow Q: Theorem 1 holds for any positive ones), and the tail is checked
 // exactly like the horizon: a tube is published with its
 // tail certified, or not at all, so a high level that stops publishing leaves the low level a

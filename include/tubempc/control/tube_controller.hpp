@@ -1,4 +1,4 @@
-// The high level of the hierarchical controller (spec section 5): per MPC sample, `iterations`
+// The high level of the hierarchical controller (method section 5): per MPC sample, `iterations`
 // real-time iterations of the tube OCP from the newest measurement, then certification of the
 // re-integrated tube (control/tube_certify.hpp) before it is handed to the low level. A failed
 // RTI or certification publishes nothing: the low level keeps the last certified tube, whose
@@ -6,6 +6,7 @@
 // With a computation delay d the tube starts at t + d from an initial set that holds the
 // state there by construction (control/handover.hpp, docs/handover.md), and it carries its
 // certified backup tail (control/tube_certify.hpp).
+// "method" = docs/method.md, the project's method page.
 #pragma once
 #include <array>
 #include <vector>
@@ -118,7 +119,7 @@ class TubeController {
   TubeController(const TubeController&) = delete;  // rti_ refers to ocp_
   TubeController& operator=(const TubeController&) = delete;
 
-  /// The initial guess of spec section 4 from the centre inputs (certainty-equivalent
+  /// The initial guess of method section 4 from the centre inputs (certainty-equivalent
   /// controls), then startIterations of the full problem; applied to this controller and
   /// returned for start() of others (Monte Carlo runs from the same x0). `startTube`, when
   /// given, receives the certified tube of the start controls (the low level's first tube).

@@ -1,4 +1,4 @@
-// Initial guess of the tube OCP (spec section 4): along centre inputs u_x (e.g. the
+// Initial guess of the tube OCP (method section 4): along centre inputs u_x (e.g. the
 // certainty-equivalent solution) build the heuristic tube, take its (lambda, kappa, K) as
 // the references of the regularisation, solve the reduced problem over u_x alone with
 // those values fixed, and return its controls: the start of the full problem.
@@ -76,7 +76,7 @@ TubeInit<Dyn> initialiseTube(TubeOcp<Dyn>& ocp, const VecX& xm,
   out.info = ht.info;
   for (int k = 0; k < d.N; ++k) {
     VecX v = ht.tube.v[k];
-    // Keep the start inside the OCP's bounds (K is bounded by Kmax, spec 8.4).
+    // Keep the start inside the OCP's bounds (K is bounded by Kmax, method 8.4).
     v = v.cwiseMax(ocp.ulo(k)).cwiseMin(ocp.uhi(k));
     out.heuristic.push_back(v);
     ocp.setReference(k, v);

@@ -1,5 +1,5 @@
-// Ellipsoids E(q, Q) = { q + Q^(1/2) v : |v|_2 <= 1 } (spec notation) and the operations
-// the tube needs: support function, point containment, uniform sampling.
+// Ellipsoids E(q, Q) = { q + Q^(1/2) v : |v|_2 <= 1 } (the notation of docs/method.md) and
+// the operations the tube needs: support function, point containment, uniform sampling.
 #pragma once
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>

@@ -1,5 +1,5 @@
 // Derivatives of a model's right-hand side by forward-mode automatic differentiation:
-// A = df/dx, B = df/dw (spec section 1) and the second derivatives. Works at any scalar
+// A = df/dx, B = df/dw (method section 1) and the second derivatives. Works at any scalar
 // type T, so that A(q) itself can be differentiated (the tube ODE contains A(q) Q).
 #pragma once
 #include <array>

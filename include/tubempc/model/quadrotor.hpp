@@ -1,4 +1,4 @@
-// The quadrotor of the paper (spec section 6, Table I): a 10-state input-affine model
+// The quadrotor of the paper (method section 6, Table I): a 10-state input-affine model
 // of a quadrotor in a linearised attitude loop.
 //   state x: x1..x3 position [m], x4..x6 velocity [m/s], x7, x8 pitch and roll [rad],
 //            x9, x10 pitch and roll rates of the attitude loop [rad/s]
@@ -29,7 +29,7 @@ class Quadrotor {
 
   explicit Quadrotor(const QuadrotorParams& p = {});
 
-  /// f(x, w) of spec section 6, generic in the scalar type.
+  /// f(x, w) of method section 6, generic in the scalar type.
   template <class T>
   void f(const Vec<nx, T>& x, const Vec<nw, T>& w, Vec<nx, T>& out) const {
     using std::tan;

@@ -1,12 +1,13 @@
-// Nonlinearity bounders for the quadrotor (spec section 6, Lemma 1). Only f4 and f5 are
+// Nonlinearity bounders for the quadrotor (method section 6, Lemma 1). Only f4 and f5 are
 // nonlinear: n_i = g (tan(xi_j) - tan(q_j) - (xi_j - q_j) / cos^2 q_j), (i, j) = (4, 7),
 // (5, 8), and for |xi_j - q_j| <= D_j = sqrt(Q_jj), |q_j| + D_j < pi/2,
 //   |n_i| <= om(q_j, D_j) = g / cos^2 q_j (tan D - D + D tan|q| tan D) / (1 - tan|q| tan D).
 // Omega = diag(a) with a_4, a_5 from one of three forms:
 //   Volume:  a_i = m om_i^2          (m = 2; the smallest-volume ellipse around the box)
 //   Trace:   a_i = om_i (om_4 + om_5) (the smallest-trace ellipse around the box)
-//   Printed: a_i = om_i^2            (the paper's print; NOT a bounder, spec [fix]: the
-//                                     ellipse is inscribed in the box, kept as a variant)
+//   Printed: a_i = om_i^2            (the paper's print; NOT a bounder, Fix of method
+//                                     section 6: the ellipse is inscribed in the box, kept
+//                                     as a variant)
 // Both rigorous forms satisfy sum_i om_i^2 / a_i = 1, i.e. contain the box.
 #pragma once
 #include <array>
@@ -29,7 +30,7 @@ class QuadrotorBounder {
 
   Form form() const { return form_; }
 
-  /// The tube OCP keeps |q_j| + sqrt(Q_jj) <= domainLimit for j = 7, 8 (spec 8.4: 1.3,
+  /// The tube OCP keeps |q_j| + sqrt(Q_jj) <= domainLimit for j = 7, 8 (method 8.4: 1.3,
   /// safely inside Lemma 1's pi/2).
   std::array<std::pair<int, double>, 2> domainLimits() const {
     return {{{6, domainLimit_}, {7, domainLimit_}}};

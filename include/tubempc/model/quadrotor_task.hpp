@@ -1,4 +1,4 @@
-// The paper's quadrotor task (spec section 6, Table I): fly from x0 to the hover point
+// The paper's quadrotor task (method section 6, Table I): fly from x0 to the hover point
 // x_ref next to the wall x1 <= 4, with the position weight P.
 #pragma once
 #include "tubempc/model/quadrotor.hpp"

@@ -1,6 +1,7 @@
-// The constant data of an input-affine system  x' = f(x, w) + G u  (spec section 1):
+// The constant data of an input-affine system  x' = f(x, w) + G u  (method section 1):
 // input box U, polytopic state constraints X = { x : C^T x <= c }, disturbance set
 // W = E(q_w, Q_w). Every model owns one SystemData and exposes it as `system()`.
+// "method" = docs/method.md, the project's method page.
 #pragma once
 #include <concepts>
 #include <string>
@@ -17,7 +18,7 @@ struct InputBox {
   Vec<NU> hi = Vec<NU>::Constant(INFINITY);
 };
 
-/// Polytopic state constraints C_i^T x <= c_i, i = 1..nc (C is nx x nc, spec section 1).
+/// Polytopic state constraints C_i^T x <= c_i, i = 1..nc (C is nx x nc, method section 1).
 template <int NX>
 struct StateConstraints {
   MatX<NX> C = MatX<NX>(NX, 0);

@@ -1,4 +1,4 @@
-// Certainty-equivalent MPC for any input-affine model (spec section 7): the nominal model
+// Certainty-equivalent MPC for any input-affine model (method section 7): the nominal model
 // x' = f(x, q_w) + G u, cost  int (x - x_ref)^T P (x - x_ref) + (u - u_ref)^T R (u - u_ref) dt
 // + (x_N - x_ref)^T P_T (x_N - x_ref) (P_T optional, e.g. the hover LQR cost-to-go), the input
 // box, and the state constraints C^T x <= c at every integrator node.

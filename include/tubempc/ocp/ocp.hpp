@@ -1,4 +1,4 @@
-// A discretised optimal control problem for the real-time iteration (spec section 7):
+// A discretised optimal control problem for the real-time iteration (method section 7):
 // N shooting intervals of length dt with piecewise-constant controls, `steps` RK4 steps
 // per interval, and costs and constraints evaluated at every integrator node:
 //

@@ -1,4 +1,4 @@
-// The paper's controller settings for the quadrotor task (spec section 7): certainty-
+// The paper's controller settings for the quadrotor task (method section 7): certainty-
 // equivalent MPC with T = 1.2 s, N = 6, and tube MPC with T = 0.6 s, N = 3, both with 3 RK4
 // steps per interval, P on the positions and the input weight R = 1e-2 I on u - u_hover
 // (the smallest regularisation that makes the condensed QP well posed).

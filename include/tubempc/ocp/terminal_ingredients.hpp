@@ -1,4 +1,4 @@
-// Terminal ingredients for the tube OCP (spec 8.4), computed once at set-up from any model
+// Terminal ingredients for the tube OCP (method 8.4), computed once at set-up from any model
 // linearised at its equilibrium (x_ref, u_ref):
 //   - the LQR cost-to-go P_T of the centre: A^T P + P A - P G R^-1 G^T P + Q = 0;
 //   - a backup tail in linear form: from the terminal tube E(q(T), Q(T)), the constant backup

@@ -1,19 +1,20 @@
-// The tube optimal control problem (spec section 3) built automatically from any model and
+// The tube optimal control problem (method section 3) built automatically from any model and
 // bounder: states z = (q, vech Q) (nx + nx(nx+1)/2), controls v = (lambda, kappa, u_x, K)
 // (2 + nu + nu nx), dynamics the tube ODE of tube_dynamics.hpp, and at every integrator node
-// of every interval (spec [fix] in section 2):
+// of every interval (the Fix of method section 2):
 //   cost        h ((q - x_ref)^T P (q - x_ref) + trace(P Q) / (nx + 2))   [exact: trace is linear]
 //   (7)         u_x,i + sqrt(K_i Q K_i^T) <= hi_i,  u_x,i - sqrt(K_i Q K_i^T) >= lo_i
 //   (10)        C_i^T q + sqrt(C_i^T Q C_i) <= c_i
 //   domain      |q_j| + sqrt(Q_jj) <= limit_j for the bounder's domain limits (if it has any)
-// Control bounds: lambda, kappa in [min, max] (spec 8.2), u_x in U, |K_ij| <= Kmax (spec 8.4).
-// Regularisation (spec section 7; without it 32 of the 35 controls have a zero Hessian):
+// Control bounds: lambda, kappa in [min, max] (method 8.2), u_x in U, |K_ij| <= Kmax (method 8.4).
+// Regularisation (method section 7; without it 32 of the 35 controls have a zero Hessian):
 //   dt (u_x - u_ref)^T R (u_x - u_ref) + w_lk ((lambda - lambda_ref)^2 + (kappa - kappa_ref)^2)
-//   + w_K |K - K_ref|^2, the references being the heuristic values of spec section 4.
+//   + w_K |K - K_ref|^2, the references being the heuristic values of method section 4.
 // x_0 embeds the measurement as (x_hat, Q_0), Q_0 = eps I unless an initial shape is set
 // (the delay-safe hand-over of docs/handover.md: the tube then starts from E(q_0, Q_0)); the solver
 // rolls the nodes out after each step (RtiOptions::rolloutNodes) so that every node Q stays
-// positive definite (spec 8.1).
+// positive definite (method 8.1).
+// "method" = docs/method.md, the project's method page.
 #pragma once
 #include <Eigen/Cholesky>
 #include <array>
@@ -40,9 +41,9 @@ struct TubeOcpSettings {
   VecX Rdiag;                                 ///< centre-input weight R (diagonal), small
   double wLambdaKappa = 1e-4;                 ///< weight pulling lambda, kappa to their references
   double wK = 1e-4;                           ///< weight pulling K to its reference
-  double lambdaMin = 0.1, lambdaMax = 100.0;  ///< bounds on lambda (spec 8.2, 8.4)
+  double lambdaMin = 0.1, lambdaMax = 100.0;  ///< bounds on lambda (method 8.2, 8.4)
   double kappaMin = 0.1, kappaMax = 1000.0;   ///< bounds on kappa
-  double Kmax = 3.0;                          ///< |K_ij| <= Kmax (spec 8.4)
+  double Kmax = 3.0;                          ///< |K_ij| <= Kmax (method 8.4)
   double sqrtFloor = 1e-12;  ///< sqrt(s) is taken of s + sqrtFloor^2: finite derivatives
   double stepFactor = 0.3;   ///< trust region: lambda, kappa change by at most this factor per step
   double Kstep = 0.0;  ///< trust region: a gain entry changes by at most this per step (0: off)
@@ -156,7 +157,7 @@ class TubeOcp {
   const VecX& ulo(int k) const { return frozen_ ? flo_[k] : ulo_; }
   const VecX& uhi(int k) const { return frozen_ ? fhi_[k] : uhi_; }
 
-  /// The reduced problem of spec section 4: lambda, kappa and K fixed at the references,
+  /// The reduced problem of method section 4: lambda, kappa and K fixed at the references,
   /// optimisation over u_x alone (on), or the full problem (off).
   void freezeToReferences(bool on) {
     frozen_ = on;
@@ -300,7 +301,7 @@ class TubeOcp {
     packSym<mx>(Q0_, z0.template tail<nQ>());
   }
 
-  /// Q positive definite and everything finite (spec 8.1).
+  /// Q positive definite and everything finite (method 8.1).
   bool stateValid(const VecX& z) const {
     if (!z.allFinite()) return false;
     Mat<mx, mx> Q;

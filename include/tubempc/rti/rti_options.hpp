@@ -17,7 +17,7 @@ struct RtiOptions {
   HessianKind hessian = HessianKind::GaussNewton;  ///< see HessianKind
   double levenbergMarquardt = 1e-6;                ///< mu I added to the condensed Hessian
   bool rolloutNodes = false;     ///< after a step, re-integrate the nodes from x_0 (tube MPC,
-                                 ///< spec 8.1) instead of the linearised multiple-shooting update
+                                 ///< method 8.1) instead of the linearised multiple-shooting update
   int maxStepHalvings = 8;       ///< rollout mode: halve a step whose rollout leaves the domain
   bool meritLineSearch = false;  ///< rollout mode: also halve until the l1 merit
                                  ///< cost + sigma * violation does not increase

@@ -1,4 +1,4 @@
-// The real-time iteration (spec section 7): multiple shooting with RK4 sensitivities,
+// The real-time iteration (method section 7): multiple shooting with RK4 sensitivities,
 // Gauss-Newton / exact-cost Hessian, constraints linearised at every integrator node,
 // condensing onto the controls, one dense QP, and the preparation / feedback split.
 //
@@ -17,6 +17,7 @@
 //
 // Real-time discipline: all workspace is allocated in the constructor; prepare(), feedback()
 // and shift() allocate nothing, throw nothing and print nothing (tests/rti proves it).
+// "method" = docs/method.md, the project's method page.
 #pragma once
 #include <algorithm>
 #include <cmath>

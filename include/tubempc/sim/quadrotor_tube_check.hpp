@@ -1,4 +1,4 @@
-// The `tubempc tube-check` experiment for the quadrotor: the heuristic tube of spec
+// The `tubempc tube-check` experiment for the quadrotor: the heuristic tube of method
 // section 4 along a clipped LQR centre path from x0 toward x_ref, checked by Monte Carlo.
 #pragma once
 #include <string>

@@ -1,4 +1,4 @@
-// The nonlinearity-bounder interface (spec section 2). A bounder returns Omega(q, Q)
+// The nonlinearity-bounder interface (method section 2). A bounder returns Omega(q, Q)
 // such that for every (xi, w) in E(q, Q) x E(q_w, Q_w) the linearisation remainder
 //   f(xi, w) - f(q, q_w) - A (xi - q) - B (w - q_w)
 // lies in E(0, Omega). It is generic in the scalar type so the tube ODE can be

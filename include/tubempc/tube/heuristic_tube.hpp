@@ -1,8 +1,8 @@
-// The suboptimal initial tube of spec section 4: along a centre path driven by given
+// The suboptimal initial tube of method section 4: along a centre path driven by given
 // centre inputs u_x, choose (lambda, kappa, K = alpha Kt) interval by interval with the
 // heuristics, and integrate the tube ODE. alpha is found so that the tightened input
-// bounds (7) hold at every RK4 node of the interval (spec [fix]), i.e. with the largest
-// Q of the interval, times a safety factor below 1.
+// bounds (7) hold at every RK4 node of the interval (the Fix of method section 2), i.e.
+// with the largest Q of the interval, times a safety factor below 1.
 #pragma once
 #include <string>
 #include <vector>
@@ -98,7 +98,7 @@ HeuristicTube<Dyn> buildHeuristicTube(const Dyn& dyn, const Vec<Dyn::nx>& x0, do
 
       // alpha: fixed point of "largest alpha keeping (7) at every node of the interval",
       // capped at alphaMax (large gains make the coarse RK4 of the Q equation unstable,
-      // spec section 8.4) and halved whenever the integration breaks down.
+      // method section 8.4) and halved whenever the integration breaks down.
       alpha = std::min(opt.alphaMax, opt.alphaSafety * maxAlpha<nx, nu>(sys.U, ux, Kt, Qeval));
       if (!(alpha > 0.0)) return fail(HeuristicStatus::NoInputMargin, k);
       bool ok = false;

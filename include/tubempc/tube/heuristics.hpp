@@ -1,8 +1,8 @@
-// Initial-guess heuristics for the tube controls (spec section 4):
+// Initial-guess heuristics for the tube controls (method section 4):
 //   lambda = sqrt(trace Q) / sqrt(trace(B Q_w B^T))
 //   kappa  = sqrt(trace Q) / sqrt(trace Omega(q, Q))          (capped where Omega = 0)
 //   Kt     = G^T P_r,  A_hat^T P_r + P_r A_hat - P_r G G^T P_r + I = 0,
-//            A_hat = A + (1/2)(1/kappa + 1/lambda) I           (spec [fix]: standard CARE)
+//            A_hat = A + (1/2)(1/kappa + 1/lambda) I     (Fix of method section 4: standard CARE)
 //   alpha  = min_i min(hi_i - u_x,i, u_x,i - lo_i) / sqrt(Kt_i Q Kt_i^T),  K = alpha Kt
 #pragma once
 #include <Eigen/Cholesky>
@@ -15,7 +15,7 @@
 namespace tubempc {
 
 struct HeuristicOptions {
-  double lambdaMin = 0.1;     ///< lambda >= this (spec section 8.4: 1/lambda must not explode)
+  double lambdaMin = 0.1;     ///< lambda >= this (method section 8.4: 1/lambda must not explode)
   double lambdaMax = 1e3;     ///< lambda <= this
   double kappaMin = 0.1;      ///< kappa >= this
   double kappaMax = 1e3;      ///< kappa <= this (the cap where Omega vanishes)
@@ -33,7 +33,7 @@ bool isPositiveDefinite(const Mat<NX, NX>& Q) {
   return llt.info() == Eigen::Success;
 }
 
-/// lambda of spec section 4, clamped to [lambdaMin, lambdaMax].
+/// lambda of method section 4, clamped to [lambdaMin, lambdaMax].
 template <int NX, int NW>
 double heuristicLambda(const Mat<NX, NW>& B, const Mat<NW, NW>& Qw, const Mat<NX, NX>& Q,
                        const HeuristicOptions& o) {
@@ -42,7 +42,7 @@ double heuristicLambda(const Mat<NX, NW>& B, const Mat<NW, NW>& Qw, const Mat<NX
   return std::clamp(std::sqrt(std::max(Q.trace(), 0.0) / tw), o.lambdaMin, o.lambdaMax);
 }
 
-/// kappa of spec section 4, clamped to [kappaMin, kappaMax].
+/// kappa of method section 4, clamped to [kappaMin, kappaMax].
 template <int NX>
 double heuristicKappa(const Mat<NX, NX>& Omega, const Mat<NX, NX>& Q, const HeuristicOptions& o) {
   const double to = Omega.trace();
@@ -67,7 +67,7 @@ inline double riccatiShift(double lambda, double kappa) {
   return 0.5 * (1.0 / kappa + 1.0 / lambda);
 }
 
-/// The largest alpha with u_x +- alpha sqrt(Kt_i Q Kt_i^T) inside [lo, hi] (spec (7)).
+/// The largest alpha with u_x +- alpha sqrt(Kt_i Q Kt_i^T) inside [lo, hi] (method (7)).
 /// Zero when u_x touches a bound; +inf when Kt Q Kt^T vanishes.
 template <int NX, int NU>
 double maxAlpha(const InputBox<NU>& U, const Vec<NU>& ux, const Mat<NU, NX>& Kt,

@@ -1,5 +1,5 @@
 // Packing a symmetric n x n matrix into its n(n+1)/2 upper-triangular entries and back
-// (spec section 3: Q is a tube state stored by its upper triangle). Order: row by row,
+// (method section 3: Q is a tube state stored by its upper triangle). Order: row by row,
 // (0,0), (0,1), ..., (0,n-1), (1,1), (1,2), ..., (n-1,n-1).
 #pragma once
 #include "tubempc/core/types.hpp"

@@ -1,4 +1,4 @@
-// The ellipsoidal tube ODE (spec section 2, Theorem 1):
+// The ellipsoidal tube ODE (method section 2, Theorem 1):
 //   q' = f(q, q_w) + G u_x
 //   Q' = Phi(q, Q, lambda, kappa, K)
 //      = A Q + Q A^T - G K Q - Q K^T G^T + (1/lambda) Q + lambda B Q_w B^T
@@ -6,6 +6,7 @@
 // As an ordinary ODE, z = (q, vech Q) in R^nz with nz = nx + nx(nx+1)/2 and the tube
 // controls v = (lambda, kappa, u_x, K row by row) in R^nv, nv = 2 + nu + nu nx.
 // Everything is generic in the scalar type (for automatic differentiation).
+// "method" = docs/method.md, the project's method page.
 #pragma once
 #include "tubempc/model/derivatives.hpp"
 #include "tubempc/tube/bounder.hpp"
@@ -61,7 +62,7 @@ class TubeDynamics {
   const M& model() const { return model_; }
   const Bounder& bounder() const { return bounder_; }
 
-  /// Phi of spec section 2. Returns false where the bounder is not valid.
+  /// Phi of method section 2. Returns false where the bounder is not valid.
   template <class T>
   bool phi(const Vec<nx, T>& q, const Mat<nx, nx, T>& Q, const T& lambda, const T& kappa,
            const Mat<nu, nx, T>& K, Mat<nx, nx, T>& Qdot) const {

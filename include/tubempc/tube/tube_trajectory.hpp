@@ -1,6 +1,6 @@
 // A tube over a horizon: piecewise-constant tube controls on `intervals` hold intervals
 // of length dt, and the tube state z = (q, vech Q) at every RK4 node (steps per
-// interval), so that (7) and (10) can be checked at every integration node (spec [fix]).
+// interval), so that (7) and (10) can be checked at every integration node (Fix, method section 2).
 #pragma once
 #include <vector>
 
