@@ -75,14 +75,18 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
   // reports that it runs the shadow, the hand-over set may use it (its input envelope, its
   // cross-section); otherwise only the input box U is known.
   Tube shadow = initial, candidate = initial;
-  int notPublished = 0;
-  std::array<int, 5> byOutcome{};  // by TubeUpdate
-  std::array<int, 6> byCause{};    // certification failures by CertifyStatus
+  int notPublished = 0, withoutActive = 0;  // samples whose hand-over set knew only U
+  std::array<int, 5> byOutcome{};           // by TubeUpdate
+  std::array<int, 6> byCause{};             // certification failures by CertifyStatus
   auto high = [&](double t, Tube& back) {
     const State s = state.load();
     const Tube* active = s.tube == shadow.id() ? &shadow : nullptr;
-    const TubeUpdate up = ctrl.update(t, VecX(Eigen::Map<const Vec<10>>(s.x.data())),
-                                      {ro.latencyBound, active}, back);
+    if (!active) ++withoutActive;
+    // The state was measured at s.t <= t (the fast loop's last step): the plant runs the active
+    // tube from s.t to the hand-over instant t + bound, and the initial set must cover all of it.
+    const double delay = t + ro.latencyBound - s.t;
+    const TubeUpdate up =
+        ctrl.update(s.t, VecX(Eigen::Map<const Vec<10>>(s.x.data())), {delay, active}, back);
     ++byOutcome[static_cast<std::size_t>(up)];
     if (up == TubeUpdate::CertificationFailed || up == TubeUpdate::RtiFailed)
       ++byCause[static_cast<std::size_t>(ctrl.certification().status)];
@@ -129,16 +133,7 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
       simT += h;
     }
     front.feedback(t, x, u, scratch);
-    if (detail::outsideBox(m, u)) ++res.inputViolations;
-    const double ratio = front.ratio(t, x, g);
-    if (front.covers(t)) {
-      if (t > front.tailStart()) ++res.tailSteps;
-      res.maxTubeRatio = std::max(res.maxTubeRatio, ratio);
-      if (!(ratio <= 1.0 + cfg.sim.exitTol)) ++res.tubeExits;
-    } else {
-      ++res.expiredSteps;
-    }
-    detail::constraintExcess(m, x, res);
+    detail::checkTubeStep(m, front, t, x, u, cfg.sim.exitTol, g, res);
     publishState(x, simT, front.id());
   };
   const RealtimeReport r = runRealtime(ro, initial, high, low, guard);
@@ -168,6 +163,7 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
                          {"not_published", notPublished},
                          {"not_published_by_reason", why},
                          {"handover_rejects", r.handoverRejects},
+                         {"samples_without_active_tube", withoutActive},
                          {"mpc_overruns", r.mpcOverruns},
                          {"tube_exits", res.tubeExits},
                          {"max_tube_ratio", res.maxTubeRatio},

@@ -121,3 +121,20 @@ TEST_F(ClosedLoop, DisturbancesFarOutsideWAreCaughtByTheChecks) {
   EXPECT_GT(r.tubeExits + r.handoverRejects, 0);
   EXPECT_GT(r.maxTubeRatio, 1.0);
 }
+
+TEST_F(ClosedLoop, LongRunsStayCertifiedAtHover) {
+  // 20 s, far past the 6 s of the experiment: at hover the controller keeps publishing, so the
+  // plant never runs past its tubes. With the regularisation anchored to the last solution
+  // (a proximal term) the gains drifted and from t = 16 s on the backup tail failed (7) in
+  // 16 of 20 samples; the tail then ran out and the braking input flew the quadrotor 78 m
+  // from the target (control/tube_controller.hpp).
+  for (const char* d : {"none", "uniform"}) {
+    ClosedLoopOptions o = options(d, 5);
+    o.duration = 20.0;
+    const RunResult r = w().run(o);
+    expectSafe(r, d);
+    EXPECT_LE(r.fallbacks, r.samples / 50) << d;  // at most 2 %
+    EXPECT_EQ(r.expiredSteps, 0) << d;
+    EXPECT_LT(r.finalPositionError, 0.1) << d;
+  }
+}

@@ -137,7 +137,6 @@ class TubeController {
     TubeStart s;
     s.x0 = x0;
     s.reduced = init.reduced;
-    for (int k = 0; k < ocp_.dims().N; ++k) s.references.push_back(ocp_.reference(k));
     // The offline SQP improves the reduced solution; a start it leaves uncertifiable (a QP
     // that turned infeasible, a step into a violation) is replaced by the reduced one.
     RtiSolver<Ocp> offline(ocp_, opt_.startSqp);
@@ -159,6 +158,17 @@ class TubeController {
                            to_string(rep.status) + " in interval " + std::to_string(rep.interval) +
                            ", worst (7) excess " + std::to_string(rep.worstInput) +
                            ", worst (10) excess " + std::to_string(rep.worstState) + ")");
+    }
+    // Fixed anchors of the regularisation (method section 7): (lambda, kappa, K) at the
+    // heuristic values of method section 4 along the start trajectory, the centre inputs at
+    // u_ref. A proximal term (the last solution as reference) lets the gains drift: on the
+    // quadrotor at hover |K| fell by 3 % in 10 s, the tube grew, and the backup tail's (7)
+    // failed certification from t = 16 s on (docs/handover.md, "Long runs").
+    for (int k = 0; k < ocp_.dims().N; ++k) {
+      ref_ = ocp_.reference(k);
+      ref_.segment(Dyn::Layout::kUx, nu) = ocp_.settings().uref;
+      ocp_.setReference(k, ref_);
+      s.references.push_back(ref_);
     }
     if (!rti_.setControls(x0, s.controls))
       throw InvalidInput("tube controller: the start tube leaves the domain");
@@ -216,12 +226,6 @@ class TubeController {
     }
     rtiStatus_ = st;
     tRti_ = sw.us();
-    // Follow the solution with the (lambda, kappa, K) regularisation: a proximal term.
-    for (int k = 0; k < ocp_.dims().N; ++k) {
-      ref_ = rti_.controls()[static_cast<std::size_t>(k)];
-      ref_.segment(Dyn::Layout::kUx, nu) = ocp_.settings().uref;
-      ocp_.setReference(k, ref_);
-    }
     ocp_.embed(xm_, zx_);
     z0_ = zx_;
     Stopwatch sc;

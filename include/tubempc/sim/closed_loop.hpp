@@ -132,6 +132,24 @@ bool outsideBox(const M& m, const Vec<M::nu>& u) {
   return ((u - U.hi).array() > 1e-9).any() || ((U.lo - u).array() > 1e-9).any();
 }
 
+/// The low level's checks at one fine step of tube MPC, in the simulated and in the real-time
+/// loop: input bounds, tube containment while the tube (or its tail) covers t, constraints.
+/// g receives the gradient of the tube ratio (the adversarial disturbance's direction).
+template <InputAffineModel M, int NX, int NU>
+void checkTubeStep(const M& m, const PublishedTube<NX, NU>& tube, double t, const Vec<NX>& x,
+                   const Vec<NU>& u, double exitTol, Vec<NX>& g, RunResult& r) {
+  if (outsideBox(m, u)) ++r.inputViolations;
+  const double ratio = tube.ratio(t, x, g);
+  if (tube.covers(t)) {
+    if (t > tube.tailStart() + 1e-12) ++r.tailSteps;
+    r.maxTubeRatio = std::max(r.maxTubeRatio, ratio);
+    if (!(ratio <= 1.0 + exitTol)) ++r.tubeExits;
+  } else {
+    ++r.expiredSteps;  // no tube promises anything here: counted, not an exit
+  }
+  constraintExcess(m, x, r);
+}
+
 /// The fine-step counts of a closed loop: steps in all, per MPC sample, of delay, per record.
 struct FineClock {
   FineClock(const ClosedLoopOptions& o, const LoopTiming& lt)
@@ -230,17 +248,8 @@ RunResult runTubeLoop(TubeController<Dyn>& ctrl, const PublishedTube<Dyn::nx, Dy
         ++r.fallbacks;
       }
     }
-    if (active.covers(t) && t > active.tailStart() + 1e-12) ++r.tailSteps;
     active.feedback(t, x, u, scratch);
-    if (detail::outsideBox(m, u)) ++r.inputViolations;
-    const double ratio = active.ratio(t, x, g);
-    if (active.covers(t)) {
-      r.maxTubeRatio = std::max(r.maxTubeRatio, ratio);
-      if (!(ratio <= 1.0 + o.exitTol)) ++r.tubeExits;
-    } else {
-      ++r.expiredSteps;  // no tube promises anything here: counted, not an exit
-    }
-    detail::constraintExcess(m, x, r);
+    detail::checkTubeStep(m, active, t, x, u, o.exitTol, g, r);
     if (clk.recordSteps && n % clk.recordSteps == 0) {
       active.tubeAt(t, q, Q);
       r.rows.push_back({t, detail::toStd<nx>(x), detail::toStd<nu>(u), detail::toStd<nx>(q),
