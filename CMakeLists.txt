@@ -50,6 +50,8 @@ file(GLOB_RECURSE TUBEMPC_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 add_library(tubempc STATIC ${TUBEMPC_SOURCES})
 add_library(tubempc::tubempc ALIAS tubempc)
 target_include_directories(tubempc PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+# Models beyond the quadrotor: one folder each under models/ (docs/models.md).
+target_include_directories(tubempc PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/models>)
 # scripts/figures.py and examples/quadrotor.toml are embedded in the library, so that
 # `tubempc run` works from any directory and without a source tree.
 set(TUBEMPC_GENERATED ${CMAKE_CURRENT_BINARY_DIR}/generated)

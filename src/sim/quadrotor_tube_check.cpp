@@ -1,7 +1,5 @@
 #include "tubempc/sim/quadrotor_tube_check.hpp"
 
-#include <chrono>
-
 #include "tubempc/core/error.hpp"
 #include "tubempc/model/quadrotor_bounder.hpp"
 #include "tubempc/model/quadrotor_task.hpp"
@@ -44,39 +42,7 @@ TubeCheckReport runQuadrotorTubeCheck(const TubeCheckScenario& s) {
   const QuadrotorBounder bounder(model, QuadrotorBounder::parseForm(s.bounder));
   using Dyn = TubeDynamics<Quadrotor, QuadrotorBounder>;
   const Dyn dyn(model, bounder);
-  const auto& sys = model.system();
-
-  // Centre path: LQR toward x_ref from the hover linearisation, clipped to a margin
-  // inside U so the tube feedback keeps room (method (7)).
-  Mat<10, 10> A;
-  Mat<10, 3> B;
-  linearize(model, task.xref, sys.W.q, A, B);
-  Mat<3, 10> Klqr;
-  if (riccatiGain<10, 3>(A, sys.G, 0.0, Klqr) != CareStatus::Ok)
-    throw InvalidInput("quadrotor: no LQR gain at the hover point");
-  const Vec<3> half = 0.5 * (sys.U.hi - sys.U.lo);
-  const Vec<3> lo = sys.U.lo + s.centreMargin * half, hi = sys.U.hi - s.centreMargin * half;
-  const Vec<3> uh = model.hoverInput();
-  auto centre = [&](int, const Vec<10>& q) -> Vec<3> {
-    return (uh - Klqr * (q - task.xref)).cwiseMax(lo).cwiseMin(hi);
-  };
-
-  TubeCheckReport rep;
-  rep.bounder = bounder.name();
-  const double dt = s.horizon / s.intervals;
-  const auto ht =
-      buildHeuristicTube(dyn, task.x0, s.eps, s.intervals, dt, s.steps, centre, s.heuristic);
-  rep.status = ht.status;
-  rep.intervals = ht.info;
-  if (ht.status != HeuristicStatus::Ok) return rep;
-  for (const auto& v : ht.tube.v) {
-    const Vec<3> ux = v.segment<3>(Dyn::Layout::kUx);
-    rep.centreInputs.push_back({ux(0), ux(1), ux(2)});
-  }
-  const auto t0 = std::chrono::steady_clock::now();
-  rep.result = runTubeCheck(dyn, ht.tube, s.check);
-  rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return rep;
+  return runLqrTubeCheck(dyn, task.x0, task.xref, model.hoverInput(), s);
 }
 
 }  // namespace tubempc

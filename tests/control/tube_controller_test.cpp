@@ -340,6 +340,29 @@ TEST_F(TubeControllerTest, NonFiniteMeasurementReturnsAStatusAndTouchesNothing) 
   EXPECT_DOUBLE_EQ(back.t0(), 0.05);
 }
 
+TEST_F(TubeControllerTest, EmptyBufferAnswersWithoutCrashing) {
+  // A buffer that never held a certified tube (valid() false): every query answers, none
+  // indexes a sample that does not exist (it used to read before the buffer's start).
+  auto c = w().controller();
+  const Tube empty = c->makeBuffer();
+  ASSERT_FALSE(empty.valid());
+  EXPECT_FALSE(empty.covers(0.0));
+  Vec<10> q, g, x = w().x0();
+  Mat<10, 10> Q;
+  empty.tubeAt(0.1, q, Q);
+  EXPECT_EQ(Q.norm(), 0.0);
+  EXPECT_EQ(empty.ratio(0.1, x, g), INFINITY);
+  Vec<3> lo, hi, u;
+  empty.inputEnvelope(0.0, 0.05, lo, hi);
+  EXPECT_TRUE((lo.array() > hi.array()).all());  // the empty box
+  Tube::Sample scratch;
+  empty.feedback(0.1, x, u, scratch);
+  EXPECT_TRUE(u.allFinite());
+  // As the active tube of a hand-over it is ignored (it covers nothing).
+  Tube back = c->makeBuffer();
+  EXPECT_NE(c->update(0.0, w().x0(), {0.05, &empty}, back), TubeUpdate::InvalidMeasurement);
+}
+
 TEST_F(TubeControllerTest, UpdateAndFeedbackAllocateNothing) {
   auto c = w().controller();
   Tube back = c->makeBuffer();

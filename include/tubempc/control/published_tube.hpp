@@ -75,6 +75,11 @@ class PublishedTube {
 
   /// The interpolated centre and shape at absolute time t (same interpolation as at()).
   void tubeAt(double t, Vec<NX>& q, Mat<NX, NX>& Q) const {
+    if (!valid()) {
+      q.setZero();
+      Q.setZero();
+      return;
+    }
     int k, j;
     double th;
     locate(t, k, j, th);
@@ -84,6 +89,10 @@ class PublishedTube {
 
   /// The linearly interpolated sample at absolute time t (clamped to the covered range).
   void at(double t, Sample& out) const {
+    if (!valid()) {
+      out = Sample{};
+      return;
+    }
     int k, j;
     double th;
     locate(t, k, j, th);
@@ -117,12 +126,13 @@ class PublishedTube {
   /// of the interpolated sample; u_x is constant and M linear on each grid segment, so the
   /// segment's ends bound it).
   void inputEnvelope(double ta, double tb, Vec<NU>& lo, Vec<NU>& hi) const {
+    lo.setConstant(INFINITY);
+    hi.setConstant(-INFINITY);
+    if (!valid()) return;
     int ka, ja, kb, jb;
     double th;
     locate(ta, ka, ja, th);
     locate(tb, kb, jb, th);
-    lo.setConstant(INFINITY);
-    hi.setConstant(-INFINITY);
     for (std::size_t i = index(ka, ja); i <= index(kb, jb + 1); ++i) {
       const Sample& s = s_[i];
       for (int r = 0; r < NU; ++r) {
@@ -140,6 +150,8 @@ class PublishedTube {
   }
 
  private:
+  // An empty buffer (never certified, valid() false) has no samples: callers get zeros, a
+  // ratio of +inf and no input envelope, never an out-of-range index.
   void locate(double t, int& k, int& j, double& th) const {
     const double r = std::max(0.0, (t - t0_) / dt_);
     k = std::min(static_cast<int>(r), n_ - 1);

@@ -1,0 +1,174 @@
+// The models beyond the quadrotor (models/<name>/, docs/models.md) with the automatic
+// bounder (tube/auto_bounder.hpp): their operating points are equilibria, the bounder is
+// valid on samples of the remainder, and the heuristic tube of method section 4 holds the
+// plant under the boundary feedback law for uniform, boundary and adversarial disturbances
+// in W (and does not for disturbances far outside W: the check can fail).
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "cstr/cstr.hpp"
+#include "quadtank/quadtank.hpp"
+#include "tubempc/model/derivatives.hpp"
+#include "tubempc/sim/lqr_tube_check.hpp"
+#include "tubempc/tube/auto_bounder.hpp"
+
+using namespace tubempc;
+
+namespace {
+
+template <class M>
+double residual(const M& m, const Vec<M::nx>& x, const Vec<M::nu>& u) {
+  Vec<M::nx> f;
+  m.template f<double>(x, m.system().W.q, f);
+  return (f + m.system().G * u).norm();
+}
+
+// (n)^T Omega^+ n over samples (xi, w) in E(q, Q) x W, interior and boundary: must be <= 1.
+template <class M>
+double worstRemainderRatio(const M& m, const AutoBounder<M>& b, const Vec<M::nx>& q,
+                           const Mat<M::nx, M::nx>& Q, std::mt19937_64& rng) {
+  constexpr int nx = M::nx, nw = M::nw;
+  const auto& W = m.system().W;
+  Mat<nx, nx> Om, A;
+  Mat<nx, nw> B;
+  if (!b.template omega<double>(q, Q, Om)) return INFINITY;
+  linearize(m, q, W.q, A, B);
+  Vec<nx> f0, f1;
+  m.template f<double>(q, W.q, f0);
+  const Mat<nx, nx> Lq = ellipsoidFactor<nx>(Q);
+  const Mat<nw, nw> Lw = ellipsoidFactor<nw>(W.Q);
+  const Mat<nx, nx> pinv = Om.completeOrthogonalDecomposition().pseudoInverse();
+  std::normal_distribution<double> n01;
+  double worst = 0;
+  for (int s = 0; s < 4000; ++s) {
+    Vec<nx> a;
+    Vec<nw> c;
+    for (int i = 0; i < nx; ++i) a(i) = n01(rng);
+    for (int i = 0; i < nw; ++i) c(i) = n01(rng);
+    a /= a.norm();
+    c /= c.norm();
+    if (s % 2) {  // interior points too
+      a *= std::uniform_real_distribution<double>(0, 1)(rng);
+      c *= std::uniform_real_distribution<double>(0, 1)(rng);
+    }
+    const Vec<nx> xi = q + Lq * a;
+    const Vec<nw> w = W.q + Lw * c;
+    m.template f<double>(xi, w, f1);
+    const Vec<nx> n = f1 - f0 - A * (xi - q) - B * (w - W.q);
+    worst = std::max(worst, n.dot(pinv * n));
+    for (int i = 0; i < nx; ++i)  // rows without a bound must carry no remainder
+      if (Om(i, i) == 0 && std::abs(n(i)) > 1e-9) return INFINITY;
+  }
+  return worst;
+}
+
+LqrTubeCheck checkOptions(double horizon, int intervals, double fine, double hold, int runs) {
+  LqrTubeCheck s;
+  s.horizon = horizon;
+  s.intervals = intervals;
+  s.steps = 6;
+  s.check.runs = runs;
+  s.check.fineStep = fine;
+  s.check.disturbanceHold = hold;
+  s.check.jobs = 1;
+  return s;
+}
+
+}  // namespace
+
+TEST(Cstr, OperatingPointIsAnEquilibrium) {
+  const Cstr m;
+  EXPECT_NEAR(m.operatingConcentration(), 0.5, 1e-3);
+  EXPECT_NEAR(m.equilibriumInput()(0), 300.0, 0.01);
+  EXPECT_LT(residual(m, Vec<2>::Zero(), m.equilibriumInput()), 1e-9);
+  EXPECT_THROW(Cstr(CstrParams{.k0 = -1}), InvalidInput);
+}
+
+TEST(QuadTank, EquilibriumHoldsTheLowerLevels) {
+  const QuadTank m;
+  Vec<4> x;
+  Vec<2> u;
+  m.equilibrium(12.4, 12.7, x, u);
+  EXPECT_LT(residual(m, x, u), 1e-12);
+  EXPECT_GT(u.minCoeff(), 0.0);
+  EXPECT_LT(u.maxCoeff(), m.params().uMax);
+  EXPECT_THROW(m.equilibrium(1.0, 19.0, x, u), InvalidInput);  // needs a negative voltage
+}
+
+TEST(ModelsAutoBounder, RemainderLiesInOmegaOnSamples) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u01(0, 1);
+  {
+    const Cstr m;
+    const AutoBounder<Cstr> b(m);
+    for (int k = 0; k < 40; ++k) {
+      const Vec<2> q(0.2 * (u01(rng) - 0.5), 10 * (u01(rng) - 0.5));
+      const Vec<2> r(0.05 * u01(rng) + 1e-4, 3 * u01(rng) + 1e-3);
+      const Mat<2, 2> Q = r.cwiseAbs2().asDiagonal();
+      EXPECT_LE(worstRemainderRatio(m, b, q, Q, rng), 1.0 + 1e-9) << "cstr sample " << k;
+    }
+  }
+  {
+    const QuadTank m;
+    const AutoBounder<QuadTank> b(m);
+    Vec<4> xe;
+    Vec<2> ue;
+    m.equilibrium(12.4, 12.7, xe, ue);
+    for (int k = 0; k < 40; ++k) {
+      Vec<4> q, r;
+      for (int i = 0; i < 4; ++i) {
+        q(i) = xe(i) * (0.7 + 0.6 * u01(rng));
+        r(i) = (0.02 + 0.4 * u01(rng)) * q(i);  // boxes stay above h = 0
+      }
+      const Mat<4, 4> Q = r.cwiseAbs2().asDiagonal();
+      EXPECT_LE(worstRemainderRatio(m, b, q, Q, rng), 1.0 + 1e-9) << "quadtank sample " << k;
+    }
+    // A box reaching an empty tank has no valid bound (sqrt is not differentiable at 0).
+    Mat<4, 4> Om;
+    EXPECT_FALSE(b.omega<double>(xe, (4.0 * xe.cwiseAbs2()).asDiagonal().toDenseMatrix(), Om));
+  }
+}
+
+TEST(ModelsTubeCheck, CstrHeuristicTubeHoldsUnderEveryDisturbanceKind) {
+  const Cstr m;
+  const AutoBounder<Cstr> b(m);
+  const TubeDynamics<Cstr, AutoBounder<Cstr>> dyn(m, b);
+  const Vec<2> x0(0.05, -4.0), xref = Vec<2>::Zero();
+  // Minutes. The low level must run fast against the closed loop (|A + G K| ~ 40 / min):
+  // at a fine step of 1e-3 min (60 ms) the held feedback law let the plant reach a ratio of
+  // 1.48, at 1e-4 min 1.009, at 1e-5 min (0.6 ms) 1.0000 (Theorem 1 is for the continuous law).
+  LqrTubeCheck s = checkOptions(0.5, 5, 1e-5, 0.01, 60);
+  const TubeCheckReport rep = runLqrTubeCheck(dyn, x0, xref, m.equilibriumInput(), s);
+  ASSERT_EQ(rep.status, HeuristicStatus::Ok) << to_string(rep.status);
+  ASSERT_TRUE(rep.result.ok);
+  EXPECT_LE(rep.result.maxTubeRatio, 1.0 + 1e-3);
+  EXPECT_EQ(rep.result.inputBoundViolations, 0);
+  EXPECT_EQ(rep.result.fineGridIndefinite, 0);
+  // Far outside W the same check must see the plant leave the tube.
+  s.check.disturbanceScale = 6.0;
+  const TubeCheckReport out = runLqrTubeCheck(dyn, x0, xref, m.equilibriumInput(), s);
+  EXPECT_GT(out.result.maxTubeRatio, 1.0);
+}
+
+TEST(ModelsTubeCheck, QuadTankHeuristicTubeHoldsUnderEveryDisturbanceKind) {
+  const QuadTank m;
+  const AutoBounder<QuadTank> b(m);
+  const TubeDynamics<QuadTank, AutoBounder<QuadTank>> dyn(m, b);
+  Vec<4> xref, x0;
+  Vec<2> uref, u0;
+  m.equilibrium(12.4, 12.7, xref, uref);
+  m.equilibrium(12.0, 12.5, x0, u0);
+  // Seconds. Over 60 s the tube outgrows the pumps' room: no gain keeps (7) (the heuristic
+  // says so, AlphaNotFound); 20 s holds, and the MPC re-plans every few seconds anyway.
+  LqrTubeCheck s = checkOptions(20.0, 5, 0.02, 1.0, 60);
+  s.centreMargin = 0.2;
+  const TubeCheckReport rep = runLqrTubeCheck(dyn, x0, xref, uref, s);
+  ASSERT_EQ(rep.status, HeuristicStatus::Ok) << to_string(rep.status);
+  ASSERT_TRUE(rep.result.ok);
+  EXPECT_LE(rep.result.maxTubeRatio, 1.0 + 1e-3);
+  EXPECT_EQ(rep.result.inputBoundViolations, 0);
+  s.check.disturbanceScale = 6.0;
+  const TubeCheckReport out = runLqrTubeCheck(dyn, x0, xref, uref, s);
+  EXPECT_GT(out.result.maxTubeRatio, 1.0);
+}
