@@ -18,7 +18,6 @@
 #include <chrono>
 #include <cstdio>
 #include <random>
-#include <tuple>
 #include <vector>
 
 #include "alloc_counter.hpp"
@@ -537,20 +536,28 @@ namespace {
 using QuadAuto = TubeDynamics<Quadrotor, AutoBounder<Quadrotor>>;
 using PendAuto = TubeDynamics<Pendulum, AutoBounder<Pendulum>>;
 
+// The reference: the definition of the Jacobian, one dual direction per column over
+// TubeDynamics::rhs (Dual<double, 1>: cheap to compile, exact like one wide dual).
 template <class Dyn>
 bool referenceJacobian(const Dyn& dyn, const Vec<Dyn::nz>& z, const Vec<Dyn::nv>& v,
                        Vec<Dyn::nz>& zdot, Eigen::MatrixXd& J) {
   constexpr int nz = Dyn::nz, nv = Dyn::nv;
-  using D = Dual<double, nz + nv>;
-  Vec<nz, D> zd, out;
-  Vec<nv, D> vd;
-  for (int i = 0; i < nz; ++i) zd(i) = D::variable(z(i), i);
-  for (int i = 0; i < nv; ++i) vd(i) = D::variable(v(i), nz + i);
-  if (!dyn.template rhs<D>(zd, vd, out)) return false;
+  using D = Dual<double, 1>;
   J.resize(nz, nz + nv);
-  for (int i = 0; i < nz; ++i) {
-    zdot(i) = out(i).v;
-    for (int j = 0; j < nz + nv; ++j) J(i, j) = out(i).d[j];
+  for (int c = 0; c < nz + nv; ++c) {
+    Vec<nz, D> zd, out;
+    Vec<nv, D> vd;
+    for (int i = 0; i < nz; ++i) zd(i) = D(z(i));
+    for (int i = 0; i < nv; ++i) vd(i) = D(v(i));
+    if (c < nz)
+      zd(c).d[0] = 1.0;
+    else
+      vd(c - nz).d[0] = 1.0;
+    if (!dyn.template rhs<D>(zd, vd, out)) return false;
+    for (int i = 0; i < nz; ++i) {
+      zdot(i) = out(i).v;
+      J(i, c) = out(i).d[0];
+    }
   }
   return true;
 }
@@ -564,17 +571,21 @@ double columnRelErr(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B) {
   return e;
 }
 
+// The structured Jacobian against the reference and (withFd) finite differences.
 template <class Dyn>
 void expectJacobianMatches(const Dyn& dyn, const Vec<Dyn::nz>& z, const Vec<Dyn::nv>& v,
                            bool withFd) {
   constexpr int nz = Dyn::nz, nv = Dyn::nv;
   TubeJacobian<Dyn> jac(dyn);
-  Vec<nz> zdRef, zd, zdPlain;
-  Eigen::MatrixXd Jref, J = Eigen::MatrixXd::Constant(nz, nz + nv, 12345.0);
-  ASSERT_TRUE(referenceJacobian(dyn, z, v, zdRef, Jref));
+  Vec<nz> zd, zdPlain;
+  Eigen::MatrixXd J = Eigen::MatrixXd::Constant(nz, nz + nv, 12345.0);
   ASSERT_TRUE(jac.eval(z, v, zd, J));
   ASSERT_TRUE(dyn.template rhs<double>(z, v, zdPlain));
   EXPECT_EQ(zd, zdPlain);  // bitwise: one function with or without the Jacobian
+  Vec<nz> zdRef;
+  Eigen::MatrixXd Jref;
+  ASSERT_TRUE(referenceJacobian(dyn, z, v, zdRef, Jref));
+  EXPECT_LT((zd - zdRef).cwiseAbs().maxCoeff(), 1e-14 * (1 + zdRef.cwiseAbs().maxCoeff()));
   EXPECT_LT(columnRelErr(J, Jref), 1e-12);
   if (!withFd) return;
   Eigen::VectorXd zv(nz + nv);
@@ -722,12 +733,15 @@ TEST(AutoBounder, PrintsItsCost) {
   Vec<10> q;
   Mat<10, 10> Q, Om;
   QuadTubes::draw(rng, q, Q);
-  auto time = [](auto&& fn, int n) {
-    const auto t0 = std::chrono::steady_clock::now();
-    for (int i = 0; i < n; ++i) fn();
-    return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0)
-               .count() /
-           n;
+  auto time = [](auto&& fn, int n) {  // best of 5 repetitions, in microseconds per call
+    double best = INFINITY;
+    for (int rep = 0; rep < 5; ++rep) {
+      const auto t0 = std::chrono::steady_clock::now();
+      for (int i = 0; i < n; ++i) fn();
+      const std::chrono::duration<double, std::micro> dt = std::chrono::steady_clock::now() - t0;
+      best = std::min(best, dt.count() / n);
+    }
+    return best;
   };
   double sink = 0;
   const double ta = time(
@@ -735,13 +749,13 @@ TEST(AutoBounder, PrintsItsCost) {
         b.omega<double>(q, Q, Om);
         sink += Om(3, 3);
       },
-      5000);
+      1000);
   const double tl = time(
       [&] {
         lemma.omega<double>(q, Q, Om);
         sink += Om(3, 3);
       },
-      5000);
+      1000);
   const QuadAuto dyn(m, b);
   const TubeJacobian<QuadAuto> jac(dyn);
   const TubeDynamics<Quadrotor, QuadrotorBounder> dynl(m, lemma);
@@ -755,17 +769,27 @@ TEST(AutoBounder, PrintsItsCost) {
         jac.eval(z, v, zd, J);
         sink += J(20, 6);
       },
-      500);
+      100);
   const double tjl = time(
       [&] {
         jacl.eval(z, v, zd, J);
         sink += J(20, 6);
       },
-      500);
+      100);
   std::printf(
       "omega<double>: auto %.3f us, Lemma 1 %.3f us; tube Jacobian: auto %.2f us, Lemma 1 %.2f "
       "us (%g)\n",
       ta, tl, tj, tjl, sink > 0 ? 1.0 : 0.0);
+  for (int K : {1, 2, 4, 8}) {
+    const AutoBounder<Quadrotor> bk(m, pieces(K));
+    const double t = time(
+        [&] {
+          bk.omega<double>(q, Q, Om);
+          sink += Om(3, 3);
+        },
+        1000);
+    std::printf("pieces %d: omega<double> %.3f us\n", K, t);
+  }
   EXPECT_TRUE(std::isfinite(sink));
 }
 
@@ -859,83 +883,109 @@ TEST(BasicInterval, PowEnclosesAndInvalidStaysInvalid) {
 
 // The interval jet encloses value, first and second derivatives of every elementary function
 // and operation it supports over a box (compared with nested duals at points of the box).
+namespace {
+constexpr int kUnary = 14, kBinary = 6;
+// The same code for the jets and for the nested duals (one instantiation per type).
+template <class S>
+S unaryFn(int which, const S& x) {
+  using std::atan, std::cos, std::exp, std::log, std::pow, std::sin, std::sqrt, std::tan, std::tanh;
+  switch (which) {
+    case 0:
+      return sin(x);
+    case 1:
+      return cos(x);
+    case 2:
+      return tan(x);
+    case 3:
+      return exp(x);
+    case 4:
+      return log(x);
+    case 5:
+      return sqrt(x);
+    case 6:
+      return atan(x);
+    case 7:
+      return tanh(x);
+    case 8:
+      return pow(x, 3.0);
+    case 9:
+      return pow(x, 2.5);
+    case 10:
+      return pow(x, -1.5);
+    case 11:
+      return 1.0 / x;
+    case 12:
+      return x * x * x - 2.0 * x;
+    default:
+      return x / (1.0 + x * x);
+  }
+}
+template <class S>
+S binaryFn(int which, const S& x, const S& y) {
+  using std::atan, std::exp, std::sin, std::sqrt, std::tanh;
+  switch (which) {
+    case 0:
+      return x * y;
+    case 1:
+      return x / y;
+    case 2:
+      return sin(x * y);
+    case 3:
+      return exp(x - y) * y;
+    case 4:
+      return atan(x * y) + tanh(x + y) * x;
+    default:
+      return sqrt(x + y) / (x * y + 3.0);
+  }
+}
+}  // namespace
+
 TEST(IntervalJet, EnclosesDerivativesOverTheBox) {
   using JD = auto_bounder_detail::IntervalJet<double, true>;
   using JO = auto_bounder_detail::IntervalJet<double, false>;
-  using D2 = Dual<Dual<double, 2>, 2>;
+  using D1 = Dual<double, 2>;
+  using D2 = Dual<D1, 2>;
   std::mt19937_64 rng(91);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   auto inside = [](const Interval& r, double v) { return r.lo <= v && v <= r.hi; };
-  // Generic lambdas: the same code for the jets and for the nested duals.
-  auto unary = std::make_tuple(
-      [](const auto& x) { return sin(x); }, [](const auto& x) { return cos(x); },
-      [](const auto& x) { return tan(x); }, [](const auto& x) { return exp(x); },
-      [](const auto& x) { return log(x); }, [](const auto& x) { return sqrt(x); },
-      [](const auto& x) { return atan(x); }, [](const auto& x) { return tanh(x); },
-      [](const auto& x) { return pow(x, 3.0); }, [](const auto& x) { return pow(x, 2.5); },
-      [](const auto& x) { return pow(x, -1.5); }, [](const auto& x) { return 1.0 / x; },
-      [](const auto& x) { return x * x * x - 2.0 * x; },
-      [](const auto& x) { return x / (1.0 + x * x); });
-  auto binary =
-      std::make_tuple([](const auto& x, const auto& y) { return x * y; },
-                      [](const auto& x, const auto& y) { return x / y; },
-                      [](const auto& x, const auto& y) { return sin(x * y); },
-                      [](const auto& x, const auto& y) { return exp(x - y) * y; },
-                      [](const auto& x, const auto& y) { return atan(x * y) + tanh(x + y) * x; },
-                      [](const auto& x, const auto& y) { return sqrt(x + y) / (x * y + 3.0); });
-  int fn = 0;
-  std::apply(
-      [&](const auto&... g) {
-        auto check = [&](const auto& gi) {
-          ++fn;
-          for (int t = 0; t < 300; ++t) {
-            const double lo = 0.2 + 0.8 * u(rng), hi = lo + 0.5 * u(rng);  // in (0, pi/2)
-            JD x(Interval(lo, hi));
-            x.a = Interval(1.0);
-            x.m = JD::kA;
-            const JD r = gi(x);
-            ASSERT_TRUE(r.valid()) << "function " << fn;
-            for (int s = 0; s <= 10; ++s) {
-              const double p = lo + (hi - lo) * s / 10.0;
-              const D2 d = gi(D2::variable(Dual<double, 2>::variable(std::min(p, hi), 0), 0));
-              ASSERT_TRUE(inside(r.v, d.v.v)) << "function " << fn << " value at " << p;
-              ASSERT_TRUE(inside(r.a, d.v.d[0])) << "function " << fn << " d at " << p;
-              ASSERT_TRUE(inside(r.second(), d.d[0].d[0])) << "function " << fn << " dd at " << p;
-            }
-          }
-        };
-        (check(g), ...);
-      },
-      unary);
-  std::apply(
-      [&](const auto&... g) {
-        auto check = [&](const auto& gi) {
-          ++fn;
-          for (int t = 0; t < 300; ++t) {
-            const double xl = 0.2 + u(rng), xh = xl + 0.5 * u(rng);
-            const double yl = 0.2 + u(rng), yh = yl + 0.5 * u(rng);
-            JO x(Interval(xl, xh)), y(Interval(yl, yh));
-            x.a = Interval(1.0);
-            x.m = JO::kA;
-            y.b = Interval(1.0);
-            y.m = JO::kB;
-            const JO r = gi(x, y);
-            ASSERT_TRUE(r.valid()) << "function " << fn;
-            for (int s = 0; s < 20; ++s) {
-              const double px = std::min(xl + (xh - xl) * u(rng), xh);
-              const double py = std::min(yl + (yh - yl) * u(rng), yh);
-              using D1 = Dual<double, 2>;
-              const D2 d =
-                  gi(D2::variable(D1::variable(px, 0), 0), D2::variable(D1::variable(py, 1), 1));
-              ASSERT_TRUE(inside(r.v, d.v.v)) << "function " << fn;
-              ASSERT_TRUE(inside(r.a, d.v.d[0])) << "function " << fn;
-              ASSERT_TRUE(inside(r.b, d.v.d[1])) << "function " << fn;
-              ASSERT_TRUE(inside(r.second(), d.d[0].d[1])) << "function " << fn;
-            }
-          }
-        };
-        (check(g), ...);
-      },
-      binary);
-  EXPECT_EQ(fn, 20);
+  for (int fn = 0; fn < kUnary; ++fn) {
+    for (int t = 0; t < 300; ++t) {
+      const double lo = 0.2 + 0.8 * u(rng), hi = lo + 0.5 * u(rng);  // in (0, pi/2)
+      JD x(Interval(lo, hi));
+      x.a = Interval(1.0);
+      x.m = JD::kA;
+      const JD r = unaryFn(fn, x);
+      ASSERT_TRUE(r.valid()) << "function " << fn;
+      for (int s = 0; s <= 10; ++s) {
+        const double p = std::min(lo + (hi - lo) * s / 10.0, hi);
+        const D2 d = unaryFn(fn, D2::variable(D1::variable(p, 0), 0));
+        ASSERT_TRUE(inside(r.v, d.v.v)) << "function " << fn << " value at " << p;
+        ASSERT_TRUE(inside(r.a, d.v.d[0])) << "function " << fn << " d at " << p;
+        ASSERT_TRUE(inside(r.second(), d.d[0].d[0])) << "function " << fn << " dd at " << p;
+      }
+    }
+  }
+  for (int fn = 0; fn < kBinary; ++fn) {
+    for (int t = 0; t < 300; ++t) {
+      const double xl = 0.2 + u(rng), xh = xl + 0.5 * u(rng);
+      const double yl = 0.2 + u(rng), yh = yl + 0.5 * u(rng);
+      JO x(Interval(xl, xh)), y(Interval(yl, yh));
+      x.a = Interval(1.0);
+      x.m = JO::kA;
+      y.b = Interval(1.0);
+      y.m = JO::kB;
+      const JO r = binaryFn(fn, x, y);
+      ASSERT_TRUE(r.valid()) << "function " << fn;
+      for (int s = 0; s < 20; ++s) {
+        const double px = std::min(xl + (xh - xl) * u(rng), xh);
+        const double py = std::min(yl + (yh - yl) * u(rng), yh);
+        const D2 d = binaryFn(fn, D2::variable(D1::variable(px, 0), 0),
+                              D2::variable(D1::variable(py, 1), 1));
+        ASSERT_TRUE(inside(r.v, d.v.v)) << "function " << fn;
+        ASSERT_TRUE(inside(r.a, d.v.d[0])) << "function " << fn;
+        ASSERT_TRUE(inside(r.b, d.v.d[1])) << "function " << fn;
+        ASSERT_TRUE(inside(r.second(), d.d[0].d[1])) << "function " << fn;
+      }
+    }
+  }
 }

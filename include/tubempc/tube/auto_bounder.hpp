@@ -47,7 +47,7 @@
 // products to scale by g), and carries d/dz_j twice when j = k. The jet skips its structurally
 // zero parts, scales by constants directly, uses a^2 (not a * a) for j = k, and encloses tan'',
 // 1/x'' and log'' by their monotone or square forms. Measured on the quadrotor (K = 4, with
-// the grouping above): omega<double> 7.6 -> 1.3 us, omega<Dual<double, 4>> 23 -> 6 us.
+// the grouping above): omega<double> 7.6 -> 1.5 us, omega<Dual<double, 4>> 23 -> 6 us.
 //
 // The scalar type. omega<T> runs with T = double, T = Dual<double, C> and the tube Jacobian's
 // dependency tracer (tube/tube_jacobian.hpp): the interval ends are of type T, every branch
