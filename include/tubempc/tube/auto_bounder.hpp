@@ -591,17 +591,14 @@ class AutoBounder {
 
   template <class T>
   bool omega(const Vec<nx, T>& q, const Mat<nx, nx, T>& Q, Mat<nx, nx, T>& Omega) const {
-    using I = BasicInterval<T>;
-    using interval_detail::nudge;
     using interval_detail::value;
-    using std::sqrt;
     Omega.setZero();
     if (npairs_ == 0) return true;
     if constexpr (auto_bounder_detail::DependencyTracer<T>) {
       // The tube Jacobian's tracer needs the values and which inputs Omega depends on: the
       // values from omega<double> (bitwise what every T computes), the dependence on q_j and
       // Q_jj for the states j in N (every diagonal entry depends on all of them through
-      // sum_k om_k). Eight times cheaper than tracing every interval operation.
+      // sum_k om_k). Much cheaper than tracing every interval operation.
       Vec<nx> qv;
       Mat<nx, nx> Qv, Ov;
       for (int i = 0; i < nx; ++i) {
@@ -615,8 +612,18 @@ class AutoBounder {
       for (int i = 0; i < nx; ++i)
         if (rowNonlinear_.test(i)) Omega(i, i) = T(Ov(i, i)) + dep * 0.0;  // value exact
       return true;
+    } else {
+      return enclosed<T>(q, Q, Omega);
     }
+  }
 
+ private:
+  template <class T>
+  bool enclosed(const Vec<nx, T>& q, const Mat<nx, nx, T>& Q, Mat<nx, nx, T>& Omega) const {
+    using I = BasicInterval<T>;
+    using interval_detail::nudge;
+    using interval_detail::value;
+    using std::sqrt;
     // Centres and radii of the nonlinear directions.
     std::array<T, nz> c, r;
     for (int t = 0; t < ndirs_; ++t) {
@@ -658,7 +665,6 @@ class AutoBounder {
     return true;
   }
 
- private:
   // The bounds on n_i of one pair's term d_j d_k Hc_ijk (counted twice for j != k).
   template <class T>
   static void combine(const Pair& pr, const std::array<BasicInterval<T>, nx>& Hc,
