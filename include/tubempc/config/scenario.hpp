@@ -2,6 +2,10 @@
 // the disturbance and the Monte Carlo run. The defaults ARE the embedded default scenario (the
 // paper's quadrotor task, Table I, with the terminal ingredients of method 8.4 that keep the tube
 // controller safe); examples/quadrotor.toml spells the same values out, key by key.
+//
+// Each member below is one TOML key, defined (name, range, unit, doc) by its entry in
+// src/config/config_keys.cpp, which binds to the member; the member's initialiser is the
+// key's default. A member without an entry is not read, checked or written.
 #pragma once
 #include <cmath>
 #include <cstdint>

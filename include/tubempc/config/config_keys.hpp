@@ -1,0 +1,44 @@
+// The scenario keys as data: the key tables of docs/config.md, generated from the key
+// definitions (src/config/config_keys.cpp, one entry per key), and the checks that keep the docs
+// and examples/quadrotor.toml in step with them (tests/config/config_docs_test.cpp).
+#pragma once
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "tubempc/config/scenario.hpp"
+
+namespace tubempc {
+
+/// The TOML tables that hold keys, in file order: "" (the top level), "model", ...,
+/// "tube.braking", "sim".
+std::vector<std::string> configTables();
+
+/// Every key, dotted ("scenario", "model.d0", "tube.braking.points"), in file order.
+std::vector<std::string> configKeyNames();
+
+/// The markdown table of one TOML table's keys (key | type | default | unit | meaning | valid
+/// range), defaults from ScenarioConfig{}. Throws std::out_of_range for an unknown table.
+std::string configKeyTable(std::string_view table);
+
+/// Every key table, each between its markers `<!-- keys:begin [model] -->` and
+/// `<!-- keys:end -->` ("[top level]" for ""): the generated text of docs/config.md. Markers
+/// count only at the start of a line.
+std::string configKeyTables();
+
+/// `markdown` with the text between each pair of markers replaced by the generated table.
+std::string withConfigKeyTables(std::string_view markdown);
+
+/// Where the marked tables of `markdown` disagree with the key definitions: one line per table
+/// that is missing, duplicated, unknown or different (naming its first differing line). Empty
+/// when every table is exactly the generated text.
+std::vector<std::string> configKeyTableMismatches(std::string_view markdown);
+
+/// The dotted keys whose values differ between a and b (exact comparison), in file order.
+std::vector<std::string> differingKeys(const ScenarioConfig& a, const ScenarioConfig& b);
+
+/// The dotted keys that the TOML text does not spell out (they would take their default).
+/// Throws InvalidInput "<source>: line L: ..." for a syntax error.
+std::vector<std::string> keysMissingFrom(std::string_view toml, const std::string& source);
+
+}  // namespace tubempc

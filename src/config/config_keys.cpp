@@ -1,0 +1,417 @@
+// THE list of scenario keys (docs/config.md, "How keys are defined"). One entry per key: the
+// TOML name, the ScenarioConfig member it binds to (the member's type is the key's type, its
+// initialiser in include/tubempc/config/scenario.hpp the default), the valid range that the
+// parser checks, the unit and the doc of the "meaning" column. `also` names the constraints
+// that involve other keys, checked by explicit code in validateScenario.
+//
+// The parser, the range checks, unknown-key detection, toToml and the key tables of
+// docs/config.md come from this list; tests/config/config_docs_test.cpp fails when the docs or
+// examples/quadrotor.toml disagree with it.
+#include <cmath>
+
+#include "key_table.hpp"
+#include "tubempc/config/resource_limits.hpp"
+#include "tubempc/model/quadrotor.hpp"
+
+namespace tubempc::keys {
+
+namespace {
+
+using S = ScenarioConfig;
+constexpr Eigen::Index nx = Quadrotor::nx, nu = Quadrotor::nu, nw = Quadrotor::nw;
+constexpr double kMaxState = 1e6;  // bound on |state entries| and |wall| (m, m/s, rad)
+
+std::vector<Table> makeDefinitions() {
+  const Range state = within(-kMaxState, kMaxState).as("[-1e6, 1e6]");
+  const Range iterations =
+      between(1, limits::kMaxIterations).because(" (the controller's fixed workspace)");
+  const std::string maxPerInterval = std::to_string(limits::kMaxPerInterval);
+  return {
+      {"",
+       {
+           {.name = "scenario",
+            .field = at<&S::scenario>,
+            .range = plainName(),
+            .doc = "name; results go to `results/<scenario>/`"},
+       }},
+      {"model",
+       {
+           {.name = "name",
+            .field = at<&S::model, &ModelConfig::name>,
+            .range = oneOf({"quadrotor"}),
+            .doc = "the model"},
+           {.name = "d0",
+            .field = at<&S::model, &ModelConfig::d0>,
+            .range = gt(0),
+            .unit = "1/s²",
+            .doc = "attitude-loop stiffness: `x9' = -d0 x7 + n0 u1`"},
+           {.name = "d1",
+            .field = at<&S::model, &ModelConfig::d1>,
+            .range = gt(0),
+            .unit = "1/s",
+            .doc = "attitude-loop damping: `x7' = -d1 x7 + x9`"},
+           {.name = "n0",
+            .field = at<&S::model, &ModelConfig::n0>,
+            .range = gt(0),
+            .unit = "1/s²",
+            .doc = "attitude-loop input gain"},
+           {.name = "kT",
+            .field = at<&S::model, &ModelConfig::kT>,
+            .range = gt(0).gt(0.5).because(", for a hover thrust g / kT inside [0, 2 g]"),
+            .doc = "thrust coefficient: `x6' = -g + kT u3`"},
+           {.name = "g",
+            .field = at<&S::model, &ModelConfig::g>,
+            .range = gt(0),
+            .unit = "m/s²",
+            .doc = "gravity; also sets the thrust range `[0, 2 g]`"},
+           {.name = "wall",
+            .field = at<&S::model, &ModelConfig::wall>,
+            .range = state,
+            .unit = "m",
+            .doc = "state constraint `x1 <= wall`"},
+           {.name = "tilt_limit",
+            .field = at<&S::model, &ModelConfig::tiltLimit>,
+            .range = gt(0).lt(M_PI / 2).as("pi/2"),
+            .unit = "rad",
+            .doc = "`abs(u1), abs(u2) <= tilt_limit` (the default is π/9)"},
+           {.name = "Qw",
+            .field = at<&S::model, &ModelConfig::Qw>,
+            .entries = nw,
+            .range = gt(0).because(" (Q_w must be positive definite)"),
+            .unit = "(m/s)²",
+            .doc = "diagonal of `Q_w`. The wind `w` enters the position rates and lies in "
+                   "`W = E(0, Q_w)` (`q_w = 0`, fixed)."},
+       }},
+      {"task",
+       {
+           {.name = "x0",
+            .field = at<&S::task, &TaskConfig::x0>,
+            .entries = nx,
+            .range = state,
+            .unit = "m, m/s, rad, rad/s",
+            .doc = "initial state",
+            .also = "`x0[0] <= model.wall`; angles `abs(x0[6]), abs(x0[7]) < π/2`, and with "
+                    "`tube.enabled` `abs(x0[j]) + sqrt(tube.eps) <= 1.3` for `j = 6, 7` (the "
+                    "bounder's domain)"},
+           {.name = "xref",
+            .field = at<&S::task, &TaskConfig::xref>,
+            .entries = nx,
+            .range = state,
+            .unit = "same",
+            .doc = "target state. With terminal ingredients it is also their linearisation "
+                   "point.",
+            .also = "`xref[0] <= model.wall`; with `tube.terminal_lqr` or "
+                    "`tube.braking.enabled` an equilibrium with the hover input: "
+                    "`xref[3..9] = 0`"},
+           {.name = "P",
+            .field = at<&S::task, &TaskConfig::Pdiag>,
+            .entries = nx,
+            .range = ge(0),
+            .doc = "diagonal of the state weight, used by both controllers and by the terminal "
+                   "LQR"},
+       }},
+      {"ce",
+       {
+           {.name = "enabled",
+            .field = at<&S::ce, &CeConfig::enabled>,
+            .doc = "run this controller",
+            .also = "`ce.enabled` or `tube.enabled` must be true"},
+           {.name = "N",
+            .field = at<&S::ce, &CeConfig::loop, &LoopConfig::N>,
+            .range = between(1, limits::kMaxN),
+            .doc = "shooting intervals (horizon `N dt`)",
+            .also = ">= `tube.N`"},
+           {.name = "steps",
+            .field = at<&S::ce, &CeConfig::loop, &LoopConfig::steps>,
+            .range = between(1, limits::kMaxSteps),
+            .doc = "RK4 steps per interval"},
+           {.name = "dt",
+            .field = at<&S::ce, &CeConfig::loop, &LoopConfig::dt>,
+            .range = gt(0),
+            .unit = "s",
+            .doc = "interval length"},
+           {.name = "R",
+            .field = at<&S::ce, &CeConfig::loop, &LoopConfig::Rdiag>,
+            .entries = nu,
+            .range = ge(0),
+            .doc = "diagonal of the weight on `u - u_hover`"},
+           {.name = "period",
+            .field = at<&S::ce, &CeConfig::loop, &LoopConfig::period>,
+            .range = gt(0),
+            .unit = "s",
+            .doc = "MPC period",
+            .also = "an integer multiple of `sim.fine_period`; <= `sim.duration`"},
+           {.name = "delay",
+            .field = at<&S::ce, &CeConfig::loop, &LoopConfig::delay>,
+            .range = ge(0),
+            .unit = "s",
+            .doc = "modelled computation delay: the new input is applied this long after the "
+                   "measurement",
+            .also = "< `ce.period`; an integer multiple of `sim.fine_period`"},
+           {.name = "iterations",
+            .field = at<&S::ce, &CeConfig::loop, &LoopConfig::iterations>,
+            .range = iterations,
+            .doc = "SQP iterations per sample (1 = real-time iteration)"},
+           {.name = "shift",
+            .field = at<&S::ce, &CeConfig::loop, &LoopConfig::shift>,
+            .doc = "shift the previous solution before each sample"},
+           {.name = "soft_weight",
+            .field = at<&S::ce, &CeConfig::softWeight>,
+            .range = ge(0).because(" (0 or inf: hard)").orInfinite(),
+            .unit = "1/(m s)",
+            .doc = "weight `w` of the exact L1 penalty of the soft state constraints: cost "
+                   "`w int s dt` for an excess `s` of the wall. Where the hard problem is "
+                   "feasible and `w` exceeds its multipliers the solution is the hard one; past "
+                   "the wall the QP stays feasible. Small: cuts into the wall to track; large: "
+                   "brakes and returns at saturated inputs, and with this horizon overshoots "
+                   "(docs/run.md, \"The certainty-equivalent baseline\")",
+            .also = "with `0` or `inf` an infeasible QP is solved relaxed"},
+           {.name = "terminal_lqr",
+            .field = at<&S::ce, &CeConfig::terminalLqr>,
+            .doc = "terminal cost: the hover LQR cost-to-go of tube MPC (weights "
+                   "`tube.lqr_state_weight`, `tube.lqr_input_weight`); not in the paper, and "
+                   "with it CE does not cross the wall in the default scenario",
+            .also = "needs `(task.xref, hover input)` to be an equilibrium (see Errors)"},
+       }},
+      {"tube",
+       {
+           {.name = "enabled",
+            .field = at<&S::tube, &TubeConfig::enabled>,
+            .doc = "run this controller",
+            .also = "see `ce.enabled`"},
+           {.name = "N",
+            .field = at<&S::tube, &TubeConfig::loop, &LoopConfig::N>,
+            .range = between(1, limits::kMaxN),
+            .doc = "shooting intervals (horizon `N dt`)",
+            .also = "<= `ce.N` (the first guess takes the first `tube.N` controls of the `[ce]` "
+                    "solution)"},
+           {.name = "steps",
+            .field = at<&S::tube, &TubeConfig::loop, &LoopConfig::steps>,
+            .range = between(1, limits::kMaxSteps),
+            .doc = "RK4 steps per interval (the paper: 3). Measured: with 3 steps (h = 67 ms) "
+                   "the coarse RK4 of the Q equation lets Q lose definiteness in the rollout "
+                   "after about 4.4 s of the default scenario, every later step is rejected "
+                   "and the controller loses the plant; with 6 it holds"},
+           {.name = "dt",
+            .field = at<&S::tube, &TubeConfig::loop, &LoopConfig::dt>,
+            .range = gt(0),
+            .unit = "s",
+            .doc = "interval length",
+            .also = "an integer multiple of `tube.certify_step`"},
+           {.name = "R",
+            .field = at<&S::tube, &TubeConfig::loop, &LoopConfig::Rdiag>,
+            .entries = nu,
+            .range = ge(0),
+            .doc = "diagonal of the weight on `u_x - u_hover`"},
+           {.name = "period",
+            .field = at<&S::tube, &TubeConfig::loop, &LoopConfig::period>,
+            .range = gt(0),
+            .unit = "s",
+            .doc = "MPC period",
+            .also = "an integer multiple of `sim.fine_period`; <= `sim.duration`"},
+           {.name = "delay",
+            .field = at<&S::tube, &TubeConfig::loop, &LoopConfig::delay>,
+            .range = ge(0),
+            .unit = "s",
+            .doc = "computation delay: a tube is planned for, and handed over at, this long "
+                   "after the measurement, from an initial set that holds the state there "
+                   "(`docs/handover.md`); in `tubempc realtime` the latency bound (must be > 0 "
+                   "there). 0.05 is the latency measured on this machine, rounded up "
+                   "(`docs/realtime.md`)",
+            .also = "< `tube.period`; an integer multiple of `sim.fine_period`"},
+           {.name = "iterations",
+            .field = at<&S::tube, &TubeConfig::loop, &LoopConfig::iterations>,
+            .range = iterations,
+            .doc = "SQP iterations per sample (the paper: 1)"},
+           {.name = "shift",
+            .field = at<&S::tube, &TubeConfig::loop, &LoopConfig::shift>,
+            .doc = "shift the previous solution before each sample"},
+           {.name = "bounder",
+            .field = at<&S::tube, &TubeConfig::bounder>,
+            .range = oneOf({"trace", "volume", "printed"}),
+            .doc = "the Lemma 1 nonlinearity bounder `Omega`. `\"trace\"`: smallest trace. "
+                   "`\"volume\"`: smallest volume. `\"printed\"`: the paper's printed form, "
+                   "which is not a valid bounder "
+                   "([method section 6](method.md#6-the-quadrotor-example)) and is kept only "
+                   "for comparison."},
+           {.name = "eps",
+            .field = at<&S::tube, &TubeConfig::eps>,
+            .range = gt(0),
+            .unit = "state units²",
+            .doc = "initial tube `Q(0) = eps I` around the measured state",
+            .also = "with `tube.enabled`, `sqrt(eps) + abs(x0[j]) <= 1.3` (see `task.x0`)"},
+           {.name = "w_lambda_kappa",
+            .field = at<&S::tube, &TubeConfig::wLambdaKappa>,
+            .range = ge(0),
+            .doc = "weight pulling `lambda` and `kappa` toward their reference values"},
+           {.name = "w_K",
+            .field = at<&S::tube, &TubeConfig::wK>,
+            .range = ge(0),
+            .doc = "weight pulling the gains `K` toward their reference"},
+           {.name = "lambda_min",
+            .field = at<&S::tube, &TubeConfig::lambdaMin>,
+            .range = gt(0),
+            .unit = "s",
+            .doc = "lower bound on `lambda`",
+            .also = "<= `tube.lambda_max`"},
+           {.name = "lambda_max",
+            .field = at<&S::tube, &TubeConfig::lambdaMax>,
+            .range = finite(),
+            .unit = "s",
+            .doc = "upper bound on `lambda`"},
+           {.name = "kappa_min",
+            .field = at<&S::tube, &TubeConfig::kappaMin>,
+            .range = gt(0),
+            .unit = "s",
+            .doc = "lower bound on `kappa`",
+            .also = "<= `tube.kappa_max`"},
+           {.name = "kappa_max",
+            .field = at<&S::tube, &TubeConfig::kappaMax>,
+            .range = finite(),
+            .unit = "s",
+            .doc = "upper bound on `kappa`"},
+           {.name = "K_max",
+            .field = at<&S::tube, &TubeConfig::Kmax>,
+            .range = gt(0),
+            .doc = "bound on every gain entry: `abs(K_ij) <= K_max`"},
+           {.name = "terminal_lqr",
+            .field = at<&S::tube, &TubeConfig::terminalLqr>,
+            .doc = "terminal cost: the hover LQR cost-to-go of the centre, "
+                   "`(q(T) - x_ref)^T P_T (q(T) - x_ref)` "
+                   "([method 8.4](method.md#84-the-papers-horizon-cannot-stop-in-time))",
+            .also = "needs an equilibrium `xref`"},
+           {.name = "lqr_state_weight",
+            .field = at<&S::tube, &TubeConfig::lqrStateWeight>,
+            .range = gt(0),
+            .doc = "LQR state weight `diag(P) + this I`",
+            .also = "checked even when `terminal_lqr = false`"},
+           {.name = "lqr_input_weight",
+            .field = at<&S::tube, &TubeConfig::lqrInputWeight>,
+            .range = gt(0),
+            .doc = "LQR input weight `this I` (not `tube.R`)",
+            .also = "checked even when `terminal_lqr = false`"},
+           {.name = "certify_step",
+            .field = at<&S::tube, &TubeConfig::certifyStep>,
+            .range = gt(0),
+            .unit = "s",
+            .doc = "step of the grid on which the tube is re-integrated, certified and "
+                   "published (`dt / certify_step` steps per interval)",
+            .also = "must divide `tube.dt`; `tube.dt / certify_step` <= " + maxPerInterval},
+           {.name = "K_step",
+            .field = at<&S::tube, &TubeConfig::Kstep>,
+            .range = ge(0),
+            .doc = "trust region on the gains: an entry of K changes by at most this per RTI "
+                   "step (0: no limit). Measured on the default scenario: without it the first "
+                   "RTI steps in K break (7) at the first node (`sqrt(K_i Q K_i^T)` is poorly "
+                   "linearised for large gain steps) and certification fails from the second "
+                   "sample on"},
+           {.name = "input_backoff",
+            .field = at<&S::tube, &TubeConfig::inputBackoff>,
+            .range = ge(0).lt(0.5),
+            .unit = "fraction of the half-range",
+            .doc = "(7) is kept `input_backoff (hi_i - lo_i) / 2` inside each input bound at "
+                   "the OCP nodes"},
+           {.name = "state_backoff",
+            .field = at<&S::tube, &TubeConfig::stateBackoff>,
+            .range = ge(0),
+            .unit = "m (units of the constraint)",
+            .doc = "(10) is kept this far inside each state constraint at the OCP nodes"},
+           {.name = "handover",
+            .field = at<&S::tube, &TubeConfig::handover>,
+            .range = oneOf({"fuse", "enclose", "inherit"}),
+            .doc = "the initial set at the hand-over instant: `\"fuse\"` (intersection of the "
+                   "two below), `\"enclose\"` (the motion over the delay), `\"inherit\"` (the "
+                   "active tube's cross-section); `docs/handover.md`"},
+       }},
+      {"tube.braking",
+       {
+           {.name = "enabled",
+            .field = at<&S::tube, &TubeConfig::braking, &BrakingConfig::enabled>,
+            .doc = "impose the tail",
+            .also = "needs an equilibrium `xref`"},
+           {.name = "input",
+            .field = at<&S::tube, &TubeConfig::braking, &BrakingConfig::input>,
+            .entries = nu,
+            .range = finite(),
+            .unit = "rad, rad, (as `u3`)",
+            .doc = "the constant backup input: `0.6 lo1 = -0.6 π/9` pitch, no roll, hover "
+                   "thrust `g / kT`. These are fixed numbers: they do not follow changes of "
+                   "`tilt_limit`, `g` or `kT`.",
+            .also = "inside `U`: `abs(input[0]), abs(input[1]) <= tilt_limit`, "
+                    "`0 <= input[2] <= 2 g` (checked even when disabled)"},
+           {.name = "horizon",
+            .field = at<&S::tube, &TubeConfig::braking, &BrakingConfig::horizon>,
+            .range = gt(0).le(limits::kMaxHorizon),
+            .unit = "s",
+            .doc = "tail length"},
+           {.name = "points",
+            .field = at<&S::tube, &TubeConfig::braking, &BrakingConfig::points>,
+            .range = between(1, limits::kMaxPoints),
+            .doc = "constraint instants, evenly spaced in `(0, horizon]`"},
+           {.name = "margin",
+            .field = at<&S::tube, &TubeConfig::braking, &BrakingConfig::margin>,
+            .range = ge(0),
+            .unit = "m",
+            .doc = "extra distance to the wall (`x1 <= wall - margin`)"},
+       }},
+      {"sim",
+       {
+           {.name = "duration",
+            .field = at<&S::sim, &SimConfig::duration>,
+            .range = gt(0),
+            .unit = "s",
+            .doc = "simulated time per run",
+            .also = ">= `ce.period` and >= `tube.period` (both, whether enabled or not); "
+                    "`duration / fine_period` <= " +
+                    std::to_string(static_cast<long long>(limits::kMaxFineSteps)) + " fine steps"},
+           {.name = "fine_period",
+            .field = at<&S::sim, &SimConfig::finePeriod>,
+            .range = gt(0),
+            .unit = "s",
+            .doc = "low-level period: plant RK4 step, evaluation of the feedback law `mu`, "
+                   "hold of input and disturbance"},
+           {.name = "disturbance",
+            .field = at<&S::sim, &SimConfig::disturbance>,
+            .range = oneOf({"uniform", "boundary", "adversarial", "none"}),
+            .doc = "`\"uniform\"`: uniform in `W`, piecewise constant. `\"boundary\"`: uniform "
+                   "on the boundary of `W`, piecewise constant. `\"adversarial\"`: on the "
+                   "boundary, chosen at every fine step; for tube MPC it pushes `x` away from "
+                   "the tube centre, for CE MPC it pushes toward the wall. `\"none\"`: "
+                   "`w = q_w`. The nominal run is always `\"none\"`."},
+           {.name = "disturbance_hold",
+            .field = at<&S::sim, &SimConfig::disturbanceHold>,
+            .range = finite(),
+            .unit = "s",
+            .doc = "a new random disturbance every this many seconds",
+            .also = ">= `sim.fine_period` (need not be a multiple of it)"},
+           {.name = "disturbance_scale",
+            .field = at<&S::sim, &SimConfig::disturbanceScale>,
+            .range = ge(0),
+            .doc = "`w = q_w + scale (w' - q_w)` with `w'` from `W`. 1 stays in `W`; > 1 "
+                   "leaves it (beyond the tube's guarantee)."},
+           {.name = "runs",
+            .field = at<&S::sim, &SimConfig::runs>,
+            .range = between(1, limits::kMaxRuns),
+            .doc = "disturbed Monte Carlo runs per controller, plus one nominal run",
+            .also = "within the memory limit (see Errors)"},
+           {.name = "seed",
+            .field = at<&S::sim, &SimConfig::seed>,
+            .doc = "random seed. Disturbed run `r` (from 0) uses `seed + r + 1`, the same for "
+                   "both controllers."},
+           {.name = "exit_tol",
+            .field = at<&S::sim, &SimConfig::exitTol>,
+            .range = ge(0),
+            .doc = "a fine step counts as a tube exit when "
+                   "`(x - q)^T Q^-1 (x - q) > 1 + exit_tol`"},
+       }},
+  };
+}
+
+}  // namespace
+
+const std::vector<Table>& definitions() {
+  static const std::vector<Table> d = checkedDefinitions(makeDefinitions());
+  return d;
+}
+
+}  // namespace tubempc::keys

@@ -1,0 +1,171 @@
+// The key definitions (src/config/config_keys.cpp) against what is derived from them or must
+// agree with them: the key tables of docs/config.md, examples/quadrotor.toml and toToml.
+//
+// To regenerate the docs' key tables after changing a key:
+//   TUBEMPC_UPDATE_DOCS=1 build/tests/test_config
+//   --gtest_filter=ConfigDocs.KeyTablesAreTheGeneratedText
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "tubempc/config/config_keys.hpp"
+#include "tubempc/config/load_scenario.hpp"
+#include "tubempc/core/error.hpp"
+
+namespace tubempc {
+namespace {
+
+const std::string kDocs = std::string(TUBEMPC_SOURCE_DIR) + "/docs/config.md";
+const std::string kExample = std::string(TUBEMPC_SOURCE_DIR) + "/examples/quadrotor.toml";
+
+std::string readFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  EXPECT_TRUE(in) << "cannot read " << path;
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::string join(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += x + "\n";
+  return s;
+}
+
+// `text` with the first occurrence of `from` replaced by `to` (which must occur).
+std::string replaced(std::string text, const std::string& from, const std::string& to) {
+  const auto at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << "\"" << from << "\" not found";
+  if (at != std::string::npos) text.replace(at, from.size(), to);
+  return text;
+}
+
+TEST(ConfigDocs, KeyTablesAreTheGeneratedText) {
+  const std::string docs = readFile(kDocs);
+  if (std::getenv("TUBEMPC_UPDATE_DOCS")) {
+    std::ofstream(kDocs, std::ios::binary) << withConfigKeyTables(docs);
+    GTEST_SKIP() << "rewrote the key tables of " << kDocs;
+  }
+  const std::vector<std::string> m = configKeyTableMismatches(docs);
+  EXPECT_TRUE(m.empty()) << kDocs << " disagrees with the key definitions "
+                         << "(src/config/config_keys.cpp); regenerate its tables with "
+                         << "TUBEMPC_UPDATE_DOCS=1 (tests/config/config_docs_test.cpp):\n"
+                         << join(m);
+  EXPECT_EQ(withConfigKeyTables(docs), docs);
+}
+
+// The check above can fail: a default changed in a copy of the docs is reported, with the
+// table and the line, and regenerating the copy restores the docs.
+TEST(ConfigDocs, AChangedDefaultInTheDocsIsAMismatch) {
+  const std::string docs = readFile(kDocs);
+  const std::string row = "| `horizon` | float | 3.0 | s |";
+  const std::string altered = replaced(docs, row, "| `horizon` | float | 4.0 | s |");
+  const std::vector<std::string> m = configKeyTableMismatches(altered);
+  ASSERT_EQ(m.size(), 1u) << join(m);
+  EXPECT_EQ(m[0].rfind("[tube.braking]: line 5 of the key table differs", 0), 0u) << m[0];
+  EXPECT_NE(m[0].find("docs:        | `horizon` | float | 4.0 |"), std::string::npos) << m[0];
+  EXPECT_NE(m[0].find("definitions: | `horizon` | float | 3.0 |"), std::string::npos) << m[0];
+  EXPECT_EQ(withConfigKeyTables(altered), docs);
+}
+
+TEST(ConfigDocs, MissingRowsMarkersAndUnknownTablesAreMismatches) {
+  const std::string docs = readFile(kDocs);
+  // A key's row deleted.
+  const auto row = docs.find("| `exit_tol` |");
+  ASSERT_NE(row, std::string::npos);
+  std::string noRow = docs;
+  noRow.erase(row, docs.find('\n', row) + 1 - row);
+  std::vector<std::string> m = configKeyTableMismatches(noRow);
+  ASSERT_EQ(m.size(), 1u) << join(m);
+  EXPECT_EQ(m[0].rfind("[sim]: line ", 0), 0u) << m[0];
+  // A table's markers removed.
+  m = configKeyTableMismatches(replaced(docs, "<!-- keys:begin [model] -->", ""));
+  ASSERT_EQ(m.size(), 1u) << join(m);
+  EXPECT_EQ(m[0], "[model]: no `<!-- keys:begin [model] -->` marker");
+  // A marker for a table that has no keys.
+  m = configKeyTableMismatches(docs + "<!-- keys:begin [tube.brake] -->\n<!-- keys:end -->\n");
+  ASSERT_EQ(m.size(), 1u) << join(m);
+  EXPECT_EQ(m[0], "unknown table marker `<!-- keys:begin [tube.brake] -->`");
+}
+
+TEST(ConfigDocs, GeneratedTablesHaveARowPerKey) {
+  const std::string all = configKeyTables();
+  for (const std::string& table : configTables()) {
+    const std::string t = configKeyTable(table);
+    EXPECT_NE(all.find(t), std::string::npos) << table;
+  }
+  std::set<std::string> seen;
+  for (const std::string& key : configKeyNames()) {
+    EXPECT_TRUE(seen.insert(key).second) << "defined twice: " << key;
+    const std::string local = key.substr(key.rfind('.') + 1);
+    const std::string table =
+        key.find('.') == std::string::npos ? "" : key.substr(0, key.rfind('.'));
+    EXPECT_NE(configKeyTable(table).find("| `" + local + "` |"), std::string::npos) << key;
+  }
+  EXPECT_THROW(configKeyTable("simulation"), std::out_of_range);
+}
+
+// examples/quadrotor.toml spells out every key of the definitions with its default value.
+TEST(ExampleFile, SpellsOutEveryKeyWithItsDefault) {
+  const std::string text = readFile(kExample);
+  EXPECT_TRUE(keysMissingFrom(text, kExample).empty()) << join(keysMissingFrom(text, kExample));
+  const ScenarioConfig parsed = loadScenario(kExample);
+  EXPECT_TRUE(differingKeys(parsed, ScenarioConfig{}).empty())
+      << join(differingKeys(parsed, ScenarioConfig{}));
+  // The embedded copy is the same file.
+  EXPECT_TRUE(differingKeys(defaultScenario(), ScenarioConfig{}).empty());
+}
+
+// ...and the check above can fail, for a missing key and for a changed value.
+TEST(ExampleFile, AMissingKeyOrAChangedValueIsReported) {
+  const std::string text = readFile(kExample);
+  const std::string noPoints = replaced(text, "points = 30", "");
+  EXPECT_EQ(keysMissingFrom(noPoints, "x"), std::vector<std::string>{"tube.braking.points"});
+  // A renamed table: all its keys are missing.
+  const std::string renamed = replaced(text, "[tube.braking]", "[tube.braking-gone]");
+  EXPECT_EQ(keysMissingFrom(renamed, "x"),
+            (std::vector<std::string>{"tube.braking.enabled", "tube.braking.input",
+                                      "tube.braking.horizon", "tube.braking.points",
+                                      "tube.braking.margin"}));
+  const std::string changed = replaced(text, "margin = 0.25", "margin = 0.3");
+  EXPECT_EQ(differingKeys(parseScenario(changed, "x"), ScenarioConfig{}),
+            std::vector<std::string>{"tube.braking.margin"});
+  EXPECT_THROW(keysMissingFrom("a = = 1", "x"), InvalidInput);
+}
+
+TEST(KeyDefinitions, ToTomlWritesEveryKeyAndDiffersWhereTheConfigDoes) {
+  EXPECT_TRUE(keysMissingFrom(toToml(ScenarioConfig{}), "echo").empty());
+  ScenarioConfig c;
+  c.tube.loop.N = 2;
+  c.sim.seed = 7;
+  c.task.x0(1) = 1.5;
+  EXPECT_EQ(differingKeys(c, ScenarioConfig{}),
+            (std::vector<std::string>{"task.x0", "tube.N", "sim.seed"}));
+}
+
+// Every defined key is read by the parser, with its own name in the message: a date is no
+// value of any key's type.
+TEST(KeyDefinitions, EveryKeyIsParsedUnderItsDottedName) {
+  for (const std::string& key : configKeyNames()) {
+    const auto dot = key.rfind('.');
+    const std::string toml = dot == std::string::npos ? key + " = 1979-05-27\n"
+                                                      : "[" + key.substr(0, dot) + "]\n" +
+                                                            key.substr(dot + 1) + " = 1979-05-27\n";
+    std::string msg;
+    try {
+      parseScenario(toml, "t");
+    } catch (const InvalidInput& e) {
+      msg = e.what();
+    }
+    EXPECT_EQ(msg.rfind("t: " + key + ": expected ", 0), 0u) << toml << msg;
+    EXPECT_NE(msg.find("(got a date)"), std::string::npos) << toml << msg;
+  }
+}
+
+}  // namespace
+}  // namespace tubempc
