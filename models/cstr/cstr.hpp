@@ -29,10 +29,10 @@ struct CstrParams {
   double UA = 5.0e4;       ///< jacket heat transfer [J/(min K)]
   double TcLo = 280.0;     ///< coolant temperature range [K]
   double TcHi = 320.0;
-  double Tmax = 360.0;     ///< runaway limit T <= Tmax [K]
-  double CAmin = 0.2;      ///< C_A >= CAmin [mol/L] (conversion limit)
-  double wCA = 0.02;       ///< W semi-axis on the feed concentration [mol/L]
-  double wT = 1.0;         ///< W semi-axis on the feed temperature [K]
+  double Tmax = 360.0;  ///< runaway limit T <= Tmax [K]
+  double CAmin = 0.2;   ///< C_A >= CAmin [mol/L] (conversion limit)
+  double wCA = 0.02;    ///< W semi-axis on the feed concentration [mol/L]
+  double wT = 1.0;      ///< W semi-axis on the feed temperature [K]
 };
 
 class Cstr {

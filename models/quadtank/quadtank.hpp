@@ -17,7 +17,7 @@
 namespace tubempc {
 
 struct QuadTankParams {
-  std::array<double, 4> A{28.0, 32.0, 28.0, 32.0};     ///< tank cross-sections [cm^2]
+  std::array<double, 4> A{28.0, 32.0, 28.0, 32.0};      ///< tank cross-sections [cm^2]
   std::array<double, 4> a{0.071, 0.057, 0.071, 0.057};  ///< outlet cross-sections [cm^2]
   double g = 981.0;                                     ///< gravity [cm/s^2]
   double k1 = 3.33, k2 = 3.35;                          ///< pump gains [cm^3/(V s)]
@@ -41,8 +41,7 @@ class QuadTank {
       throw InvalidInput("quadtank: g, k1, k2, uMax and wFlow must be positive");
     if (!(p.gamma1 > 0 && p.gamma1 < 1 && p.gamma2 > 0 && p.gamma2 < 1))
       throw InvalidInput("quadtank: the valve splits must lie in (0, 1)");
-    if (!(p.hMin > 0 && p.hMin < p.hMax))
-      throw InvalidInput("quadtank: need 0 < hMin < hMax");
+    if (!(p.hMin > 0 && p.hMin < p.hMax)) throw InvalidInput("quadtank: need 0 < hMin < hMax");
     sys_.G.setZero();
     sys_.G(0, 0) = p.gamma1 * p.k1 / p.A[0];
     sys_.G(1, 1) = p.gamma2 * p.k2 / p.A[1];
