@@ -51,7 +51,8 @@ set(TUBEMPC_SLOW_TESTS                                                    # Rele
     TubeCheck.DisturbancesBeyondTheDesignSetBreakTheTube                  # 0.6 s, 28 s
     ClosedLoop.DefaultScenarioHasADelayAndEveryTubeHoldsTheStateAtHandover  # 6 s
     ClosedLoop.FrozenHighLevelRunsOnTheBackupTailUntilItEnds             # 8 s
-    ClosedLoop.LongRunsStayCertifiedAtHover                              # 14 s
+    ClosedLoop.LongRunsStayCertifiedAtHover                              # 6 s
+    ModelsTubeCheck.CstrHeuristicTubeHoldsUnderEveryDisturbanceKind     # 2 s
     # Wall-clock runs of `tubempc realtime`: under the sanitizers the 20 us fast loop cannot
     # keep its period, and a starved fast loop really does let the plant leave its tube.
     RealtimeCommand.TubeHoldsThePlantUnderUniformAndAdversarialDisturbances  # 6 s
