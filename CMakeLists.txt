@@ -7,6 +7,7 @@ option(TUBEMPC_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitize
 option(TUBEMPC_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(TUBEMPC_BUILD_BENCH "Build the Google Benchmark suite" ON)
 option(TUBEMPC_WITH_IPOPT "Build the Ipopt validation bridge" ON)
+option(TUBEMPC_WITH_DSDP "Solve the invariant-set LMI with DSDP (libdsdp-dev)" ON)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -32,6 +33,10 @@ find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 if(TUBEMPC_WITH_IPOPT)
   pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+endif()
+if(TUBEMPC_WITH_DSDP)
+  find_path(DSDP_INCLUDE_DIR dsdp/dsdp5.h REQUIRED)
+  find_library(DSDP_LIBRARY dsdp REQUIRED)
 endif()
 
 add_library(tubempc_flags INTERFACE)
@@ -67,6 +72,13 @@ target_link_libraries(tubempc PUBLIC Eigen3::Eigen Threads::Threads tubempc_flag
 if(TUBEMPC_WITH_IPOPT)
   target_link_libraries(tubempc PRIVATE PkgConfig::IPOPT)
   target_compile_definitions(tubempc PUBLIC TUBEMPC_HAVE_IPOPT=1)
+endif()
+if(TUBEMPC_WITH_DSDP)
+  # Only src/tube/invariant_lmi.cpp sees DSDP; the rest asks haveSdpSolver().
+  # (<dsdp/dsdp5.h> is found under the standard include path; find_path above checks it.)
+  set_source_files_properties(src/tube/invariant_lmi.cpp PROPERTIES
+                              COMPILE_DEFINITIONS TUBEMPC_HAVE_DSDP=1)
+  target_link_libraries(tubempc PRIVATE ${DSDP_LIBRARY})
 endif()
 
 add_executable(tubempc_app apps/tubempc.cpp)

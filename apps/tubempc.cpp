@@ -67,6 +67,17 @@ int main(int argc, char** argv) {
   realtime->add_option("config", rt.config, "scenario TOML (default: the embedded quadrotor)");
   realtime->add_option("--duration", rt.duration, "wall-clock seconds")->capture_default_str();
   realtime->add_flag("--json", rt.json, "print one JSON object");
+  tubempc::app::InvariantArgs ia;
+  auto* invariant = app.add_subcommand(
+      "invariant", "the robust invariant terminal set at the target (an SDP, checked)");
+  invariant->add_option("config", ia.config, "scenario TOML (default: the embedded quadrotor)");
+  invariant->add_option("--grid", ia.grid, "lambda and kappa values per axis of the search")
+      ->check(CLI::Range(2, 50))
+      ->capture_default_str();
+  invariant->add_option("--starts", ia.starts, "boundary points of the simulation check")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  invariant->add_flag("--json", ia.json, "print one JSON object");
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -82,6 +93,7 @@ int main(int argc, char** argv) {
     if (bench->parsed()) return tubempc::app::runBench(ba, std::cout);
     if (validate->parsed()) return tubempc::app::runValidate(va, std::cout);
     if (realtime->parsed()) return tubempc::app::runRealtimeCommand(rt, std::cout);
+    if (invariant->parsed()) return tubempc::app::runInvariant(ia, std::cout);
     if (run->parsed()) {
       ra.figures = !noFigures;
       ra.progress = !quiet;

@@ -4,6 +4,7 @@
 
 #include "tubempc/model/quadrotor_bounder.hpp"
 #include "tubempc/model/quadrotor_task.hpp"
+#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 #include "tubempc/tube/heuristic_tube.hpp"
 
 using namespace tubempc;

@@ -5,6 +5,7 @@
 #include <benchmark/benchmark.h>
 
 #include "tubempc/model/quadrotor_bounder.hpp"
+#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 #include "tubempc/tube/tube_jacobian.hpp"
 
 using namespace tubempc;

@@ -2,9 +2,9 @@
 # Installs the Debian 12 packages tubempc needs, only those that are missing.
 # Non-interactive; needs root (or sudo).
 set -euo pipefail
-PKGS=(build-essential cmake pkg-config git ccache
+PKGS=(build-essential cmake ninja-build pkg-config git ccache
       libeigen3-dev libgtest-dev libbenchmark-dev libcli11-dev libtomlplusplus-dev
-      nlohmann-json3-dev coinor-libipopt-dev python3 python3-matplotlib)
+      nlohmann-json3-dev coinor-libipopt-dev libdsdp-dev python3 python3-matplotlib)
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

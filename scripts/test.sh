@@ -25,6 +25,11 @@ for arg in "$@"; do
   esac
 done
 bash scripts/deps.sh
+# Ninja overlaps the tests' compiles with the library's (Make waits target by target); an
+# existing build directory keeps the generator it was made with.
+if [ ! -f "$dir/CMakeCache.txt" ] && command -v ninja > /dev/null; then
+  flags+=(-G Ninja)
+fi
 cmake -S . -B "$dir" "${flags[@]}"
 cmake --build "$dir" -j"$(nproc)"
 ctest --test-dir "$dir" --output-on-failure -j"$(nproc)" "${ctest_args[@]}"

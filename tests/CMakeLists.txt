@@ -1,6 +1,11 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# The allocation counter and its own test, compiled once and linked into every test executable
+# (an object library: a static one would drop the test's registration).
+add_library(tubempc_alloc_counter OBJECT alloc_counter.cpp alloc_counter_test.cpp)
+target_link_libraries(tubempc_alloc_counter PRIVATE tubempc GTest::gtest)
+
 # One test executable per folder (tests/<folder>/*_test.cpp -> test_<folder>): the folders
 # mirror include/tubempc/, and one binary per folder keeps link times sane on 2 cores.
 file(GLOB TEST_DIRS LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} CONFIGURE_DEPENDS *)
@@ -8,7 +13,7 @@ foreach(dir ${TEST_DIRS})
   if(IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${dir})
     file(GLOB srcs CONFIGURE_DEPENDS ${dir}/*_test.cpp)
     if(srcs)
-      add_executable(test_${dir} ${srcs} alloc_counter.cpp alloc_counter_test.cpp)
+      add_executable(test_${dir} ${srcs} $<TARGET_OBJECTS:tubempc_alloc_counter>)
       # The allocation counter (alloc_counter.hpp) sees the C allocator through the linker.
       target_link_options(test_${dir} PRIVATE
         -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free

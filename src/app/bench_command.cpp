@@ -16,6 +16,7 @@
 #include "tubempc/ocp/quadrotor_settings.hpp"
 #include "tubempc/sim/disturbance.hpp"
 #include "tubempc/sim/plant.hpp"
+#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 
 namespace tubempc::app {
 

@@ -20,6 +20,7 @@
 #include "tubempc/control/seqlock.hpp"
 #include "tubempc/model/quadrotor_bounder.hpp"
 #include "tubempc/sim/closed_loop.hpp"
+#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 
 namespace tubempc::app {
 

@@ -274,6 +274,16 @@ void tubeSection(std::ostream& o, const json& s) {
       first = false;
     }
   o << " (" << get(*t, {"certification_failures_in_tail"}) << " of them in the tail).\n\n";
+  const std::string ts = get(s, {"settings", "tube", "terminal_set"});
+  o << "Terminal containment in the robust invariant set at the target (`tube.terminal_set`, "
+       "docs/invariant.md): "
+    << (ts == "hard"   ? "**hard**, a terminal constraint of every tube OCP."
+        : ts == "soft" ? "**soft**, a penalty of weight " +
+                             get(s, {"settings", "tube", "terminal_set_weight"}) +
+                             " on its excess: tubes may end outside the set."
+                       : "**none**: the tubes end wherever the horizon does; the backup tail "
+                         "carries the plant after it.")
+    << "\n\n";
 }
 
 void timingSection(std::ostream& o, const json& s) {

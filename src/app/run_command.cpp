@@ -128,6 +128,8 @@ json settingsJson(const ScenarioConfig& c) {
   tube["braking"] = c.tube.braking.enabled;
   tube["bounder"] = c.tube.bounder;
   tube["handover"] = c.tube.handover;
+  tube["terminal_set"] = c.tube.terminalSet;
+  tube["terminal_set_weight"] = c.tube.terminalSetWeight;
   json ce = loop(c.ce.loop);
   const double w = c.ce.softWeight;
   ce["soft_weight"] = w > 0 && std::isfinite(w) ? json(w) : json("hard");

@@ -15,6 +15,7 @@
 #include "tubempc/core/timer.hpp"
 #include "tubempc/model/quadrotor_bounder.hpp"
 #include "tubempc/ocp/quadrotor_settings.hpp"
+#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 #include "tubempc/validate/ipopt_ocp.hpp"
 
 namespace tubempc::app {

@@ -322,6 +322,18 @@ std::vector<Table> makeDefinitions() {
             .doc = "the initial set at the hand-over instant: `\"fuse\"` (intersection of the "
                    "two below), `\"enclose\"` (the motion over the delay), `\"inherit\"` (the "
                    "active tube's cross-section); `docs/handover.md`"},
+           {.name = "terminal_set",
+            .field = at<&S::tube, &TubeConfig::terminalSet>,
+            .range = oneOf({"none", "soft", "hard"}),
+            .doc = "terminal containment of `E(q(T), Q(T))` in the robust invariant set at "
+                   "`task.xref` (`tubempc invariant`, `docs/invariant.md`): `\"hard\"` a "
+                   "terminal constraint, `\"soft\"` a quadratic penalty on its excess, "
+                   "`\"none\"` neither"},
+           {.name = "terminal_set_weight",
+            .field = at<&S::tube, &TubeConfig::terminalSetWeight>,
+            .range = gt(0),
+            .doc = "weight of the soft terminal containment (`w max(0, g - 1)^2`, g <= 1 "
+                   "inside)"},
        }},
       {"tube.braking",
        {

@@ -1,7 +1,10 @@
 // The quadrotor's model and controller settings from a scenario configuration.
 #include "tubempc/config/quadrotor_from_config.hpp"
 
+#include "tubempc/model/quadrotor_bounder.hpp"
 #include "tubempc/ocp/terminal_ingredients.hpp"
+#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
+#include "tubempc/tube/invariant_set.hpp"
 
 namespace tubempc {
 
@@ -75,7 +78,29 @@ TubeOcpSettings tubeSettings(const ScenarioConfig& c, const Quadrotor& m) {
   if (t.braking.enabled)
     s.tail = brakingTail(m, c.task.xref, s.uref, t.braking.input, t.braking.horizon,
                          t.braking.points, t.braking.margin);
+  if (t.terminalSet != "none") {
+    const InvariantSet<10, 3> set = invariantSet(c, m);
+    if (set.status != InvariantStatus::Ok)
+      throw InvalidInput(std::string("tube.terminal_set: ") + to_string(set.status));
+    using Mode = TubeOcpSettings::TerminalSet::Mode;
+    s.terminalSet.mode = t.terminalSet == "hard" ? Mode::Hard : Mode::Soft;
+    s.terminalSet.centre = set.xref;
+    s.terminalSet.shape = set.Q;
+    s.terminalSet.weight = t.terminalSetWeight;
+  }
   return s;
+}
+
+InvariantSet<10, 3> invariantSet(const ScenarioConfig& c, const Quadrotor& m, int grid) {
+  InvariantSetOptions o;
+  o.lambdaMin = c.tube.lambdaMin;
+  o.lambdaMax = c.tube.lambdaMax;
+  o.kappaMin = c.tube.kappaMin;
+  o.kappaMax = c.tube.kappaMax;
+  o.inputBackoff = c.tube.inputBackoff;
+  o.grid = grid;
+  const QuadrotorBounder b(m, QuadrotorBounder::parseForm(c.tube.bounder));
+  return computeInvariantSet(m, b, Vec<10>(c.task.xref), o);
 }
 
 RtiOptions tubeRtiOptions() {

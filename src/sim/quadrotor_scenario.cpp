@@ -7,6 +7,7 @@
 #include "tubempc/config/quadrotor_from_config.hpp"
 #include "tubempc/core/ellipsoid.hpp"
 #include "tubempc/model/quadrotor_bounder.hpp"
+#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 #include "tubempc/sim/scenario_run.hpp"
 
 namespace tubempc {

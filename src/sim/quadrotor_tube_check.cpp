@@ -3,6 +3,7 @@
 #include "tubempc/core/error.hpp"
 #include "tubempc/model/quadrotor_bounder.hpp"
 #include "tubempc/model/quadrotor_task.hpp"
+#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 
 namespace tubempc {
 

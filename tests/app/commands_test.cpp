@@ -8,6 +8,8 @@
 #include <string>
 
 #include "test_util.hpp"
+#include "tubempc/model/quadrotor_bounder.hpp"
+#include "tubempc/tube/invariant_set.hpp"
 
 using tubempc::testing::runApp;
 
@@ -134,4 +136,57 @@ TEST(HostileInput, EveryCommandExitsWithStatus2NamingTheKey) {
   }
   EXPECT_FALSE(fs::exists(dir / "out")) << "something was written";
   fs::remove_all(dir);
+}
+
+// `tubempc invariant --json`: the documented keys, and the set re-checked from the printed
+// numbers alone (Q_ref, K_ref, u_ref, lambda, kappa) with the library's double-precision check.
+TEST(InvariantCommand, PrintsAVerifiedSetThatTheJsonAloneConfirms) {
+  if (!tubempc::haveSdpSolver()) GTEST_SKIP() << "built without DSDP";
+  const auto c = runApp("invariant --json --grid 3 --starts 4");
+  ASSERT_EQ(c.status, 0) << c.out;
+  const auto j = nlohmann::json::parse(c.out);
+  for (const char* k : {"trace", "max_eig_phi", "input_margin_min", "lambda", "kappa"})
+    EXPECT_TRUE(j.at(k).is_number()) << k;
+  EXPECT_LE(j.at("max_eig_phi").get<double>(), 0.0);
+  EXPECT_GE(j.at("input_margin_min").get<double>(), 0.0);
+  EXPECT_LE(j.at("sim_max_ratio").get<double>(), 1.0 + 1e-6);
+  EXPECT_TRUE(j.at("held").get<bool>());
+  using namespace tubempc;
+  Mat<10, 10> Q;
+  Mat<3, 10> K;
+  Vec<10> x;
+  Vec<3> u;
+  for (int r = 0; r < 10; ++r) {
+    x(r) = j.at("x_ref").at(r).get<double>();
+    for (int col = 0; col < 10; ++col) Q(r, col) = j.at("Q_ref").at(r).at(col).get<double>();
+  }
+  for (int r = 0; r < 3; ++r) {
+    u(r) = j.at("u_ref").at(r).get<double>();
+    for (int col = 0; col < 10; ++col) K(r, col) = j.at("K_ref").at(r).at(col).get<double>();
+  }
+  EXPECT_NEAR(Q.trace(), j.at("trace").get<double>(), 1e-9);
+  const Quadrotor m;
+  const InvariantCheck chk =
+      checkInvariantSet(m, QuadrotorBounder(m), x, u, Q, K, j.at("lambda").get<double>(),
+                        j.at("kappa").get<double>());
+  EXPECT_TRUE(chk.ok());
+  // JSON prints shortest round-trip doubles: the re-check sees the same numbers.
+  EXPECT_DOUBLE_EQ(chk.maxEigPhi, j.at("max_eig_phi").get<double>());
+}
+
+TEST(InvariantCommand, ATargetThatIsNoEquilibriumFailsAndBadInputExits2) {
+  if (!tubempc::haveSdpSolver()) GTEST_SKIP() << "built without DSDP";
+  const auto dir = std::filesystem::temp_directory_path() / "tubempc_invariant_test";
+  std::filesystem::create_directories(dir);
+  // Without the terminal ingredients that need an equilibrium (the config check rejects it
+  // otherwise, with status 2), the invariant set is what says so.
+  std::ofstream(dir / "moving.toml")
+      << "[task]\nxref = [3, 3, 10, 1, 0, 0, 0, 0, 0, 0]\n[tube]\nterminal_lqr = false\n"
+         "[tube.braking]\nenabled = false\n";
+  const auto c = runApp("invariant --json " + (dir / "moving.toml").string());
+  EXPECT_EQ(c.status, 1) << c.out;
+  EXPECT_NE(c.out.find("not an equilibrium"), std::string::npos) << c.out;
+  EXPECT_EQ(runApp("invariant " + (dir / "missing.toml").string()).status, 2);
+  EXPECT_EQ(runApp("invariant --grid 1").status, 2);
+  std::filesystem::remove_all(dir);
 }

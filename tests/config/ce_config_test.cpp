@@ -8,6 +8,7 @@
 #include "tubempc/config/load_scenario.hpp"
 #include "tubempc/config/quadrotor_from_config.hpp"
 #include "tubempc/core/error.hpp"
+#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 
 using namespace tubempc;
 

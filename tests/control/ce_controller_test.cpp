@@ -13,6 +13,7 @@
 #include "tubempc/config/load_scenario.hpp"
 #include "tubempc/config/quadrotor_from_config.hpp"
 #include "tubempc/sim/closed_loop.hpp"
+#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 
 using namespace tubempc;
 

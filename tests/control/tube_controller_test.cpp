@@ -21,6 +21,7 @@
 #include "tubempc/core/ellipsoid.hpp"
 #include "tubempc/model/quadrotor_bounder.hpp"
 #include "tubempc/sim/closed_loop.hpp"
+#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 
 using namespace tubempc;
 using Dyn = TubeDynamics<Quadrotor, QuadrotorBounder>;

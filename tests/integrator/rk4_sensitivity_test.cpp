@@ -8,6 +8,7 @@
 #include "tubempc/model/quadrotor_bounder.hpp"
 #include "tubempc/ocp/ce_ocp.hpp"
 #include "tubempc/ocp/tube_ocp.hpp"
+#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 
 using namespace tubempc;
 

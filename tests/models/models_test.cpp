@@ -10,6 +10,7 @@
 #include "cstr/cstr.hpp"
 #include "quadtank/quadtank.hpp"
 #include "tubempc/model/derivatives.hpp"
+#include "tubempc/sim/invariant_sim.hpp"
 #include "tubempc/sim/lqr_tube_check.hpp"
 #include "tubempc/tube/auto_bounder.hpp"
 
@@ -172,3 +173,71 @@ TEST(ModelsTubeCheck, QuadTankHeuristicTubeHoldsUnderEveryDisturbanceKind) {
   const TubeCheckReport out = runLqrTubeCheck(dyn, x0, xref, uref, s);
   EXPECT_GT(out.result.maxTubeRatio, 1.0);
 }
+
+// The robust invariant set (docs/invariant.md) with the automatic bounder: found, verified in
+// double precision, and held in simulation from the set's boundary under adversarial
+// disturbances in W; broken by disturbances twice outside W (quadruple tank: the simulation
+// check can fail on this model too). In this file to share its AutoBounder instances.
+namespace {
+
+template <class M>
+void expectVerified(const M& m, const InvariantSet<M::nx, M::nu>& set) {
+  ASSERT_EQ(set.status, InvariantStatus::Ok) << M::kName << ": " << to_string(set.status);
+  const InvariantCheck c = checkInvariantSet(m, AutoBounder<M>(m), set.xref, set.uref, set.Q, set.K,
+                                             set.lambda, set.kappa);
+  EXPECT_TRUE(c.ok()) << M::kName;
+  EXPECT_LE(c.maxEigPhi, 0);
+  EXPECT_GE(c.inputMarginMin, 0);
+  EXPECT_GE(c.stateMarginMin, 0);
+  Vec<M::nx> f;
+  m.template f<double>(set.xref, m.system().W.q, f);
+  EXPECT_LT((f + m.system().G * set.uref).norm(), 1e-9);  // u_ref holds the equilibrium
+}
+
+TEST(ModelsInvariantSet, QuadTankSetIsVerifiedAndHoldsUnderAdversarialDisturbances) {
+  if (!haveSdpSolver()) GTEST_SKIP() << "built without DSDP (-DTUBEMPC_WITH_DSDP=OFF)";
+  const QuadTank m;
+  Vec<4> x;
+  Vec<2> u;
+  m.equilibrium(12, 12, x, u);
+  InvariantSetOptions o;
+  o.lambdaMax = 1e4;  // the tanks' time constants are minutes: 1/lambda must be small
+  o.kappaMax = 1e5;
+  o.grid = 5;
+  o.refine = 4;
+  o.radii = {0.1, 0.3, 0.6};
+  o.radiusScale = x;  // D as a fraction of each level: the upper tanks are near empty
+  const auto set = computeInvariantSet(m, AutoBounder<QuadTank>(m), x, o);
+  expectVerified(m, set);
+  EXPECT_LT((set.uref - u).norm(), 1e-9);
+  InvariantSimOptions so;
+  so.starts = 20;
+  so.duration = 20.0;  // [s]
+  so.step = 1e-3;
+  const InvariantSimResult r = simulateInvariantSet(m, set, so);
+  EXPECT_LE(r.maxRatio, 1 + 1e-6);
+  EXPECT_EQ(r.inputViolations, 0);
+  so.scale = 2.0;
+  EXPECT_GT(simulateInvariantSet(m, set, so).maxRatio, 1.01);
+}
+
+TEST(ModelsInvariantSet, CstrSetIsVerifiedAndHoldsUnderAdversarialDisturbances) {
+  if (!haveSdpSolver()) GTEST_SKIP() << "built without DSDP (-DTUBEMPC_WITH_DSDP=OFF)";
+  const Cstr m;
+  InvariantSetOptions o;
+  o.grid = 5;
+  o.refine = 4;
+  o.radii = {0.003, 0.01, 0.03, 0.1};
+  const auto set = computeInvariantSet(m, AutoBounder<Cstr>(m), Vec<2>::Zero(), o);
+  expectVerified(m, set);
+  EXPECT_NEAR(set.uref(0), m.equilibriumInput()(0), 1e-9);
+  InvariantSimOptions so;
+  so.starts = 10;
+  so.duration = 2.0;  // [min]
+  so.step = 1e-5;     // the reaction's fast mode (docs/models.md)
+  const InvariantSimResult r = simulateInvariantSet(m, set, so);
+  EXPECT_LE(r.maxRatio, 1 + 1e-6);
+  EXPECT_EQ(r.inputViolations, 0);
+}
+
+}  // namespace

@@ -4,6 +4,7 @@
 #include "tubempc/model/quadrotor_task.hpp"
 #include "tubempc/ocp/quadrotor_settings.hpp"
 #include "tubempc/rti/rti_solver.hpp"
+#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 
 using namespace tubempc;
 

@@ -5,6 +5,7 @@
 #include "tubempc/model/quadrotor_bounder.hpp"
 #include "tubempc/model/quadrotor_task.hpp"
 #include "tubempc/ocp/quadrotor_settings.hpp"
+#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 
 using namespace tubempc;
 using Dyn = TubeDynamics<Quadrotor, QuadrotorBounder>;

@@ -13,6 +13,7 @@
 #include "tubempc/config/load_scenario.hpp"
 #include "tubempc/config/quadrotor_from_config.hpp"
 #include "tubempc/model/quadrotor_bounder.hpp"
+#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 
 using namespace tubempc;
 using Dyn = TubeDynamics<Quadrotor, QuadrotorBounder>;

@@ -11,6 +11,7 @@
 #include "alloc_counter.hpp"
 #include "test_util.hpp"
 #include "tubempc/model/quadrotor_bounder.hpp"
+#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 
 using namespace tubempc;
 

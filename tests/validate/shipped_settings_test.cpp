@@ -7,12 +7,15 @@
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
+#include <random>
 
 #include "test_util.hpp"
 #include "tubempc/config/load_scenario.hpp"
 #include "tubempc/config/quadrotor_from_config.hpp"
 #include "tubempc/control/tube_init.hpp"
+#include "tubempc/core/ellipsoid.hpp"
 #include "tubempc/model/quadrotor_bounder.hpp"
+#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 #include "tubempc/tube/sym_pack.hpp"
 #include "tubempc/validate/ipopt_ocp.hpp"
 
@@ -89,6 +92,71 @@ TEST(ShippedSettings, TerminalJacobiansMatchCentralDifferences) {
       const Vec<nx> C = s.tail.C.col(r);
       EXPECT_NEAR(e.h(r), s.tail.A.col(r).dot(z.head(nx)) + std::sqrt(C.dot(Q * C)), 1e-12);
       EXPECT_EQ(e.hhi(r), s.tail.b(r));
+    }
+  }
+}
+
+// The terminal containment row of tube.terminal_set (docs/invariant.md) for a set E(c, R)
+// around x_ref: g = |R^-1/2 (q - c)| + sqrt(trace(R^-1 Q)) and its gradient (hard: a
+// constraint row g <= 1; soft: the residual sqrt(2 w) max(0, g - 1)), and g <= 1 is sufficient:
+// sampled points of E(q, Q) lie in E(c, R).
+TEST(ShippedSettings, TerminalSetRowMatchesCentralDifferencesAndImpliesContainment) {
+  const ShippedTube base;
+  constexpr int nx = Quadrotor::nx;
+  TubeOcpSettings s = base.ocp.settings();
+  Mat<nx, nx> R = Mat<nx, nx>::Identity();
+  for (int i = 0; i < nx; ++i) R(i, i) = 0.02 * (i + 1);
+  R(0, 1) = R(1, 0) = 0.005;
+  s.terminalSet.centre = s.xref;
+  s.terminalSet.shape = R;
+  s.terminalSet.weight = 50.0;
+  const Eigen::LLT<Mat<nx, nx>> lltR(R);
+  for (auto mode :
+       {TubeOcpSettings::TerminalSet::Mode::Hard, TubeOcpSettings::TerminalSet::Mode::Soft}) {
+    s.terminalSet.mode = mode;
+    const bool hard = mode == TubeOcpSettings::TerminalSet::Mode::Hard;
+    const Ocp ocp(Dyn(base.m, base.b), s);
+    const OcpDims& d = ocp.dims();
+    auto eval = [&](const VecX& z) {
+      NodeEval e(d.nx, d.nu, d.nrT, d.nhT);
+      EXPECT_TRUE(ocp.terminal(z, e, true));
+      return e;
+    };
+    // Inside (g < 1) and outside (g > 1): q near c, Q a fraction of R.
+    for (double f : {0.03, 0.3}) {
+      VecX z(d.nx);
+      Vec<nx> q = s.xref;
+      q(0) += 0.4 * std::sqrt(f * R(0, 0));
+      q(4) -= 0.3 * std::sqrt(f * R(4, 4));
+      z.head(nx) = q;
+      packSym<nx>(Mat<nx, nx>(f * R), z.tail(d.nx - nx));
+      const Vec<nx> dq = q - s.xref;
+      const double g = std::sqrt(dq.dot(lltR.solve(dq))) + std::sqrt(f * nx);
+      const NodeEval e = eval(z);
+      if (hard) {
+        ASSERT_EQ(d.nhT, base.ocp.dims().nhT + 1);
+        EXPECT_NEAR(e.h(d.nhT - 1), g, 1e-10);
+        EXPECT_EQ(e.hhi(d.nhT - 1), 1.0);
+        const MatXX Jh = fdJacobian([&](const VecX& y) { return VecX(eval(y).h); }, z);
+        // 1e-6: |R^-1/2 (q - c)| is small here, so its curvature (and the differences'
+        // truncation error) is large; a wrong gradient is off by O(1).
+        EXPECT_LT(relErr(e.Jh.leftCols(d.nx), Jh), 1e-6);
+      } else {
+        ASSERT_EQ(d.nrT, base.ocp.dims().nrT + 1);
+        EXPECT_NEAR(e.r(d.nrT - 1), std::sqrt(2.0 * 50.0) * std::max(g - 1, 0.0), 1e-9);
+        if (g > 1) {
+          const MatXX Jr = fdJacobian([&](const VecX& y) { return VecX(eval(y).r); }, z);
+          EXPECT_LT(relErr(e.Jr.leftCols(d.nx), Jr), 1e-6);
+        }
+      }
+      if (g <= 1) {  // sufficiency, on samples of E(q, Q)
+        std::mt19937_64 rng(3);
+        const Mat<nx, nx> L = ellipsoidFactor<nx>(Mat<nx, nx>(f * R));
+        for (int i = 0; i < 2000; ++i) {
+          const Vec<nx> x = sampleBoundary<nx>(q, L, rng) - s.xref;
+          EXPECT_LE(x.dot(lltR.solve(x)), 1.0 + 1e-12);
+        }
+      }
     }
   }
 }

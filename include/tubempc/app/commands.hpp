@@ -70,4 +70,16 @@ struct RealtimeArgs {
 /// rate and jitter, MPC latency, hand-overs. Returns 0; throws InvalidInput on bad input.
 int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out);
 
+struct InvariantArgs {
+  std::string config;  ///< TOML file; empty: the embedded default scenario
+  int grid = 7;        ///< log-spaced lambda and kappa values (grid x grid LMIs per radius)
+  int starts = 40;     ///< boundary points of the simulation check
+  bool json = false;
+};
+
+/// The robust invariant set E(x_ref, Q_ref) of the scenario's target (docs/invariant.md):
+/// an SDP search, a double-precision check of Phi and the bounds, and a simulation from its
+/// boundary under adversarial disturbances. 0 when all hold, 1 otherwise; throws InvalidInput.
+int runInvariant(const InvariantArgs& a, std::ostream& out);
+
 }  // namespace tubempc::app

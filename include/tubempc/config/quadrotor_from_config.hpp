@@ -7,6 +7,7 @@
 #include "tubempc/ocp/ce_ocp.hpp"
 #include "tubempc/ocp/tube_ocp.hpp"
 #include "tubempc/rti/rti_options.hpp"
+#include "tubempc/tube/invariant_set.hpp"
 
 namespace tubempc {
 
@@ -24,6 +25,10 @@ CeOcpSettings ceControllerSettings(const ScenarioConfig& c, const Quadrotor& m);
 /// Tube OCP settings of [tube] and [task], with the terminal ingredients it enables (the hover
 /// LQR cost-to-go P_T, the braking backup tail).
 TubeOcpSettings tubeSettings(const ScenarioConfig& c, const Quadrotor& m);
+
+/// The robust invariant set at task.xref (docs/invariant.md) with [tube]'s bounder, lambda and
+/// kappa ranges and input back-off; `grid` x `grid` (lambda, kappa) per radius.
+InvariantSet<10, 3> invariantSet(const ScenarioConfig& c, const Quadrotor& m, int grid = 7);
 
 /// RTI options for the tube OCP: roll the nodes out (every node's Q positive definite,
 /// method 8.1), a merit line search, and the relaxed QP when the linearisation is infeasible.

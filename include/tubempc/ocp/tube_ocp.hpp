@@ -49,6 +49,16 @@ struct TubeOcpSettings {
   double Kstep = 0.0;  ///< trust region: a gain entry changes by at most this per step (0: off)
   MatXX PT;            ///< terminal cost (q(T) - x_ref)^T PT (q(T) - x_ref) (empty: none)
   TubeTailRows tail;   ///< terminal rows a^T q(T) + sqrt(C^T Q(T) C) <= b (backup tail)
+  /// Terminal containment E(q(T), Q(T)) in E(centre, shape) (the invariant set of
+  /// docs/invariant.md) by the smooth sufficient condition of method section 3,
+  ///   g = |shape^-1/2 (q - centre)| + sqrt(trace(shape^-1 Q)) <= 1:
+  /// Hard, a terminal constraint; Soft, the residual sqrt(2 weight) max(0, g - 1).
+  struct TerminalSet {
+    enum class Mode { None, Hard, Soft } mode = Mode::None;
+    VecX centre;
+    MatXX shape;
+    double weight = 1e3;
+  } terminalSet;
   /// Back-off of (7) and (10) at the RK4 nodes: the OCP sees the tube only at its coarse RK4
   /// nodes, the certification (control/tube_certify.hpp) re-integrates it finely and checks
   /// it everywhere, so the OCP keeps this much room. inputBackoff: per input, as a fraction of
@@ -116,8 +126,24 @@ class TubeOcp {
         (tl.A.rows() != mx || tl.C.rows() != mx || tl.A.cols() != tl.count() ||
          tl.C.cols() != tl.count() || !tl.A.allFinite() || !tl.C.allFinite() || !tl.b.allFinite()))
       throw InvalidInput("tube: malformed terminal tail rows");
-    d_.nrT = s.PT.size() ? mx : 0;
-    d_.nhT = tl.count();
+    using TSMode = TubeOcpSettings::TerminalSet::Mode;
+    const auto& ts = s.terminalSet;
+    if (ts.mode != TSMode::None) {
+      if (ts.centre.size() != mx || ts.shape.rows() != mx || ts.shape.cols() != mx ||
+          !ts.centre.allFinite() || !ts.shape.allFinite())
+        throw InvalidInput("tube: the terminal set must be a finite nx centre and nx x nx shape");
+      Eigen::LLT<MatXX> llt(0.5 * (ts.shape + ts.shape.transpose()));
+      if (llt.info() != Eigen::Success)
+        throw InvalidInput("tube: the terminal set's shape is not positive definite");
+      setInv_ = llt.solve(MatXX::Identity(mx, mx));
+      setInv_ = (0.5 * (setInv_ + setInv_.transpose())).eval();
+      if (ts.mode == TSMode::Soft && !(ts.weight > 0 && std::isfinite(ts.weight)))
+        throw InvalidInput("tube: the terminal set's weight must be positive and finite");
+    }
+    setHard_ = ts.mode == TSMode::Hard;
+    setSoft_ = ts.mode == TSMode::Soft;
+    d_.nrT = (s.PT.size() ? mx : 0) + (setSoft_ ? 1 : 0);
+    d_.nhT = tl.count() + (setHard_ ? 1 : 0);
     d_.nxm = mx;
     sqrtP_ = (2.0 * s.Pdiag).cwiseSqrt();
     // Control residual weights: sqrt(2 w) so that 1/2 r^2 = w (.)^2.
@@ -269,11 +295,11 @@ class TubeOcp {
   bool terminal(const VecX& z, NodeEval& e, bool) const {
     e.c = 0;
     e.g.setZero();
-    if (d_.nrT) {
+    if (d_.nrT) e.Jr.setZero();
+    if (s_.PT.size()) {
       const Vec<mx> dq = z.head(mx) - s_.xref;  // fixed size: no heap temporary for GEMV
-      e.r.noalias() = sqrtPT_ * dq;
-      e.Jr.setZero();
-      e.Jr.leftCols(mx) = sqrtPT_;
+      e.r.head(mx).noalias() = sqrtPT_ * dq;
+      e.Jr.topLeftCorner(mx, mx) = sqrtPT_;
     }
     if (d_.nhT) {
       e.Jh.setZero();
@@ -286,7 +312,37 @@ class TubeOcp {
         e.hhi(r) = tl.b(r);
       }
     }
-    return e.h.allFinite();
+    if (setHard_ || setSoft_) {
+      // g and its gradient into row `row` of Jh (hard) or of Jr (soft, scaled).
+      const int row = setHard_ ? s_.tail.count() : (s_.PT.size() ? mx : 0);
+      const Vec<mx> d = z.head(mx) - s_.terminalSet.centre;
+      const Vec<mx> Rd = setInv_ * d;
+      const double fl = s_.sqrtFloor * s_.sqrtFloor;
+      const double g1 = std::sqrt(std::max(d.dot(Rd), 0.0) + fl);
+      double tr = 0;
+      for (int a = 0; a < mx; ++a)
+        for (int b = 0; b < mx; ++b) tr += setInv_(a, b) * z(mx + symIndex(mx, a, b));
+      const double g2 = std::sqrt(std::max(tr, 0.0) + fl);
+      const double g = g1 + g2;
+      auto grad = [&](auto&& J, double scale) {
+        for (int a = 0; a < mx; ++a) J(a) = scale * Rd(a) / g1;
+        for (int a = 0; a < mx; ++a)
+          for (int b = a; b < mx; ++b)
+            J(mx + symIndex(mx, a, b)) =
+                scale * (a == b ? setInv_(a, a) : 2.0 * setInv_(a, b)) / (2.0 * g2);
+      };
+      if (setHard_) {
+        grad(e.Jh.row(row), 1.0);
+        e.h(row) = g;
+        e.hlo(row) = -INFINITY;
+        e.hhi(row) = 1.0;
+      } else {
+        const double w = std::sqrt(2.0 * s_.terminalSet.weight);
+        e.r(row) = w * std::max(g - 1.0, 0.0);
+        if (g > 1.0) grad(e.Jr.row(row), w);
+      }
+    }
+    return e.h.allFinite() && e.r.allFinite();
   }
 
   bool controlResidual(int k, const VecX& v, VecX& r, MatXX& J) const {
@@ -346,6 +402,8 @@ class TubeOcp {
   int nDomain_ = 0;
   VecX sqrtP_, wu_, ulo_, uhi_, gTrace_, bu_;
   MatXX sqrtPT_;
+  MatXX setInv_;  ///< the terminal set's shape^-1
+  bool setHard_ = false, setSoft_ = false;
   Mat<mx, mx> Q0_;
   std::vector<VecX> vref_, flo_, fhi_;
   bool frozen_ = false;

@@ -1,0 +1,39 @@
+// The quadrotor's heavy template instances, compiled once in the library
+// (src/sim/quadrotor_instances_*.cpp) instead of in every file that uses them: the tube and
+// certainty-equivalent RTI solvers, OCPs and controllers and their closed loops. Measured on
+// one test file (ASan + UBSan, -O1): 209 s without, 150 s with these declarations
+// (docs/performance.md, "Build time"). Include it in every file that uses them (before their first use); it changes no code.
+#pragma once
+#include "tubempc/control/ce_controller.hpp"
+#include "tubempc/control/tube_controller.hpp"
+#include "tubempc/control/tube_init.hpp"
+#include "tubempc/model/quadrotor_bounder.hpp"
+#include "tubempc/sim/closed_loop.hpp"
+
+namespace tubempc {
+
+using QuadrotorTubeDynamics = TubeDynamics<Quadrotor, QuadrotorBounder>;
+
+extern template class TubeJacobian<QuadrotorTubeDynamics>;
+extern template class TubeOcp<QuadrotorTubeDynamics>;
+extern template class RtiSolver<TubeOcp<QuadrotorTubeDynamics>>;
+extern template class TubeController<QuadrotorTubeDynamics>;
+extern template class CeOcp<Quadrotor>;
+extern template class RtiSolver<CeOcp<Quadrotor>>;
+extern template class CeController<Quadrotor>;
+
+extern template TubeInit<QuadrotorTubeDynamics> initialiseTube<QuadrotorTubeDynamics>(
+    TubeOcp<QuadrotorTubeDynamics>&, const VecX&, const std::vector<VecX>&, const RtiOptions&, int,
+    double, const HeuristicOptions&);
+extern template std::vector<VecX> ceCentreInputs<Quadrotor>(const CeOcp<Quadrotor>&, const VecX&,
+                                                            int, int);
+extern template RunResult runTubeLoop<QuadrotorTubeDynamics>(TubeController<QuadrotorTubeDynamics>&,
+                                                             const PublishedTube<10, 3>&,
+                                                             const VecX&, const VecX&,
+                                                             const LoopTiming&,
+                                                             const ClosedLoopOptions&);
+extern template RunResult runCeLoop<Quadrotor>(CeController<Quadrotor>&, const Quadrotor&,
+                                               const VecX&, const VecX&, const LoopTiming&,
+                                               const ClosedLoopOptions&);
+
+}  // namespace tubempc

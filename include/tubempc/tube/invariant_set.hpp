@@ -1,0 +1,254 @@
+// The robust invariant terminal set of method section 3 (docs/invariant.md): an ellipsoid
+// E(x_ref, Q_ref) with gains (u_ref, lambda, kappa, K_ref) such that
+//   Phi(x_ref, Q_ref, lambda, kappa, K_ref) <= 0      (the tube ODE cannot grow it)
+//   u_ref,i +- sqrt(K_i Q_ref K_i^T) inside [lo_i, hi_i]   (the tightened input bounds (7))
+//   C_j^T x_ref + sqrt(C_j^T Q_ref C_j) <= c_j           (the state constraints (10))
+// with small trace. u_ref is fixed by the equilibrium f(x_ref, q_w) + G u_ref = 0. For fixed
+// (lambda, kappa) and Omega bounded by its value Omega_bar(D) at radius D on the components it
+// depends on, this is the LMI of invariant_lmi.hpp; the search over (lambda, kappa, D) is
+// outside it. The answer is accepted only when checkInvariantSet, in double precision with the
+// model's own bounder at Q_ref (not Omega_bar), confirms it. Set-up code: allocates.
+#pragma once
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/QR>
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "tubempc/model/derivatives.hpp"
+#include "tubempc/tube/bounder.hpp"
+#include "tubempc/tube/invariant_lmi.hpp"
+
+namespace tubempc {
+
+struct InvariantSetOptions {
+  double lambdaMin = 0.1, lambdaMax = 100.0;  ///< the tube OCP's ranges (tube.lambda_*)
+  double kappaMin = 0.1, kappaMax = 1000.0;   ///< (tube.kappa_*)
+  int grid = 7;  ///< log-spaced values of lambda and of kappa (grid x grid LMIs)
+  std::vector<double> radii = {0.02, 0.05, 0.1, 0.2};  ///< candidate D (state units)
+  /// Per-state factors: Q(k, k) <= (D scale_k)^2 (empty: 1 for every state). For states of
+  /// different units or distances to the bounder's domain (a tank level near empty).
+  VecX radiusScale;
+  double inputBackoff = 0.02;  ///< keep this fraction of each half-range of U free (as (7))
+  double margin = 1e-6;        ///< the LMI asks Phi <= -margin I
+  int refine = 8;              ///< pattern-search halvings around the best grid point
+};
+
+enum class InvariantStatus { Ok, NotEquilibrium, NoInputMargin, NotFound, Unavailable };
+
+inline const char* to_string(InvariantStatus s) {
+  switch (s) {
+    case InvariantStatus::Ok:
+      return "ok";
+    case InvariantStatus::NotEquilibrium:
+      return "x_ref is not an equilibrium: no input u_ref with f(x_ref, q_w) + G u_ref = 0";
+    case InvariantStatus::NoInputMargin:
+      return "u_ref touches an input bound";
+    case InvariantStatus::NotFound:
+      return "no (lambda, kappa, D) of the search gives a verified invariant set";
+    case InvariantStatus::Unavailable:
+      return "built without an SDP solver (libdsdp-dev)";
+  }
+  return "?";
+}
+
+/// What checkInvariantSet measured, in double precision.
+struct InvariantCheck {
+  double maxEigPhi = INFINITY;        ///< largest eigenvalue of Phi (<= 0: invariant)
+  double inputMarginMin = -INFINITY;  ///< min_i of the distance of E(u_ref, K Q K^T) to U's faces
+  double stateMarginMin = INFINITY;   ///< min_j c_j - C_j^T x_ref - sqrt(C_j^T Q C_j) (inf: none)
+  bool bounderValid = false;
+  bool ok() const {
+    return bounderValid && maxEigPhi <= 0 && inputMarginMin >= 0 && stateMarginMin >= 0;
+  }
+};
+
+template <int NX, int NU>
+struct InvariantSet {
+  InvariantStatus status = InvariantStatus::NotFound;
+  Vec<NX> xref = Vec<NX>::Zero();
+  Vec<NU> uref = Vec<NU>::Zero();
+  Mat<NX, NX> Q = Mat<NX, NX>::Zero();
+  Mat<NU, NX> K = Mat<NU, NX>::Zero();
+  double lambda = 0, kappa = 0, radius = 0, trace = INFINITY;
+  InvariantCheck check;
+  int lmis = 0;      ///< LMIs solved
+  int verified = 0;  ///< of which passed checkInvariantSet
+};
+
+/// Phi, the input margins and the state margins of the candidate, with the model's bounder.
+template <InputAffineModel M, NonlinearityBounder<M> B>
+InvariantCheck checkInvariantSet(const M& m, const B& bounder, const Vec<M::nx>& xref,
+                                 const Vec<M::nu>& uref, const Mat<M::nx, M::nx>& Q,
+                                 const Mat<M::nu, M::nx>& K, double lambda, double kappa) {
+  constexpr int nx = M::nx, nu = M::nu, nw = M::nw;
+  const auto& sys = m.system();
+  InvariantCheck c;
+  Mat<nx, nx> A, Om;
+  Mat<nx, nw> Bw;
+  linearize(m, xref, sys.W.q, A, Bw);
+  c.bounderValid = bounder.template omega<double>(xref, Q, Om) && Om.allFinite();
+  if (!c.bounderValid) return c;
+  const Mat<nx, nx> Acl = A - sys.G * K;
+  Mat<nx, nx> Phi = Acl * Q + Q * Acl.transpose() + (1 / lambda + 1 / kappa) * Q +
+                    lambda * Bw * sys.W.Q * Bw.transpose() + kappa * Om;
+  Phi = (0.5 * (Phi + Phi.transpose())).eval();
+  c.maxEigPhi = Eigen::SelfAdjointEigenSolver<Mat<nx, nx>>(Phi, Eigen::EigenvaluesOnly)
+                    .eigenvalues()
+                    .maxCoeff();
+  for (int i = 0; i < nu; ++i) {
+    const double rad = std::sqrt(std::max(K.row(i).dot(Q * K.row(i).transpose()), 0.0));
+    c.inputMarginMin = i == 0 ? INFINITY : c.inputMarginMin;
+    c.inputMarginMin =
+        std::min({c.inputMarginMin, sys.U.hi(i) - uref(i) - rad, uref(i) - rad - sys.U.lo(i)});
+  }
+  for (int j = 0; j < sys.X.count(); ++j) {
+    const auto Cj = sys.X.C.col(j);
+    c.stateMarginMin = std::min(
+        c.stateMarginMin, sys.X.c(j) - Cj.dot(xref) - std::sqrt(std::max(Cj.dot(Q * Cj), 0.0)));
+  }
+  return c;
+}
+
+/// Searches (lambda, kappa) on a log grid for each radius D, solving the LMI at each point,
+/// then refines around the best verified point by a pattern search in log space.
+template <InputAffineModel M, NonlinearityBounder<M> B>
+InvariantSet<M::nx, M::nu> computeInvariantSet(const M& m, const B& bounder, const Vec<M::nx>& xref,
+                                               const InvariantSetOptions& opt = {}) {
+  constexpr int nx = M::nx, nu = M::nu, nw = M::nw;
+  const auto& sys = m.system();
+  InvariantSet<nx, nu> out;
+  out.xref = xref;
+  if (!haveSdpSolver()) {
+    out.status = InvariantStatus::Unavailable;
+    return out;
+  }
+  // The equilibrium input: G u_ref = -f(x_ref, q_w), exactly.
+  Vec<nx> fx;
+  m.template f<double>(xref, sys.W.q, fx);
+  out.uref = sys.G.colPivHouseholderQr().solve(-fx);
+  if (!((sys.G * out.uref + fx).norm() <= 1e-9 * (1 + fx.norm()))) {
+    out.status = InvariantStatus::NotEquilibrium;
+    return out;
+  }
+  InvariantLmi p;
+  p.r = VecX(nu);
+  for (int i = 0; i < nu; ++i) {
+    const double half = 0.5 * (sys.U.hi(i) - sys.U.lo(i));
+    p.r(i) = std::min(sys.U.hi(i) - out.uref(i), out.uref(i) - sys.U.lo(i)) -
+             opt.inputBackoff * (std::isfinite(half) ? half : 0.0);
+  }
+  if (!(p.r.minCoeff() > 0)) {
+    out.status = InvariantStatus::NoInputMargin;
+    return out;
+  }
+  Mat<nx, nx> A;
+  Mat<nx, nw> Bw;
+  linearize(m, xref, sys.W.q, A, Bw);
+  p.A = A;
+  p.G = sys.G;
+  p.margin = opt.margin;
+  p.C = sys.X.C;
+  p.d = VecX(sys.X.count());
+  for (int j = 0; j < sys.X.count(); ++j) p.d(j) = sys.X.c(j) - sys.X.C.col(j).dot(xref);
+  if (sys.X.count() > 0 && !(p.d.minCoeff() > 0)) return out;  // x_ref on or past a constraint
+  const Mat<nx, nx> BQB = Bw * sys.W.Q * Bw.transpose();
+
+  // The components Omega depends on: those whose variance changes it at x_ref.
+  const double tiny = 1e-12;
+  Mat<nx, nx> Om0, Om1;
+  std::vector<int> J;
+  if (!bounder.template omega<double>(xref, (tiny * Mat<nx, nx>::Identity()).eval(), Om0))
+    return out;
+  for (int k = 0; k < nx; ++k) {
+    Mat<nx, nx> Qk = tiny * Mat<nx, nx>::Identity();
+    Qk(k, k) += 1e-4;
+    if (!bounder.template omega<double>(xref, Qk, Om1) || (Om1 - Om0).norm() > 0) J.push_back(k);
+  }
+  p.diagIndex = J;
+
+  auto logAt = [](double lo, double hi, double f) { return lo * std::pow(hi / lo, f); };
+  struct Point {
+    double lambda, kappa;
+  };
+  // Solves and verifies one (lambda, kappa) at the current Omega_bar; keeps the best.
+  auto tryPoint = [&](const Point& pt, double D) -> double {
+    p.s = 1 / pt.lambda + 1 / pt.kappa;
+    p.M0 = pt.lambda * BQB;
+    p.M0 += pt.kappa * Om1;
+    const LmiSolution sol = solveInvariantLmi(p);
+    ++out.lmis;
+    if (sol.status != LmiStatus::Ok) return INFINITY;
+    const Mat<nx, nx> Q = 0.5 * (sol.Q + sol.Q.transpose());
+    Eigen::LLT<Mat<nx, nx>> llt(Q);
+    if (llt.info() != Eigen::Success) return INFINITY;
+    const Mat<nu, nx> K = llt.solve(Mat<nx, nu>(sol.Y.transpose())).transpose();
+    const InvariantCheck c =
+        checkInvariantSet(m, bounder, xref, out.uref, Q, K, pt.lambda, pt.kappa);
+    if (!c.ok()) return INFINITY;
+    ++out.verified;
+    const double tr = Q.trace();
+    if (tr < out.trace) {
+      out.status = InvariantStatus::Ok;
+      out.Q = Q;
+      out.K = K;
+      out.lambda = pt.lambda;
+      out.kappa = pt.kappa;
+      out.radius = D;
+      out.trace = tr;
+      out.check = c;
+    }
+    return tr;
+  };
+  const int g = std::max(opt.grid, 2);
+  const std::vector<double> radii = J.empty() ? std::vector<double>{0.0} : opt.radii;
+  // Sets Omega_bar = Omega(x_ref, D^2 on J) and the diagonal bounds; false outside the
+  // bounder's domain.
+  auto atRadius = [&](double D) {
+    Mat<nx, nx> QD = tiny * Mat<nx, nx>::Identity();
+    p.diagBound = VecX(static_cast<Eigen::Index>(J.size()));
+    for (std::size_t i = 0; i < J.size(); ++i) {
+      const int k = J[i];
+      const double Dk = D * (opt.radiusScale.size() == nx ? opt.radiusScale(k) : 1.0);
+      QD(k, k) = Dk * Dk;
+      p.diagBound(static_cast<Eigen::Index>(i)) = Dk * Dk;
+    }
+    return bounder.template omega<double>(xref, QD, Om1) && Om1.allFinite();
+  };
+  double best = INFINITY, bestD = 0;
+  Point bestPt{0, 0};
+  for (double D : radii) {
+    if (!atRadius(D)) continue;
+    for (int a = 0; a < g; ++a)
+      for (int b = 0; b < g; ++b) {
+        const Point pt{logAt(opt.lambdaMin, opt.lambdaMax, a / double(g - 1)),
+                       logAt(opt.kappaMin, opt.kappaMax, b / double(g - 1))};
+        const double tr = tryPoint(pt, D);
+        if (tr < best) best = tr, bestPt = pt, bestD = D;
+      }
+  }
+  if (!std::isfinite(best) || !atRadius(bestD)) return out;
+  // Pattern search in (log lambda, log kappa) around the best grid point, inside the ranges.
+  double step = std::log(opt.lambdaMax / opt.lambdaMin) / (g - 1) / 2;
+  for (int it = 0; it < opt.refine; ++it, step /= 2) {
+    bool moved = true;
+    for (int moves = 0; moved && moves < 20; ++moves) {
+      moved = false;
+      for (const auto& [dl, dk] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+        const Point pt{
+            std::clamp(bestPt.lambda * std::exp(dl * step), opt.lambdaMin, opt.lambdaMax),
+            std::clamp(bestPt.kappa * std::exp(dk * step), opt.kappaMin, opt.kappaMax)};
+        const double tr = tryPoint(pt, bestD);
+        if (tr < best - 1e-12 * std::abs(best)) {
+          best = tr, bestPt = pt, moved = true;
+          break;
+        }
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace tubempc

@@ -1,0 +1,13 @@
+// The quadrotor's tube OCP and RTI solver instances (sim/quadrotor_instances.hpp).
+#include "tubempc/sim/quadrotor_instances.hpp"
+
+namespace tubempc {
+
+template class TubeJacobian<QuadrotorTubeDynamics>;
+template class TubeOcp<QuadrotorTubeDynamics>;
+template class RtiSolver<TubeOcp<QuadrotorTubeDynamics>>;
+template TubeInit<QuadrotorTubeDynamics> initialiseTube<QuadrotorTubeDynamics>(
+    TubeOcp<QuadrotorTubeDynamics>&, const VecX&, const std::vector<VecX>&, const RtiOptions&, int,
+    double, const HeuristicOptions&);
+
+}  // namespace tubempc
