@@ -121,12 +121,16 @@ TEST_F(QuadrotorSet, CheckRejectsTheSetForALargerDisturbanceSet) {
   EXPECT_LT(c2.inputMarginMin, 0);
 }
 
-TEST(InvariantSet, ATargetThatIsNoEquilibriumIsReported) {
+TEST(InvariantSet, ATargetThatIsNoEquilibriumOrPastTheWallIsReported) {
   if (!haveSdpSolver()) GTEST_SKIP() << "built without DSDP (-DTUBEMPC_WITH_DSDP=OFF)";
   const Quadrotor m;
   Vec<10> x = Vec<10>::Zero();
   x(3) = 1.0;  // moving at 1 m/s: x1' = 1 has no input
   EXPECT_EQ(computeInvariantSet(m, QuadrotorBounder(m), x).status, InvariantStatus::NotEquilibrium);
+  x(3) = 0.0;
+  x(0) = 5.0;  // hovering past the wall x1 <= 4
+  EXPECT_EQ(computeInvariantSet(m, QuadrotorBounder(m), x).status,
+            InvariantStatus::OutsideConstraints);
 }
 
 }  // namespace

@@ -36,7 +36,14 @@ struct InvariantSetOptions {
   int refine = 8;              ///< pattern-search halvings around the best grid point
 };
 
-enum class InvariantStatus { Ok, NotEquilibrium, NoInputMargin, NotFound, Unavailable };
+enum class InvariantStatus {
+  Ok,
+  NotEquilibrium,
+  NoInputMargin,
+  OutsideConstraints,
+  NotFound,
+  Unavailable
+};
 
 inline const char* to_string(InvariantStatus s) {
   switch (s) {
@@ -46,6 +53,8 @@ inline const char* to_string(InvariantStatus s) {
       return "x_ref is not an equilibrium: no input u_ref with f(x_ref, q_w) + G u_ref = 0";
     case InvariantStatus::NoInputMargin:
       return "u_ref touches an input bound";
+    case InvariantStatus::OutsideConstraints:
+      return "x_ref is on or outside a state constraint";
     case InvariantStatus::NotFound:
       return "no (lambda, kappa, D) of the search gives a verified invariant set";
     case InvariantStatus::Unavailable:
@@ -153,7 +162,10 @@ InvariantSet<M::nx, M::nu> computeInvariantSet(const M& m, const B& bounder, con
   p.C = sys.X.C;
   p.d = VecX(sys.X.count());
   for (int j = 0; j < sys.X.count(); ++j) p.d(j) = sys.X.c(j) - sys.X.C.col(j).dot(xref);
-  if (sys.X.count() > 0 && !(p.d.minCoeff() > 0)) return out;  // x_ref on or past a constraint
+  if (sys.X.count() > 0 && !(p.d.minCoeff() > 0)) {
+    out.status = InvariantStatus::OutsideConstraints;
+    return out;
+  }
   const Mat<nx, nx> BQB = Bw * sys.W.Q * Bw.transpose();
 
   // The components Omega depends on: those whose variance changes it at x_ref.
