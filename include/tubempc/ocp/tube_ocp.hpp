@@ -402,7 +402,7 @@ class TubeOcp {
   int nDomain_ = 0;
   VecX sqrtP_, wu_, ulo_, uhi_, gTrace_, bu_;
   MatXX sqrtPT_;
-  MatXX setInv_;  ///< the terminal set's shape^-1
+  Mat<mx, mx> setInv_ = Mat<mx, mx>::Zero();  ///< the terminal set's shape^-1 (fixed size: no heap)
   bool setHard_ = false, setSoft_ = false;
   Mat<mx, mx> Q0_;
   std::vector<VecX> vref_, flo_, fhi_;
