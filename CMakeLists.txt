@@ -52,14 +52,28 @@ endif()
 
 # The library: headers under include/tubempc, non-template code under src/.
 file(GLOB_RECURSE TUBEMPC_SOURCES CONFIGURE_DEPENDS src/*.cpp)
-add_library(tubempc STATIC ${TUBEMPC_SOURCES})
+# The models: one folder each under models/, registered by its register.cpp (docs/models.md,
+# "Adding a model"); the list of entries is generated from the folders.
+set(TUBEMPC_GENERATED ${CMAKE_CURRENT_BINARY_DIR}/generated)
+file(GLOB TUBEMPC_MODEL_REGISTERS CONFIGURE_DEPENDS models/*/register.cpp)
+file(GLOB TUBEMPC_MODEL_SOURCES CONFIGURE_DEPENDS models/*/*.cpp)
+set(TUBEMPC_MODEL_DECLS "")
+set(TUBEMPC_MODEL_REFS "")
+foreach(reg IN LISTS TUBEMPC_MODEL_REGISTERS)
+  get_filename_component(dir ${reg} DIRECTORY)
+  get_filename_component(name ${dir} NAME)
+  string(APPEND TUBEMPC_MODEL_DECLS "const ModelEntry& modelEntry_${name}();\n")
+  string(APPEND TUBEMPC_MODEL_REFS "&modelEntry_${name}(), ")
+endforeach()
+configure_file(cmake/model_list.cpp.in ${TUBEMPC_GENERATED}/model_list.cpp @ONLY)
+add_library(tubempc STATIC ${TUBEMPC_SOURCES} ${TUBEMPC_MODEL_SOURCES}
+                           ${TUBEMPC_GENERATED}/model_list.cpp)
 add_library(tubempc::tubempc ALIAS tubempc)
 target_include_directories(tubempc PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
-# Models beyond the quadrotor: one folder each under models/ (docs/models.md).
+# Models are included as "<name>/<name>.hpp".
 target_include_directories(tubempc PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/models>)
 # scripts/figures.py and examples/quadrotor.toml are embedded in the library, so that
 # `tubempc run` works from any directory and without a source tree.
-set(TUBEMPC_GENERATED ${CMAKE_CURRENT_BINARY_DIR}/generated)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
              ${CMAKE_CURRENT_SOURCE_DIR}/scripts/figures.py
              ${CMAKE_CURRENT_SOURCE_DIR}/examples/quadrotor.toml)

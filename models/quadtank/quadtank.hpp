@@ -17,15 +17,15 @@
 namespace tubempc {
 
 struct QuadTankParams {
-  std::array<double, 4> A{28.0, 32.0, 28.0, 32.0};      ///< tank cross-sections [cm^2]
-  std::array<double, 4> a{0.071, 0.057, 0.071, 0.057};  ///< outlet cross-sections [cm^2]
-  double g = 981.0;                                     ///< gravity [cm/s^2]
-  double k1 = 3.33, k2 = 3.35;                          ///< pump gains [cm^3/(V s)]
-  double gamma1 = 0.7, gamma2 = 0.6;                    ///< valve splits to the lower tanks
-  double uMax = 6.0;                                    ///< pump voltages in [0, uMax] [V]
-  double hMax = 20.0;                                   ///< every level <= hMax [cm]
-  double hMin = 0.5;                                    ///< every level >= hMin [cm]
-  double wFlow = 0.5;                                   ///< W semi-axis per lower tank [cm^3/s]
+  VecX A = (VecX(4) << 28.0, 32.0, 28.0, 32.0).finished();      ///< tank cross-sections [cm^2]
+  VecX a = (VecX(4) << 0.071, 0.057, 0.071, 0.057).finished();  ///< outlet cross-sections [cm^2]
+  double g = 981.0;                                             ///< gravity [cm/s^2]
+  double k1 = 3.33, k2 = 3.35;                                  ///< pump gains [cm^3/(V s)]
+  double gamma1 = 0.7, gamma2 = 0.6;                            ///< valve splits to the lower tanks
+  double uMax = 6.0;                                            ///< pump voltages in [0, uMax] [V]
+  double hMax = 20.0;                                           ///< every level <= hMax [cm]
+  double hMin = 0.5;                                            ///< every level >= hMin [cm]
+  double wFlow = 0.5;  ///< W semi-axis per lower tank [cm^3/s]
 };
 
 class QuadTank {
@@ -34,6 +34,8 @@ class QuadTank {
   static constexpr const char* kName = "quadtank";
 
   explicit QuadTank(const QuadTankParams& p = {}) : p_(p) {
+    if (p.A.size() != 4 || p.a.size() != 4)
+      throw InvalidInput("quadtank: A and a need one entry per tank (4)");
     for (int i = 0; i < 4; ++i)
       if (!(p.A[i] > 0 && p.a[i] > 0 && std::isfinite(p.A[i]) && std::isfinite(p.a[i])))
         throw InvalidInput("quadtank: tank and outlet areas must be positive");

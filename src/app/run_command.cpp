@@ -19,6 +19,7 @@
 #include "tubempc/app/report.hpp"
 #include "tubempc/app/rti_samples.hpp"
 #include "tubempc/config/load_scenario.hpp"
+#include "tubempc/config/model_registry.hpp"
 #include "tubempc/config/resource_limits.hpp"
 #include "tubempc/core/timer.hpp"
 #include "tubempc/embedded.hpp"
@@ -35,7 +36,8 @@ namespace {
 json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
   int violating = 0, exits = 0, inputViol = 0, fallbacks = 0, rtiFail = 0, certFail = 0,
       rejects = 0, expired = 0, samples = 0, relaxed = 0, softened = 0;
-  double maxViol = 0, maxRatio = 0, maxX1 = -INFINITY, maxSlack = 0;
+  double maxViol = 0, maxRatio = 0, maxSlack = 0;
+  std::vector<double> constraintMax;
   int byMethod[3] = {0, 0, 0}, byCause[6] = {0, 0, 0, 0, 0, 0}, inTail = 0, hoFail = 0,
       tailSteps = 0, invalid = 0;
   std::vector<double> finalErr, sampleUs, certifyUs;
@@ -43,7 +45,9 @@ json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
   for (const RunResult& r : c.runs) {
     violating += r.violated() ? 1 : 0;
     maxViol = std::max(maxViol, std::max(0.0, r.maxExcess));
-    maxX1 = std::max(maxX1, r.maxX1);
+    constraintMax.resize(r.constraintMax.size(), -INFINITY);
+    for (std::size_t k = 0; k < r.constraintMax.size(); ++k)
+      constraintMax[k] = std::max(constraintMax[k], r.constraintMax[k]);
     exits += r.tubeExits;
     maxRatio = std::max(maxRatio, r.maxTubeRatio);
     inputViol += r.inputViolations;
@@ -62,7 +66,7 @@ json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
     relaxed += r.relaxedQps;
     softened += r.softenedSamples;
     maxSlack = std::max(maxSlack, r.maxSlack);
-    finalErr.push_back(r.finalPositionError);
+    finalErr.push_back(r.finalError);
     for (const RtiInfo& i : r.rti) rti.add(i);
     sampleUs.insert(sampleUs.end(), r.sampleUs.begin(), r.sampleUs.end());
     certifyUs.insert(certifyUs.end(), r.certifyUs.begin(), r.certifyUs.end());
@@ -70,8 +74,8 @@ json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
   json j = rti.json();
   j["violating_runs"] = violating;
   j["max_violation"] = maxViol;
-  j["max_x1"] = maxX1;
-  j["final_position_error"] = percentileJson(finalErr);
+  j["constraint_max"] = constraintMax;
+  j["final_error"] = percentileJson(finalErr);
   j["input_bound_violations"] = inputViol;
   j["fallbacks"] = fallbacks;
   j["rti_failures"] = rtiFail;
@@ -80,8 +84,8 @@ json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
   const RunResult& n = c.nominal;
   j["nominal"] = {{"violated", n.violated()},
                   {"max_violation", std::max(0.0, n.maxExcess)},
-                  {"max_x1", n.maxX1},
-                  {"final_position_error", n.finalPositionError},
+                  {"constraint_max", n.constraintMax},
+                  {"final_error", n.finalError},
                   {"fallbacks", n.fallbacks}};
   if (!tube) {
     // Past the wall the hard CE QP is infeasible (relaxed) and the soft one cuts into it
@@ -116,6 +120,32 @@ json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
     j["nominal"]["max_tube_ratio"] = n.maxTubeRatio;
   }
   return j;
+}
+
+// What the figures and the report need to know about the model (docs/run.md).
+json modelJson(const ScenarioConfig& c) {
+  const ModelInfo info = findModel(c.model.name).info(c);
+  auto quantities = [](const std::vector<Quantity>& v) {
+    json a = json::array();
+    for (const Quantity& q : v) a.push_back({{"name", q.name}, {"unit", q.unit}});
+    return a;
+  };
+  json rows = json::array();
+  for (Eigen::Index k = 0; k < info.C.cols(); ++k)
+    rows.push_back(
+        {{"text", info.constraintText(static_cast<int>(k))},
+         {"C", std::vector<double>(info.C.col(k).data(), info.C.col(k).data() + info.C.rows())},
+         {"c", info.c(k)}});
+  json weighted = json::array();
+  for (Eigen::Index i = 0; i < c.task.Pdiag.size(); ++i)
+    if (c.task.Pdiag(i) > 0) weighted.push_back(i);
+  return {{"name", c.model.name},
+          {"time_unit", info.timeUnit},
+          {"states", quantities(info.states)},
+          {"inputs", quantities(info.inputs)},
+          {"constraints", rows},
+          {"weighted_states", weighted},
+          {"plot_states", {info.plotStates[0], info.plotStates[1]}}};
 }
 
 json settingsJson(const ScenarioConfig& c) {
@@ -180,12 +210,13 @@ class CsvWriter {
   std::FILE* f_;
 };
 
-void writeTrajectories(const fs::path& p, const ControllerResult& c, int recordRuns, bool tube) {
+void writeTrajectories(const fs::path& p, const ControllerResult& c, int recordRuns, bool tube,
+                       int nx, int nu) {
   CsvWriter w(p);
   if (tube)
-    w.header("run,t", {{'x', 10}, {'u', 3}, {'q', 10}, {'Q', 10}});
+    w.header("run,t", {{'x', nx}, {'u', nu}, {'q', nx}, {'Q', nx}});
   else
-    w.header("run,t", {{'x', 10}, {'u', 3}});
+    w.header("run,t", {{'x', nx}, {'u', nu}});
   auto put = [&](int run, const RunResult& r) {
     for (const TrajectoryRow& row : r.rows) {
       w.begin(run);
@@ -205,9 +236,9 @@ void writeTrajectories(const fs::path& p, const ControllerResult& c, int recordR
   w.close();
 }
 
-void writeTubes(const fs::path& p, const ScenarioResult& res) {
+void writeTubes(const fs::path& p, const ScenarioResult& res, int nx) {
   CsvWriter w(p);
-  w.header("kind,run,sample,t", {{'q', 10}, {'Q', 10}});
+  w.header("kind,run,sample,t", {{'q', nx}, {'Q', nx}});
   for (const auto& [kind, rows] :
        {std::pair<const char*, const std::vector<TubeRow>*>{"initial", &res.initialTube},
         {"published", &res.tube.nominal.tubes}}) {
@@ -251,7 +282,8 @@ std::vector<std::string> drawFigures(const fs::path& dir, std::string& note) {
   else if (code != 0)
     note = "figures.py failed (exit " + std::to_string(code) + "): see figures.log";
   std::vector<std::string> pngs;
-  for (const char* f : {"fig2_ce.png", "fig3_initial_tube.png", "fig4_tube_mpc.png", "x1_wall.png"})
+  for (const char* f :
+       {"fig2_ce.png", "fig3_initial_tube.png", "fig4_tube_mpc.png", "constraints.png"})
     if (fs::exists(dir / f)) pngs.emplace_back(f);
   return pngs;
 }
@@ -315,11 +347,12 @@ int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
     err << "run: scenario '" << cfg.scenario << "', " << cfg.sim.runs
         << " disturbed runs + 1 nominal per controller, " << opt.jobs << " worker(s)\n";
   const ScenarioResult res = runScenario(cfg, opt);
+  const ModelEntry& model = findModel(cfg.model.name);
 
   json s{{"scenario", cfg.scenario},
          {"runs", cfg.sim.runs},
          {"seed", cfg.sim.seed},
-         {"wall", res.wall},
+         {"model", modelJson(cfg)},
          {"duration", cfg.sim.duration},
          {"recorded_runs", std::min(opt.recordRuns, cfg.sim.runs)},
          {"jobs", opt.jobs},
@@ -342,16 +375,18 @@ int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
     writeText(stage / "config.toml", toToml(cfg));
     writeText(stage / "figures.py", embedded::kFiguresPy);
     if (res.ce.ran) {
-      writeTrajectories(stage / "trajectories_ce.csv", res.ce, opt.recordRuns, false);
+      writeTrajectories(stage / "trajectories_ce.csv", res.ce, opt.recordRuns, false, model.nx,
+                        model.nu);
       files.emplace_back("trajectories_ce.csv");
     }
     if (res.tube.ran) {
-      writeTrajectories(stage / "trajectories_tube.csv", res.tube, opt.recordRuns, true);
-      writeTubes(stage / "tubes.csv", res);
+      writeTrajectories(stage / "trajectories_tube.csv", res.tube, opt.recordRuns, true, model.nx,
+                        model.nu);
+      writeTubes(stage / "tubes.csv", res, model.nx);
       files.emplace_back("trajectories_tube.csv");
       files.emplace_back("tubes.csv");
     }
-    writeText(stage / "summary.json", s.dump(2) + "\n");  // the figures read scenario, wall
+    writeText(stage / "summary.json", s.dump(2) + "\n");  // the figures read the model block
     std::string note;
     if (a.figures) {
       const auto pngs = drawFigures(stage, note);
@@ -379,18 +414,17 @@ int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
     if (!s.contains(c)) continue;
     const json& j = s[c];
     out << c << ": " << j["violating_runs"] << " of " << cfg.sim.runs
-        << " runs crossed a state constraint (max " << j["max_violation"].get<double>()
-        << " m), nominal max x1 " << j["nominal"]["max_x1"].get<double>();
+        << " runs crossed a state constraint (max " << j["max_violation"].get<double>() << ")";
     if (j.contains("softened_samples"))
       out << ", softened samples " << j["softened_samples"] << " of " << j["samples"]
-          << ", relaxed QPs " << j["relaxed_qps"] << ", nominal final position error "
-          << j["nominal"]["final_position_error"].get<double>() << " m";
+          << ", relaxed QPs " << j["relaxed_qps"] << ", nominal final error "
+          << j["nominal"]["final_error"].get<double>();
     if (j.contains("tube_exits"))
       out << ", tube exits " << j["tube_exits"] << " (max ratio "
           << j["max_tube_ratio"].get<double>() << "), input-bound violations "
           << j["input_bound_violations"] << ", fallbacks " << j["fallbacks"];
-    out << ", final position error median " << j["final_position_error"]["median"].get<double>()
-        << " m; RTI median " << j["rti_us"]["median"].get<double>() << " us\n";
+    out << ", final error median " << j["final_error"]["median"].get<double>() << "; RTI median "
+        << j["rti_us"]["median"].get<double>() << " us\n";
   }
   if (s.contains("figures_note"))
     out << "figures: " << s["figures_note"].get<std::string>() << "\n";

@@ -9,16 +9,15 @@
 // examples/quadrotor.toml disagree with it.
 #include <cmath>
 
-#include "key_table.hpp"
+#include "tubempc/config/key_table.hpp"
 #include "tubempc/config/resource_limits.hpp"
-#include "tubempc/model/quadrotor.hpp"
 
 namespace tubempc::keys {
 
 namespace {
 
 using S = ScenarioConfig;
-constexpr Eigen::Index nx = Quadrotor::nx, nu = Quadrotor::nu, nw = Quadrotor::nw;
+constexpr Eigen::Index nx = kNx, nu = kNu;
 constexpr double kMaxState = 1e6;  // bound on |state entries| and |wall| (m, m/s, rad)
 
 std::vector<Table> makeDefinitions() {
@@ -38,49 +37,10 @@ std::vector<Table> makeDefinitions() {
        {
            {.name = "name",
             .field = at<&S::model, &ModelConfig::name>,
-            .range = oneOf({"quadrotor"}),
-            .doc = "the model"},
-           {.name = "d0",
-            .field = at<&S::model, &ModelConfig::d0>,
-            .range = gt(0),
-            .unit = "1/s²",
-            .doc = "attitude-loop stiffness: `x9' = -d0 x7 + n0 u1`"},
-           {.name = "d1",
-            .field = at<&S::model, &ModelConfig::d1>,
-            .range = gt(0),
-            .unit = "1/s",
-            .doc = "attitude-loop damping: `x7' = -d1 x7 + x9`"},
-           {.name = "n0",
-            .field = at<&S::model, &ModelConfig::n0>,
-            .range = gt(0),
-            .unit = "1/s²",
-            .doc = "attitude-loop input gain"},
-           {.name = "kT",
-            .field = at<&S::model, &ModelConfig::kT>,
-            .range = gt(0).gt(0.5).because(", for a hover thrust g / kT inside [0, 2 g]"),
-            .doc = "thrust coefficient: `x6' = -g + kT u3`"},
-           {.name = "g",
-            .field = at<&S::model, &ModelConfig::g>,
-            .range = gt(0),
-            .unit = "m/s²",
-            .doc = "gravity; also sets the thrust range `[0, 2 g]`"},
-           {.name = "wall",
-            .field = at<&S::model, &ModelConfig::wall>,
-            .range = state,
-            .unit = "m",
-            .doc = "state constraint `x1 <= wall`"},
-           {.name = "tilt_limit",
-            .field = at<&S::model, &ModelConfig::tiltLimit>,
-            .range = gt(0).lt(M_PI / 2).as("pi/2"),
-            .unit = "rad",
-            .doc = "`abs(u1), abs(u2) <= tilt_limit` (the default is π/9)"},
-           {.name = "Qw",
-            .field = at<&S::model, &ModelConfig::Qw>,
-            .entries = nw,
-            .range = gt(0).because(" (Q_w must be positive definite)"),
-            .unit = "(m/s)²",
-            .doc = "diagonal of `Q_w`. The wind `w` enters the position rates and lies in "
-                   "`W = E(0, Q_w)` (`q_w = 0`, fixed)."},
+            .range = plainName(),
+            .doc = "the registered model (docs/models.md); its parameters are the table's "
+                   "other keys, listed per model below",
+            .also = "a registered model: `\"quadrotor\"`, `\"cstr\"`, `\"quadtank\"`"},
        }},
       {"task",
        {
@@ -88,11 +48,12 @@ std::vector<Table> makeDefinitions() {
             .field = at<&S::task, &TaskConfig::x0>,
             .entries = nx,
             .range = state,
-            .unit = "m, m/s, rad, rad/s",
+            .unit = "the model's",
             .doc = "initial state",
-            .also = "`x0[0] <= model.wall`; angles `abs(x0[6]), abs(x0[7]) < π/2`, and with "
-                    "`tube.enabled` `abs(x0[j]) + sqrt(tube.eps) <= 1.3` for `j = 6, 7` (the "
-                    "bounder's domain)"},
+            .also = "inside the model's state constraints `C^T x0 <= c`, and the model's own "
+                    "checks (docs/models.md; the quadrotor: angles `abs(x0[6]), abs(x0[7]) < "
+                    "π/2`, with `tube.enabled` `abs(x0[j]) + sqrt(tube.eps) <= 1.3` for "
+                    "`j = 6, 7`, the bounder's domain)"},
            {.name = "xref",
             .field = at<&S::task, &TaskConfig::xref>,
             .entries = nx,
@@ -100,9 +61,9 @@ std::vector<Table> makeDefinitions() {
             .unit = "same",
             .doc = "target state. With terminal ingredients it is also their linearisation "
                    "point.",
-            .also = "`xref[0] <= model.wall`; with `tube.terminal_lqr` or "
-                    "`tube.braking.enabled` an equilibrium with the hover input: "
-                    "`xref[3..9] = 0`"},
+            .also = "inside `C^T xref <= c`; with `tube.terminal_lqr` or "
+                    "`tube.braking.enabled` an equilibrium: `f(xref, q_w) + G u_ref = 0` for "
+                    "some `u_ref` (the quadrotor: `xref[3..9] = 0`, the hover input)"},
            {.name = "P",
             .field = at<&S::task, &TaskConfig::Pdiag>,
             .entries = nx,
@@ -134,7 +95,7 @@ std::vector<Table> makeDefinitions() {
             .field = at<&S::ce, &CeConfig::loop, &LoopConfig::Rdiag>,
             .entries = nu,
             .range = ge(0),
-            .doc = "diagonal of the weight on `u - u_hover`"},
+            .doc = "diagonal of the weight on `u - u_ref` (the equilibrium input at `xref`)"},
            {.name = "period",
             .field = at<&S::ce, &CeConfig::loop, &LoopConfig::period>,
             .range = gt(0),
@@ -202,7 +163,7 @@ std::vector<Table> makeDefinitions() {
             .field = at<&S::tube, &TubeConfig::loop, &LoopConfig::Rdiag>,
             .entries = nu,
             .range = ge(0),
-            .doc = "diagonal of the weight on `u_x - u_hover`"},
+            .doc = "diagonal of the weight on `u_x - u_ref`"},
            {.name = "period",
             .field = at<&S::tube, &TubeConfig::loop, &LoopConfig::period>,
             .range = gt(0),
@@ -228,18 +189,20 @@ std::vector<Table> makeDefinitions() {
             .doc = "shift the previous solution before each sample"},
            {.name = "bounder",
             .field = at<&S::tube, &TubeConfig::bounder>,
-            .range = oneOf({"trace", "volume", "printed"}),
-            .doc = "the Lemma 1 nonlinearity bounder `Omega`. `\"trace\"`: smallest trace. "
-                   "`\"volume\"`: smallest volume. `\"printed\"`: the paper's printed form, "
-                   "which is not a valid bounder "
+            .range = oneOf({"auto", "trace", "volume", "printed"}),
+            .doc = "the nonlinearity bounder `Omega`. `\"auto\"`: the automatic bounder of "
+                   "any model ([bounder.md](bounder.md)). The quadrotor's Lemma 1: "
+                   "`\"trace\"`: smallest trace, `\"volume\"`: smallest volume, "
+                   "`\"printed\"`: the paper's printed form, which is not a valid bounder "
                    "([method section 6](method.md#6-the-quadrotor-example)) and is kept only "
-                   "for comparison."},
+                   "for comparison.",
+            .also = "one the model has: `\"auto\"` for every model"},
            {.name = "eps",
             .field = at<&S::tube, &TubeConfig::eps>,
             .range = gt(0),
             .unit = "state units²",
             .doc = "initial tube `Q(0) = eps I` around the measured state",
-            .also = "with `tube.enabled`, `sqrt(eps) + abs(x0[j]) <= 1.3` (see `task.x0`)"},
+            .also = "the model's own checks (see `task.x0`)"},
            {.name = "w_lambda_kappa",
             .field = at<&S::tube, &TubeConfig::wLambdaKappa>,
             .range = ge(0),
@@ -345,12 +308,11 @@ std::vector<Table> makeDefinitions() {
             .field = at<&S::tube, &TubeConfig::braking, &BrakingConfig::input>,
             .entries = nu,
             .range = finite(),
-            .unit = "rad, rad, (as `u3`)",
-            .doc = "the constant backup input: `0.6 lo1 = -0.6 π/9` pitch, no roll, hover "
-                   "thrust `g / kT`. These are fixed numbers: they do not follow changes of "
-                   "`tilt_limit`, `g` or `kT`.",
-            .also = "inside `U`: `abs(input[0]), abs(input[1]) <= tilt_limit`, "
-                    "`0 <= input[2] <= 2 g` (checked even when disabled)"},
+            .unit = "the model's",
+            .doc = "the constant backup input (the quadrotor: `0.6 lo1 = -0.6 π/9` pitch, no "
+                   "roll, hover thrust `g / kT`). These are fixed numbers: they do not follow "
+                   "changes of the model's parameters.",
+            .also = "inside the input box `U` (checked even when disabled)"},
            {.name = "horizon",
             .field = at<&S::tube, &TubeConfig::braking, &BrakingConfig::horizon>,
             .range = gt(0).le(limits::kMaxHorizon),
@@ -363,8 +325,8 @@ std::vector<Table> makeDefinitions() {
            {.name = "margin",
             .field = at<&S::tube, &TubeConfig::braking, &BrakingConfig::margin>,
             .range = ge(0),
-            .unit = "m",
-            .doc = "extra distance to the wall (`x1 <= wall - margin`)"},
+            .unit = "constraint units",
+            .doc = "extra distance to each state constraint (`C^T x <= c - margin`)"},
        }},
       {"sim",
        {
@@ -385,11 +347,12 @@ std::vector<Table> makeDefinitions() {
            {.name = "disturbance",
             .field = at<&S::sim, &SimConfig::disturbance>,
             .range = oneOf({"uniform", "boundary", "adversarial", "none"}),
-            .doc = "`\"uniform\"`: uniform in `W`, piecewise constant. `\"boundary\"`: uniform "
-                   "on the boundary of `W`, piecewise constant. `\"adversarial\"`: on the "
-                   "boundary, chosen at every fine step; for tube MPC it pushes `x` away from "
-                   "the tube centre, for CE MPC it pushes toward the wall. `\"none\"`: "
-                   "`w = q_w`. The nominal run is always `\"none\"`."},
+            .doc =
+                "`\"uniform\"`: uniform in `W`, piecewise constant. `\"boundary\"`: uniform "
+                "on the boundary of `W`, piecewise constant. `\"adversarial\"`: on the "
+                "boundary, chosen at every fine step; for tube MPC it pushes `x` away from "
+                "the tube centre, for CE MPC it pushes along the constraint normals. `\"none\"`: "
+                "`w = q_w`. The nominal run is always `\"none\"`."},
            {.name = "disturbance_hold",
             .field = at<&S::sim, &SimConfig::disturbanceHold>,
             .range = finite(),
@@ -421,7 +384,7 @@ std::vector<Table> makeDefinitions() {
 
 }  // namespace
 
-const std::vector<Table>& definitions() {
+const std::vector<Table>& commonDefinitions() {
   static const std::vector<Table> d = checkedDefinitions(makeDefinitions());
   return d;
 }

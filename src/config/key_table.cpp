@@ -1,6 +1,6 @@
 // Everything derived from the key definitions (key_table.hpp): parsing, the per-key range
 // checks, unknown-key detection, writing TOML and the docs' key tables.
-#include "key_table.hpp"
+#include "tubempc/config/key_table.hpp"
 
 #include <toml++/toml.h>
 
@@ -9,12 +9,15 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <map>
+#include <mutex>
 #include <optional>
 #include <set>
 #include <sstream>
 #include <stdexcept>
 
 #include "tubempc/config/config_keys.hpp"
+#include "tubempc/config/model_registry.hpp"
 #include "tubempc/core/error.hpp"
 
 namespace tubempc::keys {
@@ -50,6 +53,20 @@ std::string dotted(std::string_view table, std::string_view key) {
 // "key[i]" (indices from 0) names one entry of an array.
 std::string entry(const std::string& key, Eigen::Index i) {
   return key + "[" + std::to_string(i) + "]";
+}
+
+// An array key's number of entries for a model of these sizes.
+Eigen::Index entriesFor(const Key& k, const ModelEntry& m) {
+  switch (k.entries) {
+    case kNx:
+      return m.nx;
+    case kNu:
+      return m.nu;
+    case kNw:
+      return m.nw;
+    default:
+      return k.entries;
+  }
 }
 
 // The table that holds `table` ("" for "model", "tube" for "tube.braking"); nullopt for "".
@@ -89,7 +106,8 @@ std::string typeName(const toml::node& n) {
 
 class Reader {
  public:
-  explicit Reader(const std::string& source) : source_(source) {}
+  Reader(const std::string& source, const std::vector<Table>& defs, const ModelEntry& model)
+      : source_(source), defs_(defs), model_(model) {}
 
   // The keys of `spec` (then its sub-tables) from `t`; then anything else in `t` is an error.
   void table(const toml::table& t, const Table& spec, ScenarioConfig& c) const {
@@ -98,7 +116,7 @@ class Reader {
       known.emplace(k.name);
       if (const toml::node* n = t.get(k.name)) value(*n, k, dotted(spec.name, k.name), c);
     }
-    for (const Table& sub : definitions()) {
+    for (const Table& sub : defs_) {
       if (parentOf(sub.name) != spec.name) continue;
       const std::string_view local = sub.name.substr(spec.name.empty() ? 0 : spec.name.size() + 1);
       known.emplace(local);
@@ -138,7 +156,7 @@ class Reader {
                      if (!s) fail(source_, key, "expected a string (got " + typeName(n) + ")");
                      *out = s->get();
                    },
-                   [&](VecX* out) { *out = vector(n, k.entries, key); },
+                   [&](VecX* out) { *out = vector(n, entriesFor(k, model_), key); },
                },
                k.field.ref(c));
   }
@@ -176,6 +194,8 @@ class Reader {
   }
 
   const std::string& source_;
+  const std::vector<Table>& defs_;
+  const ModelEntry& model_;
 };
 
 toml::table parseToml(std::string_view text, const std::string& source) {
@@ -187,7 +207,16 @@ toml::table parseToml(std::string_view text, const std::string& source) {
   }
 }
 
-const Table& topLevel() { return definitions().front(); }
+// The model.name of a TOML text, before anything else is read: it picks the keys.
+std::string modelName(const toml::table& root, const std::string& source) {
+  const toml::node* m = root.get("model");
+  if (!m || !m->is_table()) return ScenarioConfig{}.model.name;
+  const toml::node* n = m->as_table()->get("name");
+  if (!n) return ScenarioConfig{}.model.name;
+  const auto* s = n->as_string();
+  if (!s) fail(source, "model.name", "expected a string (got " + typeName(*n) + ")");
+  return s->get();
+}
 
 // ---------------------------------------------------------------------------------------------
 // Range checks
@@ -242,7 +271,7 @@ std::string boundText(const Bound& b, bool integer) {
 
 class Checker {
  public:
-  explicit Checker(const std::string& source) : source_(source) {}
+  Checker(const std::string& source, const ModelEntry& model) : source_(source), model_(model) {}
 
   void key(const Key& k, const std::string& key, const ScenarioConfig& c) const {
     std::visit(
@@ -261,9 +290,11 @@ class Checker {
             [&](const bool*) {},
             [&](const std::string* v) { string(k.range, key, *v); },
             [&](const VecX* v) {
-              if (v->size() != k.entries)
-                fail(key, "expected " + std::to_string(k.entries) + " entries (got " +
-                              std::to_string(v->size()) + ")");
+              const Eigen::Index n = entriesFor(k, model_);
+              if (v->size() != n)
+                fail(key, "expected " + std::to_string(n) + " entries for model " +
+                              std::string(model_.name) + " (got " + std::to_string(v->size()) +
+                              ")");
               // Every entry finite first, then each entry's bounds.
               if (k.range.finite)
                 for (Eigen::Index i = 0; i < v->size(); ++i)
@@ -304,6 +335,7 @@ class Checker {
   }
 
   const std::string& source_;
+  const ModelEntry& model_;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -378,6 +410,20 @@ std::string cell(std::string_view s) {
   return out;
 }
 
+// "3", or the model's size by name.
+std::string entriesText(const Key& k) {
+  switch (k.entries) {
+    case kNx:
+      return "`nx`";
+    case kNu:
+      return "`nu`";
+    case kNw:
+      return "`nw`";
+    default:
+      return std::to_string(k.entries);
+  }
+}
+
 std::string docType(const Key& k, const ConstField& f) {
   return std::visit(Overloaded{
                         [](const double*) { return std::string("float"); },
@@ -385,7 +431,7 @@ std::string docType(const Key& k, const ConstField& f) {
                         [](const std::uint64_t*) { return std::string("integer"); },
                         [](const bool*) { return std::string("boolean"); },
                         [](const std::string*) { return std::string("string"); },
-                        [&k](const VecX*) { return std::to_string(k.entries) + " numbers"; },
+                        [&k](const VecX*) { return entriesText(k) + " numbers"; },
                     },
                     f);
 }
@@ -458,7 +504,7 @@ std::string docRange(const Key& k, const ConstField& f) {
                      },
                      [&](const VecX*) {
                        const std::string each = boundsText(r, false);
-                       return std::to_string(k.entries) + " entries" +
+                       return entriesText(k) + " entries" +
                               (!each.empty() ? ", each " + each
                                : r.finite    ? ", each finite"
                                              : "");
@@ -471,10 +517,30 @@ std::string docRange(const Key& k, const ConstField& f) {
   return own + "; " + k.also;
 }
 
-const Table& tableNamed(std::string_view name) {
-  for (const Table& t : definitions())
-    if (t.name == name) return t;
-  throw std::out_of_range("no TOML table [" + std::string(name) + "] in the key definitions");
+// A key table of docs/config.md: a TOML table of the common keys ("tube"), or the [model]
+// table of one registered model ("model: cstr"), with the defaults it is shown with.
+struct DocTable {
+  std::string label;
+  const Table* table;
+  ScenarioConfig defaults;
+};
+
+const std::vector<DocTable>& docTables() {
+  static const std::vector<DocTable> d = [] {
+    std::vector<DocTable> out;
+    for (const Table& t : commonDefinitions()) out.push_back({std::string(t.name), &t, {}});
+    for (const ModelEntry* m : registeredModels())
+      for (const Table& t : definitions(m->name))
+        if (t.name == "model") out.push_back({"model: " + std::string(m->name), &t, m->defaults()});
+    return out;
+  }();
+  return d;
+}
+
+const DocTable& tableNamed(std::string_view label) {
+  for (const DocTable& t : docTables())
+    if (t.label == label) return t;
+  throw std::out_of_range("no TOML table [" + std::string(label) + "] in the key definitions");
 }
 
 std::string marker(std::string_view table) {
@@ -539,7 +605,7 @@ std::vector<Table> checkedDefinitions(std::vector<Table> tables) {
       const bool vec = std::holds_alternative<VecX*>(f);
       const bool num = vec || std::holds_alternative<double*>(f) || std::holds_alternative<int*>(f);
       const bool str = std::holds_alternative<std::string*>(f);
-      if (vec != (k.entries > 0)) bad(key, "`entries` is for arrays, and arrays need it");
+      if (vec != (k.entries != 0)) bad(key, "`entries` is for arrays, and arrays need it");
       if (!num && !k.range.bounds.empty()) bad(key, "bounds on a key that is no number");
       if (!str && (!k.range.oneOf.empty() || k.range.plainName))
         bad(key, "a string range on a key that is no string");
@@ -550,22 +616,44 @@ std::vector<Table> checkedDefinitions(std::vector<Table> tables) {
   return tables;
 }
 
+const std::vector<Table>& definitions(std::string_view model) {
+  static std::mutex m;
+  static std::map<std::string, std::vector<Table>, std::less<>> byModel;
+  const ModelEntry& e = findModel(model);  // throws for an unknown name, before the lock
+  std::lock_guard<std::mutex> g(m);
+  if (const auto it = byModel.find(model); it != byModel.end()) return it->second;
+  std::vector<Table> d = commonDefinitions();
+  for (Table& t : d)
+    if (t.name == "model")
+      for (Key& k : e.keys()) t.keys.push_back(std::move(k));
+  return byModel.emplace(std::string(model), checkedDefinitions(std::move(d))).first->second;
+}
+
 ScenarioConfig readKeys(std::string_view toml, const std::string& source) {
   const toml::table root = parseToml(toml, source);
-  ScenarioConfig c;
-  Reader(source).table(root, topLevel(), c);
+  const std::string name = modelName(root, source);
+  const ModelEntry* e = nullptr;
+  try {
+    e = &findModel(name);
+  } catch (const InvalidInput& ex) {
+    throw InvalidInput(source + ": " + ex.what());
+  }
+  ScenarioConfig c = e->defaults();
+  const std::vector<Table>& defs = definitions(name);
+  Reader(source, defs, *e).table(root, defs.front(), c);
   return c;
 }
 
 void checkKeys(const ScenarioConfig& c, const std::string& source) {
-  const Checker k(source);
-  for (const Table& t : definitions())
+  const ModelEntry& e = findModel(c.model.name);
+  const Checker k(source, e);
+  for (const Table& t : definitions(c.model.name))
     for (const Key& key : t.keys) k.key(key, dotted(t.name, key.name), c);
 }
 
 std::string writeKeys(const ScenarioConfig& c) {
   std::ostringstream os;
-  for (const Table& t : definitions()) {
+  for (const Table& t : definitions(c.model.name)) {
     if (!t.name.empty()) os << "\n[" << t.name << "]\n";
     for (const Key& k : t.keys) os << k.name << " = " << tomlValue(k.field.get(c)) << "\n";
   }
@@ -581,23 +669,24 @@ using keys::Table;
 
 std::vector<std::string> configTables() {
   std::vector<std::string> out;
-  for (const Table& t : keys::definitions()) out.emplace_back(t.name);
+  for (const keys::DocTable& t : keys::docTables()) out.push_back(t.label);
   return out;
 }
 
-std::vector<std::string> configKeyNames() {
+std::vector<std::string> configKeyNames(std::string_view model) {
   std::vector<std::string> out;
-  for (const Table& t : keys::definitions())
+  for (const Table& t : keys::definitions(model))
     for (const Key& k : t.keys) out.push_back(keys::dotted(t.name, k.name));
   return out;
 }
 
 std::string configKeyTable(std::string_view table) {
-  static const ScenarioConfig d{};  // the defaults
+  const keys::DocTable& t = keys::tableNamed(table);
+  const ScenarioConfig& d = t.defaults;
   std::string s =
       "| key | type | default | unit | meaning | valid range |\n"
       "| --- | --- | --- | --- | --- | --- |\n";
-  for (const Key& k : keys::tableNamed(table).keys) {
+  for (const Key& k : t.table->keys) {
     const keys::ConstField f = k.field.get(d);
     const std::string cells[] = {"`" + std::string(k.name) + "`",
                                  keys::docType(k, f),
@@ -614,20 +703,20 @@ std::string configKeyTable(std::string_view table) {
 
 std::string configKeyTables() {
   std::string s;
-  for (const Table& t : keys::definitions()) {
+  for (const keys::DocTable& t : keys::docTables()) {
     if (!s.empty()) s += "\n";
-    s +=
-        keys::marker(t.name) + "\n" + configKeyTable(t.name) + std::string(keys::kEndMarker) + "\n";
+    s += keys::marker(t.label) + "\n" + configKeyTable(t.label) + std::string(keys::kEndMarker) +
+         "\n";
   }
   return s;
 }
 
 std::string withConfigKeyTables(std::string_view markdown) {
   std::string md(markdown);
-  for (const Table& t : keys::definitions()) {
-    const keys::Block b = keys::findBlock(md, t.name);
+  for (const keys::DocTable& t : keys::docTables()) {
+    const keys::Block b = keys::findBlock(md, t.label);
     if (b.begin == std::string::npos || b.end == std::string::npos) continue;
-    md.replace(b.begin, b.end - b.begin, configKeyTable(t.name));
+    md.replace(b.begin, b.end - b.begin, configKeyTable(t.label));
   }
   return md;
 }
@@ -635,12 +724,12 @@ std::string withConfigKeyTables(std::string_view markdown) {
 std::vector<std::string> configKeyTableMismatches(std::string_view md) {
   std::vector<std::string> out;
   std::set<std::string, std::less<>> known;
-  for (const Table& t : keys::definitions()) {
-    const std::string label = "[" + std::string(t.name.empty() ? "top level" : t.name) + "]";
-    known.insert(keys::marker(t.name));
-    const keys::Block b = keys::findBlock(md, t.name);
+  for (const keys::DocTable& t : keys::docTables()) {
+    const std::string label = "[" + (t.label.empty() ? std::string("top level") : t.label) + "]";
+    known.insert(keys::marker(t.label));
+    const keys::Block b = keys::findBlock(md, t.label);
     if (b.count == 0) {
-      out.push_back(label + ": no `" + keys::marker(t.name) + "` marker");
+      out.push_back(label + ": no `" + keys::marker(t.label) + "` marker");
       continue;
     }
     if (b.count > 1) out.push_back(label + ": " + std::to_string(b.count) + " begin markers");
@@ -649,7 +738,7 @@ std::vector<std::string> configKeyTableMismatches(std::string_view md) {
       continue;
     }
     const std::string_view got = md.substr(b.begin, b.end - b.begin);
-    const std::string want = configKeyTable(t.name);
+    const std::string want = configKeyTable(t.label);
     if (got == want) continue;
     // The first differing line, both versions.
     std::istringstream g{std::string(got)}, w{want};
@@ -680,7 +769,8 @@ std::vector<std::string> configKeyTableMismatches(std::string_view md) {
 
 std::vector<std::string> differingKeys(const ScenarioConfig& a, const ScenarioConfig& b) {
   std::vector<std::string> out;
-  for (const Table& t : keys::definitions())
+  if (a.model.name != b.model.name) return {"model.name"};  // their parameters differ in kind
+  for (const Table& t : keys::definitions(a.model.name))
     for (const Key& k : t.keys) {
       const bool same = std::visit(
           [](const auto* x, const auto* y) {
@@ -703,7 +793,7 @@ std::vector<std::string> differingKeys(const ScenarioConfig& a, const ScenarioCo
 std::vector<std::string> keysMissingFrom(std::string_view toml, const std::string& source) {
   const toml::table root = keys::parseToml(toml, source);
   std::vector<std::string> out;
-  for (const Table& t : keys::definitions()) {
+  for (const Table& t : keys::definitions(keys::modelName(root, source))) {
     // The table itself: each dotted component a table below the root.
     const toml::table* tt = &root;
     for (std::string_view rest = t.name; tt && !rest.empty();) {

@@ -13,13 +13,11 @@
 #include <fstream>
 #include <sstream>
 
-#include "key_table.hpp"
-#include "tubempc/config/quadrotor_from_config.hpp"
+#include "tubempc/config/key_table.hpp"
+#include "tubempc/config/model_registry.hpp"
 #include "tubempc/config/resource_limits.hpp"
 #include "tubempc/core/error.hpp"
 #include "tubempc/embedded.hpp"
-#include "tubempc/model/derivatives.hpp"
-#include "tubempc/model/quadrotor_bounder.hpp"
 
 namespace tubempc {
 
@@ -71,36 +69,30 @@ void checkLoop(const Checker& c, const std::string& p, const LoopConfig& l, doub
   c.multiple(p + ".delay", l.delay, finePeriod, "sim.fine_period");
 }
 
-// The checks that need the model itself (today: the quadrotor).
-void checkModelTask(const Checker& k, const ScenarioConfig& c) {
-  const Quadrotor m(quadrotorParams(c.model));
-  // The terminal ingredients linearise at (xref, hover input): it must be a steady state.
-  if (c.tube.terminalLqr || c.tube.braking.enabled) {
-    Vec<Quadrotor::nx> xd;
-    evalRhs(m, Vec<Quadrotor::nx>(c.task.xref), m.hoverInput(), m.system().W.q, xd);
-    Eigen::Index i = 0;
-    xd.cwiseAbs().maxCoeff(&i);
-    if (!(xd.norm() <= 1e-9 * (1.0 + c.task.xref.norm())))
-      k.fail("task.xref",
-             "not an equilibrium of the model with the hover input, which tube.terminal_lqr and "
-             "tube.braking.enabled linearise at: x' = f(xref, q_w) + G u_hover has entry " +
-                 std::to_string(i) + " = " + fmt(xd(i)) +
-                 "; set the velocities, angles and rates xref[3..9] to 0, or disable both");
-  }
-  // The model has tan(pitch), tan(roll); the tube's bounder is defined for
-  // |q_j| + sqrt(Q_jj) <= its limit, and the start tube is E(x0, tube.eps I).
-  const QuadrotorBounder bounder(m);
-  for (const auto& [j, lim] : bounder.domainLimits()) {
-    const double a = std::abs(c.task.x0(j));
-    if (!(a < M_PI / 2))
-      k.fail(entry("task.x0", j),
-             "an angle must be inside (-pi/2, pi/2) (got " + fmt(c.task.x0(j)) + ")");
-    const double r = std::sqrt(c.tube.eps);
-    if (c.tube.enabled && !(a + r <= lim))
-      k.fail(r > a ? "tube.eps" : entry("task.x0", j),
-             "the start tube E(x0, tube.eps I) leaves the bounder's domain: |x0[" +
-                 std::to_string(j) + "]| + sqrt(tube.eps) must be <= " + fmt(lim) + " (got " +
-                 fmt(a) + " + " + fmt(r) + ")");
+// The checks every model shares, on its system data: the task inside the state constraints,
+// the backup input inside the input box, a bounder the model has.
+void checkModelTask(const Checker& k, const ScenarioConfig& c, const ModelInfo& info) {
+  for (const auto& [key, x] : {std::pair{"task.x0", &c.task.x0}, {"task.xref", &c.task.xref}})
+    for (Eigen::Index r = 0; r < info.C.cols(); ++r) {
+      const double v = info.C.col(r).dot(*x);
+      if (!(v <= info.c(r)))
+        k.fail(key, std::string(key == std::string("task.x0") ? "the initial" : "the target") +
+                        " state violates the state constraint " +
+                        info.constraintText(static_cast<int>(r)) + " (the left side is " + fmt(v) +
+                        ")");
+    }
+  const VecX& b = c.tube.braking.input;
+  for (Eigen::Index i = 0; i < b.size(); ++i)
+    if (!(info.uLo(i) <= b(i) && b(i) <= info.uHi(i)))
+      k.fail(entry("tube.braking.input", i),
+             "outside the input box [" + fmt(info.uLo(i)) + ", " + fmt(info.uHi(i)) + "] of " +
+                 info.inputs[static_cast<std::size_t>(i)].name + " (got " + fmt(b(i)) + ")");
+  if (std::find(info.bounders.begin(), info.bounders.end(), c.tube.bounder) ==
+      info.bounders.end()) {
+    std::string list;
+    for (const std::string& n : info.bounders) list += (list.empty() ? "\"" : ", \"") + n + "\"";
+    k.fail("tube.bounder", "model " + c.model.name + " has the bounders " + list + " (got \"" +
+                               c.tube.bounder + "\")");
   }
 }
 
@@ -113,20 +105,16 @@ ScenarioConfig parseScenario(std::string_view toml, const std::string& source) {
 }
 
 void validateScenario(const ScenarioConfig& c, const std::string& source) {
+  try {
+    findModel(c.model.name);
+  } catch (const InvalidInput& e) {
+    throw InvalidInput(source + ": " + e.what());
+  }
   // Every key's own range (src/config/config_keys.cpp), in definition order.
   keys::checkKeys(c, source);
 
   // Then what involves several keys; each check may rely on every key being in its range.
   const Checker k(source);
-  const ModelConfig& m = c.model;
-  const TaskConfig& t = c.task;
-  if (!(t.x0(0) <= m.wall))
-    k.fail("task.x0", "the initial state violates the state constraint x1 <= wall (x1 = " +
-                          fmt(t.x0(0)) + ", model.wall = " + fmt(m.wall) + ")");
-  if (!(t.xref(0) <= m.wall))
-    k.fail("task.xref", "the target state violates the state constraint x1 <= wall (x1 = " +
-                            fmt(t.xref(0)) + ", model.wall = " + fmt(m.wall) + ")");
-
   const SimConfig& s = c.sim;
   checkLoop(k, "ce", c.ce.loop, s.finePeriod);
   checkLoop(k, "tube", c.tube.loop, s.finePeriod);
@@ -153,15 +141,6 @@ void validateScenario(const ScenarioConfig& c, const std::string& source) {
            "tube.dt / tube.certify_step must be <= " + std::to_string(limits::kMaxPerInterval) +
                " grid steps per interval (got " + approx(u.loop.dt / u.certifyStep) + ")");
 
-  const BrakingConfig& b = u.braking;
-  const std::array<double, 3> lo{-m.tiltLimit, -m.tiltLimit, 0.0};
-  const std::array<double, 3> hi{m.tiltLimit, m.tiltLimit, 2.0 * m.g};
-  for (Eigen::Index i = 0; i < 3; ++i)
-    if (!(lo[i] <= b.input(i) && b.input(i) <= hi[i]))
-      k.fail(entry("tube.braking.input", i),
-             "outside the input box [" + fmt(lo[i]) + ", " + fmt(hi[i]) +
-                 "] = [-tilt_limit, tilt_limit]^2 x [0, 2 g] (got " + fmt(b.input(i)) + ")");
-
   if (!(s.duration / s.finePeriod <= limits::kMaxFineSteps))
     k.fail(s.finePeriod < ScenarioConfig{}.sim.finePeriod ? "sim.fine_period" : "sim.duration",
            "sim.duration / sim.fine_period must be <= " +
@@ -177,7 +156,15 @@ void validateScenario(const ScenarioConfig& c, const std::string& source) {
     k.fail("sim.disturbance_hold", "must be >= sim.fine_period = " + fmt(s.finePeriod) + " (got " +
                                        fmt(s.disturbanceHold) + ")");
 
-  checkModelTask(k, c);
+  const ModelEntry& model = findModel(c.model.name);
+  ModelInfo info;
+  try {
+    info = model.info(c);
+  } catch (const InvalidInput& e) {
+    k.fail("model", e.what());  // parameters the model rejects
+  }
+  checkModelTask(k, c, info);
+  model.check(c, source);
   // Last: the estimate needs every size in range.
   checkMemory(c, MemoryShape{}, source);
 }

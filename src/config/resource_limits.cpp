@@ -1,5 +1,5 @@
 // The memory estimate of a run (include/tubempc/config/resource_limits.hpp). Each part mirrors
-// what the code allocates: sim/quadrotor_scenario.cpp (results, recorded rows, publication
+// what the code allocates: sim/scenario_runner.hpp (results, recorded rows, publication
 // buffers), rti/rti_solver.hpp and qp/ (solver workspaces), app/run_command.cpp (the summary's
 // copies of the timing samples).
 #include "tubempc/config/resource_limits.hpp"

@@ -5,6 +5,7 @@
 namespace tubempc {
 
 Quadrotor::Quadrotor(const QuadrotorParams& p) : p_(p) {
+  if (p.Qw.size() != nw) throw InvalidInput("quadrotor: Qw must have 3 entries");
   sys_.G.setZero();
   sys_.G(5, 2) = p.kT;
   sys_.G(8, 0) = p.n0;
@@ -15,7 +16,7 @@ Quadrotor::Quadrotor(const QuadrotorParams& p) : p_(p) {
   sys_.X.C(0, 0) = 1.0;
   sys_.X.c = VecX::Constant(1, p.wall);
   sys_.W.q.setZero();
-  sys_.W.Q = p.Qw.asDiagonal();
+  sys_.W.Q = Vec<nw>(p.Qw).asDiagonal();
   validate(sys_, kName);
   for (double v : {p.d0, p.d1, p.n0, p.kT, p.g, p.tiltLimit})
     if (!(std::isfinite(v) && v > 0.0))

@@ -80,7 +80,7 @@ runs = 2
     const int violating = j.at("violating_runs");
     EXPECT_LE(violating, 2);
     EXPECT_EQ(violating == 0, j.at("max_violation").get<double>() == 0.0) << c;
-    expectStats(j, "final_position_error");
+    expectStats(j, "final_error");
     expectStats(j, "rti_us");
     EXPECT_TRUE(j.at("rti_us").at("p99").is_number());
   }
@@ -135,16 +135,46 @@ TEST(RunCommand, DefaultScenarioTubeKeepsTheWallAndCertaintyEquivalentCrossesIt)
   EXPECT_EQ(t.at("tube_exits"), 0);
   EXPECT_LE(t.at("max_tube_ratio").get<double>(), 1.0);
   EXPECT_EQ(t.at("input_bound_violations"), 0);
-  EXPECT_LT(t.at("final_position_error").at("max").get<double>(), 0.2);
-  EXPECT_LT(t.at("max_x1").get<double>(), 4.0);
+  EXPECT_LT(t.at("final_error").at("max").get<double>(), 0.2);
+  EXPECT_LT(t.at("constraint_max").at(0).get<double>(), 0.0);  // x1 - wall
   EXPECT_GT(s.at("ce").at("violating_runs").get<int>(), 0);
   EXPECT_TRUE(s.at("ce").at("nominal").at("violated").get<bool>());
   // ... counts the samples that cut into its soft wall, and returns to the target (issue 8).
   const auto& c = s.at("ce");
   EXPECT_GT(c.at("softened_samples").get<int>(), 0);
   EXPECT_EQ(c.at("relaxed_qps"), 0);
-  EXPECT_LE(c.at("final_position_error").at("median").get<double>(), 0.2);
-  EXPECT_LE(c.at("nominal").at("final_position_error").get<double>(), 0.2);
+  EXPECT_LE(c.at("final_error").at("median").get<double>(), 0.2);
+  EXPECT_LE(c.at("nominal").at("final_error").get<double>(), 0.2);
+}
+
+// Every registered model other than the quadrotor runs end to end from its scenario file with
+// the automatic bounder: the summary names the model's states and constraint rows, the CSVs
+// have its columns, and tube MPC keeps its guarantees (issue 9).
+TEST(RunCommand, EveryModelRunsFromItsScenarioFile) {
+  for (const char* name : {"cstr", "quadtank"}) {
+    const fs::path cfg = fs::path(TUBEMPC_SOURCE_DIR) / "models" / name / "scenario.toml";
+    const fs::path out = scratch(std::string(name) + "_model_out");
+    const auto r =
+        runApp("run " + cfg.string() + " --runs 2 --out " + out.string() + " -q --no-figures");
+    EXPECT_EQ(r.status, 0) << name << ": " << r.out;
+    std::ifstream f(out / "summary.json");
+    ASSERT_TRUE(f.good()) << r.out;
+    const auto s = nlohmann::json::parse(f);
+    const auto& m = s.at("model");
+    EXPECT_EQ(m.at("name"), name);
+    const int nx = static_cast<int>(m.at("states").size());
+    const int nu = static_cast<int>(m.at("inputs").size());
+    const auto& t = s.at("tube");
+    EXPECT_EQ(t.at("violating_runs"), 0) << name;
+    EXPECT_EQ(t.at("tube_exits"), 0) << name;
+    EXPECT_EQ(t.at("input_bound_violations"), 0) << name;
+    EXPECT_EQ(t.at("constraint_max").size(), m.at("constraints").size()) << name;
+    for (const auto& v : t.at("constraint_max")) EXPECT_LE(v.get<double>(), 0.0) << name;
+    std::ifstream csv(out / "trajectories_tube.csv");
+    std::string header;
+    ASSERT_TRUE(std::getline(csv, header));
+    EXPECT_EQ(std::count(header.begin(), header.end(), ','), 1 + 3 * nx + nu) << header;
+  }
 }
 
 }  // namespace

@@ -15,6 +15,7 @@
 
 #include "tubempc/config/config_keys.hpp"
 #include "tubempc/config/load_scenario.hpp"
+#include "tubempc/config/model_registry.hpp"
 #include "tubempc/core/error.hpp"
 
 namespace tubempc {
@@ -103,8 +104,8 @@ TEST(ConfigDocs, GeneratedTablesHaveARowPerKey) {
   for (const std::string& key : configKeyNames()) {
     EXPECT_TRUE(seen.insert(key).second) << "defined twice: " << key;
     const std::string local = key.substr(key.rfind('.') + 1);
-    const std::string table =
-        key.find('.') == std::string::npos ? "" : key.substr(0, key.rfind('.'));
+    std::string table = key.find('.') == std::string::npos ? "" : key.substr(0, key.rfind('.'));
+    if (table == "model" && local != "name") table = "model: quadrotor";  // the model's own keys
     EXPECT_NE(configKeyTable(table).find("| `" + local + "` |"), std::string::npos) << key;
   }
   EXPECT_THROW(configKeyTable("simulation"), std::out_of_range);
@@ -119,6 +120,49 @@ TEST(ExampleFile, SpellsOutEveryKeyWithItsDefault) {
       << join(differingKeys(parsed, ScenarioConfig{}));
   // The embedded copy is the same file.
   EXPECT_TRUE(differingKeys(defaultScenario(), ScenarioConfig{}).empty());
+}
+
+// Each registered model's scenario file models/<name>/scenario.toml spells out every key with
+// the model's default (the quadrotor's is examples/quadrotor.toml, above); each model's [model]
+// keys are in its table of docs/config.md.
+TEST(ModelScenarioFiles, SpellOutEveryKeyWithTheModelsDefault) {
+  for (const ModelEntry* m : registeredModels()) {
+    const std::string name(m->name);
+    const std::string path = name == "quadrotor" ? kExample
+                                                 : std::string(TUBEMPC_SOURCE_DIR) + "/models/" +
+                                                       name + "/scenario.toml";
+    const std::string text = readFile(path);
+    EXPECT_TRUE(keysMissingFrom(text, path).empty()) << join(keysMissingFrom(text, path));
+    const ScenarioConfig parsed = loadScenario(path);
+    EXPECT_EQ(parsed.model.name, name);
+    EXPECT_TRUE(differingKeys(parsed, m->defaults()).empty())
+        << path << ":\n"
+        << join(differingKeys(parsed, m->defaults()));
+    for (const std::string& key : configKeyNames(name)) {
+      if (key.rfind("model.", 0) != 0 || key == "model.name") continue;
+      EXPECT_NE(configKeyTable("model: " + name).find("| `" + key.substr(6) + "` |"),
+                std::string::npos)
+          << key;
+    }
+  }
+}
+
+// A model's parameter of another model is an unknown key; a model-sized array of the wrong
+// size names the model.
+TEST(ModelScenarioFiles, KeysAndSizesFollowTheModel) {
+  EXPECT_THROW(parseScenario("[model]\nname = \"cstr\"\nwall = 3.0\n", "x"), InvalidInput);
+  try {
+    parseScenario("[model]\nname = \"cstr\"\n[task]\nx0 = [0, 0, 0]\n", "x");
+    ADD_FAILURE() << "a 3-entry x0 for a 2-state model was accepted";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("task.x0: expected an array of 2 numbers"),
+              std::string::npos)
+        << e.what();
+  }
+  const ScenarioConfig c = parseScenario("[model]\nname = \"quadtank\"\nh_max = 25.0\n", "x");
+  EXPECT_EQ(c.task.x0.size(), 4);
+  EXPECT_TRUE(differingKeys(c, findModel("quadtank").defaults()) ==
+              std::vector<std::string>{"model.h_max"});
 }
 
 // ...and the check above can fail, for a missing key and for a changed value.

@@ -8,8 +8,10 @@
 #include <string>
 #include <vector>
 
+#include "tubempc/config/model_registry.hpp"
 #include "tubempc/config/resource_limits.hpp"
 #include "tubempc/core/error.hpp"
+#include "tubempc/model/quadrotor.hpp"
 #include "tubempc/sim/scenario_run.hpp"
 
 namespace tubempc {
@@ -39,14 +41,16 @@ std::vector<std::string> differences(const ScenarioConfig& a, const ScenarioConf
   };
   cmp("scenario", a.scenario, b.scenario);
   cmp("model.name", a.model.name, b.model.name);
-  cmp("model.d0", a.model.d0, b.model.d0);
-  cmp("model.d1", a.model.d1, b.model.d1);
-  cmp("model.n0", a.model.n0, b.model.n0);
-  cmp("model.kT", a.model.kT, b.model.kT);
-  cmp("model.g", a.model.g, b.model.g);
-  cmp("model.wall", a.model.wall, b.model.wall);
-  cmp("model.tilt_limit", a.model.tiltLimit, b.model.tiltLimit);
-  vec("model.Qw", a.model.Qw, b.model.Qw);
+  const QuadrotorParams& qa = modelParams<QuadrotorParams>(a.model);
+  const QuadrotorParams& qb = modelParams<QuadrotorParams>(b.model);
+  cmp("model.d0", qa.d0, qb.d0);
+  cmp("model.d1", qa.d1, qb.d1);
+  cmp("model.n0", qa.n0, qb.n0);
+  cmp("model.kT", qa.kT, qb.kT);
+  cmp("model.g", qa.g, qb.g);
+  cmp("model.wall", qa.wall, qb.wall);
+  cmp("model.tilt_limit", qa.tiltLimit, qb.tiltLimit);
+  vec("model.Qw", qa.Qw, qb.Qw);
   vec("task.x0", a.task.x0, b.task.x0);
   vec("task.xref", a.task.xref, b.task.xref);
   vec("task.P", a.task.Pdiag, b.task.Pdiag);
@@ -158,9 +162,11 @@ TEST(LoadScenario, ToTomlRoundTrips) {
 
   ScenarioConfig c;
   c.scenario = "my-run_2.b";
-  c.model.d0 = 1.0 / 3.0;
-  c.model.tiltLimit = 0.1 + 0.2;  // not the shortest decimal of itself
-  c.model.Qw << 1e-300, 7.0, std::nextafter(0.25, 1.0);
+  QuadrotorParams qp;
+  qp.d0 = 1.0 / 3.0;
+  qp.tiltLimit = 0.1 + 0.2;  // not the shortest decimal of itself
+  qp.Qw << 1e-300, 7.0, std::nextafter(0.25, 1.0);
+  c.model.params = qp;
   c.task.x0(0) = -1e6;  // the bound on state entries
   c.task.xref(9) = 123456.789;
   c.tube.terminalLqr = false;  // xref is no equilibrium now
@@ -242,7 +248,9 @@ TEST(LoadScenarioErrors, OutOfRange) {
   EXPECT_ERROR("[sim]\nduration = 0.1\n", "config.toml: sim.duration: must be >= ce.period");
   EXPECT_ERROR("[sim]\ndisturbance = \"gusty\"\n", "config.toml: sim.disturbance: must be one of");
   EXPECT_ERROR("[sim]\nexit_tol = nan\n", "config.toml: sim.exit_tol: must be a finite number");
-  EXPECT_ERROR("[model]\nname = \"car\"\n", "config.toml: model.name: must be one of");
+  EXPECT_ERROR("[model]\nname = \"car\"\n",
+               "config.toml: model.name: unknown model 'car' (available: cstr, quadrotor, "
+               "quadtank)");
   EXPECT_ERROR("[task]\nP = [1, 1, 1, -1, 0, 0, 0, 0, 0, 0]\n", "config.toml: task.P[3]: must be");
   EXPECT_ERROR("[ce]\nenabled = false\n[tube]\nenabled = false\n",
                "config.toml: ce.enabled: at least one of ce.enabled and tube.enabled");
@@ -266,7 +274,7 @@ TEST(LoadScenarioErrors, BrakingInputOutsideTheInputBox) {
 
 TEST(LoadScenarioErrors, InitialStateViolatesTheWall) {
   EXPECT_ERROR("[task]\nx0 = [5, 2, 0, 0, 0, 0, 0, 0, 0, 0]\n",
-               "config.toml: task.x0: the initial state violates the state constraint x1 <= wall");
+               "config.toml: task.x0: the initial state violates the state constraint p_x <= 4");
   EXPECT_ERROR("[model]\nwall = 2.5\n", "config.toml: task.xref: the target state violates");
 }
 

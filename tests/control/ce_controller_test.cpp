@@ -29,6 +29,7 @@ RunResult nominalRun(const ScenarioConfig& cfg) {
   o.disturbance = "none";
   o.duration = cfg.sim.duration;
   o.finePeriod = 1e-3;
+  o.errorWeight = cfg.task.Pdiag;  // the position error
   return runCeLoop(c, m, cfg.task.x0, cfg.task.xref, {cfg.ce.loop.period, cfg.ce.loop.delay}, o);
 }
 
@@ -47,10 +48,10 @@ TEST(CeController, SoftWallNominalRunCrossesCountsAndReturnsToTheTarget) {
   EXPECT_EQ(r.relaxedQps, 0);  // the soft QP is always feasible
   EXPECT_EQ(r.rtiFailures, 0);
   EXPECT_EQ(r.inputViolations, 0);
-  EXPECT_LE(r.finalPositionError, 0.2);
-  RecordProperty("maxX1", num(r.maxX1));
+  EXPECT_LE(r.finalError, 0.2);
+  RecordProperty("maxX1MinusWall", num(r.constraintMax.at(0)));
   RecordProperty("softenedSamples", r.softenedSamples);
-  RecordProperty("finalPositionError", num(r.finalPositionError));
+  RecordProperty("finalError", num(r.finalError));
 }
 
 TEST(CeController, HardWallNeedsTheRelaxedQpAndDoesNotReturn) {
@@ -61,8 +62,8 @@ TEST(CeController, HardWallNeedsTheRelaxedQpAndDoesNotReturn) {
   EXPECT_GT(r.relaxedQps, 0);
   EXPECT_EQ(r.softenedSamples, 0);
   EXPECT_EQ(r.maxSlack, 0.0);
-  EXPECT_GT(r.finalPositionError, 1.0);  // what issue 8 found: it cannot brake past the wall
-  RecordProperty("finalPositionError", num(r.finalPositionError));
+  EXPECT_GT(r.finalError, 1.0);  // what issue 8 found: it cannot brake past the wall
+  RecordProperty("finalError", num(r.finalError));
 }
 
 TEST(CeController, NonFiniteMeasurementIsRefusedAndTheInputKept) {

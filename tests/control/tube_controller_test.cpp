@@ -16,6 +16,7 @@
 
 #include "alloc_counter.hpp"
 #include "tubempc/config/load_scenario.hpp"
+#include "tubempc/config/model_registry.hpp"
 #include "tubempc/config/quadrotor_from_config.hpp"
 #include "tubempc/control/ce_controller.hpp"
 #include "tubempc/core/ellipsoid.hpp"
@@ -146,7 +147,7 @@ struct World {
     c->start(st);
     return c;
   }
-  double wall() const { return cfg.model.wall; }
+  double wall() const { return modelParams<QuadrotorParams>(cfg.model).wall; }
   VecX x0() const { return cfg.task.x0; }
 };
 
@@ -471,7 +472,7 @@ TEST_F(TubeControllerTest, CertaintyEquivalentLoopCrossesTheWallUndisturbed) {
   const LoopTiming lt{cfg.ce.loop.period, cfg.ce.loop.delay};
   const RunResult r = runCeLoop(cc, m(), w().x0(), cfg.task.xref, lt, o);
   EXPECT_TRUE(r.violated());
-  EXPECT_GT(r.maxX1, w().wall());
+  EXPECT_GT(r.constraintMax.at(0), 0.0);  // x1 - wall
   EXPECT_EQ(r.inputViolations, 0);
-  RecordProperty("maxX1", num(r.maxX1));
+  RecordProperty("maxX1MinusWall", num(r.constraintMax.at(0)));
 }

@@ -57,6 +57,7 @@ class ClosedLoop : public ::testing::Test {
     o.disturbance = disturbance;
     o.hold = w().cfg.sim.disturbanceHold;
     o.seed = seed;
+    o.errorWeight = w().cfg.task.Pdiag;  // the position error
     return o;
   }
 
@@ -83,7 +84,7 @@ TEST_F(ClosedLoop, DefaultScenarioHasADelayAndEveryTubeHoldsTheStateAtHandover) 
     EXPECT_EQ(r.expiredSteps, 0) << d;
     // Nearly every sample publishes (docs/run.md: fallbacks), and the plant gets to hover.
     EXPECT_LE(r.fallbacks, 2) << d;
-    EXPECT_LT(r.finalPositionError, 0.3) << d;
+    EXPECT_LT(r.finalError, 0.3) << d;
     RecordProperty(std::string(d) + "_max_ratio", std::to_string(r.maxTubeRatio));
   }
 }
@@ -136,6 +137,6 @@ TEST_F(ClosedLoop, LongRunsStayCertifiedAtHover) {
     expectSafe(r, d);
     EXPECT_LE(r.fallbacks, r.samples / 50) << d;  // at most 2 %
     EXPECT_EQ(r.expiredSteps, 0) << d;
-    EXPECT_LT(r.finalPositionError, 0.1) << d;
+    EXPECT_LT(r.finalError, 0.1) << d;
   }
 }

@@ -10,15 +10,18 @@
 
 namespace tubempc {
 
-/// The TOML tables that hold keys, in file order: "" (the top level), "model", ...,
-/// "tube.braking", "sim".
+/// The key tables of docs/config.md: the TOML tables of the model-independent keys in file order,
+/// "" (the top level), "model" (only `name`), ..., "tube.braking", "sim"; then the [model] table
+/// of each registered model, "model: <name>" (config/model_registry.hpp).
 std::vector<std::string> configTables();
 
-/// Every key, dotted ("scenario", "model.d0", "tube.braking.points"), in file order.
-std::vector<std::string> configKeyNames();
+/// Every key of a scenario for `model`, dotted ("scenario", "model.d0", "tube.braking.points"),
+/// in file order.
+std::vector<std::string> configKeyNames(std::string_view model = "quadrotor");
 
 /// The markdown table of one TOML table's keys (key | type | default | unit | meaning | valid
-/// range), defaults from ScenarioConfig{}. Throws std::out_of_range for an unknown table.
+/// range), defaults from ScenarioConfig{} (a model's table: from its default scenario). Throws
+/// std::out_of_range for an unknown table.
 std::string configKeyTable(std::string_view table);
 
 /// Every key table, each between its markers `<!-- keys:begin [model] -->` and

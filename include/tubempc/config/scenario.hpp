@@ -7,6 +7,7 @@
 // src/config/config_keys.cpp, which binds to the member; the member's initialiser is the
 // key's default. A member without an entry is not read, checked or written.
 #pragma once
+#include <any>
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -15,17 +16,15 @@
 
 namespace tubempc {
 
-/// Model selection and parameters. Only "quadrotor" exists today; the table [model] holds
-/// its Table I parameters.
+/// The model: its registered name (config/model_registry.hpp) and its parameters, which the
+/// model's entry defines as the [model] table's other keys (held type-erased so that the
+/// config names no model; read them with modelParams<P>).
 struct ModelConfig {
   std::string name = "quadrotor";
-  double d0 = 10.0, d1 = 8.0, n0 = 10.0, kT = 0.91, g = 9.8;
-  double wall = 4.0;            ///< state constraint x1 <= wall [m]
-  double tiltLimit = M_PI / 9;  ///< |u1|, |u2| <= tiltLimit [rad]; thrust in [0, 2g]
-  VecX Qw = (VecX(3) << 0.01, 0.09, 0.25).finished();  ///< diagonal of Q_w (q_w = 0)
+  std::any params;
 };
 
-/// The task: start, target, position weight.
+/// The task: start, target, state weight (each sized by the model: nx entries).
 struct TaskConfig {
   VecX x0 = (VecX(10) << 0, 2, 0, 0, 0, 0, 0, 0, 0, 0).finished();
   VecX xref = (VecX(10) << 3, 3, 10, 0, 0, 0, 0, 0, 0, 0).finished();

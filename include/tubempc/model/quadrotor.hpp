@@ -12,14 +12,14 @@
 namespace tubempc {
 
 struct QuadrotorParams {
-  double d0 = 10.0;                      ///< attitude-loop stiffness
-  double d1 = 8.0;                       ///< attitude-loop damping
-  double n0 = 10.0;                      ///< attitude-loop input gain
-  double kT = 0.91;                      ///< thrust coefficient
-  double g = 9.8;                        ///< gravity [m/s^2]
-  double wall = 4.0;                     ///< state constraint x1 <= wall [m]
-  double tiltLimit = M_PI / 9;           ///< |u1|, |u2| <= tiltLimit [rad]
-  Vec<3> Qw = Vec<3>(0.01, 0.09, 0.25);  ///< diagonal of Q_w (wind), q_w = 0
+  double d0 = 10.0;                                    ///< attitude-loop stiffness
+  double d1 = 8.0;                                     ///< attitude-loop damping
+  double n0 = 10.0;                                    ///< attitude-loop input gain
+  double kT = 0.91;                                    ///< thrust coefficient
+  double g = 9.8;                                      ///< gravity [m/s^2]
+  double wall = 4.0;                                   ///< state constraint x1 <= wall [m]
+  double tiltLimit = M_PI / 9;                         ///< |u1|, |u2| <= tiltLimit [rad]
+  VecX Qw = (VecX(3) << 0.01, 0.09, 0.25).finished();  ///< diagonal of Q_w (wind), q_w = 0
 };
 
 class Quadrotor {
@@ -51,6 +51,8 @@ class Quadrotor {
 
   /// The hover input u = (0, 0, g / kT) that holds any position at rest.
   Vec<nu> hoverInput() const { return Vec<nu>(0.0, 0.0, p_.g / p_.kT); }
+  /// The equilibrium input at a state at rest (model/equilibrium.hpp): the hover input.
+  Vec<nu> equilibriumInput(const Vec<nx>&) const { return hoverInput(); }
 
  private:
   QuadrotorParams p_;

@@ -37,6 +37,9 @@ struct ClosedLoopOptions {
   bool recordTubes = false;      ///< record every published tube's horizon (every recordEvery)
   double freezeFrom = INFINITY;  ///< the high level publishes nothing in [freezeFrom,
   double freezeFor = 0.0;        ///< freezeFrom + freezeFor) (a stalled high level)
+  /// The final error measures the states with a positive entry here (the task's state weight,
+  /// "the states the cost weighs"); empty: every state.
+  VecX errorWeight;
 };
 
 /// One recorded row: time, state, input and (tube MPC) the tube centre and diag(Q).
@@ -53,11 +56,11 @@ struct TubeRow {
 
 /// What one run measured. Times in microseconds.
 struct RunResult {
-  double maxExcess = -INFINITY;  ///< max over fine steps and rows of C^T x - c
-  double maxX1 = -INFINITY;
-  double finalPositionError = 0;
-  int tubeExits = 0;  ///< fine steps inside the active tube's time range with
-                      ///< (x-q)^T Q^-1 (x-q) > 1 + exitTol
+  double maxExcess = -INFINITY;       ///< max over fine steps and rows of C^T x - c
+  std::vector<double> constraintMax;  ///< per row k: max over fine steps of C_k^T x - c_k
+  double finalError = 0;              ///< |x - x_ref| at the end, over the weighed states
+  int tubeExits = 0;                  ///< fine steps inside the active tube's time range with
+                                      ///< (x-q)^T Q^-1 (x-q) > 1 + exitTol
   double maxTubeRatio = 0;
   int inputViolations = 0;        ///< fine steps with u outside U (by more than 1e-9)
   int samples = 0;                ///< MPC samples
@@ -121,9 +124,24 @@ class DisturbanceSource {
 template <InputAffineModel M>
 void constraintExcess(const M& m, const Vec<M::nx>& x, RunResult& r) {
   const auto& X = m.system().X;
-  for (int i = 0; i < X.count(); ++i)
-    r.maxExcess = std::max(r.maxExcess, X.C.col(i).dot(x) - X.c(i));
-  r.maxX1 = std::max(r.maxX1, x(0));
+  if (r.constraintMax.size() != static_cast<std::size_t>(X.count()))
+    r.constraintMax.assign(static_cast<std::size_t>(X.count()), -INFINITY);
+  for (int i = 0; i < X.count(); ++i) {
+    const double v = X.C.col(i).dot(x) - X.c(i);
+    r.maxExcess = std::max(r.maxExcess, v);
+    r.constraintMax[static_cast<std::size_t>(i)] =
+        std::max(r.constraintMax[static_cast<std::size_t>(i)], v);
+  }
+}
+
+/// |x - xref| over the states with weight > 0 (every state for an empty weight).
+template <int NX>
+double finalError(const Vec<NX>& x, const VecX& xref, const VecX& weight) {
+  double s = 0;
+  for (int i = 0; i < NX; ++i)
+    if (weight.size() == 0 || (i < weight.size() && weight(i) > 0))
+      s += (x(i) - xref(i)) * (x(i) - xref(i));
+  return std::sqrt(s);
 }
 
 template <InputAffineModel M>
@@ -161,7 +179,8 @@ struct FineClock {
   long nFine, perSample, delaySteps, recordSteps;
 };
 
-/// B = df/dw at x0: the disturbance enters the quadrotor linearly, so B is constant.
+/// B = df/dw at x0: the direction of the adversarial disturbance (the quadrotor's enters
+/// linearly, so B is exact there; elsewhere it is the linearisation at the start).
 template <InputAffineModel M>
 Mat<M::nx, M::nw> disturbanceMatrix(const M& m, const VecX& x0) {
   Mat<M::nx, M::nx> A;
@@ -259,7 +278,7 @@ RunResult runTubeLoop(TubeController<Dyn>& ctrl, const PublishedTube<Dyn::nx, Dy
     plantStep(m, x, u, w, hf);
   }
   detail::constraintExcess(m, x, r);
-  r.finalPositionError = (x.template head<3>() - xref.head<3>()).norm();
+  r.finalError = detail::finalError<nx>(x, xref, o.errorWeight);
   return r;
 }
 
@@ -314,7 +333,7 @@ RunResult runCeLoop(CeController<M>& ctrl, const M& m, const VecX& x0, const Vec
     plantStep(m, x, u, w, hf);
   }
   detail::constraintExcess(m, x, r);
-  r.finalPositionError = (x.template head<3>() - xref.head<3>()).norm();
+  r.finalError = detail::finalError<nx>(x, xref, o.errorWeight);
   return r;
 }
 

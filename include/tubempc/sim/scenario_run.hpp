@@ -31,7 +31,6 @@ struct ScenarioResult {
   ControllerResult ce, tube;
   std::vector<TubeRow> initialTube;  ///< the initial suboptimal tube from x0 (Fig. 3)
   Percentiles muNs;                  ///< one low-level evaluation (interpolation + mu) [ns]
-  double wall = 0;
 };
 
 /// Throws InvalidInput for a config the model cannot run (unknown model, infeasible start).

@@ -102,11 +102,14 @@ inline Range plainName() {
   return r;
 }
 
+/// Array sizes that are the model's: its number of states, inputs, disturbances.
+inline constexpr Eigen::Index kNx = -1, kNu = -2, kNw = -3;
+
 /// One key of a TOML table.
 struct Key {
   std::string_view name;
   Binding field;
-  Eigen::Index entries = 0;  ///< arrays: the number of entries
+  Eigen::Index entries = 0;  ///< arrays: the number of entries, or kNx, kNu, kNw (the model's)
   Range range = {};          ///< checked for this key alone, before the cross-key checks
   std::string_view unit = {};
   std::string_view doc = {};  ///< the "meaning" column of docs/config.md
@@ -121,17 +124,22 @@ struct Table {
   std::vector<Key> keys;
 };
 
-/// Every key, table by table in the order of toToml and docs/config.md
-/// (src/config/config_keys.cpp).
-const std::vector<Table>& definitions();
+/// The model-independent keys, table by table in the order of toToml and docs/config.md
+/// (src/config/config_keys.cpp); the [model] table holds only `name`.
+const std::vector<Table>& commonDefinitions();
+
+/// Every key of a scenario for `model`: the common ones with the model's parameters appended
+/// to [model] (its entry's keys). Throws InvalidInput for an unknown model.
+const std::vector<Table>& definitions(std::string_view model);
 
 /// `tables`, after checking that they are well-formed: tables and keys named once, each key
 /// bound to its own member, ranges that fit the key's type, `entries` exactly for arrays.
 /// Throws std::logic_error (a programming error) otherwise.
 std::vector<Table> checkedDefinitions(std::vector<Table> tables);
 
-/// Reads the TOML text into a ScenarioConfig{} (keys absent keep their default): wrong types,
-/// floats for integer keys, unknown keys and tables are errors. No range checks.
+/// Reads the TOML text into the default scenario of its model.name (keys absent keep their
+/// default): wrong types, floats for integer keys, unknown keys and tables are errors. No range
+/// checks.
 ScenarioConfig readKeys(std::string_view toml, const std::string& source);
 
 /// The range check of every key, in definition order (the first offending value throws).

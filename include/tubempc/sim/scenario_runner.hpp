@@ -1,22 +1,23 @@
-// runScenario for the models we ship (today: the quadrotor of Table I).
+// runScenario (sim/scenario_run.hpp) for any model and bounder: the body every model's entry
+// (models/<name>/register.cpp) instantiates. Set-up allocates and throws InvalidInput; the
+// closed loops run on `opt.jobs` threads, run r of both controllers with seed + r + 1.
+#pragma once
+#include <algorithm>
 #include <atomic>
+#include <memory>
 #include <mutex>
 #include <random>
 #include <thread>
 
-#include "tubempc/config/quadrotor_from_config.hpp"
+#include "tubempc/config/controller_settings.hpp"
 #include "tubempc/core/ellipsoid.hpp"
-#include "tubempc/model/quadrotor_bounder.hpp"
-#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 #include "tubempc/sim/scenario_run.hpp"
 
 namespace tubempc {
 
-namespace {
-using Dyn = TubeDynamics<Quadrotor, QuadrotorBounder>;
-
-ClosedLoopOptions loopOptions(const ScenarioConfig& c, std::uint64_t seed, bool nominal,
-                              bool record, double every) {
+namespace scenario_detail {
+inline ClosedLoopOptions loopOptions(const ScenarioConfig& c, std::uint64_t seed, bool nominal,
+                                     bool record, double every) {
   ClosedLoopOptions o;
   o.duration = c.sim.duration;
   o.finePeriod = c.sim.finePeriod;
@@ -27,25 +28,27 @@ ClosedLoopOptions loopOptions(const ScenarioConfig& c, std::uint64_t seed, bool 
   o.seed = seed;
   o.recordEvery = record ? every : 0.0;
   o.recordTubes = record && nominal;
+  o.errorWeight = c.task.Pdiag;
   return o;
 }
 
 // One low-level evaluation (interpolation + mu) on states inside the tube, timed in batches.
-Percentiles timeFeedbackLaw(const PublishedTube<10, 3>& tube) {
+template <int NX, int NU>
+Percentiles timeFeedbackLaw(const PublishedTube<NX, NU>& tube) {
   std::mt19937_64 rng(7);
   constexpr int kBatch = 1000, kBatches = 200;
   std::vector<double> ts(kBatch);
-  std::vector<Vec<10>> xs(kBatch);
+  std::vector<Vec<NX>> xs(kBatch);
   std::uniform_real_distribution<double> ut(tube.t0(), tube.tEnd());
-  Vec<10> q;
-  Mat<10, 10> Q;
+  Vec<NX> q;
+  Mat<NX, NX> Q;
   for (int i = 0; i < kBatch; ++i) {
     ts[i] = ut(rng);
     tube.tubeAt(ts[i], q, Q);
-    xs[i] = sampleInside<10>(q, ellipsoidFactor<10>(Q), rng);
+    xs[i] = sampleInside<NX>(q, ellipsoidFactor<NX>(Q), rng);
   }
-  PublishedTube<10, 3>::Sample scratch;
-  Vec<3> u, acc = Vec<3>::Zero();
+  typename PublishedTube<NX, NU>::Sample scratch;
+  Vec<NU> u, acc = Vec<NU>::Zero();
   std::vector<double> ns;
   for (int b = 0; b < kBatches; ++b) {
     Stopwatch sw;
@@ -58,45 +61,48 @@ Percentiles timeFeedbackLaw(const PublishedTube<10, 3>& tube) {
   if (!acc.allFinite()) ns.push_back(INFINITY);  // keeps the loop from being optimised away
   return percentiles(ns);
 }
-}  // namespace
+}  // namespace scenario_detail
 
-ScenarioResult runScenario(const ScenarioConfig& cfg, const ScenarioRunOptions& opt) {
-  const Quadrotor m(quadrotorParams(cfg.model));
-  const QuadrotorBounder bounder(m, QuadrotorBounder::parseForm(cfg.tube.bounder));
+/// runScenario (sim/scenario_run.hpp) for a model and its bounder; a model's entry calls it.
+template <InputAffineModel M, class Bounder>
+ScenarioResult runScenarioWith(const M& m, const Bounder& bounder, const ScenarioConfig& cfg,
+                               const ScenarioRunOptions& opt) {
+  using namespace scenario_detail;
+  using Dyn = TubeDynamics<M, Bounder>;
+  constexpr int nx = M::nx, nu = M::nu;
   const VecX x0 = cfg.task.x0, xref = cfg.task.xref;
   const auto& sys = m.system();
   for (int i = 0; i < sys.X.count(); ++i)
     if (sys.X.C.col(i).dot(x0) > sys.X.c(i))
       throw InvalidInput("task.x0: the initial state violates the state constraints");
-  const CeOcp<Quadrotor> ceOcp(m, ceSettings(cfg, m));  // tube MPC's start guess
+  const CeOcp<M> ceOcp(m, ceSettings(cfg, m));  // tube MPC's start guess
   const bool doCe = opt.ce && cfg.ce.enabled, doTube = opt.tube && cfg.tube.enabled;
-  const CeOcp<Quadrotor> ceCtrlOcp(m, doCe ? ceControllerSettings(cfg, m) : ceSettings(cfg, m));
+  const CeOcp<M> ceCtrlOcp(m, doCe ? ceControllerSettings(cfg, m) : ceSettings(cfg, m));
   ScenarioResult res;
-  res.wall = cfg.model.wall;
   const TubeControllerOptions topt = tubeControllerOptions(cfg);
   std::unique_ptr<TubeOcp<Dyn>> tubeOcp;
   TubeStart start;
-  PublishedTube<10, 3> initialTube;
+  PublishedTube<nx, nu> initialTube;
   if (doTube) {
-    tubeOcp = std::make_unique<TubeOcp<Dyn>>(Dyn(m, bounder), tubeSettings(cfg, m));
+    tubeOcp = std::make_unique<TubeOcp<Dyn>>(Dyn(m, bounder), tubeSettings(cfg, m, bounder));
     const auto uc = ceCentreInputs(ceOcp, x0, cfg.tube.loop.N);
     TubeController<Dyn> c(*tubeOcp, tubeRtiOptions(), topt);
     // The low level starts with the certified tube of the start controls; Fig. 3 shows the
     // initial suboptimal tube (the reduced problem's), unless that is the start tube itself.
     initialTube = c.makeBuffer();
     start = c.initialise(x0, uc, &initialTube);
-    PublishedTube<10, 3> reducedTube = c.makeBuffer();
+    PublishedTube<nx, nu> reducedTube = c.makeBuffer();
     const bool reducedOk =
         !start.usedReduced &&
         c.certify(0.0, x0, start.reduced, reducedTube).status == CertifyStatus::Ok;
-    Vec<10> q;
-    Mat<10, 10> Q;
-    const PublishedTube<10, 3>& fig3 = reducedOk ? reducedTube : initialTube;
+    Vec<nx> q;
+    Mat<nx, nx> Q;
+    const PublishedTube<nx, nu>& fig3 = reducedOk ? reducedTube : initialTube;
     for (double t = 0; t <= fig3.tEnd() + 1e-12; t += opt.recordEvery) {
       fig3.tubeAt(t, q, Q);
-      const Vec<10> d = Q.diagonal();  // contiguous copy: the diagonal view is strided
-      res.initialTube.push_back({0, t, std::vector<double>(q.data(), q.data() + 10),
-                                 std::vector<double>(d.data(), d.data() + 10)});
+      const Vec<nx> d = Q.diagonal();  // contiguous copy: the diagonal view is strided
+      res.initialTube.push_back({0, t, std::vector<double>(q.data(), q.data() + nx),
+                                 std::vector<double>(d.data(), d.data() + nx)});
     }
     res.muNs = timeFeedbackLaw(initialTube);
   }
@@ -129,8 +135,7 @@ ScenarioResult runScenario(const ScenarioConfig& cfg, const ScenarioRunOptions& 
                         opt.recordEvery);
         RunResult rr;
         if (tk.controller == 0) {
-          CeController<Quadrotor> c(ceCtrlOcp, ceRtiOptions(), cfg.ce.loop.iterations,
-                                    cfg.ce.loop.shift);
+          CeController<M> c(ceCtrlOcp, ceRtiOptions(), cfg.ce.loop.iterations, cfg.ce.loop.shift);
           c.initialise(x0);
           rr = runCeLoop(c, m, x0, xref, {cfg.ce.loop.period, cfg.ce.loop.delay}, lo);
         } else {

@@ -1,0 +1,134 @@
+// The quadrotor of the paper (Table I) as a registered model (config/model_registry.hpp): its
+// [model] keys, its default scenario (examples/quadrotor.toml), names and units for the
+// outputs, the checks its Lemma 1 bounder needs, and the scenario run with that bounder or the
+// automatic one.
+#include <cmath>
+
+#include "quadrotor/run_auto.hpp"
+#include "tubempc/config/model_checks.hpp"
+#include "tubempc/config/model_info.hpp"
+#include "tubempc/config/quadrotor_from_config.hpp"
+#include "tubempc/model/quadrotor_bounder.hpp"
+#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
+#include "tubempc/sim/scenario_runner.hpp"
+
+namespace tubempc {
+
+namespace {
+
+using namespace keys;
+
+std::vector<Key> quadrotorKeys() {
+  return {
+      {.name = "d0",
+       .field = modelParam<&QuadrotorParams::d0>,
+       .range = gt(0),
+       .unit = "1/s²",
+       .doc = "attitude-loop stiffness: `x9' = -d0 x7 + n0 u1`"},
+      {.name = "d1",
+       .field = modelParam<&QuadrotorParams::d1>,
+       .range = gt(0),
+       .unit = "1/s",
+       .doc = "attitude-loop damping: `x7' = -d1 x7 + x9`"},
+      {.name = "n0",
+       .field = modelParam<&QuadrotorParams::n0>,
+       .range = gt(0),
+       .unit = "1/s²",
+       .doc = "attitude-loop input gain"},
+      {.name = "kT",
+       .field = modelParam<&QuadrotorParams::kT>,
+       .range = gt(0).gt(0.5).because(", for a hover thrust g / kT inside [0, 2 g]"),
+       .doc = "thrust coefficient: `x6' = -g + kT u3`"},
+      {.name = "g",
+       .field = modelParam<&QuadrotorParams::g>,
+       .range = gt(0),
+       .unit = "m/s²",
+       .doc = "gravity; also sets the thrust range `[0, 2 g]`"},
+      {.name = "wall",
+       .field = modelParam<&QuadrotorParams::wall>,
+       .range = within(-1e6, 1e6).as("[-1e6, 1e6]"),
+       .unit = "m",
+       .doc = "state constraint `x1 <= wall`"},
+      {.name = "tilt_limit",
+       .field = modelParam<&QuadrotorParams::tiltLimit>,
+       .range = gt(0).lt(M_PI / 2).as("pi/2"),
+       .unit = "rad",
+       .doc = "`abs(u1), abs(u2) <= tilt_limit` (the default is π/9)"},
+      {.name = "Qw",
+       .field = modelParam<&QuadrotorParams::Qw>,
+       .entries = kNw,
+       .range = gt(0).because(" (Q_w must be positive definite)"),
+       .unit = "(m/s)²",
+       .doc = "diagonal of `Q_w`. The wind `w` enters the position rates and lies in "
+              "`W = E(0, Q_w)` (`q_w = 0`, fixed)."},
+  };
+}
+
+ScenarioConfig quadrotorDefaults() {
+  ScenarioConfig c;  // ScenarioConfig's own defaults are the quadrotor's scenario
+  c.model.params = QuadrotorParams{};
+  return c;
+}
+
+ModelInfo quadrotorInfo(const ScenarioConfig& c) {
+  const Quadrotor m(quadrotorParams(c.model));
+  return makeModelInfo(m,
+                       {{"p_x", "m"},
+                        {"p_y", "m"},
+                        {"p_z", "m"},
+                        {"v_x", "m/s"},
+                        {"v_y", "m/s"},
+                        {"v_z", "m/s"},
+                        {"pitch", "rad"},
+                        {"roll", "rad"},
+                        {"pitch rate", "rad/s"},
+                        {"roll rate", "rad/s"}},
+                       {{"pitch cmd", "rad"}, {"roll cmd", "rad"}, {"thrust", "m/s² / kT"}}, "s",
+                       {0, 2}, {"auto", "trace", "volume", "printed"});
+}
+
+// The Lemma 1 bounder is defined for |q_j| + sqrt(Q_jj) below its limit on the tilt angles
+// (tan), and the start tube is E(x0, tube.eps I).
+void quadrotorCheck(const ScenarioConfig& c, const std::string& source) {
+  const Quadrotor m(quadrotorParams(c.model));
+  checkTaskEquilibrium(m, c, source);
+  const QuadrotorBounder bounder(m);
+  for (const auto& [j, lim] : bounder.domainLimits()) {
+    const double a = std::abs(c.task.x0(j));
+    const std::string x0j = "task.x0[" + std::to_string(j) + "]";
+    if (!(a < M_PI / 2))
+      fail(source, x0j, "an angle must be inside (-pi/2, pi/2) (got " + fmt(c.task.x0(j)) + ")");
+    const double r = std::sqrt(c.tube.eps);
+    if (c.tube.enabled && !(a + r <= lim))
+      fail(source, r > a ? "tube.eps" : x0j,
+           "the start tube E(x0, tube.eps I) leaves the bounder's domain: |x0[" +
+               std::to_string(j) + "]| + sqrt(tube.eps) must be <= " + fmt(lim) + " (got " +
+               fmt(a) + " + " + fmt(r) + ")");
+  }
+}
+
+ScenarioResult quadrotorRun(const ScenarioConfig& c, const ScenarioRunOptions& o) {
+  const Quadrotor m(quadrotorParams(c.model));
+  if (c.tube.bounder == "auto") return runQuadrotorAuto(m, c, o);
+  return runScenarioWith(m, QuadrotorBounder(m, QuadrotorBounder::parseForm(c.tube.bounder)), c, o);
+}
+
+}  // namespace
+
+const ModelEntry& modelEntry_quadrotor() {
+  static const ModelEntry e{.name = "quadrotor",
+                            .summary =
+                                "the paper's quadrotor (Table I): 10 states, 3 inputs, "
+                                "wind; a wall x1 <= 4",
+                            .nx = Quadrotor::nx,
+                            .nu = Quadrotor::nu,
+                            .nw = Quadrotor::nw,
+                            .keys = quadrotorKeys,
+                            .defaults = quadrotorDefaults,
+                            .info = quadrotorInfo,
+                            .check = quadrotorCheck,
+                            .run = quadrotorRun};
+  return e;
+}
+
+}  // namespace tubempc

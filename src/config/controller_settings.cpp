@@ -1,0 +1,40 @@
+// The model-independent parts of the controllers' settings.
+#include "tubempc/config/controller_settings.hpp"
+
+namespace tubempc {
+
+RtiOptions tubeRtiOptions() {
+  RtiOptions o;
+  o.rolloutNodes = true;  // every node Q positive definite (method 8.1)
+  o.meritLineSearch = true;
+  o.relaxInfeasible = true;
+  return o;
+}
+
+TubeControllerOptions tubeControllerOptions(const ScenarioConfig& c) {
+  TubeControllerOptions o;
+  o.iterations = c.tube.loop.iterations;
+  o.shift = c.tube.loop.shift;
+  o.perInterval = static_cast<int>(std::lround(c.tube.loop.dt / c.tube.certifyStep));
+  const std::string& h = c.tube.handover;
+  o.handover = h == "enclose"   ? HandoverMethod::Enclose
+               : h == "inherit" ? HandoverMethod::Inherit
+                                : HandoverMethod::Fuse;
+  if (c.tube.braking.enabled) {
+    o.tail.input = c.tube.braking.input;
+    o.tail.intervals = static_cast<int>(std::ceil(c.tube.braking.horizon / c.tube.loop.dt - 1e-9));
+    o.tail.bounds.lambdaMin = c.tube.lambdaMin;
+    o.tail.bounds.lambdaMax = c.tube.lambdaMax;
+    o.tail.bounds.kappaMin = c.tube.kappaMin;
+    o.tail.bounds.kappaMax = c.tube.kappaMax;
+  }
+  return o;
+}
+
+RtiOptions ceRtiOptions() {
+  RtiOptions o;
+  o.relaxInfeasible = true;
+  return o;
+}
+
+}  // namespace tubempc

@@ -1,0 +1,38 @@
+// Looking up a registered model, and what the outputs say about it.
+#include "tubempc/config/model_registry.hpp"
+
+#include <cmath>
+
+#include "tubempc/core/error.hpp"
+
+namespace tubempc {
+
+const ModelEntry& findModel(std::string_view name) {
+  std::string list;
+  for (const ModelEntry* e : registeredModels()) {
+    if (e->name == name) return *e;
+    list += (list.empty() ? "" : ", ") + std::string(e->name);
+  }
+  throw InvalidInput("model.name: unknown model '" + std::string(name) + "' (available: " + list +
+                     ")");
+}
+
+std::string ModelInfo::constraintText(int k) const {
+  std::string lhs;
+  for (Eigen::Index i = 0; i < C.rows(); ++i) {
+    const double a = C(i, k);
+    if (a == 0) continue;
+    const std::string name = i < static_cast<Eigen::Index>(states.size())
+                                 ? states[static_cast<std::size_t>(i)].name
+                                 : "x" + std::to_string(i + 1);
+    const std::string mag = std::abs(a) == 1 ? "" : keys::fmt(std::abs(a)) + " ";
+    if (lhs.empty())
+      lhs = (a < 0 ? "-" : "") + mag + name;
+    else
+      lhs += (a < 0 ? " - " : " + ") + mag + name;
+  }
+  if (lhs.empty()) lhs = "0";
+  return lhs + " <= " + keys::fmt(c(k));
+}
+
+}  // namespace tubempc
