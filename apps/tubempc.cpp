@@ -13,7 +13,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   tubempc::app::TubeCheckArgs tc;
   auto* check =
-      app.add_subcommand("tube-check", "Monte Carlo check of the quadrotor's heuristic tube");
+      app.add_subcommand("tube-check", "Monte Carlo check of a model's heuristic tube");
   tubempc::app::addTubeCheckOptions(*check, tc);
   tubempc::app::BenchArgs ba;
   auto* bench = app.add_subcommand("bench", "closed-loop RTI latency of CE and tube MPC");

@@ -52,6 +52,7 @@ set(TUBEMPC_SLOW_TESTS                                                    # Rele
     ValidateCommand.TubeSqpAgreesWithIpopt                                # 10.6 s, 329 s
     RunCommand.DefaultScenarioTubeKeepsTheWallAndCertaintyEquivalentCrossesIt  # 3.7 s, 177 s
     RunCommand.EveryModelRunsFromItsScenarioFile                          # 3 s
+    ModelCommands.InvariantAndTubeCheckRunOnEveryModelsScenario           # 4 s
     DenseQpIpopt.AgreesWithIpoptOnRandomQps                               # 1.1 s
     TubeCheck.DefaultBounderTubeHoldsFor201Runs                           # 1.1 s, 83 s
     TubeCheck.DisturbancesBeyondTheDesignSetBreakTheTube                  # 0.6 s, 28 s

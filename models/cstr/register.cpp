@@ -4,6 +4,8 @@
 #include "cstr/cstr.hpp"
 #include "tubempc/config/model_checks.hpp"
 #include "tubempc/config/model_info.hpp"
+#include "tubempc/sim/invariant_report.hpp"
+#include "tubempc/sim/lqr_tube_check.hpp"
 #include "tubempc/sim/scenario_runner.hpp"
 #include "tubempc/tube/auto_bounder.hpp"
 
@@ -141,6 +143,19 @@ ScenarioResult cstrRun(const ScenarioConfig& c, const ScenarioRunOptions& o) {
   return runScenarioWith(m, AutoBounder<Cstr>(m), c, o);
 }
 
+InvariantReport cstrInvariant(const ScenarioConfig& c, int grid, int starts) {
+  const Cstr m(modelParams<P>(c.model));
+  return invariantReport(c, m, AutoBounder<Cstr>(m), grid, starts);
+}
+
+TubeCheckReport cstrTubeCheck(const ScenarioConfig& c, const LqrTubeCheck& s) {
+  const Cstr m(modelParams<P>(c.model));
+  const AutoBounder<Cstr> b(m);
+  const Vec<Cstr::nx> xref(c.task.xref);
+  return runLqrTubeCheck(TubeDynamics<Cstr, AutoBounder<Cstr>>(m, b), Vec<Cstr::nx>(c.task.x0), xref,
+                         equilibriumInput(m, xref), s);
+}
+
 }  // namespace
 
 const ModelEntry& modelEntry_cstr() {
@@ -155,7 +170,9 @@ const ModelEntry& modelEntry_cstr() {
                             .defaults = cstrDefaults,
                             .info = cstrInfo,
                             .check = cstrCheck,
-                            .run = cstrRun};
+                            .run = cstrRun,
+                            .invariant = cstrInvariant,
+                            .tubeCheck = cstrTubeCheck};
   return e;
 }
 

@@ -10,6 +10,8 @@
 #include "tubempc/config/quadrotor_from_config.hpp"
 #include "tubempc/model/quadrotor_bounder.hpp"
 #include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
+#include "tubempc/sim/invariant_report.hpp"
+#include "tubempc/sim/lqr_tube_check.hpp"
 #include "tubempc/sim/scenario_runner.hpp"
 
 namespace tubempc {
@@ -107,10 +109,28 @@ void quadrotorCheck(const ScenarioConfig& c, const std::string& source) {
   }
 }
 
+QuadrotorBounder lemma1(const Quadrotor& m, const ScenarioConfig& c) {
+  return QuadrotorBounder(m, QuadrotorBounder::parseForm(c.tube.bounder));
+}
+
 ScenarioResult quadrotorRun(const ScenarioConfig& c, const ScenarioRunOptions& o) {
   const Quadrotor m(quadrotorParams(c.model));
   if (c.tube.bounder == "auto") return runQuadrotorAuto(m, c, o);
-  return runScenarioWith(m, QuadrotorBounder(m, QuadrotorBounder::parseForm(c.tube.bounder)), c, o);
+  return runScenarioWith(m, lemma1(m, c), c, o);
+}
+
+InvariantReport quadrotorInvariant(const ScenarioConfig& c, int grid, int starts) {
+  const Quadrotor m(quadrotorParams(c.model));
+  if (c.tube.bounder == "auto") return quadrotorAutoInvariant(m, c, grid, starts);
+  return invariantReport(c, m, lemma1(m, c), grid, starts);
+}
+
+TubeCheckReport quadrotorTubeCheck(const ScenarioConfig& c, const LqrTubeCheck& s) {
+  const Quadrotor m(quadrotorParams(c.model));
+  if (c.tube.bounder == "auto") return quadrotorAutoTubeCheck(m, c, s);
+  const QuadrotorBounder b = lemma1(m, c);
+  return runLqrTubeCheck(TubeDynamics<Quadrotor, QuadrotorBounder>(m, b), Vec<10>(c.task.x0),
+                         Vec<10>(c.task.xref), equilibriumInput(m, Vec<10>(c.task.xref)), s);
 }
 
 }  // namespace
@@ -127,7 +147,9 @@ const ModelEntry& modelEntry_quadrotor() {
                             .defaults = quadrotorDefaults,
                             .info = quadrotorInfo,
                             .check = quadrotorCheck,
-                            .run = quadrotorRun};
+                            .run = quadrotorRun,
+                            .invariant = quadrotorInvariant,
+                            .tubeCheck = quadrotorTubeCheck};
   return e;
 }
 

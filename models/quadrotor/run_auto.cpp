@@ -12,4 +12,17 @@ ScenarioResult runQuadrotorAuto(const Quadrotor& m, const ScenarioConfig& c,
   return runScenarioWith(m, AutoBounder<Quadrotor>(m), c, o);
 }
 
+InvariantReport quadrotorAutoInvariant(const Quadrotor& m, const ScenarioConfig& c, int grid,
+                                       int starts) {
+  return invariantReport(c, m, AutoBounder<Quadrotor>(m), grid, starts);
+}
+
+TubeCheckReport quadrotorAutoTubeCheck(const Quadrotor& m, const ScenarioConfig& c,
+                                       const LqrTubeCheck& s) {
+  const AutoBounder<Quadrotor> b(m);
+  return runLqrTubeCheck(TubeDynamics<Quadrotor, AutoBounder<Quadrotor>>(m, b),
+                         Vec<10>(c.task.x0), Vec<10>(c.task.xref),
+                         equilibriumInput(m, Vec<10>(c.task.xref)), s);
+}
+
 }  // namespace tubempc

@@ -1,13 +1,19 @@
-// The quadrotor's scenario with the automatic bounder (tube.bounder = "auto"), compiled apart
-// from the Lemma 1 one: each is a full instance of the tube controller.
+// The quadrotor's commands with the automatic bounder (tube.bounder = "auto"), compiled apart
+// from the Lemma 1 ones: each is a full instance of the tube controller.
 #pragma once
 #include "tubempc/config/scenario.hpp"
 #include "tubempc/model/quadrotor.hpp"
+#include "tubempc/sim/invariant_report.hpp"
+#include "tubempc/sim/lqr_tube_check.hpp"
 #include "tubempc/sim/scenario_run.hpp"
 
 namespace tubempc {
 
 ScenarioResult runQuadrotorAuto(const Quadrotor& m, const ScenarioConfig& c,
                                 const ScenarioRunOptions& o);
+InvariantReport quadrotorAutoInvariant(const Quadrotor& m, const ScenarioConfig& c, int grid,
+                                       int starts);
+TubeCheckReport quadrotorAutoTubeCheck(const Quadrotor& m, const ScenarioConfig& c,
+                                       const LqrTubeCheck& s);
 
 }  // namespace tubempc

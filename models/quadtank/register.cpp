@@ -4,6 +4,8 @@
 #include "quadtank/quadtank.hpp"
 #include "tubempc/config/model_checks.hpp"
 #include "tubempc/config/model_info.hpp"
+#include "tubempc/sim/invariant_report.hpp"
+#include "tubempc/sim/lqr_tube_check.hpp"
 #include "tubempc/sim/scenario_runner.hpp"
 #include "tubempc/tube/auto_bounder.hpp"
 
@@ -76,8 +78,11 @@ ScenarioConfig quadtankDefaults() {
   ScenarioConfig c;
   c.scenario = "quadtank";
   c.model.name = "quadtank";
-  c.model.params = P{};
-  const QuadTank m;
+  P p;
+  p.hMax = 12.13;  // the overflow limit 0.13 cm above the target: the rise rides it
+  c.model.params = p;
+  // Raise the lower levels from 8 cm to 12 cm (steady states, the upper levels with them).
+  const QuadTank m(p);
   Vec<4> x0, xref;
   Vec<2> u;
   m.equilibrium(8.0, 8.0, x0, u);
@@ -86,27 +91,27 @@ ScenarioConfig quadtankDefaults() {
   c.task.xref = xref;
   c.task.Pdiag = (VecX(4) << 1.0, 1.0, 0.0, 0.0).finished();
   for (LoopConfig* l : {&c.ce.loop, &c.tube.loop}) {
-    l->dt = 10.0;  // seconds
-    l->period = 10.0;
+    l->N = 8;
+    l->steps = 3;  // 10 s x 2 steps left most tube RTIs failing
+    l->dt = 5.0;   // seconds
+    l->period = 5.0;
     l->Rdiag = VecX::Constant(2, 1e-2);
   }
-  c.ce.loop.N = 10;
-  c.ce.loop.steps = 2;
-  c.tube.loop.N = 10;
-  c.tube.loop.steps = 2;
   c.tube.loop.delay = 1.0;
   c.tube.bounder = "auto";
   c.tube.eps = 1e-4;
-  c.tube.lambdaMax = 1e4;
+  c.tube.lambdaMax = 1e4;  // time constants of minutes (docs/models.md)
   c.tube.kappaMax = 1e5;
   c.tube.Kmax = 20.0;
   c.tube.Kstep = 0.5;
   c.tube.certifyStep = 0.5;
+  c.tube.inputBackoff = 0.06;
+  c.tube.stateBackoff = 0.03;
   c.tube.braking.enabled = false;
   c.tube.braking.input = u;
   c.sim.duration = 400.0;
   c.sim.finePeriod = 0.05;
-  c.sim.disturbanceHold = 5.0;
+  c.sim.disturbanceHold = 50.0;  // a slowly drifting unmeasured flow
   return c;
 }
 
@@ -127,6 +132,19 @@ ScenarioResult quadtankRun(const ScenarioConfig& c, const ScenarioRunOptions& o)
   return runScenarioWith(m, AutoBounder<QuadTank>(m), c, o);
 }
 
+InvariantReport quadtankInvariant(const ScenarioConfig& c, int grid, int starts) {
+  const QuadTank m(modelParams<P>(c.model));
+  return invariantReport(c, m, AutoBounder<QuadTank>(m), grid, starts);
+}
+
+TubeCheckReport quadtankTubeCheck(const ScenarioConfig& c, const LqrTubeCheck& s) {
+  const QuadTank m(modelParams<P>(c.model));
+  const AutoBounder<QuadTank> b(m);
+  const Vec<QuadTank::nx> xref(c.task.xref);
+  return runLqrTubeCheck(TubeDynamics<QuadTank, AutoBounder<QuadTank>>(m, b), Vec<QuadTank::nx>(c.task.x0), xref,
+                         equilibriumInput(m, xref), s);
+}
+
 }  // namespace
 
 const ModelEntry& modelEntry_quadtank() {
@@ -141,7 +159,9 @@ const ModelEntry& modelEntry_quadtank() {
                             .defaults = quadtankDefaults,
                             .info = quadtankInfo,
                             .check = quadtankCheck,
-                            .run = quadtankRun};
+                            .run = quadtankRun,
+                            .invariant = quadtankInvariant,
+                            .tubeCheck = quadtankTubeCheck};
   return e;
 }
 

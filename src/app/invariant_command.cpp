@@ -1,30 +1,24 @@
 // `tubempc invariant [CONFIG]`: the robust invariant terminal set of the scenario's target
-// (docs/invariant.md), checked in double precision and by simulation.
+// (docs/invariant.md), checked in double precision and by simulation, for the config's model.
 #include <iomanip>
 #include <nlohmann/json.hpp>
 
 #include "tubempc/app/commands.hpp"
 #include "tubempc/config/load_scenario.hpp"
-#include "tubempc/config/quadrotor_from_config.hpp"
-#include "tubempc/core/timer.hpp"
-#include "tubempc/model/quadrotor_bounder.hpp"
-#include "tubempc/sim/invariant_sim.hpp"
-#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
+#include "tubempc/config/model_registry.hpp"
+#include "tubempc/sim/invariant_report.hpp"
 
 namespace tubempc::app {
 
 namespace {
-constexpr double kSimTol = 1e-6;  // the RK4 plant's error on the boundary (docs/invariant.md)
+constexpr double kSimTol = 1e-6;  // on the extrapolated excess (docs/invariant.md)
 
 std::vector<double> asVector(const VecX& v) { return {v.data(), v.data() + v.size()}; }
 }  // namespace
 
 int runInvariant(const InvariantArgs& a, std::ostream& out) {
   const ScenarioConfig cfg = a.config.empty() ? defaultScenario() : loadScenario(a.config);
-  const Quadrotor m(quadrotorParams(cfg.model));
-  Stopwatch sw;
-  const auto set = invariantSet(cfg, m, a.grid);
-  const double seconds = sw.us() * 1e-6;
+  const InvariantReport set = findModel(cfg.model.name).invariant(cfg, a.grid, a.starts);
   if (set.status != InvariantStatus::Ok) {
     if (a.json)
       out << nlohmann::json{{"error", to_string(set.status)}, {"lmis", set.lmis}}.dump() << "\n";
@@ -32,14 +26,14 @@ int runInvariant(const InvariantArgs& a, std::ostream& out) {
       out << "invariant set: " << to_string(set.status) << " (" << set.lmis << " LMIs)\n";
     return 1;
   }
-  InvariantSimOptions so;
-  so.starts = a.starts;
-  const InvariantSimResult sim = simulateInvariantSet(m, set, so);
-  const bool held =
-      set.check.ok() && sim.finite && sim.maxRatio <= 1 + kSimTol && sim.inputViolations == 0;
+  const InvariantSimResult& sim = set.sim;
+  const bool held = set.check.ok() && sim.finite && set.simHalf.finite &&
+                    set.simExcess <= kSimTol && sim.inputViolations == 0 &&
+                    set.simHalf.inputViolations == 0;
   const auto& c = set.check;
   if (a.json) {
-    nlohmann::json j{{"trace", set.trace},
+    nlohmann::json j{{"model", cfg.model.name},
+                     {"trace", set.trace},
                      {"max_eig_phi", c.maxEigPhi},
                      {"input_margin_min", c.inputMarginMin},
                      {"state_margin_min", c.stateMarginMin},
@@ -48,9 +42,12 @@ int runInvariant(const InvariantArgs& a, std::ostream& out) {
                      {"radius", set.radius},
                      {"lmis", set.lmis},
                      {"verified", set.verified},
-                     {"seconds", seconds},
-                     {"sim_starts", so.starts},
+                     {"seconds", set.seconds},
+                     {"sim_starts", set.simStarts},
+                     {"sim_step", set.simStep},
                      {"sim_max_ratio", sim.maxRatio},
+                     {"sim_max_ratio_half_step", set.simHalf.maxRatio},
+                     {"sim_excess_extrapolated", set.simExcess},
                      {"sim_input_violations", sim.inputViolations},
                      {"held", held}};
     j["x_ref"] = asVector(set.xref);
@@ -60,13 +57,15 @@ int runInvariant(const InvariantArgs& a, std::ostream& out) {
     for (int i = 0; i < set.K.rows(); ++i) j["K_ref"].push_back(asVector(set.K.row(i).transpose()));
     out << j.dump() << "\n";
   } else {
-    out << std::setprecision(6) << "invariant set at x_ref (bounder " << cfg.tube.bounder
-        << "): trace " << set.trace << ", lambda " << set.lambda << ", kappa " << set.kappa
-        << ", D " << set.radius << "\n  max eig Phi " << c.maxEigPhi << ", input margin "
-        << c.inputMarginMin << ", state margin " << c.stateMarginMin << " (" << set.lmis
-        << " LMIs, " << seconds << " s)\n  simulated from " << so.starts
-        << " boundary points, adversarial: max ratio " << sim.maxRatio << ", input violations "
-        << sim.inputViolations << "\n  " << (held ? "invariant" : "NOT INVARIANT") << "\n";
+    out << std::setprecision(6) << "invariant set at x_ref (" << cfg.model.name << ", bounder "
+        << cfg.tube.bounder << "): trace " << set.trace << ", lambda " << set.lambda << ", kappa "
+        << set.kappa << ", D " << set.radius << "\n  max eig Phi " << c.maxEigPhi
+        << ", input margin " << c.inputMarginMin << ", state margin " << c.stateMarginMin << " ("
+        << set.lmis << " LMIs, " << set.seconds << " s)\n  simulated from " << set.simStarts
+        << " boundary points at step " << set.simStep << ", adversarial: max ratio " << sim.maxRatio
+        << " (half step " << set.simHalf.maxRatio << ", extrapolated excess " << set.simExcess
+        << "), input violations " << sim.inputViolations << "\n  "
+        << (held ? "invariant" : "NOT INVARIANT") << "\n";
   }
   return held ? 0 : 1;
 }

@@ -1,7 +1,11 @@
+// `tubempc tube-check [CONFIG]`: the heuristic tube of the config's model along a clipped LQR
+// path from task.x0 to task.xref, checked by Monte Carlo (docs/tube.md).
 #include <iomanip>
 #include <nlohmann/json.hpp>
 
 #include "tubempc/app/commands.hpp"
+#include "tubempc/config/load_scenario.hpp"
+#include "tubempc/config/model_registry.hpp"
 
 namespace tubempc::app {
 
@@ -15,11 +19,12 @@ void addTubeCheckOptions(CLI::App& cmd, TubeCheckArgs& a) {
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   cmd.add_option("--seed", s.check.seed, "random seed")->capture_default_str();
+  cmd.add_option("config", a.config, "scenario TOML (default: the embedded quadrotor)");
   cmd.add_option("--bounder", s.bounder,
-                 "nonlinearity bounder: trace (default), volume, printed (the paper's, "
-                 "not a valid bounder)")
-      ->check(CLI::IsMember({"trace", "volume", "printed"}))
-      ->capture_default_str();
+                 "nonlinearity bounder, one the model has (default: the config's tube.bounder): "
+                 "auto; the quadrotor's trace, volume, printed (the paper's, not a valid "
+                 "bounder)")
+      ->check(CLI::IsMember({"auto", "trace", "volume", "printed"}));
   cmd.add_flag("--json", a.json, "print one JSON object");
   cmd.add_option("--horizon", s.horizon, "tube horizon [s]")
       ->check(CLI::PositiveNumber)
@@ -52,7 +57,13 @@ void addTubeCheckOptions(CLI::App& cmd, TubeCheckArgs& a) {
 }
 
 int runTubeCheck(const TubeCheckArgs& a, std::ostream& out) {
-  const TubeCheckReport rep = runQuadrotorTubeCheck(a.scenario);
+  ScenarioConfig cfg = a.config.empty() ? defaultScenario() : loadScenario(a.config);
+  if (!a.scenario.bounder.empty()) {
+    cfg.tube.bounder = a.scenario.bounder;
+    validateScenario(cfg, "--bounder");  // one the model has
+  }
+  a.scenario.LqrTubeCheck::validate();
+  const TubeCheckReport rep = findModel(cfg.model.name).tubeCheck(cfg, a.scenario);
   const auto& r = rep.result;
   if (rep.status != HeuristicStatus::Ok) {
     if (a.json)
@@ -93,7 +104,7 @@ int runTubeCheck(const TubeCheckArgs& a, std::ostream& out) {
     out << j.dump() << "\n";
   } else {
     out << std::setprecision(6);
-    out << "tube check: quadrotor, bounder " << rep.bounder << ", " << r.runs << " runs, seed "
+    out << "tube check: " << cfg.model.name << ", bounder " << rep.bounder << ", " << r.runs << " runs, seed "
         << a.scenario.check.seed << ", fine step " << a.scenario.check.fineStep << " s\n";
     for (std::size_t k = 0; k < rep.intervals.size(); ++k) {
       const auto& h = rep.intervals[k];

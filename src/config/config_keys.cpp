@@ -40,7 +40,7 @@ std::vector<Table> makeDefinitions() {
             .range = plainName(),
             .doc = "the registered model (docs/models.md); its parameters are the table's "
                    "other keys, listed per model below",
-            .also = "a registered model: `\"quadrotor\"`, `\"cstr\"`, `\"quadtank\"`"},
+            .also = "a registered model (its folder under `models/`)"},
        }},
       {"task",
        {

@@ -9,6 +9,10 @@ namespace tubempc {
 
 void TubeCheckScenario::validate() const {
   QuadrotorBounder::parseForm(bounder);
+  LqrTubeCheck::validate();
+}
+
+void LqrTubeCheck::validate() const {
   auto positive = [](double v, const char* name) {
     if (!(std::isfinite(v) && v > 0.0))
       throw InvalidInput(std::string(name) + " must be a positive number");

@@ -174,6 +174,36 @@ TEST(InvariantCommand, PrintsAVerifiedSetThatTheJsonAloneConfirms) {
   EXPECT_DOUBLE_EQ(chk.maxEigPhi, j.at("max_eig_phi").get<double>());
 }
 
+// The model seam (docs/models.md): `invariant` and `tube-check` take any registered model's
+// scenario file, with its automatic bounder; a bounder the model does not have is bad input.
+TEST(ModelCommands, InvariantAndTubeCheckRunOnEveryModelsScenario) {
+  const std::string models = std::string(TUBEMPC_SOURCE_DIR) + "/models/";
+  if (tubempc::haveSdpSolver()) {
+    const auto c =
+        runApp("invariant --json --grid 3 --starts 4 " + models + "pendulum/scenario.toml");
+    ASSERT_EQ(c.status, 0) << c.out;
+    const auto j = nlohmann::json::parse(c.out);
+    EXPECT_EQ(j.at("model"), "pendulum");
+    EXPECT_EQ(j.at("x_ref").size(), 2u);
+    EXPECT_LE(j.at("max_eig_phi").get<double>(), 0.0);
+    EXPECT_LE(j.at("sim_excess_extrapolated").get<double>(), 1e-6);
+    EXPECT_LE(j.at("sim_max_ratio_half_step").get<double>(),
+              j.at("sim_max_ratio").get<double>() + 1e-12);
+    EXPECT_TRUE(j.at("held").get<bool>());
+  }
+  for (const char* m : {"cstr", "quadtank", "pendulum"}) {
+    const auto c = runApp("tube-check --json --runs 6 " + models + m + "/scenario.toml");
+    ASSERT_EQ(c.status, 0) << m << ": " << c.out;
+    const auto j = nlohmann::json::parse(c.out);
+    EXPECT_EQ(j.at("bounder"), "auto") << m;
+    EXPECT_LE(j.at("max_tube_ratio").get<double>(), 1.0 + 1e-6) << m;
+    EXPECT_TRUE(j.at("held").get<bool>()) << m;
+  }
+  const auto bad = runApp("tube-check --bounder trace " + models + "cstr/scenario.toml");
+  EXPECT_EQ(bad.status, 2) << bad.out;
+  EXPECT_NE(bad.out.find("model cstr has the bounders \"auto\""), std::string::npos) << bad.out;
+}
+
 TEST(InvariantCommand, ATargetThatIsNoEquilibriumFailsAndBadInputExits2) {
   if (!tubempc::haveSdpSolver()) GTEST_SKIP() << "built without DSDP";
   const auto dir = std::filesystem::temp_directory_path() / "tubempc_invariant_test";

@@ -248,9 +248,10 @@ TEST(LoadScenarioErrors, OutOfRange) {
   EXPECT_ERROR("[sim]\nduration = 0.1\n", "config.toml: sim.duration: must be >= ce.period");
   EXPECT_ERROR("[sim]\ndisturbance = \"gusty\"\n", "config.toml: sim.disturbance: must be one of");
   EXPECT_ERROR("[sim]\nexit_tol = nan\n", "config.toml: sim.exit_tol: must be a finite number");
-  EXPECT_ERROR("[model]\nname = \"car\"\n",
-               "config.toml: model.name: unknown model 'car' (available: cstr, quadrotor, "
-               "quadtank)");
+  EXPECT_ERROR(
+      "[model]\nname = \"car\"\n",
+      "config.toml: model.name: unknown model 'car' (available: cstr, pendulum, quadrotor, "
+      "quadtank)");
   EXPECT_ERROR("[task]\nP = [1, 1, 1, -1, 0, 0, 0, 0, 0, 0]\n", "config.toml: task.P[3]: must be");
   EXPECT_ERROR("[ce]\nenabled = false\n[tube]\nenabled = false\n",
                "config.toml: ce.enabled: at least one of ce.enabled and tube.enabled");

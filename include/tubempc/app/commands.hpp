@@ -9,7 +9,13 @@
 namespace tubempc::app {
 
 struct TubeCheckArgs {
-  TubeCheckScenario scenario;
+  std::string config;  ///< TOML file; empty: the embedded default scenario
+  /// scenario.bounder: the tube.bounder to use; empty: the config's.
+  TubeCheckScenario scenario = [] {
+    TubeCheckScenario s;
+    s.bounder.clear();
+    return s;
+  }();
   bool json = false;
 };
 

@@ -22,6 +22,9 @@ struct LqrTubeCheck {
   double centreMargin = 0.5;  ///< centre input kept this fraction of each half-range inside U
   HeuristicOptions heuristic;
   TubeCheckOptions check;
+
+  /// Throws InvalidInput naming the offending field (the CLI's option names).
+  void validate() const;
 };
 
 struct TubeCheckReport {

@@ -1,0 +1,128 @@
+// The pendulum (pendulum.hpp) as a registered model: its [model] keys, its default scenario
+// (models/pendulum/scenario.toml spells it out), names and units, and the commands with the
+// automatic bounder. docs/tutorial.md walks through this file.
+#include "pendulum/pendulum.hpp"
+#include "tubempc/config/model_checks.hpp"
+#include "tubempc/config/model_info.hpp"
+#include "tubempc/sim/invariant_report.hpp"
+#include "tubempc/sim/lqr_tube_check.hpp"
+#include "tubempc/sim/scenario_runner.hpp"
+#include "tubempc/tube/auto_bounder.hpp"
+
+namespace tubempc {
+
+namespace {
+
+using namespace keys;
+using P = PendulumParams;
+using Dyn = TubeDynamics<Pendulum, AutoBounder<Pendulum>>;
+
+// 1. The parameters: one [model] key each.
+std::vector<Key> pendulumKeys() {
+  return {
+      {.name = "g", .field = modelParam<&P::g>, .range = gt(0), .unit = "m/s²", .doc = "gravity"},
+      {.name = "length",
+       .field = modelParam<&P::length>,
+       .range = gt(0),
+       .unit = "m",
+       .doc = "length"},
+      {.name = "mass", .field = modelParam<&P::mass>, .range = gt(0), .unit = "kg", .doc = "mass"},
+      {.name = "damping",
+       .field = modelParam<&P::damping>,
+       .range = ge(0),
+       .unit = "N m s",
+       .doc = "viscous friction at the pivot"},
+      {.name = "torque_max",
+       .field = modelParam<&P::torqueMax>,
+       .range = gt(0),
+       .unit = "N m",
+       .doc = "input box `abs(u) <= torque_max`"},
+      {.name = "angle_max",
+       .field = modelParam<&P::angleMax>,
+       .range = within(-3.2, 3.2),
+       .unit = "rad",
+       .doc = "state constraint `x1 <= angle_max`"},
+      {.name = "w_max",
+       .field = modelParam<&P::wMax>,
+       .range = gt(0),
+       .unit = "rad/s²",
+       .doc = "disturbance set `abs(w) <= w_max`"},
+  };
+}
+
+// 2. The default scenario: lift the pendulum from hanging to 0.9 rad, 0.2 rad below the limit.
+ScenarioConfig pendulumDefaults() {
+  ScenarioConfig c;
+  c.scenario = "pendulum";
+  c.model.name = "pendulum";
+  c.model.params = P{};
+  c.task.x0 = VecX::Zero(2);
+  c.task.xref = (VecX(2) << 0.9, 0.0).finished();
+  c.task.Pdiag = (VecX(2) << 10.0, 0.1).finished();
+  for (LoopConfig* l : {&c.ce.loop, &c.tube.loop}) {
+    l->N = 10;
+    l->steps = 2;
+    l->dt = 0.1;
+    l->period = 0.1;
+    l->Rdiag = VecX::Constant(1, 1e-2);
+  }
+  c.tube.loop.delay = 0.01;
+  c.tube.bounder = "auto";
+  c.tube.braking.enabled = false;
+  c.tube.braking.input = VecX::Zero(1);
+  c.sim.duration = 3.0;
+  c.sim.finePeriod = 1e-4;
+  return c;
+}
+
+// 3. Names and units for the outputs.
+ModelInfo pendulumInfo(const ScenarioConfig& c) {
+  const Pendulum m(modelParams<P>(c.model));
+  return makeModelInfo(m, {{"angle", "rad"}, {"rate", "rad/s"}}, {{"torque", "N m"}}, "s", {0, 1},
+                       {"auto"});
+}
+
+// 4. The commands, with the automatic bounder.
+void pendulumCheck(const ScenarioConfig& c, const std::string& source) {
+  checkTaskEquilibrium(Pendulum(modelParams<P>(c.model)), c, source);
+}
+
+ScenarioResult pendulumRun(const ScenarioConfig& c, const ScenarioRunOptions& o) {
+  const Pendulum m(modelParams<P>(c.model));
+  return runScenarioWith(m, AutoBounder<Pendulum>(m), c, o);
+}
+
+InvariantReport pendulumInvariant(const ScenarioConfig& c, int grid, int starts) {
+  const Pendulum m(modelParams<P>(c.model));
+  return invariantReport(c, m, AutoBounder<Pendulum>(m), grid, starts);
+}
+
+TubeCheckReport pendulumTubeCheck(const ScenarioConfig& c, const LqrTubeCheck& s) {
+  const Pendulum m(modelParams<P>(c.model));
+  const AutoBounder<Pendulum> b(m);
+  const Vec<2> xref(c.task.xref);
+  return runLqrTubeCheck(Dyn(m, b), Vec<2>(c.task.x0), xref, equilibriumInput(m, xref), s);
+}
+
+}  // namespace
+
+// 5. The entry: its name is the folder's, modelEntry_<folder>.
+const ModelEntry& modelEntry_pendulum() {
+  static const ModelEntry e{.name = "pendulum",
+                            .summary =
+                                "a torque-driven pendulum: 2 states, 1 input; x1 <= "
+                                "angle_max (docs/tutorial.md)",
+                            .nx = Pendulum::nx,
+                            .nu = Pendulum::nu,
+                            .nw = Pendulum::nw,
+                            .keys = pendulumKeys,
+                            .defaults = pendulumDefaults,
+                            .info = pendulumInfo,
+                            .check = pendulumCheck,
+                            .run = pendulumRun,
+                            .invariant = pendulumInvariant,
+                            .tubeCheck = pendulumTubeCheck};
+  return e;
+}
+
+}  // namespace tubempc
