@@ -128,7 +128,7 @@ ScenarioConfig cstrDefaults() {
 
 ModelInfo cstrInfo(const ScenarioConfig& c) {
   const Cstr m(modelParams<P>(c.model));
-  return makeModelInfo(m, {{"C_A - C_A0", "mol/L"}, {"T - 350", "K"}}, {{"T_c", "K"}}, "min",
+  return makeModelInfo(m, {{"dC_A", "mol/L"}, {"dT", "K"}}, {{"T_c", "K"}}, "min",
                        {0, 1}, {"auto"});
 }
 

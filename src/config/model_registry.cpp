@@ -2,6 +2,7 @@
 #include "tubempc/config/model_registry.hpp"
 
 #include <cmath>
+#include <cstdio>
 
 #include "tubempc/core/error.hpp"
 
@@ -17,6 +18,15 @@ const ModelEntry& findModel(std::string_view name) {
                      ")");
 }
 
+namespace {
+// 6 significant digits: a text for people ("0.300017", not "0.3000170110093768").
+std::string num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+}  // namespace
+
 std::string ModelInfo::constraintText(int k) const {
   std::string lhs;
   for (Eigen::Index i = 0; i < C.rows(); ++i) {
@@ -25,14 +35,14 @@ std::string ModelInfo::constraintText(int k) const {
     const std::string name = i < static_cast<Eigen::Index>(states.size())
                                  ? states[static_cast<std::size_t>(i)].name
                                  : "x" + std::to_string(i + 1);
-    const std::string mag = std::abs(a) == 1 ? "" : keys::fmt(std::abs(a)) + " ";
+    const std::string mag = std::abs(a) == 1 ? "" : num(std::abs(a)) + " ";
     if (lhs.empty())
       lhs = (a < 0 ? "-" : "") + mag + name;
     else
       lhs += (a < 0 ? " - " : " + ") + mag + name;
   }
   if (lhs.empty()) lhs = "0";
-  return lhs + " <= " + keys::fmt(c(k));
+  return lhs + " <= " + num(c(k));
 }
 
 }  // namespace tubempc
