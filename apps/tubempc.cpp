@@ -12,8 +12,7 @@ int main(int argc, char** argv) {
   CLI::App app{"tubempc: real-time robust nonlinear MPC with ellipsoidal tubes"};
   app.require_subcommand(1);
   tubempc::app::TubeCheckArgs tc;
-  auto* check =
-      app.add_subcommand("tube-check", "Monte Carlo check of a model's heuristic tube");
+  auto* check = app.add_subcommand("tube-check", "Monte Carlo check of a model's heuristic tube");
   tubempc::app::addTubeCheckOptions(*check, tc);
   tubempc::app::BenchArgs ba;
   auto* bench = app.add_subcommand("bench", "closed-loop RTI latency of CE and tube MPC");

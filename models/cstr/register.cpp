@@ -128,8 +128,8 @@ ScenarioConfig cstrDefaults() {
 
 ModelInfo cstrInfo(const ScenarioConfig& c) {
   const Cstr m(modelParams<P>(c.model));
-  return makeModelInfo(m, {{"dC_A", "mol/L"}, {"dT", "K"}}, {{"T_c", "K"}}, "min",
-                       {0, 1}, {"auto"});
+  return makeModelInfo(m, {{"dC_A", "mol/L"}, {"dT", "K"}}, {{"T_c", "K"}}, "min", {0, 1},
+                       {"auto"});
 }
 
 void cstrCheck(const ScenarioConfig& c, const std::string& source) {
@@ -152,8 +152,8 @@ TubeCheckReport cstrTubeCheck(const ScenarioConfig& c, const LqrTubeCheck& s) {
   const Cstr m(modelParams<P>(c.model));
   const AutoBounder<Cstr> b(m);
   const Vec<Cstr::nx> xref(c.task.xref);
-  return runLqrTubeCheck(TubeDynamics<Cstr, AutoBounder<Cstr>>(m, b), Vec<Cstr::nx>(c.task.x0), xref,
-                         equilibriumInput(m, xref), s);
+  return runLqrTubeCheck(TubeDynamics<Cstr, AutoBounder<Cstr>>(m, b), Vec<Cstr::nx>(c.task.x0),
+                         xref, equilibriumInput(m, xref), s);
 }
 
 }  // namespace

@@ -9,9 +9,9 @@
 #include "tubempc/config/model_info.hpp"
 #include "tubempc/config/quadrotor_from_config.hpp"
 #include "tubempc/model/quadrotor_bounder.hpp"
-#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 #include "tubempc/sim/invariant_report.hpp"
 #include "tubempc/sim/lqr_tube_check.hpp"
+#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 #include "tubempc/sim/scenario_runner.hpp"
 
 namespace tubempc {

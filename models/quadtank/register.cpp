@@ -141,8 +141,8 @@ TubeCheckReport quadtankTubeCheck(const ScenarioConfig& c, const LqrTubeCheck& s
   const QuadTank m(modelParams<P>(c.model));
   const AutoBounder<QuadTank> b(m);
   const Vec<QuadTank::nx> xref(c.task.xref);
-  return runLqrTubeCheck(TubeDynamics<QuadTank, AutoBounder<QuadTank>>(m, b), Vec<QuadTank::nx>(c.task.x0), xref,
-                         equilibriumInput(m, xref), s);
+  return runLqrTubeCheck(TubeDynamics<QuadTank, AutoBounder<QuadTank>>(m, b),
+                         Vec<QuadTank::nx>(c.task.x0), xref, equilibriumInput(m, xref), s);
 }
 
 }  // namespace

@@ -104,8 +104,9 @@ int runTubeCheck(const TubeCheckArgs& a, std::ostream& out) {
     out << j.dump() << "\n";
   } else {
     out << std::setprecision(6);
-    out << "tube check: " << cfg.model.name << ", bounder " << rep.bounder << ", " << r.runs << " runs, seed "
-        << a.scenario.check.seed << ", fine step " << a.scenario.check.fineStep << " s\n";
+    out << "tube check: " << cfg.model.name << ", bounder " << rep.bounder << ", " << r.runs
+        << " runs, seed " << a.scenario.check.seed << ", fine step " << a.scenario.check.fineStep
+        << " s\n";
     for (std::size_t k = 0; k < rep.intervals.size(); ++k) {
       const auto& h = rep.intervals[k];
       out << "  interval " << k << ": lambda " << h.lambda << ", kappa " << h.kappa << ", alpha "
