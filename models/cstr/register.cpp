@@ -3,11 +3,8 @@
 // spells it out), names and units, and the scenario run with the automatic bounder.
 #include "cstr/cstr.hpp"
 #include "tubempc/config/model_checks.hpp"
+#include "tubempc/config/model_commands.hpp"
 #include "tubempc/config/model_info.hpp"
-#include "tubempc/sim/invariant_report.hpp"
-#include "tubempc/sim/lqr_tube_check.hpp"
-#include "tubempc/sim/scenario_runner.hpp"
-#include "tubempc/tube/auto_bounder.hpp"
 
 namespace tubempc {
 
@@ -138,24 +135,6 @@ void cstrCheck(const ScenarioConfig& c, const std::string& source) {
   checkTaskEquilibrium(Cstr(p), c, source);
 }
 
-ScenarioResult cstrRun(const ScenarioConfig& c, const ScenarioRunOptions& o) {
-  const Cstr m(modelParams<P>(c.model));
-  return runScenarioWith(m, AutoBounder<Cstr>(m), c, o);
-}
-
-InvariantReport cstrInvariant(const ScenarioConfig& c, int grid, int starts) {
-  const Cstr m(modelParams<P>(c.model));
-  return invariantReport(c, m, AutoBounder<Cstr>(m), grid, starts);
-}
-
-TubeCheckReport cstrTubeCheck(const ScenarioConfig& c, const LqrTubeCheck& s) {
-  const Cstr m(modelParams<P>(c.model));
-  const AutoBounder<Cstr> b(m);
-  const Vec<Cstr::nx> xref(c.task.xref);
-  return runLqrTubeCheck(TubeDynamics<Cstr, AutoBounder<Cstr>>(m, b), Vec<Cstr::nx>(c.task.x0),
-                         xref, equilibriumInput(m, xref), s);
-}
-
 }  // namespace
 
 const ModelEntry& modelEntry_cstr() {
@@ -170,9 +149,9 @@ const ModelEntry& modelEntry_cstr() {
                             .defaults = cstrDefaults,
                             .info = cstrInfo,
                             .check = cstrCheck,
-                            .run = cstrRun,
-                            .invariant = cstrInvariant,
-                            .tubeCheck = cstrTubeCheck};
+                            .run = AutoCommands<Cstr, P>::run,
+                            .invariant = AutoCommands<Cstr, P>::invariant,
+                            .tubeCheck = AutoCommands<Cstr, P>::tubeCheck};
   return e;
 }
 

@@ -3,11 +3,8 @@
 // automatic bounder. docs/tutorial.md walks through this file.
 #include "pendulum/pendulum.hpp"
 #include "tubempc/config/model_checks.hpp"
+#include "tubempc/config/model_commands.hpp"
 #include "tubempc/config/model_info.hpp"
-#include "tubempc/sim/invariant_report.hpp"
-#include "tubempc/sim/lqr_tube_check.hpp"
-#include "tubempc/sim/scenario_runner.hpp"
-#include "tubempc/tube/auto_bounder.hpp"
 
 namespace tubempc {
 
@@ -15,7 +12,6 @@ namespace {
 
 using namespace keys;
 using P = PendulumParams;
-using Dyn = TubeDynamics<Pendulum, AutoBounder<Pendulum>>;
 
 // 1. The parameters: one [model] key each.
 std::vector<Key> pendulumKeys() {
@@ -82,31 +78,15 @@ ModelInfo pendulumInfo(const ScenarioConfig& c) {
                        {"auto"});
 }
 
-// 4. The commands, with the automatic bounder.
+// 4. The model's own checks.
 void pendulumCheck(const ScenarioConfig& c, const std::string& source) {
   checkTaskEquilibrium(Pendulum(modelParams<P>(c.model)), c, source);
 }
 
-ScenarioResult pendulumRun(const ScenarioConfig& c, const ScenarioRunOptions& o) {
-  const Pendulum m(modelParams<P>(c.model));
-  return runScenarioWith(m, AutoBounder<Pendulum>(m), c, o);
-}
-
-InvariantReport pendulumInvariant(const ScenarioConfig& c, int grid, int starts) {
-  const Pendulum m(modelParams<P>(c.model));
-  return invariantReport(c, m, AutoBounder<Pendulum>(m), grid, starts);
-}
-
-TubeCheckReport pendulumTubeCheck(const ScenarioConfig& c, const LqrTubeCheck& s) {
-  const Pendulum m(modelParams<P>(c.model));
-  const AutoBounder<Pendulum> b(m);
-  const Vec<2> xref(c.task.xref);
-  return runLqrTubeCheck(Dyn(m, b), Vec<2>(c.task.x0), xref, equilibriumInput(m, xref), s);
-}
-
 }  // namespace
 
-// 5. The entry: its name is the folder's, modelEntry_<folder>.
+// 5. The entry: its name is the folder's, modelEntry_<folder>; the commands run the generic
+// code with the automatic bounder (config/model_commands.hpp).
 const ModelEntry& modelEntry_pendulum() {
   static const ModelEntry e{.name = "pendulum",
                             .summary =
@@ -119,9 +99,9 @@ const ModelEntry& modelEntry_pendulum() {
                             .defaults = pendulumDefaults,
                             .info = pendulumInfo,
                             .check = pendulumCheck,
-                            .run = pendulumRun,
-                            .invariant = pendulumInvariant,
-                            .tubeCheck = pendulumTubeCheck};
+                            .run = AutoCommands<Pendulum, P>::run,
+                            .invariant = AutoCommands<Pendulum, P>::invariant,
+                            .tubeCheck = AutoCommands<Pendulum, P>::tubeCheck};
   return e;
 }
 

@@ -6,13 +6,11 @@
 
 #include "quadrotor/run_auto.hpp"
 #include "tubempc/config/model_checks.hpp"
+#include "tubempc/config/model_commands.hpp"
 #include "tubempc/config/model_info.hpp"
 #include "tubempc/config/quadrotor_from_config.hpp"
 #include "tubempc/model/quadrotor_bounder.hpp"
-#include "tubempc/sim/invariant_report.hpp"
-#include "tubempc/sim/lqr_tube_check.hpp"
 #include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
-#include "tubempc/sim/scenario_runner.hpp"
 
 namespace tubempc {
 
@@ -128,9 +126,7 @@ InvariantReport quadrotorInvariant(const ScenarioConfig& c, int grid, int starts
 TubeCheckReport quadrotorTubeCheck(const ScenarioConfig& c, const LqrTubeCheck& s) {
   const Quadrotor m(quadrotorParams(c.model));
   if (c.tube.bounder == "auto") return quadrotorAutoTubeCheck(m, c, s);
-  const QuadrotorBounder b = lemma1(m, c);
-  return runLqrTubeCheck(TubeDynamics<Quadrotor, QuadrotorBounder>(m, b), Vec<10>(c.task.x0),
-                         Vec<10>(c.task.xref), equilibriumInput(m, Vec<10>(c.task.xref)), s);
+  return tubeCheckAt(m, lemma1(m, c), c, s);
 }
 
 }  // namespace

@@ -1,9 +1,8 @@
 // The quadrotor's scenario with the automatic bounder (run_auto.hpp).
 #include "quadrotor/run_auto.hpp"
 
+#include "tubempc/config/model_commands.hpp"
 #include "tubempc/sim/quadrotor_instances.hpp"  // the shared CE instances
-#include "tubempc/sim/scenario_runner.hpp"
-#include "tubempc/tube/auto_bounder.hpp"
 
 namespace tubempc {
 
@@ -30,9 +29,7 @@ InvariantReport quadrotorAutoInvariant(const Quadrotor& m, const ScenarioConfig&
 
 TubeCheckReport quadrotorAutoTubeCheck(const Quadrotor& m, const ScenarioConfig& c,
                                        const LqrTubeCheck& s) {
-  const AutoBounder<Quadrotor> b = autoBounder(m);
-  return runLqrTubeCheck(TubeDynamics<Quadrotor, AutoBounder<Quadrotor>>(m, b), Vec<10>(c.task.x0),
-                         Vec<10>(c.task.xref), equilibriumInput(m, Vec<10>(c.task.xref)), s);
+  return tubeCheckAt(m, autoBounder(m), c, s);
 }
 
 }  // namespace tubempc

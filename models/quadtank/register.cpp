@@ -3,11 +3,8 @@
 // and units, and the scenario run with the automatic bounder.
 #include "quadtank/quadtank.hpp"
 #include "tubempc/config/model_checks.hpp"
+#include "tubempc/config/model_commands.hpp"
 #include "tubempc/config/model_info.hpp"
-#include "tubempc/sim/invariant_report.hpp"
-#include "tubempc/sim/lqr_tube_check.hpp"
-#include "tubempc/sim/scenario_runner.hpp"
-#include "tubempc/tube/auto_bounder.hpp"
 
 namespace tubempc {
 
@@ -127,24 +124,6 @@ void quadtankCheck(const ScenarioConfig& c, const std::string& source) {
   checkTaskEquilibrium(QuadTank(p), c, source);
 }
 
-ScenarioResult quadtankRun(const ScenarioConfig& c, const ScenarioRunOptions& o) {
-  const QuadTank m(modelParams<P>(c.model));
-  return runScenarioWith(m, AutoBounder<QuadTank>(m), c, o);
-}
-
-InvariantReport quadtankInvariant(const ScenarioConfig& c, int grid, int starts) {
-  const QuadTank m(modelParams<P>(c.model));
-  return invariantReport(c, m, AutoBounder<QuadTank>(m), grid, starts);
-}
-
-TubeCheckReport quadtankTubeCheck(const ScenarioConfig& c, const LqrTubeCheck& s) {
-  const QuadTank m(modelParams<P>(c.model));
-  const AutoBounder<QuadTank> b(m);
-  const Vec<QuadTank::nx> xref(c.task.xref);
-  return runLqrTubeCheck(TubeDynamics<QuadTank, AutoBounder<QuadTank>>(m, b),
-                         Vec<QuadTank::nx>(c.task.x0), xref, equilibriumInput(m, xref), s);
-}
-
 }  // namespace
 
 const ModelEntry& modelEntry_quadtank() {
@@ -159,9 +138,9 @@ const ModelEntry& modelEntry_quadtank() {
                             .defaults = quadtankDefaults,
                             .info = quadtankInfo,
                             .check = quadtankCheck,
-                            .run = quadtankRun,
-                            .invariant = quadtankInvariant,
-                            .tubeCheck = quadtankTubeCheck};
+                            .run = AutoCommands<QuadTank, P>::run,
+                            .invariant = AutoCommands<QuadTank, P>::invariant,
+                            .tubeCheck = AutoCommands<QuadTank, P>::tubeCheck};
   return e;
 }
 

@@ -1,0 +1,39 @@
+// The commands of a model's entry (config/model_registry.hpp) over the generic code, so that an
+// entry names its model once: AutoCommands<M, P> builds the model M from its parameters P
+// (ScenarioConfig::model.params) and runs each command with the automatic bounder.
+#pragma once
+#include "tubempc/config/model_registry.hpp"
+#include "tubempc/sim/invariant_report.hpp"
+#include "tubempc/sim/lqr_tube_check.hpp"
+#include "tubempc/sim/scenario_runner.hpp"
+#include "tubempc/tube/auto_bounder.hpp"
+
+namespace tubempc {
+
+/// `tubempc tube-check` of a configured model and bounder: the heuristic tube along the
+/// clipped LQR path from task.x0 to task.xref (sim/lqr_tube_check.hpp).
+template <InputAffineModel M, class Bounder>
+TubeCheckReport tubeCheckAt(const M& m, const Bounder& b, const ScenarioConfig& c,
+                            const LqrTubeCheck& s) {
+  const Vec<M::nx> xref(c.task.xref);
+  return runLqrTubeCheck(TubeDynamics<M, Bounder>(m, b), Vec<M::nx>(c.task.x0), xref,
+                         equilibriumInput(m, xref), s);
+}
+
+template <InputAffineModel M, class P>
+struct AutoCommands {
+  static ScenarioResult run(const ScenarioConfig& c, const ScenarioRunOptions& o) {
+    const M m(modelParams<P>(c.model));
+    return runScenarioWith(m, AutoBounder<M>(m), c, o);
+  }
+  static InvariantReport invariant(const ScenarioConfig& c, int grid, int starts) {
+    const M m(modelParams<P>(c.model));
+    return invariantReport(c, m, AutoBounder<M>(m), grid, starts);
+  }
+  static TubeCheckReport tubeCheck(const ScenarioConfig& c, const LqrTubeCheck& s) {
+    const M m(modelParams<P>(c.model));
+    return tubeCheckAt(m, AutoBounder<M>(m), c, s);
+  }
+};
+
+}  // namespace tubempc
