@@ -18,7 +18,9 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 # For the sanitizer build: cheap to compile, still fast enough to run the Monte Carlo tests.
-set(CMAKE_CXX_FLAGS_SANITIZE "-O1 -g1")
+# No debug info (-g1 cost 18 % of the compile; reports still name the functions): add
+# -DCMAKE_CXX_FLAGS=-g1 for file:line in a report.
+set(CMAKE_CXX_FLAGS_SANITIZE "-O1")
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -45,9 +47,15 @@ if(TUBEMPC_NATIVE)
   target_compile_options(tubempc_flags INTERFACE -march=native)
 endif()
 if(TUBEMPC_SANITIZE)
-  target_compile_options(tubempc_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
-                                                 -fno-sanitize-recover=undefined)
-  target_link_options(tubempc_flags INTERFACE -fsanitize=address,undefined)
+  # AddressSanitizer and the UndefinedBehaviorSanitizer checks that find arithmetic and
+  # control-flow UB. Left out (docs/performance.md, "Build time"): alignment, null,
+  # object-size, pointer-overflow, vptr, function and the nonnull attributes, which doubled the
+  # compile of the template-heavy code; ASan reports null and out-of-object accesses itself,
+  # and Eigen's own alignment assertions are on (the Sanitize build does not define NDEBUG).
+  set(TUBEMPC_SANITIZERS address,signed-integer-overflow,shift,integer-divide-by-zero,bool,enum,return,unreachable,vla-bound,float-cast-overflow,bounds)
+  target_compile_options(tubempc_flags INTERFACE -fsanitize=${TUBEMPC_SANITIZERS}
+                                                 -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  target_link_options(tubempc_flags INTERFACE -fsanitize=${TUBEMPC_SANITIZERS})
 endif()
 
 # The library: headers under include/tubempc, non-template code under src/.

@@ -2,7 +2,8 @@
 # Installs the Debian 12 packages tubempc needs, only those that are missing.
 # Non-interactive; needs root (or sudo).
 set -euo pipefail
-PKGS=(build-essential cmake ninja-build pkg-config git ccache
+# clang: scripts/compiler.sh; libclang-rt-14-dev: its sanitizer runtimes (Debian 12's clang is 14).
+PKGS=(build-essential clang libclang-rt-14-dev cmake ninja-build pkg-config git ccache
       libeigen3-dev libgtest-dev libbenchmark-dev libcli11-dev libtomlplusplus-dev
       nlohmann-json3-dev coinor-libipopt-dev libdsdp-dev python3 python3-matplotlib)
 missing=()

@@ -4,6 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/deps.sh
+source scripts/compiler.sh
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DTUBEMPC_BUILD_TESTS=OFF -DTUBEMPC_BUILD_BENCH=ON
 cmake --build build -j"$(nproc)"
 echo

@@ -25,6 +25,7 @@ for arg in "$@"; do
   esac
 done
 bash scripts/deps.sh
+source scripts/compiler.sh
 # Ninja overlaps the tests' compiles with the library's (Make waits target by target); an
 # existing build directory keeps the generator it was made with.
 if [ ! -f "$dir/CMakeCache.txt" ] && command -v ninja > /dev/null; then

@@ -38,6 +38,9 @@ template <class... F>
 struct Overloaded : F... {
   using F::operator()...;
 };
+// Clang before 17 does not deduce aggregate template arguments (P1816).
+template <class... F>
+Overloaded(F...) -> Overloaded<F...>;
 
 // As fmt, but always a TOML float token: "3" would read back as an integer.
 std::string fmtFloat(double v) {

@@ -183,7 +183,7 @@ TEST(Handover, FusedEllipsoidHoldsTheIntersectionAndIsNoLarger) {
   constexpr int n = 4;
   std::mt19937_64 rng(9);
   std::normal_distribution<double> g(0, 1);
-  int tested = 0;
+  int tested = 0, disjoint = 0;
   for (int trial = 0; trial < 100; ++trial) {
     Mat<n, n> A1, A2;
     for (int i = 0; i < n * n; ++i) {
@@ -196,10 +196,19 @@ TEST(Handover, FusedEllipsoidHoldsTheIntersectionAndIsNoLarger) {
     for (int i = 0; i < n; ++i) c2(i) = 0.5 * g(rng);
     Vec<n> c;
     Mat<n, n> Q;
-    ASSERT_TRUE(fuseEllipsoids<n>(c1, Q1, c2, Q2, c, Q));
-    EXPECT_LE(Q.trace(), std::min(Q1.trace(), Q2.trace()) * (1 + 1e-12));
     const Mat<n, n> L1 = ellipsoidFactor<n>(Q1);
-    const Eigen::LLT<Mat<n, n>> l2(Q2), l(Q);
+    const Eigen::LLT<Mat<n, n>> l2(Q2);
+    if (!fuseEllipsoids<n>(c1, Q1, c2, Q2, c, Q)) {
+      // Random pairs may be disjoint: then no point of E1 lies in E2.
+      ++disjoint;
+      for (int s = 0; s < 20000; ++s) {
+        const Vec<n> x = sampleInside<n>(c1, L1, rng);
+        ASSERT_GT((x - c2).dot(l2.solve(x - c2)), 1.0) << "trial " << trial;
+      }
+      continue;
+    }
+    EXPECT_LE(Q.trace(), std::min(Q1.trace(), Q2.trace()) * (1 + 1e-12));
+    const Eigen::LLT<Mat<n, n>> l(Q);
     for (int s = 0; s < 500; ++s) {
       const Vec<n> x = sampleInside<n>(c1, L1, rng);
       if ((x - c2).dot(l2.solve(x - c2)) > 1) continue;
@@ -208,6 +217,7 @@ TEST(Handover, FusedEllipsoidHoldsTheIntersectionAndIsNoLarger) {
     }
   }
   EXPECT_GT(tested, 1000);
+  EXPECT_LE(disjoint, 5);
   // Disjoint ellipsoids have no fused set.
   Vec<n> c;
   Mat<n, n> Q;

@@ -62,7 +62,10 @@ Vec<N> sampleUnitSphere(Rng& rng) {
 template <int N, class Rng>
 Vec<N> sampleUnitBall(Rng& rng) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
-  return sampleUnitSphere<N>(rng) * std::pow(u(rng), 1.0 / N);
+  // The radius first, in its own statement: the operands of one expression are unsequenced,
+  // and GCC and Clang draw them in opposite orders (the same seed gave different runs).
+  const double radius = std::pow(u(rng), 1.0 / N);
+  return sampleUnitSphere<N>(rng) * radius;
 }
 
 /// Uniform in E(q, Q), given the factor L = ellipsoidFactor(Q).

@@ -721,7 +721,7 @@ class AutoBounder {
       model_.template f<J>(x, w, out);
       for (int i = 0; i < nx; ++i)
         if (!out(i).valid()) return false;
-      const I wp(T(wlo_[p]), T(whi_[p]));
+      const I wp{T(wlo_[p]), T(whi_[p])};
       for (int i = 0; i < nx; ++i)
         if (gr.rows.test(i)) Hc[i] += wp * out(i).second();
     }
