@@ -2,8 +2,8 @@
 // step) and the per-sample preparation. Run: ./build/bench/tubempc_bench --benchmark_filter=Mu
 #include <benchmark/benchmark.h>
 
+#include "quadrotor/quadrotor.hpp"
 #include "tubempc/control/boundary_feedback.hpp"
-#include "tubempc/model/quadrotor.hpp"
 
 using namespace tubempc;
 

@@ -1,8 +1,8 @@
 // Benchmarks of the model layer: f and its automatic-differentiation Jacobians.
 #include <benchmark/benchmark.h>
 
+#include "quadrotor/quadrotor.hpp"
 #include "tubempc/model/derivatives.hpp"
-#include "tubempc/model/quadrotor.hpp"
 
 using namespace tubempc;
 

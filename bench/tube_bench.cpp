@@ -2,9 +2,9 @@
 // heuristic tube (offline). Run: ./build/bench/tubempc_bench --benchmark_filter=Tube
 #include <benchmark/benchmark.h>
 
-#include "tubempc/model/quadrotor_bounder.hpp"
-#include "tubempc/model/quadrotor_task.hpp"
-#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
+#include "quadrotor/bounder.hpp"
+#include "quadrotor/instances.hpp"  // the shared instances
+#include "quadrotor/task.hpp"
 #include "tubempc/tube/heuristic_tube.hpp"
 
 using namespace tubempc;

@@ -4,8 +4,8 @@
 //   ./build/bench/tubempc_bench --benchmark_filter=TubeJacobian --benchmark_repetitions=10
 #include <benchmark/benchmark.h>
 
-#include "tubempc/model/quadrotor_bounder.hpp"
-#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
+#include "quadrotor/bounder.hpp"
+#include "quadrotor/instances.hpp"  // the shared instances
 #include "tubempc/tube/tube_jacobian.hpp"
 
 using namespace tubempc;

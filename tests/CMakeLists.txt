@@ -63,7 +63,8 @@ set(TUBEMPC_SLOW_TESTS                                                    # Rele
     # Wall-clock runs of `tubempc realtime`: under the sanitizers the 20 us fast loop cannot
     # keep its period, and a starved fast loop really does let the plant leave its tube.
     RealtimeCommand.TubeHoldsThePlantUnderUniformAndAdversarialDisturbances  # 6 s
-    RealtimeCommand.DisturbancesFarOutsideWAreCountedAndFailTheRun)      # 2 s
+    RealtimeCommand.DisturbancesFarOutsideWAreCountedAndFailTheRun      # 2 s
+    RealtimeCommand.EveryModelHoldsItsTubeInRealTime)                    # 16 s
 set(slow_labels ${CMAKE_CURRENT_BINARY_DIR}/slow_labels.cmake)
 file(WRITE ${slow_labels} "set_tests_properties(${TUBEMPC_SLOW_TESTS} PROPERTIES LABELS slow)\n")
 set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${slow_labels})

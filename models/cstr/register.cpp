@@ -106,8 +106,8 @@ ScenarioConfig cstrDefaults() {
     l->period = 0.1;
     l->Rdiag = VecX::Constant(1, 1e-3);
   }
-  c.ce.softWeight = 1e5;  // above the multipliers: CE crosses only by the disturbance
-  c.tube.loop.delay = 0.01;
+  c.ce.softWeight = 1e5;     // above the multipliers: CE crosses only by the disturbance
+  c.tube.loop.delay = 0.02;  // min; the real-time latency here is up to 12 ms (docs/realtime.md)
   c.tube.bounder = "auto";
   c.tube.eps = 1e-6;
   c.tube.Kmax = 20.0;  // K of coolant per K and per mol/L; 200 made the RK4 of Q unstable
@@ -151,7 +151,8 @@ const ModelEntry& modelEntry_cstr() {
                             .check = cstrCheck,
                             .run = AutoCommands<Cstr, P>::run,
                             .invariant = AutoCommands<Cstr, P>::invariant,
-                            .tubeCheck = AutoCommands<Cstr, P>::tubeCheck};
+                            .tubeCheck = AutoCommands<Cstr, P>::tubeCheck,
+                            .realtime = AutoCommands<Cstr, P>::realtime};
   return e;
 }
 

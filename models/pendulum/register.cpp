@@ -101,7 +101,8 @@ const ModelEntry& modelEntry_pendulum() {
                             .check = pendulumCheck,
                             .run = AutoCommands<Pendulum, P>::run,
                             .invariant = AutoCommands<Pendulum, P>::invariant,
-                            .tubeCheck = AutoCommands<Pendulum, P>::tubeCheck};
+                            .tubeCheck = AutoCommands<Pendulum, P>::tubeCheck,
+                            .realtime = AutoCommands<Pendulum, P>::realtime};
   return e;
 }
 

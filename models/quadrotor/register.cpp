@@ -4,13 +4,13 @@
 // automatic one.
 #include <cmath>
 
+#include "quadrotor/bounder.hpp"
+#include "quadrotor/from_config.hpp"
+#include "quadrotor/instances.hpp"  // the shared instances
 #include "quadrotor/run_auto.hpp"
 #include "tubempc/config/model_checks.hpp"
 #include "tubempc/config/model_commands.hpp"
 #include "tubempc/config/model_info.hpp"
-#include "tubempc/config/quadrotor_from_config.hpp"
-#include "tubempc/model/quadrotor_bounder.hpp"
-#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 
 namespace tubempc {
 
@@ -72,19 +72,22 @@ ScenarioConfig quadrotorDefaults() {
 
 ModelInfo quadrotorInfo(const ScenarioConfig& c) {
   const Quadrotor m(quadrotorParams(c.model));
-  return makeModelInfo(m,
-                       {{"p_x", "m"},
-                        {"p_y", "m"},
-                        {"p_z", "m"},
-                        {"v_x", "m/s"},
-                        {"v_y", "m/s"},
-                        {"v_z", "m/s"},
-                        {"pitch", "rad"},
-                        {"roll", "rad"},
-                        {"pitch rate", "rad/s"},
-                        {"roll rate", "rad/s"}},
-                       {{"pitch cmd", "rad"}, {"roll cmd", "rad"}, {"thrust", "m/s² / kT"}}, "s",
-                       {0, 2}, {"auto", "trace", "volume", "printed"});
+  ModelInfo info =
+      makeModelInfo(m,
+                    {{"p_x", "m"},
+                     {"p_y", "m"},
+                     {"p_z", "m"},
+                     {"v_x", "m/s"},
+                     {"v_y", "m/s"},
+                     {"v_z", "m/s"},
+                     {"pitch", "rad"},
+                     {"roll", "rad"},
+                     {"pitch rate", "rad/s"},
+                     {"roll rate", "rad/s"}},
+                    {{"pitch cmd", "rad"}, {"roll cmd", "rad"}, {"thrust", "m/s² / kT"}}, "s",
+                    {0, 2}, {"auto", "trace", "volume", "printed"});
+  info.domainLimits = static_cast<int>(QuadrotorBounder(m).domainLimits().size());
+  return info;
 }
 
 // The Lemma 1 bounder is defined for |q_j| + sqrt(Q_jj) below its limit on the tilt angles
@@ -129,6 +132,12 @@ TubeCheckReport quadrotorTubeCheck(const ScenarioConfig& c, const LqrTubeCheck& 
   return tubeCheckAt(m, lemma1(m, c), c, s);
 }
 
+RealtimeOutcome quadrotorRealtime(const ScenarioConfig& c, double duration) {
+  const Quadrotor m(quadrotorParams(c.model));
+  if (c.tube.bounder == "auto") return quadrotorAutoRealtime(m, c, duration);
+  return runRealtimeWith(m, lemma1(m, c), c, duration);
+}
+
 }  // namespace
 
 const ModelEntry& modelEntry_quadrotor() {
@@ -145,7 +154,8 @@ const ModelEntry& modelEntry_quadrotor() {
                             .check = quadrotorCheck,
                             .run = quadrotorRun,
                             .invariant = quadrotorInvariant,
-                            .tubeCheck = quadrotorTubeCheck};
+                            .tubeCheck = quadrotorTubeCheck,
+                            .realtime = quadrotorRealtime};
   return e;
 }
 

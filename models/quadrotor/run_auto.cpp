@@ -1,8 +1,8 @@
-// The quadrotor's scenario with the automatic bounder (run_auto.hpp).
+// The quadrotor's commands with the automatic bounder (run_auto.hpp).
 #include "quadrotor/run_auto.hpp"
 
+#include "quadrotor/instances.hpp"  // the shared CE instances
 #include "tubempc/config/model_commands.hpp"
-#include "tubempc/sim/quadrotor_instances.hpp"  // the shared CE instances
 
 namespace tubempc {
 
@@ -30,6 +30,11 @@ InvariantReport quadrotorAutoInvariant(const Quadrotor& m, const ScenarioConfig&
 TubeCheckReport quadrotorAutoTubeCheck(const Quadrotor& m, const ScenarioConfig& c,
                                        const LqrTubeCheck& s) {
   return tubeCheckAt(m, autoBounder(m), c, s);
+}
+
+RealtimeOutcome quadrotorAutoRealtime(const Quadrotor& m, const ScenarioConfig& c,
+                                      double duration) {
+  return runRealtimeWith(m, autoBounder(m), c, duration);
 }
 
 }  // namespace tubempc

@@ -1,10 +1,11 @@
 // The quadrotor's commands with the automatic bounder (tube.bounder = "auto"), compiled apart
 // from the Lemma 1 ones: each is a full instance of the tube controller.
 #pragma once
+#include "quadrotor/quadrotor.hpp"
 #include "tubempc/config/scenario.hpp"
-#include "tubempc/model/quadrotor.hpp"
 #include "tubempc/sim/invariant_report.hpp"
 #include "tubempc/sim/lqr_tube_check.hpp"
+#include "tubempc/sim/realtime_run.hpp"
 #include "tubempc/sim/scenario_run.hpp"
 
 namespace tubempc {
@@ -15,5 +16,6 @@ InvariantReport quadrotorAutoInvariant(const Quadrotor& m, const ScenarioConfig&
                                        int starts);
 TubeCheckReport quadrotorAutoTubeCheck(const Quadrotor& m, const ScenarioConfig& c,
                                        const LqrTubeCheck& s);
+RealtimeOutcome quadrotorAutoRealtime(const Quadrotor& m, const ScenarioConfig& c, double duration);
 
 }  // namespace tubempc

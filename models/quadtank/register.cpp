@@ -140,7 +140,8 @@ const ModelEntry& modelEntry_quadtank() {
                             .check = quadtankCheck,
                             .run = AutoCommands<QuadTank, P>::run,
                             .invariant = AutoCommands<QuadTank, P>::invariant,
-                            .tubeCheck = AutoCommands<QuadTank, P>::tubeCheck};
+                            .tubeCheck = AutoCommands<QuadTank, P>::tubeCheck,
+                            .realtime = AutoCommands<QuadTank, P>::realtime};
   return e;
 }
 

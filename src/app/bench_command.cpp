@@ -1,22 +1,22 @@
 // `tubempc bench`: per-RTI latency of certainty-equivalent and tube MPC for the quadrotor in a
 // closed loop (the paper's Table II split), median / p99 / max over many RTIs, with the
-// paper's settings (ocp/quadrotor_settings.hpp) and with the shipped ones (the default
+// paper's settings (models/quadrotor/settings.hpp) and with the shipped ones (the default
 // scenario, examples/quadrotor.toml: terminal ingredients, 6 RK4 steps, 2 RTIs per sample).
 #include <iomanip>
 #include <nlohmann/json.hpp>
 #include <random>
 
+#include "quadrotor/bounder.hpp"
+#include "quadrotor/from_config.hpp"
+#include "quadrotor/instances.hpp"  // the shared instances
+#include "quadrotor/settings.hpp"
 #include "tubempc/app/commands.hpp"
 #include "tubempc/app/rti_samples.hpp"
 #include "tubempc/config/load_scenario.hpp"
-#include "tubempc/config/quadrotor_from_config.hpp"
 #include "tubempc/control/tube_init.hpp"
 #include "tubempc/core/stats.hpp"
-#include "tubempc/model/quadrotor_bounder.hpp"
-#include "tubempc/ocp/quadrotor_settings.hpp"
 #include "tubempc/sim/disturbance.hpp"
 #include "tubempc/sim/plant.hpp"
-#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 
 namespace tubempc::app {
 

@@ -351,6 +351,8 @@ void outcomeSection(std::ostream& o, const std::vector<Controller>& ctl, const M
       {"hand-over guard rejects (state outside the new tube)", "handover", "rejects"},
       {"samples without a hand-over set", "handover", "no_set"},
       {"fine steps on a backup tail", "tail_steps"},
+      {"published tubes ending in the invariant set", "tubes_ending_in_terminal_set"},
+      {"fine steps in the invariant set after a tube", "terminal_set_steps"},
       {"fine steps after every tube expired", "expired_steps"},
       {"RTI failures", "rti_failures"},
       {"samples with an active slack (soft state constraint cut into)", "softened_samples"},
@@ -443,7 +445,9 @@ void tubeSection(std::ostream& o, const json& s, const Model& m) {
     << get(*t, {"handover", "no_set"}) << " samples without one; the guard at hand-over rejected "
     << get(*t, {"handover", "rejects"})
     << ". Every published tube carries its certified backup tail; the plant ran on a tail for "
-    << get(*t, {"tail_steps"}) << " fine steps and past every tube for "
+    << get(*t, {"tail_steps"}) << " fine steps, in the invariant set after a tube for "
+    << get(*t, {"terminal_set_steps"}) << " (" << get(*t, {"tubes_ending_in_terminal_set"})
+    << " published tubes ended inside it, docs/invariant.md) and past every tube for "
     << get(*t, {"expired_steps"}) << ". Certification failures by cause: ";
   const json* c = find(*t, {"certification_failures_by_cause"});
   bool first = true;

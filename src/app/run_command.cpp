@@ -39,7 +39,7 @@ json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
   double maxViol = 0, maxRatio = 0, maxSlack = 0;
   std::vector<double> constraintMax;
   int byMethod[3] = {0, 0, 0}, byCause[6] = {0, 0, 0, 0, 0, 0}, inTail = 0, hoFail = 0,
-      tailSteps = 0, invalid = 0;
+      tailSteps = 0, terminalSteps = 0, endless = 0, invalid = 0;
   std::vector<double> finalErr, sampleUs, certifyUs;
   RtiSamples rti;
   for (const RunResult& r : c.runs) {
@@ -62,6 +62,8 @@ json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
     inTail += r.certifyFailureInTail;
     hoFail += r.handoverFailures;
     tailSteps += r.tailSteps;
+    terminalSteps += r.terminalSteps;
+    endless += r.endlessTubes;
     invalid += r.invalidMeasurements;
     relaxed += r.relaxedQps;
     softened += r.softenedSamples;
@@ -115,6 +117,8 @@ json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
                      {"no_set", hoFail},
                      {"rejects", rejects}};
     j["tail_steps"] = tailSteps;
+    j["terminal_set_steps"] = terminalSteps;
+    j["tubes_ending_in_terminal_set"] = endless;
     j["invalid_measurements"] = invalid;
     j["nominal"]["tube_exits"] = n.tubeExits;
     j["nominal"]["max_tube_ratio"] = n.maxTubeRatio;

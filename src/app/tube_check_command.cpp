@@ -19,12 +19,10 @@ void addTubeCheckOptions(CLI::App& cmd, TubeCheckArgs& a) {
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   cmd.add_option("--seed", s.check.seed, "random seed")->capture_default_str();
-  cmd.add_option("config", a.config, "scenario TOML (default: the embedded quadrotor)");
-  cmd.add_option("--bounder", s.bounder,
-                 "nonlinearity bounder, one the model has (default: the config's tube.bounder): "
-                 "auto; the quadrotor's trace, volume, printed (the paper's, not a valid "
-                 "bounder)")
-      ->check(CLI::IsMember({"auto", "trace", "volume", "printed"}));
+  cmd.add_option("config", a.config, "scenario TOML (default: the embedded default scenario)");
+  cmd.add_option("--bounder", a.bounder,
+                 "nonlinearity bounder, one the config's model has (default: its tube.bounder; "
+                 "docs/bounder.md)");
   cmd.add_flag("--json", a.json, "print one JSON object");
   cmd.add_option("--horizon", s.horizon, "tube horizon [s]")
       ->check(CLI::PositiveNumber)
@@ -58,11 +56,11 @@ void addTubeCheckOptions(CLI::App& cmd, TubeCheckArgs& a) {
 
 int runTubeCheck(const TubeCheckArgs& a, std::ostream& out) {
   ScenarioConfig cfg = a.config.empty() ? defaultScenario() : loadScenario(a.config);
-  if (!a.scenario.bounder.empty()) {
-    cfg.tube.bounder = a.scenario.bounder;
+  if (!a.bounder.empty()) {
+    cfg.tube.bounder = a.bounder;
     validateScenario(cfg, "--bounder");  // one the model has
   }
-  a.scenario.LqrTubeCheck::validate();
+  a.scenario.validate();
   const TubeCheckReport rep = findModel(cfg.model.name).tubeCheck(cfg, a.scenario);
   const auto& r = rep.result;
   if (rep.status != HeuristicStatus::Ok) {

@@ -1,21 +1,21 @@
 // `tubempc validate`: our SQP iterated to convergence against Ipopt on the same discretised
 // NLP (same RK4, costs, constraints), for certainty-equivalent and tube MPC from the task's
-// x0, with two sets of settings: the paper's (ocp/quadrotor_settings.hpp: 3 RK4 steps, no
+// x0, with two sets of settings: the paper's (models/quadrotor/settings.hpp: 3 RK4 steps, no
 // terminal ingredients) and the shipped ones of the default scenario (examples/quadrotor.toml:
 // 6 RK4 steps, the LQR terminal cost and the braking-tail terminal rows; the tube problem
 // with its feedback gains frozen, docs/solver.md says why).
 #include <iomanip>
 #include <nlohmann/json.hpp>
 
+#include "quadrotor/bounder.hpp"
+#include "quadrotor/from_config.hpp"
+#include "quadrotor/instances.hpp"  // the shared instances
+#include "quadrotor/settings.hpp"
 #include "tubempc/app/commands.hpp"
 #include "tubempc/config/load_scenario.hpp"
-#include "tubempc/config/quadrotor_from_config.hpp"
 #include "tubempc/control/tube_controller.hpp"
 #include "tubempc/control/tube_init.hpp"
 #include "tubempc/core/timer.hpp"
-#include "tubempc/model/quadrotor_bounder.hpp"
-#include "tubempc/ocp/quadrotor_settings.hpp"
-#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 #include "tubempc/validate/ipopt_ocp.hpp"
 
 namespace tubempc::app {

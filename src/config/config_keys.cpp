@@ -378,6 +378,19 @@ std::vector<Table> makeDefinitions() {
             .range = ge(0),
             .doc = "a fine step counts as a tube exit when "
                    "`(x - q)^T Q^-1 (x - q) > 1 + exit_tol`"},
+           {.name = "freeze_from",
+            .field = at<&S::sim, &SimConfig::freezeFrom>,
+            .range = ge(0),
+            .unit = "s",
+            .doc = "fault injection: tube MPC's high level publishes nothing from this instant "
+                   "for `freeze_for` seconds, in every run (a stalled MPC thread); the plant runs "
+                   "on the last tube, its backup tail and, where that tube ends inside it, the "
+                   "invariant set ([handover.md](handover.md), [invariant.md](invariant.md))"},
+           {.name = "freeze_for",
+            .field = at<&S::sim, &SimConfig::freezeFor>,
+            .range = ge(0),
+            .unit = "s",
+            .doc = "length of that stall; 0: none"},
        }},
   };
 }

@@ -9,20 +9,37 @@
 #include <cstdio>
 #include <initializer_list>
 
+#include "tubempc/config/model_registry.hpp"
 #include "tubempc/core/error.hpp"
-#include "tubempc/model/quadrotor.hpp"
 #include "tubempc/sim/closed_loop.hpp"
-#include "tubempc/tube/tube_dynamics.hpp"
 
 namespace tubempc {
 
 namespace {
 
-using Layout = TubeLayout<Quadrotor>;
-constexpr int kNx = Quadrotor::nx, kNu = Quadrotor::nu;
-constexpr int kStateRows = 1;   // the quadrotor's state constraint x1 <= wall
-constexpr int kDomainRows = 4;  // the bounder's two angle limits, both sides
 constexpr double kMalloc = 16;  // heap bookkeeping per allocation [bytes]
+
+// The sizes of the configured model: its dimensions (the registry) and its constraint rows.
+struct Sizes {
+  double nx, nu, nz, nv;  ///< states, inputs; tube states and controls (tube/tube_dynamics.hpp)
+  double stateRows;       ///< rows of C^T x <= c
+  double domainRows;      ///< the bounder's domain limits, both sides
+  double feedbackSample;  ///< bytes of a FeedbackSample<nx, nu> (control/boundary_feedback.hpp)
+};
+
+Sizes sizesOf(const ScenarioConfig& c) {
+  const ModelEntry& e = findModel(c.model.name);
+  Sizes z;
+  z.nx = e.nx;
+  z.nu = e.nu;
+  z.nz = e.nx + e.nx * (e.nx + 1) / 2.0;
+  z.nv = 2 + e.nu + e.nu * e.nx;
+  const ModelInfo info = e.info(c);
+  z.stateRows = static_cast<double>(info.C.cols());
+  z.domainRows = 2.0 * info.domainLimits;
+  z.feedbackSample = 8.0 * (e.nx + e.nu + e.nu * e.nu + e.nu * e.nx + 1);
+  return z;
+}
 
 // A key and how far its value is beyond the default, in the direction that costs memory.
 struct Factor {
@@ -66,7 +83,10 @@ double samplesPerRun(const SimConfig& s, const LoopConfig& l) {
 }  // namespace
 
 std::vector<MemoryPart> estimateMemory(const ScenarioConfig& c, const MemoryShape& shape) {
-  const ScenarioConfig d{};  // the defaults: each part names the key farthest beyond its own
+  // The model's defaults: each part names the key farthest beyond its own.
+  const ScenarioConfig d = findModel(c.model.name).defaults();
+  const Sizes z = sizesOf(c);
+  const double kNx = z.nx, kNu = z.nu, kStateRows = z.stateRows;
   const SimConfig& s = c.sim;
   const bool ce = shape.ce && c.ce.enabled, tube = shape.tube && c.tube.enabled;
   const double runs = std::max(0, s.runs);
@@ -127,7 +147,7 @@ std::vector<MemoryPart> estimateMemory(const ScenarioConfig& c, const MemoryShap
         u.braking.enabled ? std::ceil(u.braking.horizon / l.dt - 1e-9) : 0.0;
     const double perBuffer =
         (l.N * (perInterval + 1) + tailIntervals * (BackupTail{}.perInterval + 1)) *
-        (sizeof(FeedbackSample<kNx, kNu>) + sizeof(Mat<kNx, kNx>));
+        (z.feedbackSample + 8 * kNx * kNx);
     parts.push_back({culprit({{"tube.certify_step", d.tube.certifyStep / u.certifyStep},
                               {"tube.dt", l.dt / d.tube.loop.dt},
                               {"tube.N", double(l.N) / d.tube.loop.N}}),
@@ -135,15 +155,14 @@ std::vector<MemoryPart> estimateMemory(const ScenarioConfig& c, const MemoryShap
                          " samples (tube.N x tube.dt / tube.certify_step)",
                      std::max(2 * workers + 2, 6.0) * perBuffer});
 
-    const double nh = 2 * kNu + kStateRows + kDomainRows;
+    const double nh = 2 * kNu + kStateRows + z.domainRows;
     const double tail = u.braking.enabled ? u.braking.points * kStateRows : 0;
     parts.push_back(
         {culprit({{"tube.N", double(l.N) / d.tube.loop.N},
                   {"tube.steps", double(l.steps) / d.tube.loop.steps},
                   {"tube.braking.points",
                    u.braking.enabled ? double(u.braking.points) / d.tube.braking.points : 0.0}}),
-         "the tube OCP solvers",
-         (workers + 2) * solverBytes(l.N, l.steps, Layout::nz, Layout::nv, nh, tail)});
+         "the tube OCP solvers", (workers + 2) * solverBytes(l.N, l.steps, z.nz, z.nv, nh, tail)});
   }
   // The certainty-equivalent OCP is solved once for the tube's first guess even without [ce].
   if (ce || tube) {

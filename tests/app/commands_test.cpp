@@ -7,8 +7,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "quadrotor/bounder.hpp"
 #include "test_util.hpp"
-#include "tubempc/model/quadrotor_bounder.hpp"
 #include "tubempc/tube/invariant_set.hpp"
 
 using tubempc::testing::runApp;

@@ -5,10 +5,10 @@
 #include <cmath>
 #include <string>
 
+#include "quadrotor/from_config.hpp"
+#include "quadrotor/instances.hpp"  // the shared instances
 #include "tubempc/config/load_scenario.hpp"
-#include "tubempc/config/quadrotor_from_config.hpp"
 #include "tubempc/core/error.hpp"
-#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 
 using namespace tubempc;
 

@@ -8,10 +8,10 @@
 #include <string>
 #include <vector>
 
+#include "quadrotor/quadrotor.hpp"
 #include "tubempc/config/model_registry.hpp"
 #include "tubempc/config/resource_limits.hpp"
 #include "tubempc/core/error.hpp"
-#include "tubempc/model/quadrotor.hpp"
 #include "tubempc/sim/scenario_run.hpp"
 
 namespace tubempc {

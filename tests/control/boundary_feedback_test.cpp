@@ -3,9 +3,9 @@
 #include <gtest/gtest.h>
 
 #include "alloc_counter.hpp"
+#include "quadrotor/quadrotor.hpp"
 #include "test_util.hpp"
 #include "tubempc/integrator/rk4.hpp"
-#include "tubempc/model/quadrotor.hpp"
 #include "tubempc/sim/plant.hpp"
 #include "tubempc/tube/heuristics.hpp"
 

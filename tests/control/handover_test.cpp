@@ -8,8 +8,8 @@
 
 #include <random>
 
+#include "quadrotor/quadrotor.hpp"
 #include "tubempc/core/ellipsoid.hpp"
-#include "tubempc/model/quadrotor.hpp"
 #include "tubempc/sim/plant.hpp"
 
 using namespace tubempc;

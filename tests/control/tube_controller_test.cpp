@@ -15,14 +15,14 @@
 #include <string>
 
 #include "alloc_counter.hpp"
+#include "quadrotor/bounder.hpp"
+#include "quadrotor/from_config.hpp"
+#include "quadrotor/instances.hpp"  // the shared instances
 #include "tubempc/config/load_scenario.hpp"
 #include "tubempc/config/model_registry.hpp"
-#include "tubempc/config/quadrotor_from_config.hpp"
 #include "tubempc/control/ce_controller.hpp"
 #include "tubempc/core/ellipsoid.hpp"
-#include "tubempc/model/quadrotor_bounder.hpp"
 #include "tubempc/sim/closed_loop.hpp"
-#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 
 using namespace tubempc;
 using Dyn = TubeDynamics<Quadrotor, QuadrotorBounder>;

@@ -4,11 +4,11 @@
 
 #include <gtest/gtest.h>
 
+#include "quadrotor/bounder.hpp"
+#include "quadrotor/instances.hpp"  // the shared instances
 #include "test_util.hpp"
-#include "tubempc/model/quadrotor_bounder.hpp"
 #include "tubempc/ocp/ce_ocp.hpp"
 #include "tubempc/ocp/tube_ocp.hpp"
-#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 
 using namespace tubempc;
 

@@ -72,6 +72,26 @@ TEST(RealtimeCommand, DisturbancesFarOutsideWAreCountedAndFailTheRun) {
   EXPECT_FALSE(j.at("ok").get<bool>());
 }
 
+// Every other registered model in real time, from its scenario file and its own time unit
+// (a minute of the CSTR is a wall-clock second here): the same report and the same guarantee.
+TEST(RealtimeCommand, EveryModelHoldsItsTubeInRealTime) {
+  for (const char* name : {"cstr", "quadtank", "pendulum"}) {
+    SCOPED_TRACE(name);
+    // The quadruple tank's samples are 5 s apart (its first one falls back): three of them.
+    const std::string duration = std::string(name) == "quadtank" ? "12" : "2";
+    const auto j = realtime(std::string(TUBEMPC_SOURCE_DIR) + "/models/" + name +
+                                "/scenario.toml --duration " + duration,
+                            0);
+    ASSERT_FALSE(j.empty());
+    EXPECT_EQ(j.at("model"), name);
+    EXPECT_EQ(j.at("tube_exits"), 0) << j.dump();
+    EXPECT_LE(j.at("max_violation").get<double>(), 0.0);
+    EXPECT_EQ(j.at("input_bound_violations"), 0);
+    EXPECT_GE(j.at("published").get<int>(), 1) << j.dump();
+    EXPECT_TRUE(j.at("ok").get<bool>());
+  }
+}
+
 TEST(RealtimeCommand, BadInputExitsWithStatus2) {
   EXPECT_EQ(runApp("realtime --duration 0").status, 2);
   const std::string cfg = writeConfig("rt_nodelay.toml", "[tube]\ndelay = 0.0\n");

@@ -1,10 +1,10 @@
 #include <gtest/gtest.h>
 
 #include "alloc_counter.hpp"
-#include "tubempc/model/quadrotor_task.hpp"
-#include "tubempc/ocp/quadrotor_settings.hpp"
+#include "quadrotor/instances.hpp"  // the shared instances
+#include "quadrotor/settings.hpp"
+#include "quadrotor/task.hpp"
 #include "tubempc/rti/rti_solver.hpp"
-#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 
 using namespace tubempc;
 

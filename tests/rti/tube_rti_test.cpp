@@ -1,11 +1,11 @@
 #include <gtest/gtest.h>
 
 #include "alloc_counter.hpp"
+#include "quadrotor/bounder.hpp"
+#include "quadrotor/instances.hpp"  // the shared instances
+#include "quadrotor/settings.hpp"
+#include "quadrotor/task.hpp"
 #include "tubempc/control/tube_init.hpp"
-#include "tubempc/model/quadrotor_bounder.hpp"
-#include "tubempc/model/quadrotor_task.hpp"
-#include "tubempc/ocp/quadrotor_settings.hpp"
-#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 
 using namespace tubempc;
 using Dyn = TubeDynamics<Quadrotor, QuadrotorBounder>;

@@ -10,10 +10,10 @@
 #include <memory>
 #include <string>
 
+#include "quadrotor/bounder.hpp"
+#include "quadrotor/from_config.hpp"
+#include "quadrotor/instances.hpp"  // the shared instances
 #include "tubempc/config/load_scenario.hpp"
-#include "tubempc/config/quadrotor_from_config.hpp"
-#include "tubempc/model/quadrotor_bounder.hpp"
-#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 
 using namespace tubempc;
 using Dyn = TubeDynamics<Quadrotor, QuadrotorBounder>;

@@ -6,17 +6,27 @@
 #include <string>
 
 #include "test_util.hpp"
-#include "tubempc/sim/quadrotor_tube_check.hpp"
+#include "tubempc/config/load_scenario.hpp"
+#include "tubempc/config/model_registry.hpp"
+#include "tubempc/sim/lqr_tube_check.hpp"
 
 using namespace tubempc;
 
 using tubempc::testing::runApp;
 
+namespace {
+// The check of the default scenario's model (the quadrotor, Lemma 1's trace form).
+TubeCheckReport defaultTubeCheck(const LqrTubeCheck& s) {
+  const ScenarioConfig c = defaultScenario();
+  return findModel(c.model.name).tubeCheck(c, s);
+}
+}  // namespace
+
 TEST(TubeCheck, DefaultBounderTubeHoldsFor201Runs) {
-  TubeCheckScenario s;
+  LqrTubeCheck s;
   s.check.runs = 201;
   s.check.jobs = 2;
-  const TubeCheckReport rep = runQuadrotorTubeCheck(s);
+  const TubeCheckReport rep = defaultTubeCheck(s);
   ASSERT_EQ(rep.status, HeuristicStatus::Ok);
   const auto& r = rep.result;
   ASSERT_TRUE(r.ok);
@@ -34,10 +44,10 @@ TEST(TubeCheck, DefaultBounderTubeHoldsFor201Runs) {
 TEST(TubeCheck, DisturbancesBeyondTheDesignSetBreakTheTube) {
   // Negative control: the check must be able to fail. Simulating with a disturbance set
   // twice the size of W (the tube was designed for W) drives trajectories out.
-  TubeCheckScenario s;
+  LqrTubeCheck s;
   s.check.runs = 30;
   s.check.disturbanceScale = 2.0;
-  const TubeCheckReport rep = runQuadrotorTubeCheck(s);
+  const TubeCheckReport rep = defaultTubeCheck(s);
   ASSERT_EQ(rep.status, HeuristicStatus::Ok);
   EXPECT_GT(rep.result.maxTubeRatio, 1.1);
 }

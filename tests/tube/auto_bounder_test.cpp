@@ -21,10 +21,10 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
+#include "quadrotor/bounder.hpp"
 #include "test_util.hpp"
 #include "tubempc/core/ellipsoid.hpp"
 #include "tubempc/model/derivatives.hpp"
-#include "tubempc/model/quadrotor_bounder.hpp"
 #include "tubempc/tube/tube_jacobian.hpp"
 
 using namespace tubempc;

@@ -4,9 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include "quadrotor/bounder.hpp"
 #include "test_util.hpp"
 #include "tubempc/model/derivatives.hpp"
-#include "tubempc/model/quadrotor_bounder.hpp"
 
 using namespace tubempc;
 using Form = QuadrotorBounder::Form;

@@ -2,8 +2,8 @@
 
 #include <gtest/gtest.h>
 
-#include "tubempc/model/quadrotor_bounder.hpp"
-#include "tubempc/model/quadrotor_task.hpp"
+#include "quadrotor/bounder.hpp"
+#include "quadrotor/task.hpp"
 #include "tubempc/tube/heuristic_tube.hpp"
 
 using namespace tubempc;

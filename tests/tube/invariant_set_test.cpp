@@ -3,7 +3,7 @@
 // checks shown able to fail.
 #include <gtest/gtest.h>
 
-#include "tubempc/model/quadrotor_bounder.hpp"
+#include "quadrotor/bounder.hpp"
 #include "tubempc/sim/invariant_sim.hpp"
 
 namespace tubempc {

@@ -2,9 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include "quadrotor/bounder.hpp"
 #include "test_util.hpp"
 #include "tubempc/integrator/rk4.hpp"
-#include "tubempc/model/quadrotor_bounder.hpp"
 
 using namespace tubempc;
 using Dyn = TubeDynamics<Quadrotor, QuadrotorBounder>;

@@ -9,9 +9,9 @@
 #include <random>
 
 #include "alloc_counter.hpp"
+#include "quadrotor/bounder.hpp"
+#include "quadrotor/instances.hpp"  // the shared instances
 #include "test_util.hpp"
-#include "tubempc/model/quadrotor_bounder.hpp"
-#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 
 using namespace tubempc;
 

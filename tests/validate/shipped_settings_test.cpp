@@ -9,13 +9,13 @@
 #include <nlohmann/json.hpp>
 #include <random>
 
+#include "quadrotor/bounder.hpp"
+#include "quadrotor/from_config.hpp"
+#include "quadrotor/instances.hpp"  // the shared instances
 #include "test_util.hpp"
 #include "tubempc/config/load_scenario.hpp"
-#include "tubempc/config/quadrotor_from_config.hpp"
 #include "tubempc/control/tube_init.hpp"
 #include "tubempc/core/ellipsoid.hpp"
-#include "tubempc/model/quadrotor_bounder.hpp"
-#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 #include "tubempc/tube/sym_pack.hpp"
 #include "tubempc/validate/ipopt_ocp.hpp"
 

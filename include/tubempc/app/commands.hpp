@@ -4,18 +4,14 @@
 #include <ostream>
 #include <string>
 
-#include "tubempc/sim/quadrotor_tube_check.hpp"
+#include "tubempc/sim/lqr_tube_check.hpp"
 
 namespace tubempc::app {
 
 struct TubeCheckArgs {
-  std::string config;  ///< TOML file; empty: the embedded default scenario
-  /// scenario.bounder: the tube.bounder to use; empty: the config's.
-  TubeCheckScenario scenario = [] {
-    TubeCheckScenario s;
-    s.bounder.clear();
-    return s;
-  }();
+  std::string config;   ///< TOML file; empty: the embedded default scenario
+  std::string bounder;  ///< the tube.bounder to use, one the model has; empty: the config's
+  LqrTubeCheck scenario;
   bool json = false;
 };
 

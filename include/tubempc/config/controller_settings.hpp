@@ -115,6 +115,8 @@ TubeOcpSettings tubeSettings(const ScenarioConfig& c, const M& m, const Bounder&
     s.terminalSet.centre = set.xref;
     s.terminalSet.shape = set.Q;
     s.terminalSet.weight = t.terminalSetWeight;
+    s.terminalSet.input = set.uref;
+    s.terminalSet.gain = set.K;
   }
   return s;
 }

@@ -5,6 +5,7 @@
 #include "tubempc/config/model_registry.hpp"
 #include "tubempc/sim/invariant_report.hpp"
 #include "tubempc/sim/lqr_tube_check.hpp"
+#include "tubempc/sim/realtime_runner.hpp"
 #include "tubempc/sim/scenario_runner.hpp"
 #include "tubempc/tube/auto_bounder.hpp"
 
@@ -33,6 +34,10 @@ struct AutoCommands {
   static TubeCheckReport tubeCheck(const ScenarioConfig& c, const LqrTubeCheck& s) {
     const M m(modelParams<P>(c.model));
     return tubeCheckAt(m, AutoBounder<M>(m), c, s);
+  }
+  static RealtimeOutcome realtime(const ScenarioConfig& c, double duration) {
+    const M m(modelParams<P>(c.model));
+    return runRealtimeWith(m, AutoBounder<M>(m), c, duration);
   }
 };
 

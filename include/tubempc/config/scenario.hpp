@@ -97,6 +97,9 @@ struct SimConfig {
   int runs = 200;
   std::uint64_t seed = 1;
   double exitTol = 1e-3;  ///< a tube exit is (x-q)^T Q^-1 (x-q) > 1 + exitTol
+  /// Fault injection: tube MPC's high level publishes nothing in [freezeFrom, freezeFrom +
+  /// freezeFor) (a stalled MPC thread); 0: never.
+  double freezeFrom = 0.0, freezeFor = 0.0;
 };
 
 struct ScenarioConfig {

@@ -4,7 +4,10 @@
 // are constant inside a hold interval and the grid is aligned with the intervals, so M is then
 // exactly K Q_theta K^T for the interpolated Q_theta, and (7) checked at both ends of each
 // grid segment keeps E(u_x, M) inside U along the segment (sqrt of a linear function is
-// bounded by its larger end value). Fixed capacity: publishing and evaluating never allocate.
+// bounded by its larger end value). A tube whose horizon ends inside the robust invariant set
+// (docs/invariant.md) carries the set after the horizon instead of a backup tail: one constant
+// sample, the set's law, valid for every later t (the tube is then endless). Fixed capacity:
+// publishing and evaluating never allocate.
 #pragma once
 #include <Eigen/Cholesky>
 #include <algorithm>
@@ -49,10 +52,16 @@ class PublishedTube {
   double dt() const { return dt_; }
   /// The grid step of the horizon.
   double h() const { return dt_ / m_; }
-  /// The last instant the tube covers.
+  /// The end of the horizon and tail; the invariant set, if attached, covers what follows.
   double tEnd() const { return t0_ + dt_ * n_; }
   bool valid() const { return n_ >= 1; }
-  bool covers(double t) const { return valid() && t >= t0_ - 1e-12 && t <= tEnd() + 1e-12; }
+  bool covers(double t) const {
+    return valid() && t >= t0_ - 1e-12 && (endless_ || t <= tEnd() + 1e-12);
+  }
+  /// The invariant set follows tEnd() (setTerminal): every t >= t0 is covered.
+  bool endless() const { return valid() && endless_; }
+  /// t is after tEnd(), in the attached invariant set.
+  bool inTerminal(double t) const { return endless() && t > tEnd() + 1e-12; }
   std::uint64_t id() const { return id_; }
 
   /// Starts a new tube at absolute time t0: `horizon` optimised hold intervals of length dt,
@@ -64,7 +73,17 @@ class PublishedTube {
     n_ = horizon + tail;
     nh_ = horizon;
     id_ = id;
+    endless_ = false;
     return true;
+  }
+  /// Attaches the invariant set E(s.q, Q) with its prepared law s after the horizon, in place
+  /// of the backup tail (the set's law outlasts any tail); the caller has checked that the
+  /// horizon's last cross-section lies inside it (tube_controller.hpp).
+  void setTerminal(const Sample& s, const Mat<NX, NX>& Q) {
+    term_ = s;
+    Qterm_ = Q;
+    n_ = nh_;
+    endless_ = valid();
   }
   /// Grid sample j (0..perInterval) of interval k.
   const Sample& sample(int k, int j) const { return s_[index(k, j)]; }
@@ -80,6 +99,11 @@ class PublishedTube {
       Q.setZero();
       return;
     }
+    if (inTerminal(t)) {
+      q = term_.q;
+      Q = Qterm_;
+      return;
+    }
     int k, j;
     double th;
     locate(t, k, j, th);
@@ -91,6 +115,10 @@ class PublishedTube {
   void at(double t, Sample& out) const {
     if (!valid()) {
       out = Sample{};
+      return;
+    }
+    if (inTerminal(t)) {
+      out = term_;
       return;
     }
     int k, j;
@@ -129,18 +157,20 @@ class PublishedTube {
     lo.setConstant(INFINITY);
     hi.setConstant(-INFINITY);
     if (!valid()) return;
-    int ka, ja, kb, jb;
-    double th;
-    locate(ta, ka, ja, th);
-    locate(tb, kb, jb, th);
-    for (std::size_t i = index(ka, ja); i <= index(kb, jb + 1); ++i) {
-      const Sample& s = s_[i];
+    auto add = [&](const Sample& s) {
       for (int r = 0; r < NU; ++r) {
         const double w = std::sqrt(std::max(s.M(r, r), 0.0));
         lo(r) = std::min(lo(r), s.ux(r) - w);
         hi(r) = std::max(hi(r), s.ux(r) + w);
       }
-    }
+    };
+    if (inTerminal(tb)) add(term_);
+    if (inTerminal(ta)) return;
+    int ka, ja, kb, jb;
+    double th;
+    locate(ta, ka, ja, th);
+    locate(tb, kb, jb, th);
+    for (std::size_t i = index(ka, ja); i <= index(kb, jb + 1); ++i) add(s_[i]);
   }
 
   /// mu of the tube at absolute time t and state x.
@@ -165,6 +195,9 @@ class PublishedTube {
     return static_cast<std::size_t>(base + j);
   }
   int m_ = 1, mt_ = 1, cap_ = 0, capTail_ = 0, n_ = 0, nh_ = 0;
+  bool endless_ = false;
+  Sample term_;
+  Mat<NX, NX> Qterm_ = Mat<NX, NX>::Zero();
   std::vector<Sample> s_;
   std::vector<Mat<NX, NX>> Q_;
   double t0_ = 0.0, dt_ = 1.0;

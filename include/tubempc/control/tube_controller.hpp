@@ -14,6 +14,7 @@
 #include "tubempc/control/handover.hpp"
 #include "tubempc/control/tube_certify.hpp"
 #include "tubempc/control/tube_init.hpp"
+#include "tubempc/core/ellipsoid.hpp"
 #include "tubempc/core/timer.hpp"
 #include "tubempc/ocp/tube_ocp.hpp"
 #include "tubempc/rti/rti_solver.hpp"
@@ -115,6 +116,7 @@ class TubeController {
         (o.tail.intervals > 0 && (o.tail.input.size() != nu || !o.tail.input.allFinite())))
       throw InvalidInput("tube controller: the backup tail needs nu finite inputs and a grid");
     z0_.setZero();
+    prepareTerminal();
   }
   TubeController(const TubeController&) = delete;  // rti_ refers to ocp_
   TubeController& operator=(const TubeController&) = delete;
@@ -231,6 +233,7 @@ class TubeController {
     Stopwatch sc;
     cert_ = certifyTube(ocp_.tubeDynamics(), z0_, rti_.controls(), ocp_.dims().N, ocp_.dims().dt,
                         t + ho.delay, ++id_, out, opt_.tail);
+    if (cert_.status == CertifyStatus::Ok) attachTerminal(out);
     tCertify_ = sc.us();
     if (cert_.status == CertifyStatus::Ok) return TubeUpdate::Published;
     return st == RtiStatus::Ok ? TubeUpdate::CertificationFailed : TubeUpdate::RtiFailed;
@@ -242,9 +245,14 @@ class TubeController {
     ocp_.resetInitialShape();
     ocp_.embed(x, zx_);
     z0_ = zx_;
-    return certifyTube(ocp_.tubeDynamics(), z0_, controls, ocp_.dims().N, ocp_.dims().dt, t, ++id_,
-                       out, opt_.tail);
+    const CertifyReport rep = certifyTube(ocp_.tubeDynamics(), z0_, controls, ocp_.dims().N,
+                                          ocp_.dims().dt, t, ++id_, out, opt_.tail);
+    if (rep.status == CertifyStatus::Ok) attachTerminal(out);
+    return rep;
   }
+
+  /// The invariant set's law is attached to tubes that end inside the set (tube.terminal_set).
+  bool hasTerminalLaw() const { return hasTerm_; }
 
   /// A publication buffer: the horizon plus the backup tail.
   PublishedTube<nx, nu> makeBuffer() const {
@@ -265,6 +273,35 @@ class TubeController {
   double certifyMicros() const { return tCertify_; }
 
  private:
+  // The invariant set of tube.terminal_set with its law, prepared once (set-up: may allocate).
+  void prepareTerminal() {
+    const auto& ts = ocp_.settings().terminalSet;
+    using Mode = TubeOcpSettings::TerminalSet::Mode;
+    if (ts.mode == Mode::None || ts.input.size() != nu || ts.gain.rows() != nu ||
+        ts.gain.cols() != nx || ts.centre.size() != nx || ts.shape.rows() != nx ||
+        ts.shape.cols() != nx)
+      return;
+    const Vec<nx> c = ts.centre;
+    termShape_ = ts.shape;
+    termLlt_.compute(termShape_);
+    if (termLlt_.info() != Eigen::Success) return;
+    const Vec<nu> u = ts.input;
+    const Mat<nu, nx> K = ts.gain;
+    hasTerm_ = prepareFeedback<nx, nu>(c, termShape_, u, K, ocp_.tubeDynamics().model().system().G,
+                                       termSample_);
+  }
+  // A certified tube whose horizon ends inside the invariant set carries the set's law after
+  // the horizon, in place of its tail (docs/invariant.md, "The invariant set as the backup"):
+  // from there the law keeps the state in the set for every admissible disturbance, so the
+  // backup never runs out. The margin absorbs round-off in the gauge.
+  void attachTerminal(PublishedTube<nx, nu>& out) const {
+    if (!hasTerm_ || !out.valid()) return;
+    const int k = out.horizonIntervals() - 1, j = out.perInterval(k);
+    if (containmentGauge<nx>(out.sample(k, j).q, out.shape(k, j), termSample_.q, termLlt_) <=
+        1.0 - 1e-9)
+      out.setTerminal(termSample_, termShape_);
+  }
+
   // The initial set E(q0_, Q0_) at t + d (control/handover.hpp): the construction of
   // opt_.handover, or the other one where it is not available.
   bool initialSet(double t, const VecX& x, const HandoverContext<nx, nu>& ho) {
@@ -333,6 +370,10 @@ class TubeController {
   double tRti_ = 0, tCertify_ = 0;
   bool first_ = true;
   std::uint64_t id_ = 0;
+  bool hasTerm_ = false;
+  FeedbackSample<nx, nu> termSample_;
+  Mat<nx, nx> termShape_ = Mat<nx, nx>::Zero();
+  Eigen::LLT<Mat<nx, nx>> termLlt_;
   VecX ref_ = VecX::Zero(Dyn::nv), zx_ = VecX::Zero(nz), xm_ = VecX::Zero(nx);
   Vec<nz> z0_;
   Vec<nx> q0_ = Vec<nx>::Zero();

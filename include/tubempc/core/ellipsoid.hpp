@@ -38,6 +38,24 @@ bool contains(const Ellipsoid<N>& e, const Vec<N>& x, double tol = 0.0) {
   return ellipsoidRatio(e, x) <= 1.0 + tol;
 }
 
+/// A gauge of E(q1, Q1) inside E(q2, Q2), given the Cholesky factor L2 of Q2: every point
+/// q1 + Q1^(1/2) v, |v| <= 1, has |L2^-1 (x - q2)| <= |L2^-1 (q1 - q2)| + |L2^-1 Q1^(1/2)|_2,
+/// so a value <= 1 proves containment (sufficient; exact for concentric ellipsoids). The
+/// spectral norm, not the trace of method section 3's smooth condition: tighter by up to
+/// sqrt(N). Fixed size: allocates nothing. +inf when an input is not finite.
+template <int N>
+double containmentGauge(const Vec<N>& q1, const Mat<N, N>& Q1, const Vec<N>& q2,
+                        const Eigen::LLT<Mat<N, N>>& L2) {
+  const Vec<N> d = L2.matrixL().solve(q1 - q2);
+  Mat<N, N> S = L2.matrixL().solve(Q1);
+  S = L2.matrixL().solve(S.transpose()).eval();  // L2^-1 Q1 L2^-T (Q1 symmetric)
+  const Mat<N, N> Ssym = 0.5 * (S + S.transpose());
+  const Eigen::SelfAdjointEigenSolver<Mat<N, N>> es(Ssym, Eigen::EigenvaluesOnly);
+  const double lmax = es.eigenvalues().maxCoeff();
+  const double g = d.norm() + std::sqrt(std::max(lmax, 0.0));
+  return std::isfinite(g) && es.info() == Eigen::Success ? g : INFINITY;
+}
+
 /// A square root L (L L^T = Q) for sampling, by eigen-decomposition so that a
 /// semidefinite Q (a disturbance set that is flat in some direction) works too.
 template <int N>

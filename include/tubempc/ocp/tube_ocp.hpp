@@ -58,6 +58,10 @@ struct TubeOcpSettings {
     VecX centre;
     MatXX shape;
     double weight = 1e3;
+    /// The set's law (u_ref, K_ref): the low level's backup after a tube that ends inside the
+    /// set (control/tube_controller.hpp); empty: none.
+    VecX input;
+    MatXX gain;
   } terminalSet;
   /// Back-off of (7) and (10) at the RK4 nodes: the OCP sees the tube only at its coarse RK4
   /// nodes, the certification (control/tube_certify.hpp) re-integrates it finely and checks

@@ -68,6 +68,7 @@ struct RunResult {
   int certificationFailures = 0;  ///< samples whose tube did not certify (none published)
   int handoverRejects = 0;        ///< of which: state outside the new tube at hand-over
   int fallbacks = 0;              ///< samples that published nothing (the last tube kept)
+  int endlessTubes = 0;           ///< published tubes that end in the invariant set
   int handoverFailures = 0;       ///< samples with no initial set at hand-over (none expected)
   int invalidMeasurements = 0;    ///< samples whose measurement was not finite
   int handoverByMethod[3] = {0, 0, 0};  ///< initial sets by HandoverMethod (enclose, inherit, fuse)
@@ -76,6 +77,7 @@ struct RunResult {
   int certifyFailureInTail = 0;  ///< of the certification failures: in the backup tail
   int frozenSamples = 0;         ///< samples skipped by ClosedLoopOptions::freezeFrom
   int tailSteps = 0;             ///< fine steps run on the backup tail of the active tube
+  int terminalSteps = 0;         ///< fine steps in the invariant set after the active tube
   int expiredSteps = 0;          ///< fine steps past the end of the active tube (and its tail)
   int relaxedQps = 0;            ///< CE: RTIs whose QP was infeasible and solved relaxed
   int softenedSamples = 0;       ///< CE: samples whose plan has an active slack (> 1e-9)
@@ -159,7 +161,10 @@ void checkTubeStep(const M& m, const PublishedTube<NX, NU>& tube, double t, cons
   if (outsideBox(m, u)) ++r.inputViolations;
   const double ratio = tube.ratio(t, x, g);
   if (tube.covers(t)) {
-    if (t > tube.tailStart() + 1e-12) ++r.tailSteps;
+    if (tube.inTerminal(t))
+      ++r.terminalSteps;
+    else if (t > tube.tailStart() + 1e-12)
+      ++r.tailSteps;
     r.maxTubeRatio = std::max(r.maxTubeRatio, ratio);
     if (!(ratio <= 1.0 + exitTol)) ++r.tubeExits;
   } else {
@@ -241,6 +246,7 @@ RunResult runTubeLoop(TubeController<Dyn>& ctrl, const PublishedTube<Dyn::nx, Dy
       }
       if (up == TubeUpdate::Published) {
         r.certifyUs.push_back(ctrl.certifyMicros());
+        if (back.endless()) ++r.endlessTubes;
         pending = true;
         pendingAt = n + clk.delaySteps;
         if (o.recordTubes && clk.recordSteps)

@@ -29,6 +29,10 @@ inline ClosedLoopOptions loopOptions(const ScenarioConfig& c, std::uint64_t seed
   o.recordEvery = record ? every : 0.0;
   o.recordTubes = record && nominal;
   o.errorWeight = c.task.Pdiag;
+  if (c.sim.freezeFor > 0) {
+    o.freezeFrom = c.sim.freezeFrom;
+    o.freezeFor = c.sim.freezeFor;
+  }
   return o;
 }
 

@@ -60,7 +60,7 @@
 // Kinks. The bound is piecewise smooth, not smooth: it has kinks where a branch switches (the
 // extreme product of an interval multiplication, mag and max(U, -L), an extremum of sin/cos
 // entering a box, min(0, .) and max(0, .) of a diagonal enclosure), e.g. where a box B(t_p)
-// reaches 0 in tan'' = 2 tan (1 + tan^2). Lemma 1 (model/quadrotor_bounder.hpp) has a kink at
+// reaches 0 in tan'' = 2 tan (1 + tan^2). Lemma 1 (models/quadrotor/bounder.hpp) has a kink at
 // q_j = 0 too. At a kink the derivatives are those of the branch taken (one one-sided
 // derivative), the same for every T.
 //

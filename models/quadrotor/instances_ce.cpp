@@ -1,6 +1,6 @@
 // The quadrotor's certainty-equivalent OCP, RTI solver, controller and closed loop
-// (sim/quadrotor_instances.hpp).
-#include "tubempc/sim/quadrotor_instances.hpp"
+// (instances.hpp).
+#include "quadrotor/instances.hpp"
 
 namespace tubempc {
 

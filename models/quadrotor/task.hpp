@@ -1,7 +1,7 @@
 // The paper's quadrotor task (method section 6, Table I): fly from x0 to the hover point
 // x_ref next to the wall x1 <= 4, with the position weight P.
 #pragma once
-#include "tubempc/model/quadrotor.hpp"
+#include "quadrotor/quadrotor.hpp"
 
 namespace tubempc {
 

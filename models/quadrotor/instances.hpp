@@ -1,13 +1,14 @@
 // The quadrotor's heavy template instances, compiled once in the library
-// (src/sim/quadrotor_instances_*.cpp) instead of in every file that uses them: the tube and
+// (models/quadrotor/instances_*.cpp) instead of in every file that uses them: the tube and
 // certainty-equivalent RTI solvers, OCPs and controllers and their closed loops. Measured on
 // one test file (ASan + UBSan, -O1): 209 s without, 150 s with these declarations
-// (docs/performance.md, "Build time"). Include it in every file that uses them (before their first use); it changes no code.
+// (docs/performance.md, "Build time"). Include it in every file that uses them (before their first
+// use); it changes no code.
 #pragma once
+#include "quadrotor/bounder.hpp"
 #include "tubempc/control/ce_controller.hpp"
 #include "tubempc/control/tube_controller.hpp"
 #include "tubempc/control/tube_init.hpp"
-#include "tubempc/model/quadrotor_bounder.hpp"
 #include "tubempc/sim/closed_loop.hpp"
 
 namespace tubempc {

@@ -1,5 +1,5 @@
-// The quadrotor's tube controller and its closed loop (sim/quadrotor_instances.hpp).
-#include "tubempc/sim/quadrotor_instances.hpp"
+// The quadrotor's tube controller and its closed loop (instances.hpp).
+#include "quadrotor/instances.hpp"
 
 namespace tubempc {
 

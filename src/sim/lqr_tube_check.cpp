@@ -1,16 +1,11 @@
-#include "tubempc/sim/quadrotor_tube_check.hpp"
+// LqrTubeCheck::validate (sim/lqr_tube_check.hpp): the options of `tubempc tube-check`.
+#include "tubempc/sim/lqr_tube_check.hpp"
+
+#include <cmath>
 
 #include "tubempc/core/error.hpp"
-#include "tubempc/model/quadrotor_bounder.hpp"
-#include "tubempc/model/quadrotor_task.hpp"
-#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 
 namespace tubempc {
-
-void TubeCheckScenario::validate() const {
-  QuadrotorBounder::parseForm(bounder);
-  LqrTubeCheck::validate();
-}
 
 void LqrTubeCheck::validate() const {
   auto positive = [](double v, const char* name) {
@@ -38,16 +33,6 @@ void LqrTubeCheck::validate() const {
   if (!(horizon / check.fineStep <= 1e8)) throw InvalidInput("horizon / fine-step must be <= 1e8");
   if (check.runs > 1000000 || check.jobs > 256)
     throw InvalidInput("runs must be <= 1000000 and jobs <= 256");
-}
-
-TubeCheckReport runQuadrotorTubeCheck(const TubeCheckScenario& s) {
-  s.validate();
-  const Quadrotor model;
-  const QuadrotorTask task;
-  const QuadrotorBounder bounder(model, QuadrotorBounder::parseForm(s.bounder));
-  using Dyn = TubeDynamics<Quadrotor, QuadrotorBounder>;
-  const Dyn dyn(model, bounder);
-  return runLqrTubeCheck(dyn, task.x0, task.xref, model.hoverInput(), s);
 }
 
 }  // namespace tubempc

@@ -2,8 +2,8 @@
 // tube.bounder (the generic forms: config/controller_settings.hpp).
 // Set-up code: allocates, throws InvalidInput (unknown model, terminal ingredients failing).
 #pragma once
+#include "quadrotor/quadrotor.hpp"
 #include "tubempc/config/controller_settings.hpp"
-#include "tubempc/model/quadrotor.hpp"
 
 namespace tubempc {
 

@@ -1,4 +1,4 @@
-#include "tubempc/model/quadrotor.hpp"
+#include "quadrotor/quadrotor.hpp"
 
 #include "tubempc/core/error.hpp"
 

@@ -3,7 +3,7 @@
 // steps per interval, P on the positions and the input weight R = 1e-2 I on u - u_hover
 // (the smallest regularisation that makes the condensed QP well posed).
 #pragma once
-#include "tubempc/model/quadrotor_task.hpp"
+#include "quadrotor/task.hpp"
 #include "tubempc/ocp/ce_ocp.hpp"
 #include "tubempc/ocp/tube_ocp.hpp"
 

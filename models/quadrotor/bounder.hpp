@@ -15,8 +15,8 @@
 #include <string_view>
 #include <utility>
 
+#include "quadrotor/quadrotor.hpp"
 #include "tubempc/core/error.hpp"
-#include "tubempc/model/quadrotor.hpp"
 
 namespace tubempc {
 

@@ -1,9 +1,9 @@
 // The quadrotor's parameters and its controllers' settings with the Lemma 1 bounder.
-#include "tubempc/config/quadrotor_from_config.hpp"
+#include "quadrotor/from_config.hpp"
 
+#include "quadrotor/bounder.hpp"
+#include "quadrotor/instances.hpp"  // the shared instances
 #include "tubempc/config/model_registry.hpp"
-#include "tubempc/model/quadrotor_bounder.hpp"
-#include "tubempc/sim/quadrotor_instances.hpp"  // the shared instances
 
 namespace tubempc {
 

@@ -1,5 +1,5 @@
-// The quadrotor's tube OCP and RTI solver instances (sim/quadrotor_instances.hpp).
-#include "tubempc/sim/quadrotor_instances.hpp"
+// The quadrotor's tube OCP and RTI solver instances (instances.hpp).
+#include "quadrotor/instances.hpp"
 
 namespace tubempc {
 

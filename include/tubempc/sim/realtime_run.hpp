@@ -1,0 +1,26 @@
+// The real-time mode of a scenario (`tubempc realtime`, docs/realtime.md): the tube controller's
+// two levels on two threads in wall-clock time with a simulated plant, for any registered model
+// (its entry's `realtime`, config/model_registry.hpp; the body is sim/realtime_runner.hpp).
+#pragma once
+#include <array>
+
+#include "tubempc/control/realtime_loop.hpp"
+#include "tubempc/sim/closed_loop.hpp"
+
+namespace tubempc {
+
+struct RealtimeOutcome {
+  RealtimeOptions options;         ///< periods, duration and latency bound used
+  RealtimeReport loop;             ///< the two loops' timing and hand-over counts
+  RunResult plant;                 ///< the fast loop's checks, as in the simulated closed loop
+  int notPublished = 0;            ///< samples whose update did not publish a tube
+  int withoutActive = 0;           ///< samples whose hand-over set knew only the input box
+  std::array<int, 5> byOutcome{};  ///< updates by TubeUpdate
+  std::array<int, 6> byCause{};    ///< certification failures by CertifyStatus
+  /// A tube exit, a constraint violation or an input outside the box happened.
+  bool failed() const {
+    return plant.tubeExits > 0 || plant.maxExcess > 0 || plant.inputViolations > 0;
+  }
+};
+
+}  // namespace tubempc

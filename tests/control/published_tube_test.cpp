@@ -1,0 +1,116 @@
+// The published tube's invariant-set segment (control/published_tube.hpp) and the containment
+// gauge that decides when a tube may carry it (core/ellipsoid.hpp): after tEnd() the tube
+// answers with the set and its law, for every later t, and only a gauge <= 1 proves
+// containment (checked against samples of the inner ellipsoid, and shown able to fail).
+#include "tubempc/control/published_tube.hpp"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "alloc_counter.hpp"
+#include "test_util.hpp"
+#include "tubempc/core/ellipsoid.hpp"
+
+using namespace tubempc;
+
+TEST(ContainmentGauge, AtMostOneProvesContainmentAndLargerValuesOccur) {
+  constexpr int n = 3;
+  std::mt19937_64 rng(4);
+  std::normal_distribution<double> g(0, 1);
+  int inside = 0, outside = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const Mat<n, n> Q2 = tubempc::testing::randomSpd<n>(rng, 0.05, 2.0);
+    const Mat<n, n> Q1 = tubempc::testing::randomSpd<n>(rng, 0.002, 0.1);
+    Vec<n> q1;
+    for (int i = 0; i < n; ++i) q1(i) = 0.3 * g(rng);
+    const Vec<n> q2 = Vec<n>::Zero();
+    const Eigen::LLT<Mat<n, n>> l2(Q2);
+    const double gauge = containmentGauge<n>(q1, Q1, q2, l2);
+    ASSERT_TRUE(std::isfinite(gauge));
+    if (gauge > 1.0) {
+      ++outside;
+      continue;
+    }
+    ++inside;
+    const Mat<n, n> L1 = ellipsoidFactor<n>(Q1);
+    for (int s = 0; s < 200; ++s) {
+      const Vec<n> x = sampleBoundary<n>(q1, L1, rng);
+      ASSERT_LE((x - q2).dot(l2.solve(x - q2)), 1.0 + 1e-12) << "trial " << trial;
+    }
+  }
+  EXPECT_GT(inside, 20);
+  EXPECT_GT(outside, 20);
+  // Concentric: exact, sqrt of the largest eigenvalue of Q2^-1 Q1.
+  const Mat<n, n> I = Mat<n, n>::Identity();
+  EXPECT_NEAR(
+      containmentGauge<n>(Vec<n>::Zero(), 0.25 * I, Vec<n>::Zero(), Eigen::LLT<Mat<n, n>>(I)), 0.5,
+      1e-12);
+  EXPECT_EQ(containmentGauge<n>(Vec<n>::Constant(NAN), I, Vec<n>::Zero(), Eigen::LLT<Mat<n, n>>(I)),
+            INFINITY);
+  // The high level evaluates it after every certification: it must not allocate.
+  const Eigen::LLT<Mat<n, n>> l(I);
+  const Mat<n, n> Q1 = 0.2 * I;
+  const Vec<n> q1 = Vec<n>::Constant(0.1), q2 = Vec<n>::Zero();
+  double sink = 0;
+  const tubempc::testing::AllocationScope scope;
+  for (int i = 0; i < 10; ++i) sink += containmentGauge<n>(q1, Q1, q2, l);
+  EXPECT_EQ(scope.heapCalls(), 0u);
+  EXPECT_GT(sink, 0.0);
+}
+
+TEST(PublishedTube, TheInvariantSetCoversEveryInstantAfterTheTube) {
+  constexpr int nx = 2, nu = 1;
+  PublishedTube<nx, nu> tube(2, 4);
+  ASSERT_TRUE(tube.reset(1.0, 0.5, 2, 0, 7));
+  for (int k = 0; k < 2; ++k)
+    for (int j = 0; j <= 4; ++j) {
+      auto& s = tube.sample(k, j);
+      s.q = Vec<nx>(1.0 + k, 0.0);
+      s.ux = Vec<nu>(0.5);
+      s.M = Mat<nu, nu>::Constant(0.01);
+      tube.shape(k, j) = 0.1 * Mat<nx, nx>::Identity();
+    }
+  EXPECT_FALSE(tube.endless());
+  EXPECT_FALSE(tube.covers(2.5));
+  FeedbackSample<nx, nu> set;
+  set.q = Vec<nx>(3.0, 0.0);
+  set.ux = Vec<nu>(-0.2);
+  set.M = Mat<nu, nu>::Constant(0.04);
+  const Mat<nx, nx> Qset = 4.0 * Mat<nx, nx>::Identity();
+  tube.setTerminal(set, Qset);
+  EXPECT_TRUE(tube.endless());
+  for (double t : {2.0 + 1e-9, 2.5, 1e6}) {
+    EXPECT_TRUE(tube.covers(t)) << t;
+    EXPECT_TRUE(tube.inTerminal(t)) << t;
+    Vec<nx> q;
+    Mat<nx, nx> Q;
+    tube.tubeAt(t, q, Q);
+    EXPECT_EQ(q, set.q);
+    EXPECT_EQ(Q, Qset);
+    FeedbackSample<nx, nu> s;
+    tube.at(t, s);
+    EXPECT_EQ(s.ux, set.ux);
+  }
+  EXPECT_FALSE(tube.inTerminal(2.0));  // the tube's own last sample
+  EXPECT_FALSE(tube.covers(0.5));      // before t0: nothing
+  // The input envelope of a window that reaches into the set includes the set's law.
+  Vec<nu> lo, hi;
+  tube.inputEnvelope(1.5, 3.0, lo, hi);
+  EXPECT_NEAR(lo(0), -0.4, 1e-12);
+  EXPECT_NEAR(hi(0), 0.6, 1e-12);
+  tube.inputEnvelope(2.5, 3.0, lo, hi);
+  EXPECT_NEAR(lo(0), -0.4, 1e-12);
+  EXPECT_NEAR(hi(0), 0.0, 1e-12);
+  // A new tube starts without the set.
+  ASSERT_TRUE(tube.reset(5.0, 0.5, 2, 0, 8));
+  EXPECT_FALSE(tube.endless());
+  EXPECT_FALSE(tube.covers(6.5));
+  // The set replaces a backup tail: it follows the horizon.
+  PublishedTube<nx, nu> tailed(2, 4, 3, 2);
+  ASSERT_TRUE(tailed.reset(0.0, 0.5, 2, 3, 9));
+  EXPECT_DOUBLE_EQ(tailed.tEnd(), 2.5);
+  tailed.setTerminal(set, Qset);
+  EXPECT_DOUBLE_EQ(tailed.tEnd(), 1.0);
+  EXPECT_TRUE(tailed.inTerminal(1.5));
+}
