@@ -32,8 +32,8 @@ Sizes sizesOf(const ScenarioConfig& c) {
   Sizes z;
   z.nx = e.nx;
   z.nu = e.nu;
-  z.nz = e.nx + e.nx * (e.nx + 1) / 2.0;
-  z.nv = 2 + e.nu + e.nu * e.nx;
+  z.nz = e.nx + symSize(e.nx);    // TubeLayout::nz
+  z.nv = 2 + e.nu + e.nu * e.nx;  // TubeLayout::nv: lambda, kappa, u_x, K
   const ModelInfo info = e.info(c);
   z.stateRows = static_cast<double>(info.C.cols());
   z.domainRows = 2.0 * info.domainLimits;

@@ -231,9 +231,7 @@ class TubeController {
     ocp_.embed(xm_, zx_);
     z0_ = zx_;
     Stopwatch sc;
-    cert_ = certifyTube(ocp_.tubeDynamics(), z0_, rti_.controls(), ocp_.dims().N, ocp_.dims().dt,
-                        t + ho.delay, ++id_, out, opt_.tail);
-    if (cert_.status == CertifyStatus::Ok) attachTerminal(out);
+    cert_ = certifyFromZ0(rti_.controls(), t + ho.delay, out);
     tCertify_ = sc.us();
     if (cert_.status == CertifyStatus::Ok) return TubeUpdate::Published;
     return st == RtiStatus::Ok ? TubeUpdate::CertificationFailed : TubeUpdate::RtiFailed;
@@ -245,14 +243,8 @@ class TubeController {
     ocp_.resetInitialShape();
     ocp_.embed(x, zx_);
     z0_ = zx_;
-    const CertifyReport rep = certifyTube(ocp_.tubeDynamics(), z0_, controls, ocp_.dims().N,
-                                          ocp_.dims().dt, t, ++id_, out, opt_.tail);
-    if (rep.status == CertifyStatus::Ok) attachTerminal(out);
-    return rep;
+    return certifyFromZ0(controls, t, out);
   }
-
-  /// The invariant set's law is attached to tubes that end inside the set (tube.terminal_set).
-  bool hasTerminalLaw() const { return hasTerm_; }
 
   /// A publication buffer: the horizon plus the backup tail.
   PublishedTube<nx, nu> makeBuffer() const {
@@ -289,6 +281,15 @@ class TubeController {
     const Mat<nu, nx> K = ts.gain;
     hasTerm_ = prepareFeedback<nx, nu>(c, termShape_, u, K, ocp_.tubeDynamics().model().system().G,
                                        termSample_);
+  }
+  // The published tube of `controls` from z0_ at t0 (certifyTube), with the invariant set
+  // attached where its horizon ends inside it.
+  template <class Controls>
+  CertifyReport certifyFromZ0(const Controls& controls, double t0, PublishedTube<nx, nu>& out) {
+    const CertifyReport rep = certifyTube(ocp_.tubeDynamics(), z0_, controls, ocp_.dims().N,
+                                          ocp_.dims().dt, t0, ++id_, out, opt_.tail);
+    if (rep.status == CertifyStatus::Ok) attachTerminal(out);
+    return rep;
   }
   // A certified tube whose horizon ends inside the invariant set carries the set's law after
   // the horizon, in place of its tail (docs/invariant.md, "The invariant set as the backup"):

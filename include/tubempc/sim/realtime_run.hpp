@@ -19,7 +19,7 @@ struct RealtimeOutcome {
   std::array<int, 6> byCause{};    ///< certification failures by CertifyStatus
   /// A tube exit, a constraint violation or an input outside the box happened.
   bool failed() const {
-    return plant.tubeExits > 0 || plant.maxExcess > 0 || plant.inputViolations > 0;
+    return plant.tubeExits > 0 || plant.violated() || plant.inputViolations > 0;
   }
 };
 
