@@ -17,6 +17,8 @@ int main(int argc, char** argv) {
   tubempc::app::BenchArgs ba;
   auto* bench = app.add_subcommand("bench", "closed-loop RTI latency of CE and tube MPC");
   // Upper limits keep every command's run time and sample memory bounded.
+  bench->add_option("config", ba.config, "scenario TOML (default: the embedded quadrotor)")
+      ->check(CLI::ExistingFile);
   bench->add_option("--ce-rtis", ba.ceRtis, "certainty-equivalent RTIs")
       ->check(CLI::Range(1, 1000000))
       ->capture_default_str();

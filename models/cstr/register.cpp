@@ -117,6 +117,7 @@ ScenarioConfig cstrDefaults() {
   c.tube.stateBackoff = 0.2;       // no (10) failures at the heat-up peak (0.1: 2.5 % fallbacks)
   c.tube.braking.enabled = false;  // the operating point is unstable: no constant-input tail
   c.tube.braking.input = VecX::Constant(1, 300.0);
+  c.tube.terminalSetRadiusScale = VecX::Ones(2);
   c.sim.duration = 4.0;
   c.sim.finePeriod = 1e-3;
   c.sim.disturbanceHold = 0.05;
@@ -152,7 +153,8 @@ const ModelEntry& modelEntry_cstr() {
                             .run = AutoCommands<Cstr, P>::run,
                             .invariant = AutoCommands<Cstr, P>::invariant,
                             .tubeCheck = AutoCommands<Cstr, P>::tubeCheck,
-                            .realtime = AutoCommands<Cstr, P>::realtime};
+                            .realtime = AutoCommands<Cstr, P>::realtime,
+                            .bench = AutoCommands<Cstr, P>::bench};
   return e;
 }
 

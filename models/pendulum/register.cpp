@@ -66,6 +66,8 @@ ScenarioConfig pendulumDefaults() {
   c.tube.bounder = "auto";
   c.tube.braking.enabled = false;
   c.tube.braking.input = VecX::Zero(1);
+  c.tube.terminalSet = "backup";  // its tubes reach the largest set (docs/invariant.md)
+  c.tube.terminalSetRadiusScale = VecX::Ones(2);
   c.sim.duration = 3.0;
   c.sim.finePeriod = 1e-4;
   return c;
@@ -102,7 +104,8 @@ const ModelEntry& modelEntry_pendulum() {
                             .run = AutoCommands<Pendulum, P>::run,
                             .invariant = AutoCommands<Pendulum, P>::invariant,
                             .tubeCheck = AutoCommands<Pendulum, P>::tubeCheck,
-                            .realtime = AutoCommands<Pendulum, P>::realtime};
+                            .realtime = AutoCommands<Pendulum, P>::realtime,
+                            .bench = AutoCommands<Pendulum, P>::bench};
   return e;
 }
 

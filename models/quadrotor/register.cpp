@@ -8,6 +8,7 @@
 #include "quadrotor/from_config.hpp"
 #include "quadrotor/instances.hpp"  // the shared instances
 #include "quadrotor/run_auto.hpp"
+#include "quadrotor/settings.hpp"
 #include "tubempc/config/model_checks.hpp"
 #include "tubempc/config/model_commands.hpp"
 #include "tubempc/config/model_info.hpp"
@@ -138,6 +139,34 @@ RealtimeOutcome quadrotorRealtime(const ScenarioConfig& c, double duration) {
   return runRealtimeWith(m, lemma1(m, c), c, duration);
 }
 
+// `tubempc bench`: the paper's settings first (models/quadrotor/settings.hpp: one RTI per
+// 0.2 s sample, 3 RK4 steps, no terminal ingredients), then the configured (shipped) ones.
+RtiBenchReport quadrotorBench(const ScenarioConfig& c, int ceRtis, int tubeRtis,
+                              std::uint64_t seed) {
+  RtiBenchReport r;
+  r.referenceUs = {{"ce_rti", 159},
+                   {"tube_rti", 81600},
+                   {"acado_here_ce_rti", 19},
+                   {"acado_here_tube_rti", 4900}};
+  {
+    const Quadrotor m;
+    const QuadrotorTask task;
+    const CeOcpSettings ce = quadrotorCeSettings(m, task);
+    r.rows.push_back(benchCe("ce", m, ce, RtiOptions{}, task.x0, ceRtis, BenchLoop{}, seed));
+    RtiOptions opt;
+    opt.rolloutNodes = true;
+    opt.meritLineSearch = true;
+    r.rows.push_back(benchTube("tube", m, QuadrotorBounder(m), quadrotorTubeSettings(m, task), ce,
+                               opt, task.x0, tubeRtis, BenchLoop{}, seed + 1));
+  }
+  const Quadrotor m(quadrotorParams(c.model));
+  if (c.tube.bounder == "auto")
+    quadrotorAutoBench(m, c, ceRtis, tubeRtis, seed, r);
+  else
+    benchShipped(c, m, lemma1(m, c), ceRtis, tubeRtis, seed, r);
+  return r;
+}
+
 }  // namespace
 
 const ModelEntry& modelEntry_quadrotor() {
@@ -155,7 +184,8 @@ const ModelEntry& modelEntry_quadrotor() {
                             .run = quadrotorRun,
                             .invariant = quadrotorInvariant,
                             .tubeCheck = quadrotorTubeCheck,
-                            .realtime = quadrotorRealtime};
+                            .realtime = quadrotorRealtime,
+                            .bench = quadrotorBench};
   return e;
 }
 

@@ -37,4 +37,9 @@ RealtimeOutcome quadrotorAutoRealtime(const Quadrotor& m, const ScenarioConfig& 
   return runRealtimeWith(m, autoBounder(m), c, duration);
 }
 
+void quadrotorAutoBench(const Quadrotor& m, const ScenarioConfig& c, int ceRtis, int tubeRtis,
+                        std::uint64_t seed, RtiBenchReport& out) {
+  benchShipped(c, m, autoBounder(m), ceRtis, tubeRtis, seed, out);
+}
+
 }  // namespace tubempc

@@ -6,6 +6,7 @@
 #include "tubempc/sim/invariant_report.hpp"
 #include "tubempc/sim/lqr_tube_check.hpp"
 #include "tubempc/sim/realtime_run.hpp"
+#include "tubempc/sim/rti_bench.hpp"
 #include "tubempc/sim/scenario_run.hpp"
 
 namespace tubempc {
@@ -17,5 +18,7 @@ InvariantReport quadrotorAutoInvariant(const Quadrotor& m, const ScenarioConfig&
 TubeCheckReport quadrotorAutoTubeCheck(const Quadrotor& m, const ScenarioConfig& c,
                                        const LqrTubeCheck& s);
 RealtimeOutcome quadrotorAutoRealtime(const Quadrotor& m, const ScenarioConfig& c, double duration);
+void quadrotorAutoBench(const Quadrotor& m, const ScenarioConfig& c, int ceRtis, int tubeRtis,
+                        std::uint64_t seed, RtiBenchReport& out);
 
 }  // namespace tubempc

@@ -106,6 +106,10 @@ ScenarioConfig quadtankDefaults() {
   c.tube.stateBackoff = 0.03;
   c.tube.braking.enabled = false;
   c.tube.braking.input = u;
+  // The invariant set's radius as a fraction of each level: the upper tanks are near empty,
+  // where the square-root outflow's bound grows without limit.
+  c.tube.terminalSetRadius = 0.6;
+  c.tube.terminalSetRadiusScale = xref;
   c.sim.duration = 400.0;
   c.sim.finePeriod = 0.05;
   c.sim.disturbanceHold = 50.0;  // a slowly drifting unmeasured flow
@@ -141,7 +145,8 @@ const ModelEntry& modelEntry_quadtank() {
                             .run = AutoCommands<QuadTank, P>::run,
                             .invariant = AutoCommands<QuadTank, P>::invariant,
                             .tubeCheck = AutoCommands<QuadTank, P>::tubeCheck,
-                            .realtime = AutoCommands<QuadTank, P>::realtime};
+                            .realtime = AutoCommands<QuadTank, P>::realtime,
+                            .bench = AutoCommands<QuadTank, P>::bench};
   return e;
 }
 

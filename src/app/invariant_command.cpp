@@ -33,7 +33,10 @@ int runInvariant(const InvariantArgs& a, std::ostream& out) {
   const auto& c = set.check;
   if (a.json) {
     nlohmann::json j{{"model", cfg.model.name},
+                     {"size", cfg.tube.terminalSetSize},
                      {"trace", set.trace},
+                     {"smallest_trace", set.smallestTrace},
+                     {"scale", set.scale},
                      {"max_eig_phi", c.maxEigPhi},
                      {"input_margin_min", c.inputMarginMin},
                      {"state_margin_min", c.stateMarginMin},
@@ -58,14 +61,15 @@ int runInvariant(const InvariantArgs& a, std::ostream& out) {
     out << j.dump() << "\n";
   } else {
     out << std::setprecision(6) << "invariant set at x_ref (" << cfg.model.name << ", bounder "
-        << cfg.tube.bounder << "): trace " << set.trace << ", lambda " << set.lambda << ", kappa "
-        << set.kappa << ", D " << set.radius << "\n  max eig Phi " << c.maxEigPhi
-        << ", input margin " << c.inputMarginMin << ", state margin " << c.stateMarginMin << " ("
-        << set.lmis << " LMIs, " << set.seconds << " s)\n  simulated from " << set.simStarts
-        << " boundary points at step " << set.simStep << ", adversarial: max ratio " << sim.maxRatio
-        << " (half step " << set.simHalf.maxRatio << ", extrapolated excess " << set.simExcess
-        << "), input violations " << sim.inputViolations << "\n  "
-        << (held ? "invariant" : "NOT INVARIANT") << "\n";
+        << cfg.tube.bounder << ", " << cfg.tube.terminalSetSize << "): trace " << set.trace
+        << " (smallest " << set.smallestTrace << ", Q >= " << set.scale << " Q_smallest), lambda "
+        << set.lambda << ", kappa " << set.kappa << ", D " << set.radius << "\n  max eig Phi "
+        << c.maxEigPhi << ", input margin " << c.inputMarginMin << ", state margin "
+        << c.stateMarginMin << " (" << set.lmis << " LMIs, " << set.seconds
+        << " s)\n  simulated from " << set.simStarts << " boundary points at step " << set.simStep
+        << ", adversarial: max ratio " << sim.maxRatio << " (half step " << set.simHalf.maxRatio
+        << ", extrapolated excess " << set.simExcess << "), input violations "
+        << sim.inputViolations << "\n  " << (held ? "invariant" : "NOT INVARIANT") << "\n";
   }
   return held ? 0 : 1;
 }

@@ -465,8 +465,11 @@ void tubeSection(std::ostream& o, const json& s, const Model& m) {
         : ts == "soft" ? "**soft**, a penalty of weight " +
                              get(s, {"settings", "tube", "terminal_set_weight"}) +
                              " on its excess: tubes may end outside the set."
-                       : "**none**: the tubes end wherever the horizon does; the backup tail "
-                         "carries the plant after it.")
+        : ts == "backup"
+            ? "**backup** only: no OCP term; a tube that ends inside the set carries it as "
+              "its endless backup."
+            : "**none**: the tubes end wherever the horizon does; the backup tail "
+              "carries the plant after it.")
     << "\n\n";
 }
 

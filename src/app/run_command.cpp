@@ -164,6 +164,8 @@ json settingsJson(const ScenarioConfig& c) {
   tube["handover"] = c.tube.handover;
   tube["terminal_set"] = c.tube.terminalSet;
   tube["terminal_set_weight"] = c.tube.terminalSetWeight;
+  tube["terminal_set_size"] = c.tube.terminalSetSize;
+  tube["terminal_set_radius"] = c.tube.terminalSetRadius;
   json ce = loop(c.ce.loop);
   const double w = c.ce.softWeight;
   ce["soft_weight"] = w > 0 && std::isfinite(w) ? json(w) : json("hard");

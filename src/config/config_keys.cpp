@@ -287,11 +287,29 @@ std::vector<Table> makeDefinitions() {
                    "active tube's cross-section); `docs/handover.md`"},
            {.name = "terminal_set",
             .field = at<&S::tube, &TubeConfig::terminalSet>,
-            .range = oneOf({"none", "soft", "hard"}),
-            .doc = "terminal containment of `E(q(T), Q(T))` in the robust invariant set at "
-                   "`task.xref` (`tubempc invariant`, `docs/invariant.md`): `\"hard\"` a "
-                   "terminal constraint, `\"soft\"` a quadratic penalty on its excess, "
-                   "`\"none\"` neither"},
+            .range = oneOf({"none", "backup", "soft", "hard"}),
+            .doc = "the robust invariant set at `task.xref` (`tubempc invariant`, "
+                   "`docs/invariant.md`): `\"backup\"` the low level's endless backup after "
+                   "every tube that ends inside it; `\"soft\"` also a penalty on the excess of "
+                   "`E(q(T), Q(T))` over it in the tube OCP, `\"hard\"` a terminal "
+                   "constraint; `\"none\"` not computed"},
+           {.name = "terminal_set_size",
+            .field = at<&S::tube, &TubeConfig::terminalSetSize>,
+            .range = oneOf({"largest", "smallest"}),
+            .doc = "which invariant set: `\"smallest\"` trace, or `\"largest\"` scaled "
+                   "copy of the smallest (the one tubes can reach; `docs/invariant.md`)"},
+           {.name = "terminal_set_radius",
+            .field = at<&S::tube, &TubeConfig::terminalSetRadius>,
+            .range = gt(0),
+            .unit = "units of the states (times the scale)",
+            .doc = "the invariant set's largest radius `D` on the components `Omega` depends "
+                   "on: `Q(k, k) <= (D scale_k)^2`, for `D` in this times 0.1, 0.25, 0.5, 1"},
+           {.name = "terminal_set_radius_scale",
+            .field = at<&S::tube, &TubeConfig::terminalSetRadiusScale>,
+            .entries = kNx,
+            .range = gt(0),
+            .doc = "per-state factor of that radius (states of different units, or near the "
+                   "bounder's domain: the quadruple tank's levels)"},
            {.name = "terminal_set_weight",
             .field = at<&S::tube, &TubeConfig::terminalSetWeight>,
             .range = gt(0),

@@ -1,9 +1,9 @@
 // The invariant-set LMI (include/tubempc/tube/invariant_lmi.hpp) in DSDP's form
 //   maximise b^T y  subject to  C_j - sum_i y_i A_ij >= 0 for every block j,
-// with y = (the lower triangle of Q, column by column; then Y row by row) and b = -(the
-// weights of trace(W Q)). DSDP stores a block's matrices as packed lower triangles (entry (r, c),
-// r >= c, at r (r + 1) / 2 + c) and keeps pointers to the arrays it is given, so every array
-// below lives until the solver is destroyed.
+// with y = (the lower triangle of Q, column by column; then Y row by row; then t when a shape S
+// is given) and b = -(the weights of trace(W Q)), or b = e_t with a shape. DSDP stores a block's
+// matrices as packed lower triangles (entry (r, c), r >= c, at r (r + 1) / 2 + c) and keeps
+// pointers to the arrays it is given, so every array below lives until the solver is destroyed.
 #include "tubempc/tube/invariant_lmi.hpp"
 
 #include <Eigen/Eigenvalues>
@@ -85,7 +85,8 @@ bool feasibleAt(const std::deque<std::vector<Packed>>& data, const std::vector<i
 LmiSolution solveInvariantLmi(const InvariantLmi& p) {
   const int nx = static_cast<int>(p.A.rows()), nu = static_cast<int>(p.G.cols());
   const int nc = static_cast<int>(p.C.cols()), nd = static_cast<int>(p.diagIndex.size());
-  const int nQ = nx * (nx + 1) / 2, m = nQ + nu * nx;
+  const bool scaled = p.S.size() > 0;
+  const int nQ = nx * (nx + 1) / 2, m = nQ + nu * nx + (scaled ? 1 : 0), tVar = m - 1;
   // Variables: Q's lower triangle column by column (a >= b), then Y(row, col).
   std::vector<std::pair<int, int>> qVar;
   for (int b = 0; b < nx; ++b)
@@ -99,11 +100,13 @@ LmiSolution solveInvariantLmi(const InvariantLmi& p) {
   const MatXX W = p.W.size() ? p.W : MatXX::Identity(nx, nx);
 
   // Blocks: 0 Phi, 1..nu the input Schur complements, then one 1 x 1 block per state row and
-  // per diagonal bound. data[j][i] is matrix i (0 = C) of block j.
-  const int nb = 1 + nu + nc + nd;
+  // per diagonal bound; with a shape, Q - t S (nx x nx) and t <= tMax (1 x 1) last.
+  // data[j][i] is matrix i (0 = C) of block j.
+  const int nb = 1 + nu + nc + nd + (scaled ? 2 : 0), jS = nb - 2, jT = nb - 1;
   std::vector<int> size(nb, 1);
   size[0] = nx;
   for (int i = 0; i < nu; ++i) size[1 + i] = nx + 1;
+  if (scaled) size[static_cast<std::size_t>(jS)] = nx;
   std::deque<std::vector<Packed>> data;
   for (int j = 0; j < nb; ++j) data.emplace_back(m + 1);
 
@@ -124,6 +127,12 @@ LmiSolution solveInvariantLmi(const InvariantLmi& p) {
     for (int k = 0; k < nd; ++k)
       if (a == b && a == p.diagIndex[static_cast<std::size_t>(k)])
         data[1 + nu + nc + k][1 + v].add(0, 0, 1.0);
+    if (scaled) data[jS][1 + v].addSym(-E, 0);
+  }
+  if (scaled) {
+    data[jS][1 + tVar].addSym(p.S, 0);
+    data[jT][0].add(0, 0, p.tMax);
+    data[jT][1 + tVar].add(0, 0, 1.0);
   }
   for (int row = 0; row < nu; ++row)
     for (int col = 0; col < nx; ++col) {
@@ -149,10 +158,13 @@ LmiSolution solveInvariantLmi(const InvariantLmi& p) {
                                      P.ind.data(), P.val.data(), static_cast<int>(P.ind.size()));
     }
   }
-  for (int v = 0; v < nQ && info == 0; ++v) {
-    const auto [a, b] = qVar[static_cast<std::size_t>(v)];
-    info = DSDPSetDualObjective(dsdp, 1 + v, a == b ? -W(a, a) : -(W(a, b) + W(b, a)));
-  }
+  if (scaled)
+    info = DSDPSetDualObjective(dsdp, 1 + tVar, 1.0);
+  else
+    for (int v = 0; v < nQ && info == 0; ++v) {
+      const auto [a, b] = qVar[static_cast<std::size_t>(v)];
+      info = DSDPSetDualObjective(dsdp, 1 + v, a == b ? -W(a, a) : -(W(a, b) + W(b, a)));
+    }
   if (info == 0) info = DSDPSetGapTolerance(dsdp, 1e-8);
   if (info == 0) info = DSDPSetMaxIts(dsdp, 500);
   if (info == 0) info = DSDPSetup(dsdp);
@@ -181,6 +193,7 @@ LmiSolution solveInvariantLmi(const InvariantLmi& p) {
   for (int row = 0; row < nu; ++row)
     for (int col = 0; col < nx; ++col)
       out.Y(row, col) = y[static_cast<std::size_t>(nQ + row * nx + col)];
+  if (scaled) out.t = y[static_cast<std::size_t>(tVar)];
   const bool finite = out.Q.allFinite() && out.Y.allFinite();
   if (!finite || !(reason == DSDP_CONVERGED || reason == DSDP_UPPERBOUND))
     out.status = LmiStatus::SolverFailed;

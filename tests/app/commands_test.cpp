@@ -51,6 +51,32 @@ TEST(BenchCommand, PrintsTheDocumentedJson) {
   EXPECT_EQ(shipped.at("terminal_constraints"), 30);
   EXPECT_EQ(shipped.at("iterations"), 2);
   EXPECT_EQ(j.at("ce_shipped").at("settings").at("N"), 6);
+  EXPECT_EQ(j.at("model"), "quadrotor");
+  EXPECT_EQ(j.at("paper_us").at("tube_rti"), 81600);
+}
+
+// Every registered model is benchmarked from its scenario file: the shipped rows, sized by the
+// model, and the model named in the output.
+TEST(BenchCommand, EveryModelIsBenchmarkedFromItsScenarioFile) {
+  const std::string models = std::string(TUBEMPC_SOURCE_DIR) + "/models/";
+  for (const std::string m : {"pendulum", "cstr", "quadtank"}) {
+    const auto c =
+        runApp("bench --ce-rtis 10 --tube-rtis 3 --json " + models + m + "/scenario.toml");
+    ASSERT_EQ(c.status, 0) << m << ": " << c.out;
+    const auto j = nlohmann::json::parse(c.out);
+    EXPECT_EQ(j.at("model"), m);
+    EXPECT_FALSE(j.contains("ce")) << m;  // the paper's rows are the quadrotor's
+    EXPECT_FALSE(j.contains("paper_us")) << m;
+    EXPECT_EQ(j.at("ce_shipped").at("rtis"), 10) << m;
+    EXPECT_EQ(j.at("tube_shipped").at("rtis"), 3) << m;
+    EXPECT_EQ(j.at("ce_shipped").at("failed_rtis"), 0) << m;
+    // The CSTR's raw tube RTI fails in this loop from its third RTI on (the controller of
+    // `tubempc run` has 0 failures there: it sets the initial shape and retries rejected
+    // steps; docs/performance.md, "Every model"): its failures are reported, not hidden.
+    if (m == "cstr") continue;
+    EXPECT_EQ(j.at("tube_shipped").at("failed_rtis"), 0) << m;
+    EXPECT_GT(j.at("tube_shipped").at("rti_us").at("median").get<double>(), 0.0) << m;
+  }
 }
 
 TEST(BenchCommand, BadInputExitsWithStatus2) {

@@ -1,9 +1,9 @@
 // The fault injection keys sim.freeze_from / sim.freeze_for through `tubempc run`, as a user
 // would try a stalled high level (docs/handover.md): every run stops publishing at the given
-// instant, the plant runs on its last tube and backup, and what follows is counted. With
-// tube.terminal_set a tube whose horizon ends inside the invariant set would carry the set's
-// law instead (docs/invariant.md, "The invariant set as the backup"); on the pendulum's
-// scenario none does (the set is far smaller than the tubes), which the counts show too.
+// instant, the plant runs on its last tube and backup, and what follows is counted. Without
+// the invariant set the last tube runs out and the rest is expired; with it (the pendulum's
+// default, tube.terminal_set = "backup") a tube whose horizon ends inside the set carries the
+// set's law after it (docs/invariant.md, "The invariant set as the backup") and nothing expires.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -33,15 +33,20 @@ nlohmann::json stalledRun(const std::string& name, const std::string& toml) {
   return f.good() ? nlohmann::json::parse(f).at("tube") : nlohmann::json{};
 }
 
+// The pendulum's scenario with the tube.terminal_set given, stalled at 1 s for good when
+// `stall`, 4 s under adversarial disturbances.
+std::string pendulumToml(const std::string& terminalSet, bool stall) {
+  return "[model]\nname = \"pendulum\"\n[tube]\nterminal_set = \"" + terminalSet +
+         "\"\n[sim]\nduration = 4.0\ndisturbance = \"adversarial\"\n" +
+         (stall ? "freeze_from = 1.0\nfreeze_for = 100.0\n" : "");
+}
+
 }  // namespace
 
 TEST(FaultInjection, AStalledHighLevelRunsOnItsLastTubeAndThenIsCountedAsExpired) {
   // The pendulum stops publishing at 1 s for good: its last tube (1 s horizon, no tail) holds
   // the plant until about 2 s, under adversarial disturbances; the remaining 2 s are expired.
-  const auto t =
-      stalledRun("pendulum",
-                 "[model]\nname = \"pendulum\"\n[sim]\nduration = 4.0\n"
-                 "freeze_from = 1.0\nfreeze_for = 100.0\ndisturbance = \"adversarial\"\n");
+  const auto t = stalledRun("pendulum", pendulumToml("none", true));
   ASSERT_FALSE(t.empty());
   EXPECT_EQ(t.at("tube_exits"), 0) << t.dump();
   EXPECT_EQ(t.at("violating_runs"), 0);
@@ -51,9 +56,21 @@ TEST(FaultInjection, AStalledHighLevelRunsOnItsLastTubeAndThenIsCountedAsExpired
   EXPECT_GT(t.at("expired_steps").get<double>(), 2 * 1.8 / fine) << t.dump();
   EXPECT_LT(t.at("expired_steps").get<double>(), 2 * 2.1 / fine) << t.dump();
   // Without the stall nothing expires: the count is the stall's.
-  const auto free = stalledRun("pendulum_free",
-                               "[model]\nname = \"pendulum\"\n[sim]\nduration = 4.0\n"
-                               "disturbance = \"adversarial\"\n");
+  const auto free = stalledRun("pendulum_free", pendulumToml("none", false));
   ASSERT_FALSE(free.empty());
   EXPECT_EQ(free.at("expired_steps"), 0);
+}
+
+TEST(FaultInjection, WithTheInvariantSetAStalledHighLevelLeavesTheSetsLawForever) {
+  // The same stall with the pendulum's default invariant backup: the last tube ends inside the
+  // set, so the plant runs under the set's law for the remaining 2 s and beyond.
+  const auto t = stalledRun("pendulum_set", pendulumToml("backup", true));
+  ASSERT_FALSE(t.empty());
+  EXPECT_EQ(t.at("tube_exits"), 0) << t.dump();
+  EXPECT_EQ(t.at("violating_runs"), 0);
+  EXPECT_EQ(t.at("input_bound_violations"), 0);
+  EXPECT_EQ(t.at("expired_steps"), 0) << t.dump();
+  EXPECT_GT(t.at("tubes_ending_in_terminal_set").get<int>(), 0);
+  const double fine = 1e-4;
+  EXPECT_GT(t.at("terminal_set_steps").get<double>(), 2 * 1.8 / fine) << t.dump();
 }

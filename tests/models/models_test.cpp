@@ -238,6 +238,20 @@ TEST(ModelsInvariantSet, CstrSetIsVerifiedAndHoldsUnderAdversarialDisturbances) 
   const InvariantSimResult r = simulateInvariantSet(m, set, so);
   EXPECT_LE(r.maxRatio, 1 + 1e-6);
   EXPECT_EQ(r.inputViolations, 0);
+
+  // The largest scaled copy of that set (the one tubes reach): verified too, and it contains
+  // the smallest, Q_large >= scale Q_small with scale > 1.
+  o.objective = InvariantObjective::Largest;
+  const auto big = computeInvariantSet(m, AutoBounder<Cstr>(m), Vec<2>::Zero(), o);
+  expectVerified(m, big);
+  EXPECT_NEAR(big.smallestTrace, set.trace, 1e-9 * set.trace);
+  EXPECT_GT(big.scale, 10.0);
+  const Eigen::Matrix2d gap = big.Q - 0.999 * big.scale * set.Q;
+  EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(gap).eigenvalues().minCoeff(), 0);
+  EXPECT_LE(big.Q(0, 0), 0.1 * 0.1 * (1 + 1e-6));  // the largest radius bounds it
+  const InvariantSimResult rb = simulateInvariantSet(m, big, so);
+  EXPECT_LE(rb.maxRatio, 1 + 1e-6);
+  EXPECT_EQ(rb.inputViolations, 0);
 }
 
 }  // namespace

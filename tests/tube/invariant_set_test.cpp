@@ -9,12 +9,8 @@
 namespace tubempc {
 namespace {
 
-// x' = a x + w + u in 1-D: Phi = (2a + s) Q - 2Y + M0 <= 0 and Y^2 / Q <= r^2 give the smallest
-// Q at the smaller root of (2a + s) t^2 - 2 r t + M0 = 0, t = sqrt(Q). The Schur block's
-// off-diagonal entry is Y, so a wrong packing convention moves the answer.
-TEST(InvariantLmi, ScalarCaseMatchesTheClosedForm) {
-  if (!haveSdpSolver()) GTEST_SKIP() << "built without DSDP (-DTUBEMPC_WITH_DSDP=OFF)";
-  const double a = 0.5, s = 1.0, M0 = 0.2, r = 1.0;
+// The LMI of x' = a x + w + u in 1-D, with input radius r and no state constraint.
+InvariantLmi scalarLmi(double a, double s, double M0, double r) {
   InvariantLmi p;
   p.A = MatXX::Constant(1, 1, a);
   p.G = MatXX::Constant(1, 1, 1.0);
@@ -23,25 +19,44 @@ TEST(InvariantLmi, ScalarCaseMatchesTheClosedForm) {
   p.r = VecX::Constant(1, r);
   p.C = MatXX(1, 0);
   p.d = VecX(0);
-  const LmiSolution sol = solveInvariantLmi(p);
+  return p;
+}
+
+// x' = a x + w + u in 1-D: Phi = (2a + s) Q - 2Y + M0 <= 0 and Y^2 / Q <= r^2 give the smallest
+// Q at the smaller root of (2a + s) t^2 - 2 r t + M0 = 0, t = sqrt(Q). The Schur block's
+// off-diagonal entry is Y, so a wrong packing convention moves the answer.
+TEST(InvariantLmi, ScalarCaseMatchesTheClosedForm) {
+  if (!haveSdpSolver()) GTEST_SKIP() << "built without DSDP (-DTUBEMPC_WITH_DSDP=OFF)";
+  const double a = 0.5, s = 1.0, M0 = 0.2, r = 1.0;
+  const LmiSolution sol = solveInvariantLmi(scalarLmi(a, s, M0, r));
   ASSERT_EQ(sol.status, LmiStatus::Ok);
   const double c2 = 2 * a + s, t = (r - std::sqrt(r * r - c2 * M0)) / c2;
   EXPECT_NEAR(sol.Q(0, 0), t * t, 1e-6);
   EXPECT_NEAR(sol.Y(0, 0), r * t, 1e-5);  // the input bound is active
 }
 
+// With the shape S = 1 the program maximises Q instead: the larger root of the same quadratic.
+TEST(InvariantLmi, ScalarLargestSetIsTheLargerRoot) {
+  if (!haveSdpSolver()) GTEST_SKIP() << "built without DSDP (-DTUBEMPC_WITH_DSDP=OFF)";
+  const double a = 0.5, s = 1.0, M0 = 0.2, r = 1.0;
+  InvariantLmi p = scalarLmi(a, s, M0, r);
+  p.S = MatXX::Constant(1, 1, 1.0);
+  const LmiSolution sol = solveInvariantLmi(p);
+  ASSERT_EQ(sol.status, LmiStatus::Ok);
+  const double c2 = 2 * a + s, t = (r + std::sqrt(r * r - c2 * M0)) / c2;
+  EXPECT_NEAR(sol.Q(0, 0), t * t, 1e-5);
+  EXPECT_NEAR(sol.t, t * t, 1e-5);
+  // A cap below it binds: the program stops at tMax.
+  p.tMax = 0.5;
+  const LmiSolution capped = solveInvariantLmi(p);
+  ASSERT_EQ(capped.status, LmiStatus::Ok);
+  EXPECT_NEAR(capped.t, 0.5, 1e-5);
+}
+
 TEST(InvariantLmi, InfeasibleDataIsAStatusNotAnAnswer) {
   if (!haveSdpSolver()) GTEST_SKIP() << "built without DSDP (-DTUBEMPC_WITH_DSDP=OFF)";
   // M0 so large that no Q with Y^2 <= r^2 Q cancels it: the discriminant is negative.
-  InvariantLmi p;
-  p.A = MatXX::Constant(1, 1, 0.5);
-  p.G = MatXX::Constant(1, 1, 1.0);
-  p.M0 = MatXX::Constant(1, 1, 5.0);
-  p.s = 1.0;
-  p.r = VecX::Constant(1, 1.0);
-  p.C = MatXX(1, 0);
-  p.d = VecX(0);
-  EXPECT_NE(solveInvariantLmi(p).status, LmiStatus::Ok);
+  EXPECT_NE(solveInvariantLmi(scalarLmi(0.5, 1.0, 5.0, 1.0)).status, LmiStatus::Ok);
 }
 
 struct QuadrotorSet : ::testing::Test {

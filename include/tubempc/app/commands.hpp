@@ -23,6 +23,7 @@ void addTubeCheckOptions(CLI::App& cmd, TubeCheckArgs& a);
 int runTubeCheck(const TubeCheckArgs& a, std::ostream& out);
 
 struct BenchArgs {
+  std::string config;  ///< TOML file; empty: the embedded default scenario
   int ceRtis = 1000;   ///< certainty-equivalent RTIs in the closed loop
   int tubeRtis = 200;  ///< tube RTIs in the closed loop
   std::uint64_t seed = 1;

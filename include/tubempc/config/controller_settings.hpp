@@ -71,7 +71,7 @@ CeOcpSettings ceControllerSettings(const ScenarioConfig& c, const M& m) {
 }
 
 /// The robust invariant set at task.xref (docs/invariant.md) with [tube]'s lambda and kappa
-/// ranges and input back-off; `grid` x `grid` (lambda, kappa) per radius.
+/// ranges, input back-off and terminal_set_size; `grid` x `grid` (lambda, kappa) per radius.
 template <InputAffineModel M, class Bounder>
 InvariantSet<M::nx, M::nu> invariantSet(const ScenarioConfig& c, const M& m, const Bounder& b,
                                         int grid = 7) {
@@ -82,6 +82,11 @@ InvariantSet<M::nx, M::nu> invariantSet(const ScenarioConfig& c, const M& m, con
   o.kappaMax = c.tube.kappaMax;
   o.inputBackoff = c.tube.inputBackoff;
   o.grid = grid;
+  o.radii.clear();
+  for (double f : {0.1, 0.25, 0.5, 1.0}) o.radii.push_back(f * c.tube.terminalSetRadius);
+  o.radiusScale = c.tube.terminalSetRadiusScale;
+  o.objective = c.tube.terminalSetSize == "smallest" ? InvariantObjective::Smallest
+                                                     : InvariantObjective::Largest;
   return computeInvariantSet(m, b, Vec<M::nx>(c.task.xref), o);
 }
 
@@ -111,7 +116,9 @@ TubeOcpSettings tubeSettings(const ScenarioConfig& c, const M& m, const Bounder&
     if (set.status != InvariantStatus::Ok)
       throw InvalidInput(std::string("tube.terminal_set: ") + to_string(set.status));
     using Mode = TubeOcpSettings::TerminalSet::Mode;
-    s.terminalSet.mode = t.terminalSet == "hard" ? Mode::Hard : Mode::Soft;
+    s.terminalSet.mode = t.terminalSet == "hard"   ? Mode::Hard
+                         : t.terminalSet == "soft" ? Mode::Soft
+                                                   : Mode::Backup;
     s.terminalSet.centre = set.xref;
     s.terminalSet.shape = set.Q;
     s.terminalSet.weight = t.terminalSetWeight;

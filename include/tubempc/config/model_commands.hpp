@@ -6,6 +6,7 @@
 #include "tubempc/sim/invariant_report.hpp"
 #include "tubempc/sim/lqr_tube_check.hpp"
 #include "tubempc/sim/realtime_runner.hpp"
+#include "tubempc/sim/rti_bench.hpp"
 #include "tubempc/sim/scenario_runner.hpp"
 #include "tubempc/tube/auto_bounder.hpp"
 
@@ -38,6 +39,13 @@ struct AutoCommands {
   static RealtimeOutcome realtime(const ScenarioConfig& c, double duration) {
     const M m(modelParams<P>(c.model));
     return runRealtimeWith(m, AutoBounder<M>(m), c, duration);
+  }
+  static RtiBenchReport bench(const ScenarioConfig& c, int ceRtis, int tubeRtis,
+                              std::uint64_t seed) {
+    const M m(modelParams<P>(c.model));
+    RtiBenchReport r;
+    benchShipped(c, m, AutoBounder<M>(m), ceRtis, tubeRtis, seed, r);
+    return r;
   }
 };
 

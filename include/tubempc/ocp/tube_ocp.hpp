@@ -54,7 +54,8 @@ struct TubeOcpSettings {
   ///   g = |shape^-1/2 (q - centre)| + sqrt(trace(shape^-1 Q)) <= 1:
   /// Hard, a terminal constraint; Soft, the residual sqrt(2 weight) max(0, g - 1).
   struct TerminalSet {
-    enum class Mode { None, Hard, Soft } mode = Mode::None;
+    /// Backup: no OCP term; the set only serves as the low level's backup (below).
+    enum class Mode { None, Hard, Soft, Backup } mode = Mode::None;
     VecX centre;
     MatXX shape;
     double weight = 1e3;

@@ -15,6 +15,7 @@ struct InvariantReport {
   VecX xref, uref;
   MatXX Q, K;
   double lambda = 0, kappa = 0, radius = 0, trace = INFINITY;
+  double smallestTrace = INFINITY, scale = 1;  ///< InvariantSet's
   InvariantCheck check;
   int lmis = 0, verified = 0;
   double seconds = 0;          ///< the SDP search's wall time
@@ -49,6 +50,8 @@ InvariantReport invariantReport(const ScenarioConfig& c, const M& m, const Bound
   r.kappa = set.kappa;
   r.radius = set.radius;
   r.trace = set.trace;
+  r.smallestTrace = set.smallestTrace;
+  r.scale = set.scale;
   r.check = set.check;
   r.lmis = set.lmis;
   r.verified = set.verified;

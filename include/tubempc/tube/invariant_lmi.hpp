@@ -7,6 +7,8 @@
 //   [ r_i^2  Y_i ; Y_i^T  Q ] >= 0          for every input i (sqrt(K_i Q K_i^T) <= r_i, Schur)
 //   C_j^T Q C_j <= d_j^2                    for every state constraint (10) at the centre
 //   Q(k, k) <= D_k^2                        for the components Omega_bar was evaluated on.
+// With a shape S it instead maximises t subject to the same and Q >= t S (t <= tMax): the
+// largest scaled copy of S the conditions admit (docs/invariant.md, "The reachable set").
 // Linear in (Q, Y): an LMI solved by DSDP (libdsdp-dev). Set-up code: allocates.
 #pragma once
 #include <vector>
@@ -25,6 +27,8 @@ struct InvariantLmi {
   std::vector<int> diagIndex;  ///< components k with Q(k, k) <= diagBound_k
   VecX diagBound;              ///< D_k^2
   MatXX W;                     ///< objective weight (symmetric, positive semidefinite); empty: I
+  MatXX S;                     ///< non-empty (positive definite): maximise t with Q >= t S
+  double tMax = 1e6;           ///< cap on t (directions the conditions leave unbounded)
 };
 
 enum class LmiStatus { Ok, Infeasible, SolverFailed, Unavailable };
@@ -45,7 +49,8 @@ inline const char* to_string(LmiStatus s) {
 
 struct LmiSolution {
   LmiStatus status = LmiStatus::SolverFailed;
-  MatXX Q, Y;  ///< Q (nx x nx, symmetric), Y = K Q (nu x nx)
+  MatXX Q, Y;    ///< Q (nx x nx, symmetric), Y = K Q (nu x nx)
+  double t = 0;  ///< with a shape S: the scale reached
   int iterations = 0;
 };
 

@@ -23,7 +23,13 @@
 
 namespace tubempc {
 
+/// Which invariant set: the smallest trace (the spec's objective), or the largest scaled copy
+/// `Q >= t Q_small` of the smallest one, which tubes with bounded gains can reach
+/// (docs/invariant.md, "The reachable set").
+enum class InvariantObjective { Smallest, Largest };
+
 struct InvariantSetOptions {
+  InvariantObjective objective = InvariantObjective::Smallest;
   double lambdaMin = 0.1, lambdaMax = 100.0;  ///< the tube OCP's ranges (tube.lambda_*)
   double kappaMin = 0.1, kappaMax = 1000.0;   ///< (tube.kappa_*)
   int grid = 7;  ///< log-spaced values of lambda and of kappa (grid x grid LMIs)
@@ -82,6 +88,8 @@ struct InvariantSet {
   Mat<NX, NX> Q = Mat<NX, NX>::Zero();
   Mat<NU, NX> K = Mat<NU, NX>::Zero();
   double lambda = 0, kappa = 0, radius = 0, trace = INFINITY;
+  double smallestTrace = INFINITY;  ///< trace of the smallest set (the Largest search's shape)
+  double scale = 1;                 ///< Largest: Q >= scale Q_small (1 for Smallest)
   InvariantCheck check;
   int lmis = 0;      ///< LMIs solved
   int verified = 0;  ///< of which passed checkInvariantSet
@@ -185,7 +193,9 @@ InvariantSet<M::nx, M::nu> computeInvariantSet(const M& m, const B& bounder, con
   struct Point {
     double lambda, kappa;
   };
-  // Solves and verifies one (lambda, kappa) at the current Omega_bar; keeps the best.
+  // Solves and verifies one (lambda, kappa) at the current Omega_bar; keeps the best. The
+  // score is minimised: trace(Q), or -t with a shape p.S.
+  double bestScore = INFINITY;
   auto tryPoint = [&](const Point& pt, double D) -> double {
     p.s = 1 / pt.lambda + 1 / pt.kappa;
     p.M0 = pt.lambda * BQB;
@@ -202,7 +212,20 @@ InvariantSet<M::nx, M::nu> computeInvariantSet(const M& m, const B& bounder, con
     if (!c.ok()) return INFINITY;
     ++out.verified;
     const double tr = Q.trace();
-    if (tr < out.trace) {
+    // With a shape the score is the verified scale: the largest t with Q >= t S in double
+    // precision (the solver's t is not trusted either).
+    double score = tr;
+    if (p.S.size()) {
+      const Mat<nx, nx> Sh = p.S;
+      Eigen::LLT<Mat<nx, nx>> ls(Sh);
+      const Mat<nx, nx> Li = ls.matrixL().solve(Mat<nx, nx>::Identity());
+      score = -Eigen::SelfAdjointEigenSolver<Mat<nx, nx>>(Li * Q * Li.transpose(),
+                                                          Eigen::EigenvaluesOnly)
+                   .eigenvalues()
+                   .minCoeff();
+    }
+    if (score < bestScore) {
+      bestScore = score;
       out.status = InvariantStatus::Ok;
       out.Q = Q;
       out.K = K;
@@ -212,7 +235,7 @@ InvariantSet<M::nx, M::nu> computeInvariantSet(const M& m, const B& bounder, con
       out.trace = tr;
       out.check = c;
     }
-    return tr;
+    return score;
   };
   const int g = std::max(opt.grid, 2);
   const std::vector<double> radii = J.empty() ? std::vector<double>{0.0} : opt.radii;
@@ -229,36 +252,49 @@ InvariantSet<M::nx, M::nu> computeInvariantSet(const M& m, const B& bounder, con
     }
     return bounder.template omega<double>(xref, QD, Om1) && Om1.allFinite();
   };
-  double best = INFINITY, bestD = 0;
-  Point bestPt{0, 0};
-  for (double D : radii) {
-    if (!atRadius(D)) continue;
-    for (int a = 0; a < g; ++a)
-      for (int b = 0; b < g; ++b) {
-        const Point pt{logAt(opt.lambdaMin, opt.lambdaMax, a / double(g - 1)),
-                       logAt(opt.kappaMin, opt.kappaMax, b / double(g - 1))};
-        const double tr = tryPoint(pt, D);
-        if (tr < best) best = tr, bestPt = pt, bestD = D;
-      }
-  }
-  if (!std::isfinite(best) || !atRadius(bestD)) return out;
-  // Pattern search in (log lambda, log kappa) around the best grid point, inside the ranges.
-  double step = std::log(opt.lambdaMax / opt.lambdaMin) / (g - 1) / 2;
-  for (int it = 0; it < opt.refine; ++it, step /= 2) {
-    bool moved = true;
-    for (int moves = 0; moved && moves < 20; ++moves) {
-      moved = false;
-      for (const auto& [dl, dk] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
-        const Point pt{
-            std::clamp(bestPt.lambda * std::exp(dl * step), opt.lambdaMin, opt.lambdaMax),
-            std::clamp(bestPt.kappa * std::exp(dk * step), opt.kappaMin, opt.kappaMax)};
-        const double tr = tryPoint(pt, bestD);
-        if (tr < best - 1e-12 * std::abs(best)) {
-          best = tr, bestPt = pt, moved = true;
-          break;
+  // The grid over every radius, then the pattern search at the best radius.
+  auto search = [&]() {
+    double best = INFINITY, bestD = 0;
+    Point bestPt{0, 0};
+    for (double D : radii) {
+      if (!atRadius(D)) continue;
+      for (int a = 0; a < g; ++a)
+        for (int b = 0; b < g; ++b) {
+          const Point pt{logAt(opt.lambdaMin, opt.lambdaMax, a / double(g - 1)),
+                         logAt(opt.kappaMin, opt.kappaMax, b / double(g - 1))};
+          const double tr = tryPoint(pt, D);
+          if (tr < best) best = tr, bestPt = pt, bestD = D;
+        }
+    }
+    if (!std::isfinite(best) || !atRadius(bestD)) return;
+    // Pattern search in (log lambda, log kappa) around the best grid point, inside the ranges.
+    double step = std::log(opt.lambdaMax / opt.lambdaMin) / (g - 1) / 2;
+    for (int it = 0; it < opt.refine; ++it, step /= 2) {
+      bool moved = true;
+      for (int moves = 0; moved && moves < 20; ++moves) {
+        moved = false;
+        for (const auto& [dl, dk] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+          const Point pt{
+              std::clamp(bestPt.lambda * std::exp(dl * step), opt.lambdaMin, opt.lambdaMax),
+              std::clamp(bestPt.kappa * std::exp(dk * step), opt.kappaMin, opt.kappaMax)};
+          const double tr = tryPoint(pt, bestD);
+          if (tr < best - 1e-12 * std::abs(best)) {
+            best = tr, bestPt = pt, moved = true;
+            break;
+          }
         }
       }
     }
+  };
+  search();
+  out.smallestTrace = out.trace;
+  if (opt.objective == InvariantObjective::Largest && out.status == InvariantStatus::Ok) {
+    // The shape is the smallest set, normalised to trace 1 for the solver's scale; the result
+    // keeps the smallest set unless a larger one verifies.
+    p.S = out.Q / out.trace;
+    bestScore = -out.trace;  // the smallest set itself: Q_small = trace(Q_small) S
+    search();
+    out.scale = -bestScore / out.smallestTrace;
   }
   return out;
 }

@@ -1,0 +1,109 @@
+// The closed-loop RTI benchmark of `tubempc bench` for any model (docs/performance.md): the
+// certainty-equivalent and the tube RTI run in a loop with a simulated plant, every RTI's
+// timings recorded. Each period runs the loop's RTIs from the measured state, integrates the
+// plant over the period with the first control and a piecewise-constant disturbance uniform in
+// W, then shifts. Set-up code: allocates; the RTIs themselves do not.
+#pragma once
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "tubempc/config/controller_settings.hpp"
+#include "tubempc/control/tube_init.hpp"
+#include "tubempc/core/error.hpp"
+#include "tubempc/sim/disturbance.hpp"
+#include "tubempc/sim/plant.hpp"
+
+namespace tubempc {
+
+/// How the benchmark's loop runs: the MPC period, RTIs per sample, shift between samples.
+struct BenchLoop {
+  double period = 0.2;
+  int iterations = 1;
+  bool shift = true;
+};
+
+/// One row of the benchmark: every RTI's info, with the OCP's sizes and the loop.
+struct RtiBenchRow {
+  std::string name;
+  std::vector<RtiInfo> infos;
+  OcpDims dims;
+  BenchLoop loop;
+};
+
+/// The rows of `tubempc bench` for one model, in print order.
+struct RtiBenchReport {
+  std::string model;
+  std::vector<RtiBenchRow> rows;
+  /// Published figures to compare with (the quadrotor's: the paper's and ACADO's), in us.
+  std::vector<std::pair<std::string, double>> referenceUs;
+};
+
+template <InputAffineModel M, class Ocp, class FirstInput>
+void benchLoop(RtiSolver<Ocp>& rti, const M& m, const VecX& x0, int rtis, const BenchLoop& loop,
+               std::uint64_t seed, const FirstInput& firstInput, std::vector<RtiInfo>& out) {
+  PiecewiseDisturbance<M::nw> dist(m.system().W, DisturbanceKind::Uniform, 0.01, seed);
+  Vec<M::nx> x = x0;
+  const int sub = 100;
+  double t = 0;
+  for (int r = 0; r < rtis;) {
+    for (int i = 0; i < loop.iterations && r < rtis; ++i, ++r) {
+      if (rti.prepare() == RtiStatus::Ok) rti.feedback(VecX(x));
+      out.push_back(rti.info());
+    }
+    const Vec<M::nu> u = firstInput(rti);
+    const double h = loop.period / sub;
+    for (int s = 0; s < sub; ++s, t += h) plantStep(m, x, u, dist.at(t), h);
+    if (loop.shift) rti.shift();
+  }
+}
+
+/// Certainty-equivalent MPC from x0, started at the settings' reference input.
+template <InputAffineModel M>
+RtiBenchRow benchCe(std::string name, const M& m, const CeOcpSettings& s, const RtiOptions& opt,
+                    const VecX& x0, int rtis, const BenchLoop& loop, std::uint64_t seed) {
+  const CeOcp<M> ocp(m, s);
+  RtiSolver<CeOcp<M>> rti(ocp, opt);
+  rti.setControls(x0, std::vector<VecX>(static_cast<std::size_t>(s.N), s.uref));
+  RtiBenchRow row{std::move(name), {}, ocp.dims(), loop};
+  benchLoop(
+      rti, m, x0, rtis, loop, seed, [](const auto& r) { return Vec<M::nu>(r.controls()[0]); },
+      row.infos);
+  return row;
+}
+
+/// Tube MPC from the reduced problem's solution (method section 4); the centre input applied.
+template <InputAffineModel M, class Bounder>
+RtiBenchRow benchTube(std::string name, const M& m, const Bounder& b, const TubeOcpSettings& s,
+                      const CeOcpSettings& ce, const RtiOptions& opt, const VecX& x0, int rtis,
+                      const BenchLoop& loop, std::uint64_t seed) {
+  using Dyn = TubeDynamics<M, Bounder>;
+  TubeOcp<Dyn> ocp(Dyn(m, b), s);
+  const auto uc = ceCentreInputs(CeOcp<M>(m, ce), x0, s.N);
+  const auto init = initialiseTube(ocp, x0, uc, opt, 30);
+  if (init.status != TubeInitStatus::Ok) throw InvalidInput("bench: tube initialisation failed");
+  RtiSolver<TubeOcp<Dyn>> rti(ocp, opt);
+  rti.setControls(x0, init.reduced);
+  RtiBenchRow row{std::move(name), {}, ocp.dims(), loop};
+  benchLoop(
+      rti, m, x0, rtis, loop, seed,
+      [](const auto& r) { return Vec<M::nu>(r.controls()[0].template segment<M::nu>(2)); },
+      row.infos);
+  return row;
+}
+
+/// The shipped rows of a configured model: the settings and RTI options of `tubempc run`.
+template <InputAffineModel M, class Bounder>
+void benchShipped(const ScenarioConfig& cfg, const M& m, const Bounder& b, int ceRtis, int tubeRtis,
+                  std::uint64_t seed, RtiBenchReport& out) {
+  const CeOcpSettings ce = ceSettings(cfg, m);
+  auto loop = [](const LoopConfig& l) { return BenchLoop{l.period, l.iterations, l.shift}; };
+  out.model = cfg.model.name;
+  out.rows.push_back(
+      benchCe("ce_shipped", m, ce, ceRtiOptions(), cfg.task.x0, ceRtis, loop(cfg.ce.loop), seed));
+  out.rows.push_back(benchTube("tube_shipped", m, b, tubeSettings(cfg, m, b), ce, tubeRtiOptions(),
+                               cfg.task.x0, tubeRtis, loop(cfg.tube.loop), seed + 1));
+}
+
+}  // namespace tubempc
