@@ -31,6 +31,8 @@ int main(int argc, char** argv) {
   bench->add_flag("--json", ba.json, "print one JSON object");
   tubempc::app::ValidateArgs va;
   auto* validate = app.add_subcommand("validate", "our SQP vs Ipopt on the same NLP");
+  validate->add_option("config", va.config, "scenario TOML (default: the embedded quadrotor)")
+      ->check(CLI::ExistingFile);
   validate->add_flag("--json", va.json, "print one JSON object");
   validate->add_flag("--ce-only", va.ceOnly, "skip the tube comparison");
   validate->add_option("--sqp-iterations", va.sqpIterations, "tube SQP iterations")
@@ -41,8 +43,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   validate
       ->add_option("--settings", va.settings,
-                   "paper, shipped (the default scenario's), both, or all (+ the full shipped "
-                   "tube problem)")
+                   "paper (the quadrotor's), shipped (the scenario's), both, or all (+ the full "
+                   "shipped tube problem)")
       ->check(CLI::IsMember({"paper", "shipped", "both", "all"}))
       ->capture_default_str();
   tubempc::app::RunArgs ra;

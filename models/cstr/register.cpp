@@ -154,7 +154,8 @@ const ModelEntry& modelEntry_cstr() {
                             .invariant = AutoCommands<Cstr, P>::invariant,
                             .tubeCheck = AutoCommands<Cstr, P>::tubeCheck,
                             .realtime = AutoCommands<Cstr, P>::realtime,
-                            .bench = AutoCommands<Cstr, P>::bench};
+                            .bench = AutoCommands<Cstr, P>::bench,
+                            .validate = AutoCommands<Cstr, P>::validate};
   return e;
 }
 

@@ -105,7 +105,8 @@ const ModelEntry& modelEntry_pendulum() {
                             .invariant = AutoCommands<Pendulum, P>::invariant,
                             .tubeCheck = AutoCommands<Pendulum, P>::tubeCheck,
                             .realtime = AutoCommands<Pendulum, P>::realtime,
-                            .bench = AutoCommands<Pendulum, P>::bench};
+                            .bench = AutoCommands<Pendulum, P>::bench,
+                            .validate = AutoCommands<Pendulum, P>::validate};
   return e;
 }
 

@@ -167,6 +167,32 @@ RtiBenchReport quadrotorBench(const ScenarioConfig& c, int ceRtis, int tubeRtis,
   return r;
 }
 
+// `tubempc validate`: the paper's settings first (ce, tube: 3 RK4 steps, no terminal
+// ingredients, free gains), then the configured (shipped) ones.
+ValidationReport quadrotorValidate(const ScenarioConfig& c, const ValidationOptions& o) {
+  ValidationReport r;
+  r.model = c.model.name;
+  if (o.paper) {
+    const Quadrotor m;
+    const QuadrotorTask task;
+    IpoptOptions io;
+    io.maxIter = o.ipoptIterations;
+    const CeOcpSettings ce = quadrotorCeSettings(m, task);
+    r.blocks.push_back(validateCe("ce", m, ce, task.x0, io, o.tol));
+    if (!o.ceOnly)
+      r.blocks.push_back(validateTube(
+          "tube", m, QuadrotorBounder(m), ce, quadrotorTubeSettings(m, task), task.x0,
+          tubeSqpOptions(), false, o.sqpIterations, stalledObjectiveAcceptance(io), o.tol));
+  }
+  if (!o.shipped) return r;
+  const Quadrotor m(quadrotorParams(c.model));
+  if (c.tube.bounder == "auto")
+    quadrotorAutoValidate(m, c, o, r);
+  else
+    validateShipped(c, m, lemma1(m, c), o, r);
+  return r;
+}
+
 }  // namespace
 
 const ModelEntry& modelEntry_quadrotor() {
@@ -185,7 +211,8 @@ const ModelEntry& modelEntry_quadrotor() {
                             .invariant = quadrotorInvariant,
                             .tubeCheck = quadrotorTubeCheck,
                             .realtime = quadrotorRealtime,
-                            .bench = quadrotorBench};
+                            .bench = quadrotorBench,
+                            .validate = quadrotorValidate};
   return e;
 }
 

@@ -37,6 +37,11 @@ RealtimeOutcome quadrotorAutoRealtime(const Quadrotor& m, const ScenarioConfig& 
   return runRealtimeWith(m, autoBounder(m), c, duration);
 }
 
+void quadrotorAutoValidate(const Quadrotor& m, const ScenarioConfig& c, const ValidationOptions& o,
+                           ValidationReport& out) {
+  validateShipped(c, m, autoBounder(m), o, out);
+}
+
 void quadrotorAutoBench(const Quadrotor& m, const ScenarioConfig& c, int ceRtis, int tubeRtis,
                         std::uint64_t seed, RtiBenchReport& out) {
   benchShipped(c, m, autoBounder(m), ceRtis, tubeRtis, seed, out);

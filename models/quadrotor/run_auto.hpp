@@ -8,6 +8,7 @@
 #include "tubempc/sim/realtime_run.hpp"
 #include "tubempc/sim/rti_bench.hpp"
 #include "tubempc/sim/scenario_run.hpp"
+#include "tubempc/validate/ocp_validation.hpp"
 
 namespace tubempc {
 
@@ -18,6 +19,8 @@ InvariantReport quadrotorAutoInvariant(const Quadrotor& m, const ScenarioConfig&
 TubeCheckReport quadrotorAutoTubeCheck(const Quadrotor& m, const ScenarioConfig& c,
                                        const LqrTubeCheck& s);
 RealtimeOutcome quadrotorAutoRealtime(const Quadrotor& m, const ScenarioConfig& c, double duration);
+void quadrotorAutoValidate(const Quadrotor& m, const ScenarioConfig& c, const ValidationOptions& o,
+                           ValidationReport& out);
 void quadrotorAutoBench(const Quadrotor& m, const ScenarioConfig& c, int ceRtis, int tubeRtis,
                         std::uint64_t seed, RtiBenchReport& out);
 

@@ -146,7 +146,8 @@ const ModelEntry& modelEntry_quadtank() {
                             .invariant = AutoCommands<QuadTank, P>::invariant,
                             .tubeCheck = AutoCommands<QuadTank, P>::tubeCheck,
                             .realtime = AutoCommands<QuadTank, P>::realtime,
-                            .bench = AutoCommands<QuadTank, P>::bench};
+                            .bench = AutoCommands<QuadTank, P>::bench,
+                            .validate = AutoCommands<QuadTank, P>::validate};
   return e;
 }
 

@@ -95,7 +95,31 @@ TEST(ValidateCommand, CertaintyEquivalentSqpAgreesWithIpopt) {
   EXPECT_LT(ce.at("max_primal_diff").get<double>(), 1e-6);
   EXPECT_EQ(ce.at("ipopt_status"), "Solve_Succeeded");
   EXPECT_EQ(ce.at("sqp_status"), "ok");
+  EXPECT_EQ(j.at("model"), "quadrotor");
   EXPECT_TRUE(j.at("pass").get<bool>());
+}
+
+// Every other model is validated from its scenario file: its shipped certainty-equivalent and
+// tube problems (gains frozen), our SQP against Ipopt. Models without paper settings refuse
+// `--settings paper` with a message.
+TEST(ValidateCommand, EveryModelsShippedProblemsAgreeWithIpopt) {
+  const std::string models = std::string(TUBEMPC_SOURCE_DIR) + "/models/";
+  for (const std::string m : {"pendulum", "cstr", "quadtank"}) {
+    const auto c = runApp("validate --settings shipped --json " + models + m + "/scenario.toml");
+    ASSERT_EQ(c.status, 0) << m << ": " << c.out;
+    const auto j = nlohmann::json::parse(c.out);
+    EXPECT_EQ(j.at("model"), m);
+    for (const char* b : {"ce_shipped", "tube_shipped"}) {
+      EXPECT_LT(j.at(b).at("rel_cost_diff").get<double>(), 1e-5) << m << " " << b;
+      EXPECT_LT(j.at(b).at("sqp_violation").get<double>(), 1e-6) << m << " " << b;
+      EXPECT_LT(j.at(b).at("ipopt_violation").get<double>(), 1e-6) << m << " " << b;
+    }
+    EXPECT_FALSE(j.contains("ce")) << m;
+    EXPECT_TRUE(j.at("pass").get<bool>()) << m;
+  }
+  const auto paper = runApp("validate --settings paper " + models + "pendulum/scenario.toml");
+  EXPECT_EQ(paper.status, 2) << paper.out;
+  EXPECT_NE(paper.out.find("no paper settings"), std::string::npos) << paper.out;
 }
 
 // The tube NLP (105 controls, 3 intervals): both solvers end feasible at the same cost.

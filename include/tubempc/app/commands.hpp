@@ -34,6 +34,7 @@ struct BenchArgs {
 int runBench(const BenchArgs& a, std::ostream& out);
 
 struct ValidateArgs {
+  std::string config;  ///< TOML file; empty: the embedded default scenario
   bool json = false;
   bool ceOnly = false;            ///< skip the (slow) tube comparison
   int sqpIterations = 300;        ///< tube SQP iterations

@@ -9,6 +9,7 @@
 #include "tubempc/sim/rti_bench.hpp"
 #include "tubempc/sim/scenario_runner.hpp"
 #include "tubempc/tube/auto_bounder.hpp"
+#include "tubempc/validate/ocp_validation.hpp"
 
 namespace tubempc {
 
@@ -45,6 +46,13 @@ struct AutoCommands {
     const M m(modelParams<P>(c.model));
     RtiBenchReport r;
     benchShipped(c, m, AutoBounder<M>(m), ceRtis, tubeRtis, seed, r);
+    return r;
+  }
+  static ValidationReport validate(const ScenarioConfig& c, const ValidationOptions& o) {
+    const M m(modelParams<P>(c.model));
+    ValidationReport r;
+    r.model = c.model.name;
+    if (o.shipped) validateShipped(c, m, AutoBounder<M>(m), o, r);
     return r;
   }
 };
