@@ -117,6 +117,7 @@ ScenarioConfig cstrDefaults() {
   c.tube.stateBackoff = 0.2;       // no (10) failures at the heat-up peak (0.1: 2.5 % fallbacks)
   c.tube.braking.enabled = false;  // the operating point is unstable: no constant-input tail
   c.tube.braking.input = VecX::Constant(1, 300.0);
+  c.tube.terminalSet = "none";  // its tubes end larger than the set (docs/invariant.md)
   c.tube.terminalSetRadiusScale = VecX::Ones(2);
   c.sim.duration = 4.0;
   c.sim.finePeriod = 1e-3;

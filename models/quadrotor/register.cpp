@@ -88,6 +88,7 @@ ModelInfo quadrotorInfo(const ScenarioConfig& c) {
                     {{"pitch cmd", "rad"}, {"roll cmd", "rad"}, {"thrust", "m/s² / kT"}}, "s",
                     {0, 2}, {"auto", "trace", "volume", "printed"});
   info.domainLimits = static_cast<int>(QuadrotorBounder(m).domainLimits().size());
+  info.paperModel = true;
   return info;
 }
 

@@ -108,6 +108,7 @@ ScenarioConfig quadtankDefaults() {
   c.tube.braking.input = u;
   // The invariant set's radius as a fraction of each level: the upper tanks are near empty,
   // where the square-root outflow's bound grows without limit.
+  c.tube.terminalSet = "none";  // no invariant set below the overflow limit (docs/invariant.md)
   c.tube.terminalSetRadius = 0.6;
   c.tube.terminalSetRadiusScale = xref;
   c.sim.duration = 400.0;

@@ -16,8 +16,14 @@ namespace tubempc::app {
 namespace {
 nlohmann::json rowJson(const RtiBenchRow& r) {
   RtiSamples s;
-  for (const RtiInfo& i : r.infos) s.add(i);
+  nlohmann::json statuses = nlohmann::json::object();  // RTIs by status: what failed, and how
+  for (const RtiInfo& i : r.infos) {
+    s.add(i);
+    const std::string k = to_string(i.status);
+    statuses[k] = statuses.value(k, 0) + 1;
+  }
   nlohmann::json j = s.json();
+  j["rti_status"] = statuses;
   j["settings"] = {{"N", r.dims.N},
                    {"steps", r.dims.steps},
                    {"iterations", r.loop.iterations},

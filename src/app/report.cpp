@@ -145,6 +145,7 @@ struct Model {
   std::vector<std::string> constraints;  // the rows' text ("" when a row has none)
   const json* weighted = nullptr;        // "weighted_states" when an array
   const json* plot = nullptr;            // "plot_states" when an array
+  bool paperModel = false;               // "paper_model": the paper's figures are its own
 
   explicit Model(const json& s) {
     const json* m = find(s, {"model"});
@@ -152,6 +153,8 @@ struct Model {
     known = true;
     name = stringAt(*m, "name");
     timeUnit = stringAt(*m, "time_unit");
+    const json* pm = find(*m, {"paper_model"});
+    paperModel = pm && pm->is_boolean() && pm->get<bool>();
     auto named = [&](const char* key, std::vector<std::string>& names,
                      std::vector<std::string>& units) {
       const json* a = find(*m, {key});
@@ -506,7 +509,7 @@ void timingSection(std::ostream& o, const json& s, const Model& m) {
   o << "\nPhases are medians over all RTIs of the run, so they need not add up to the median "
        "total. The paper used ACADO code generation with qpOASES (gcc 4.8, 1.7 GHz); the "
        "rebuilt ACADO ran on a 2.6 GHz Xeon (gcc 12, -O3 -march=native).";
-  if (!m.name.empty() && m.name != "quadrotor")
+  if (m.known && !m.paperModel)
     o << " Both reference columns are for the paper's quadrotor, not for this run's model ("
       << prose(m.name) << ").";
   o << "\n\n";

@@ -145,6 +145,7 @@ json modelJson(const ScenarioConfig& c) {
     if (c.task.Pdiag(i) > 0) weighted.push_back(i);
   return {{"name", c.model.name},
           {"time_unit", info.timeUnit},
+          {"paper_model", info.paperModel},
           {"states", quantities(info.states)},
           {"inputs", quantities(info.inputs)},
           {"constraints", rows},

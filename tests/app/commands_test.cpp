@@ -70,11 +70,13 @@ TEST(BenchCommand, EveryModelIsBenchmarkedFromItsScenarioFile) {
     EXPECT_EQ(j.at("ce_shipped").at("rtis"), 10) << m;
     EXPECT_EQ(j.at("tube_shipped").at("rtis"), 3) << m;
     EXPECT_EQ(j.at("ce_shipped").at("failed_rtis"), 0) << m;
-    // The CSTR's raw tube RTI fails in this loop from its third RTI on (the controller of
-    // `tubempc run` has 0 failures there: it sets the initial shape and retries rejected
-    // steps; docs/performance.md, "Every model"): its failures are reported, not hidden.
-    if (m == "cstr") continue;
-    EXPECT_EQ(j.at("tube_shipped").at("failed_rtis"), 0) << m;
+    // The tube row runs the controller of `tubempc run`: its trust region may reject a step
+    // (then retried, and counted as that RTI's status), nothing else may fail. Driven as a raw
+    // RTI without the controller's references, the CSTR's failed with "integration failed"
+    // from its third RTI on: the status counts are what showed it.
+    const auto& st = j.at("tube_shipped").at("rti_status");
+    EXPECT_GE(st.value("ok", 0), 2) << m << " " << st.dump();
+    EXPECT_EQ(st.value("ok", 0) + st.value("step rejected", 0), 3) << m << " " << st.dump();
     EXPECT_GT(j.at("tube_shipped").at("rti_us").at("median").get<double>(), 0.0) << m;
   }
 }

@@ -40,6 +40,7 @@ json summary(const json& weight) {
           {"model",
            {{"name", "quadrotor"},
             {"time_unit", "s"},
+            {"paper_model", true},
             {"states",
              {{{"name", "p_x"}, {"unit", "m"}},
               {{"name", "p_y"}, {"unit", "m"}},

@@ -66,6 +66,7 @@ json quadrotorModel() {
   return {
       {"name", "quadrotor"},
       {"time_unit", "s"},
+      {"paper_model", true},
       {"states", states},
       {"inputs",
        {{{"name", "roll cmd"}, {"unit", "rad"}},

@@ -76,7 +76,7 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out);
 
 struct InvariantArgs {
   std::string config;  ///< TOML file; empty: the embedded default scenario
-  int grid = 7;        ///< log-spaced lambda and kappa values (grid x grid LMIs per radius)
+  int grid = 3;        ///< log-spaced lambda and kappa values (grid x grid LMIs per radius)
   int starts = 40;     ///< boundary points of the simulation check
   bool json = false;
 };

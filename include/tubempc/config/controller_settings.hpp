@@ -74,7 +74,7 @@ CeOcpSettings ceControllerSettings(const ScenarioConfig& c, const M& m) {
 /// ranges, input back-off and terminal_set_size; `grid` x `grid` (lambda, kappa) per radius.
 template <InputAffineModel M, class Bounder>
 InvariantSet<M::nx, M::nu> invariantSet(const ScenarioConfig& c, const M& m, const Bounder& b,
-                                        int grid = 7) {
+                                        int grid = 3) {
   InvariantSetOptions o;
   o.lambdaMin = c.tube.lambdaMin;
   o.lambdaMax = c.tube.lambdaMax;

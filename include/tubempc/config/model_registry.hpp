@@ -42,6 +42,8 @@ struct ModelInfo {
   std::vector<std::string> bounders;  ///< valid tube.bounder values ("auto" always)
   /// The bounder's domain limits |q_j| + sqrt(Q_jj) <= l: two tube OCP rows each.
   int domainLimits = 0;
+  /// The model is the paper's (its Table II figures are this model's reference).
+  bool paperModel = false;
   /// "p_x <= 4": constraint row k in the states' names.
   std::string constraintText(int k) const;
 };

@@ -79,12 +79,14 @@ struct TubeConfig {
   double lqrStateWeight = 1e-3;  ///< LQR state weight diag(P) + this I
   double lqrInputWeight = 1e-2;  ///< LQR input weight this I
   BrakingConfig braking;
-  double certifyStep = 1e-3;                ///< certification / publication grid [s] (divides dt)
-  double Kstep = 0.02;                      ///< a gain entry changes by at most this per RTI step
-  double inputBackoff = 0.02;               ///< (7) kept this fraction of each half-range inside U
-  double stateBackoff = 0.005;              ///< (10) kept this far inside X [m]
-  std::string handover = "fuse";            ///< initial set under a delay: fuse | enclose | inherit
-  std::string terminalSet = "none";         ///< the invariant set: none | backup | soft | hard
+  double certifyStep = 1e-3;      ///< certification / publication grid [s] (divides dt)
+  double Kstep = 0.02;            ///< a gain entry changes by at most this per RTI step
+  double inputBackoff = 0.02;     ///< (7) kept this fraction of each half-range inside U
+  double stateBackoff = 0.005;    ///< (10) kept this far inside X [m]
+  std::string handover = "fuse";  ///< initial set under a delay: fuse | enclose | inherit
+  /// The invariant set: none | backup | soft | hard. The quadrotor's tubes reach it from about
+  /// 5 s on, but its SDP costs 4.5 s at every controller start (docs/invariant.md).
+  std::string terminalSet = "none";
   std::string terminalSetSize = "largest";  ///< which set: largest | smallest
   /// The invariant set's radius bound: Q(k, k) <= (D scale_k)^2 on the components Omega
   /// depends on, for D in radius x {0.1, 0.25, 0.5, 1} (docs/invariant.md).

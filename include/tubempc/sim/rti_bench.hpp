@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "tubempc/config/controller_settings.hpp"
+#include "tubempc/control/tube_controller.hpp"
 #include "tubempc/control/tube_init.hpp"
 #include "tubempc/core/error.hpp"
 #include "tubempc/sim/disturbance.hpp"
@@ -93,6 +94,39 @@ RtiBenchRow benchTube(std::string name, const M& m, const Bounder& b, const Tube
   return row;
 }
 
+/// Tube MPC as `tubempc run` drives it: the controller (control/tube_controller.hpp) started by
+/// initialise() (its references, the reduced problem), each sample's RTIs from the measured
+/// state with the initial shape eps I and the retry of rejected steps; the figures are the
+/// RTIs', certification is not in them. The centre input is applied.
+template <InputAffineModel M, class Bounder>
+RtiBenchRow benchTubeController(std::string name, const ScenarioConfig& cfg, const M& m,
+                                const Bounder& b, const CeOcpSettings& ce, int rtis,
+                                const BenchLoop& loop, std::uint64_t seed) {
+  using Dyn = TubeDynamics<M, Bounder>;
+  const TubeOcp<Dyn> ocp(Dyn(m, b), tubeSettings(cfg, m, b));
+  TubeController<Dyn> c(ocp, tubeRtiOptions(), tubeControllerOptions(cfg));
+  const VecX x0 = cfg.task.x0;
+  c.initialise(x0, ceCentreInputs(CeOcp<M>(m, ce), x0, ocp.dims().N));
+  PublishedTube<M::nx, M::nu> out = c.makeBuffer();
+  RtiBenchRow row{std::move(name), {}, ocp.dims(), loop};
+  PiecewiseDisturbance<M::nw> dist(m.system().W, DisturbanceKind::Uniform, 0.01, seed);
+  Vec<M::nx> x = x0;
+  const int sub = 100;
+  double t = 0;
+  // A sample without RTIs (a measurement the controller refuses) ends the row early rather
+  // than looping: the row then holds fewer RTIs than asked, which the caller sees.
+  while (static_cast<int>(row.infos.size()) < rtis) {
+    c.update(t, VecX(x), out);
+    if (c.iterationsDone() == 0) break;
+    for (int i = 0; i < c.iterationsDone(); ++i) row.infos.push_back(c.iterationInfo(i));
+    const Vec<M::nu> u = c.solver().controls()[0].template segment<M::nu>(2);
+    const double h = loop.period / sub;
+    for (int s = 0; s < sub; ++s, t += h) plantStep(m, x, u, dist.at(t), h);
+  }
+  if (static_cast<int>(row.infos.size()) > rtis) row.infos.resize(static_cast<std::size_t>(rtis));
+  return row;
+}
+
 /// The shipped rows of a configured model: the settings and RTI options of `tubempc run`.
 template <InputAffineModel M, class Bounder>
 void benchShipped(const ScenarioConfig& cfg, const M& m, const Bounder& b, int ceRtis, int tubeRtis,
@@ -102,8 +136,8 @@ void benchShipped(const ScenarioConfig& cfg, const M& m, const Bounder& b, int c
   out.model = cfg.model.name;
   out.rows.push_back(
       benchCe("ce_shipped", m, ce, ceRtiOptions(), cfg.task.x0, ceRtis, loop(cfg.ce.loop), seed));
-  out.rows.push_back(benchTube("tube_shipped", m, b, tubeSettings(cfg, m, b), ce, tubeRtiOptions(),
-                               cfg.task.x0, tubeRtis, loop(cfg.tube.loop), seed + 1));
+  out.rows.push_back(
+      benchTubeController("tube_shipped", cfg, m, b, ce, tubeRtis, loop(cfg.tube.loop), seed + 1));
 }
 
 }  // namespace tubempc
