@@ -50,6 +50,7 @@ endforeach()
 # (check_slow_labels.cmake) fails when a name goes stale.
 set(TUBEMPC_SLOW_TESTS                                                    # Release, ASan
     ValidateCommand.TubeSqpAgreesWithIpopt                                # 10.6 s, 329 s
+    ValidateCommand.EveryModelsShippedProblemsAgreeWithIpopt              # 2.7 s, 31 s
     RunCommand.DefaultScenarioTubeKeepsTheWallAndCertaintyEquivalentCrossesIt  # 3.7 s, 177 s
     RunCommand.EveryModelRunsFromItsScenarioFile                          # 3 s
     ModelCommands.InvariantAndTubeCheckRunOnEveryModelsScenario           # 4 s
