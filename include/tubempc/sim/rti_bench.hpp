@@ -5,6 +5,7 @@
 // W, then shifts. Set-up code: allocates; the RTIs themselves do not.
 #pragma once
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -41,23 +42,43 @@ struct RtiBenchReport {
   std::vector<std::pair<std::string, double>> referenceUs;
 };
 
-template <InputAffineModel M, class Ocp, class FirstInput>
-void benchLoop(RtiSolver<Ocp>& rti, const M& m, const VecX& x0, int rtis, const BenchLoop& loop,
-               std::uint64_t seed, const FirstInput& firstInput, std::vector<RtiInfo>& out) {
+// The plant side of every row: each period `sample(t, x, infos)` runs one MPC sample from the
+// measured state x (appending its RTIs' infos) and returns the input to apply, or nothing to
+// end the row; the plant is integrated over the period under a piecewise-constant disturbance
+// uniform in W. The row is cut to `rtis` RTIs.
+template <InputAffineModel M, class Sample>
+void benchLoop(const M& m, const VecX& x0, int rtis, const BenchLoop& loop, std::uint64_t seed,
+               const Sample& sample, std::vector<RtiInfo>& out) {
   PiecewiseDisturbance<M::nw> dist(m.system().W, DisturbanceKind::Uniform, 0.01, seed);
   Vec<M::nx> x = x0;
   const int sub = 100;
+  const double h = loop.period / sub;
   double t = 0;
-  for (int r = 0; r < rtis;) {
-    for (int i = 0; i < loop.iterations && r < rtis; ++i, ++r) {
-      if (rti.prepare() == RtiStatus::Ok) rti.feedback(VecX(x));
-      out.push_back(rti.info());
-    }
-    const Vec<M::nu> u = firstInput(rti);
-    const double h = loop.period / sub;
-    for (int s = 0; s < sub; ++s, t += h) plantStep(m, x, u, dist.at(t), h);
-    if (loop.shift) rti.shift();
+  while (static_cast<int>(out.size()) < rtis) {
+    const std::optional<Vec<M::nu>> u = sample(t, x, out);
+    if (!u) break;
+    for (int s = 0; s < sub; ++s, t += h) plantStep(m, x, *u, dist.at(t), h);
   }
+  if (static_cast<int>(out.size()) > rtis) out.resize(static_cast<std::size_t>(rtis));
+}
+
+// One sample of a bare RTI solver: the loop's RTIs from x (at most `rtis` in the row), the
+// first control's input part, then the shift.
+template <InputAffineModel M, class Ocp, class FirstInput>
+void benchRti(RtiSolver<Ocp>& rti, const M& m, const VecX& x0, int rtis, const BenchLoop& loop,
+              std::uint64_t seed, const FirstInput& firstInput, std::vector<RtiInfo>& out) {
+  benchLoop(
+      m, x0, rtis, loop, seed,
+      [&](double, const Vec<M::nx>& x, std::vector<RtiInfo>& infos) {
+        for (int i = 0; i < loop.iterations && static_cast<int>(infos.size()) < rtis; ++i) {
+          if (rti.prepare() == RtiStatus::Ok) rti.feedback(VecX(x));
+          infos.push_back(rti.info());
+        }
+        const Vec<M::nu> u = firstInput(rti);
+        if (loop.shift) rti.shift();
+        return std::optional<Vec<M::nu>>(u);
+      },
+      out);
 }
 
 /// Certainty-equivalent MPC from x0, started at the settings' reference input.
@@ -68,7 +89,7 @@ RtiBenchRow benchCe(std::string name, const M& m, const CeOcpSettings& s, const 
   RtiSolver<CeOcp<M>> rti(ocp, opt);
   rti.setControls(x0, std::vector<VecX>(static_cast<std::size_t>(s.N), s.uref));
   RtiBenchRow row{std::move(name), {}, ocp.dims(), loop};
-  benchLoop(
+  benchRti(
       rti, m, x0, rtis, loop, seed, [](const auto& r) { return Vec<M::nu>(r.controls()[0]); },
       row.infos);
   return row;
@@ -87,7 +108,7 @@ RtiBenchRow benchTube(std::string name, const M& m, const Bounder& b, const Tube
   RtiSolver<TubeOcp<Dyn>> rti(ocp, opt);
   rti.setControls(x0, init.reduced);
   RtiBenchRow row{std::move(name), {}, ocp.dims(), loop};
-  benchLoop(
+  benchRti(
       rti, m, x0, rtis, loop, seed,
       [](const auto& r) { return Vec<M::nu>(r.controls()[0].template segment<M::nu>(2)); },
       row.infos);
@@ -109,21 +130,17 @@ RtiBenchRow benchTubeController(std::string name, const ScenarioConfig& cfg, con
   c.initialise(x0, ceCentreInputs(CeOcp<M>(m, ce), x0, ocp.dims().N));
   PublishedTube<M::nx, M::nu> out = c.makeBuffer();
   RtiBenchRow row{std::move(name), {}, ocp.dims(), loop};
-  PiecewiseDisturbance<M::nw> dist(m.system().W, DisturbanceKind::Uniform, 0.01, seed);
-  Vec<M::nx> x = x0;
-  const int sub = 100;
-  double t = 0;
   // A sample without RTIs (a measurement the controller refuses) ends the row early rather
   // than looping: the row then holds fewer RTIs than asked, which the caller sees.
-  while (static_cast<int>(row.infos.size()) < rtis) {
-    c.update(t, VecX(x), out);
-    if (c.iterationsDone() == 0) break;
-    for (int i = 0; i < c.iterationsDone(); ++i) row.infos.push_back(c.iterationInfo(i));
-    const Vec<M::nu> u = c.solver().controls()[0].template segment<M::nu>(2);
-    const double h = loop.period / sub;
-    for (int s = 0; s < sub; ++s, t += h) plantStep(m, x, u, dist.at(t), h);
-  }
-  if (static_cast<int>(row.infos.size()) > rtis) row.infos.resize(static_cast<std::size_t>(rtis));
+  benchLoop(
+      m, x0, rtis, loop, seed,
+      [&](double t, const Vec<M::nx>& x, std::vector<RtiInfo>& infos) {
+        c.update(t, VecX(x), out);
+        for (int i = 0; i < c.iterationsDone(); ++i) infos.push_back(c.iterationInfo(i));
+        if (c.iterationsDone() == 0) return std::optional<Vec<M::nu>>();
+        return std::optional<Vec<M::nu>>(c.solver().controls()[0].template segment<M::nu>(2));
+      },
+      row.infos);
   return row;
 }
 
