@@ -196,6 +196,7 @@ InvariantSet<M::nx, M::nu> computeInvariantSet(const M& m, const B& bounder, con
   // Solves and verifies one (lambda, kappa) at the current Omega_bar; keeps the best. The
   // score is minimised: trace(Q), or -t with a shape p.S.
   double bestScore = INFINITY;
+  Mat<nx, nx> shapeLinv = Mat<nx, nx>::Identity();  // L^-1 of the shape p.S = L L^T, when set
   auto tryPoint = [&](const Point& pt, double D) -> double {
     p.s = 1 / pt.lambda + 1 / pt.kappa;
     p.M0 = pt.lambda * BQB;
@@ -216,10 +217,7 @@ InvariantSet<M::nx, M::nu> computeInvariantSet(const M& m, const B& bounder, con
     // precision (the solver's t is not trusted either).
     double score = tr;
     if (p.S.size()) {
-      const Mat<nx, nx> Sh = p.S;
-      Eigen::LLT<Mat<nx, nx>> ls(Sh);
-      const Mat<nx, nx> Li = ls.matrixL().solve(Mat<nx, nx>::Identity());
-      score = -Eigen::SelfAdjointEigenSolver<Mat<nx, nx>>(Li * Q * Li.transpose(),
+      score = -Eigen::SelfAdjointEigenSolver<Mat<nx, nx>>(shapeLinv * Q * shapeLinv.transpose(),
                                                           Eigen::EigenvaluesOnly)
                    .eigenvalues()
                    .minCoeff();
@@ -292,6 +290,8 @@ InvariantSet<M::nx, M::nu> computeInvariantSet(const M& m, const B& bounder, con
     // The shape is the smallest set, normalised to trace 1 for the solver's scale; the result
     // keeps the smallest set unless a larger one verifies.
     p.S = out.Q / out.trace;
+    const Mat<nx, nx> S = p.S;
+    shapeLinv = Eigen::LLT<Mat<nx, nx>>(S).matrixL().solve(Mat<nx, nx>::Identity());
     bestScore = -out.trace;  // the smallest set itself: Q_small = trace(Q_small) S
     search();
     out.scale = -bestScore / out.smallestTrace;
