@@ -9,9 +9,11 @@
 
 namespace tubempc {
 
-inline CeOcpSettings quadrotorCeSettings(const Quadrotor& m, const QuadrotorTask& task = {}) {
-  CeOcpSettings s;
-  s.N = 6;
+// The fields both OCPs share; they differ only in N.
+template <class Settings>
+Settings quadrotorPaperSettings(const Quadrotor& m, const QuadrotorTask& task, int N) {
+  Settings s;
+  s.N = N;
   s.steps = 3;
   s.dt = 0.2;
   s.xref = task.xref;
@@ -21,16 +23,12 @@ inline CeOcpSettings quadrotorCeSettings(const Quadrotor& m, const QuadrotorTask
   return s;
 }
 
+inline CeOcpSettings quadrotorCeSettings(const Quadrotor& m, const QuadrotorTask& task = {}) {
+  return quadrotorPaperSettings<CeOcpSettings>(m, task, 6);
+}
+
 inline TubeOcpSettings quadrotorTubeSettings(const Quadrotor& m, const QuadrotorTask& task = {}) {
-  TubeOcpSettings s;
-  s.N = 3;
-  s.steps = 3;
-  s.dt = 0.2;
-  s.xref = task.xref;
-  s.uref = m.hoverInput();
-  s.Pdiag = task.Pdiag;
-  s.Rdiag = VecX::Constant(3, 1e-2);
-  return s;
+  return quadrotorPaperSettings<TubeOcpSettings>(m, task, 3);
 }
 
 }  // namespace tubempc
