@@ -67,11 +67,21 @@ file(GLOB TUBEMPC_MODEL_REGISTERS CONFIGURE_DEPENDS models/*/register.cpp)
 file(GLOB TUBEMPC_MODEL_SOURCES CONFIGURE_DEPENDS models/*/*.cpp)
 set(TUBEMPC_MODEL_DECLS "")
 set(TUBEMPC_MODEL_REFS "")
+# A model's stored invariant set (models/<name>/invariant_set.json, docs/invariant.md) is
+# built in: shippedInvariantSet(name).
+set(TUBEMPC_MODEL_SETS "")
+file(GLOB TUBEMPC_MODEL_SET_FILES CONFIGURE_DEPENDS models/*/invariant_set.json)
 foreach(reg IN LISTS TUBEMPC_MODEL_REGISTERS)
   get_filename_component(dir ${reg} DIRECTORY)
   get_filename_component(name ${dir} NAME)
   string(APPEND TUBEMPC_MODEL_DECLS "const ModelEntry& modelEntry_${name}();\n")
   string(APPEND TUBEMPC_MODEL_REFS "&modelEntry_${name}(), ")
+  if(${dir}/invariant_set.json IN_LIST TUBEMPC_MODEL_SET_FILES)
+    set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${dir}/invariant_set.json)
+    file(READ ${dir}/invariant_set.json set_json)
+    string(APPEND TUBEMPC_MODEL_SETS
+           "  if (model == \"${name}\") return R\"tubempc_embed(${set_json})tubempc_embed\";\n")
+  endif()
 endforeach()
 configure_file(cmake/model_list.cpp.in ${TUBEMPC_GENERATED}/model_list.cpp @ONLY)
 add_library(tubempc STATIC ${TUBEMPC_SOURCES} ${TUBEMPC_MODEL_SOURCES}

@@ -5,12 +5,14 @@
 #include <limits>
 
 #include "tubempc/app/commands.hpp"
+#include "tubempc/config/model_registry.hpp"
 #include "tubempc/config/resource_limits.hpp"
 #include "tubempc/core/error.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"tubempc: real-time robust nonlinear MPC with ellipsoidal tubes"};
   app.require_subcommand(1);
+  auto* models = app.add_subcommand("models", "list the registered models (docs/models.md)");
   tubempc::app::TubeCheckArgs tc;
   auto* check = app.add_subcommand("tube-check", "Monte Carlo check of a model's heuristic tube");
   tubempc::app::addTubeCheckOptions(*check, tc);
@@ -92,6 +94,12 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
+    if (models->parsed()) {
+      for (const tubempc::ModelEntry* m : tubempc::registeredModels())
+        std::cout << m->name << " (" << m->nx << " states, " << m->nu << " inputs, " << m->nw
+                  << " disturbances): " << m->summary << "\n";
+      return 0;
+    }
     if (check->parsed()) return tubempc::app::runTubeCheck(tc, std::cout);
     if (bench->parsed()) return tubempc::app::runBench(ba, std::cout);
     if (validate->parsed()) return tubempc::app::runValidate(va, std::cout);

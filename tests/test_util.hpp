@@ -6,9 +6,12 @@
 #include <Eigen/QR>
 #include <array>
 #include <cstdio>
+#include <filesystem>
 #include <random>
 #include <string>
+#include <vector>
 
+#include "tubempc/config/model_registry.hpp"
 #include "tubempc/core/types.hpp"
 
 namespace tubempc::testing {
@@ -58,6 +61,20 @@ inline AppRun runApp(const std::string& args) {
   while (std::size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
   const int st = pclose(p);
   return {WEXITSTATUS(st), out};
+}
+
+/// The registered models with a scenario file models/<name>/scenario.toml: every one but the
+/// quadrotor (examples/quadrotor.toml). The "every model" tests loop over these, so a new
+/// model's folder is covered without editing a test (docs/tutorial.md).
+inline std::vector<std::string> modelsWithScenarioFiles() {
+  std::vector<std::string> out;
+  for (const ModelEntry* e : registeredModels()) {
+    const std::string name(e->name);
+    if (std::filesystem::exists(std::string(TUBEMPC_SOURCE_DIR) + "/models/" + name +
+                                "/scenario.toml"))
+      out.push_back(name);
+  }
+  return out;
 }
 
 }  // namespace tubempc::testing

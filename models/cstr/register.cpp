@@ -91,6 +91,7 @@ ScenarioConfig cstrDefaults() {
   ScenarioConfig c;
   c.scenario = "cstr";
   c.model.name = "cstr";
+  c.tube.terminalSet = "none";  // no tube reaches its invariant set (docs/invariant.md)
   P p;
   p.Tmax = 354.0;  // the runaway limit 4 K above the target: the heat-up rides it
   c.model.params = p;

@@ -75,6 +75,7 @@ ScenarioConfig quadtankDefaults() {
   ScenarioConfig c;
   c.scenario = "quadtank";
   c.model.name = "quadtank";
+  c.tube.terminalSet = "none";  // no tube reaches its invariant set (docs/invariant.md)
   P p;
   p.hMax = 12.13;  // the overflow limit 0.13 cm above the target: the rise rides it
   c.model.params = p;

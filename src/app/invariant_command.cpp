@@ -34,6 +34,7 @@ int runInvariant(const InvariantArgs& a, std::ostream& out) {
   if (a.json) {
     nlohmann::json j{{"model", cfg.model.name},
                      {"size", cfg.tube.terminalSetSize},
+                     {"bounder", cfg.tube.bounder},
                      {"trace", set.trace},
                      {"smallest_trace", set.smallestTrace},
                      {"scale", set.scale},
@@ -52,7 +53,8 @@ int runInvariant(const InvariantArgs& a, std::ostream& out) {
                      {"sim_max_ratio_half_step", set.simHalf.maxRatio},
                      {"sim_excess_extrapolated", set.simExcess},
                      {"sim_input_violations", sim.inputViolations},
-                     {"held", held}};
+                     {"held", held},
+                     {"stored_set", set.storedSet}};
     j["x_ref"] = asVector(set.xref);
     j["u_ref"] = asVector(set.uref);
     j["Q_ref_diag"] = asVector(set.Q.diagonal());
@@ -69,7 +71,9 @@ int runInvariant(const InvariantArgs& a, std::ostream& out) {
         << " s)\n  simulated from " << set.simStarts << " boundary points at step " << set.simStep
         << ", adversarial: max ratio " << sim.maxRatio << " (half step " << set.simHalf.maxRatio
         << ", extrapolated excess " << set.simExcess << "), input violations "
-        << sim.inputViolations << "\n  " << (held ? "invariant" : "NOT INVARIANT") << "\n";
+        << sim.inputViolations << "\n  " << (held ? "invariant" : "NOT INVARIANT")
+        << "\n  the stored set (models/" << cfg.model.name
+        << "/invariant_set.json): " << set.storedSet << "\n";
   }
   return held ? 0 : 1;
 }

@@ -4,6 +4,7 @@
 
 #include <toml++/toml.h>
 
+#include <algorithm>
 #include <array>
 #include <charconv>
 #include <cmath>
@@ -716,6 +717,25 @@ std::string configKeyTables() {
 
 std::string withConfigKeyTables(std::string_view markdown) {
   std::string md(markdown);
+  // A model registered since the docs were written (docs/tutorial.md) gets a section with
+  // empty markers after the last model's table; then every table is regenerated.
+  std::size_t afterModels = 0;
+  for (const keys::DocTable& t : keys::docTables()) {
+    const keys::Block b = keys::findBlock(md, t.label);
+    if (t.label.starts_with("model: ") && b.end != std::string::npos)
+      afterModels = std::max(afterModels, md.find('\n', b.end) + 1);
+  }
+  for (const keys::DocTable& t : keys::docTables()) {
+    if (afterModels == 0 || !t.label.starts_with("model: ") ||
+        keys::findBlock(md, t.label).count > 0)
+      continue;
+    const std::string name = t.label.substr(7);
+    const std::string section = "\n### The " + name + " model (`name = \"" + name +
+                                "\"`)\n\nIts states, inputs and units, in a sentence.\n\n" +
+                                keys::marker(t.label) + "\n" + std::string(keys::kEndMarker) + "\n";
+    md.insert(afterModels, section);
+    afterModels += section.size();
+  }
   for (const keys::DocTable& t : keys::docTables()) {
     const keys::Block b = keys::findBlock(md, t.label);
     if (b.begin == std::string::npos || b.end == std::string::npos) continue;

@@ -59,7 +59,7 @@ TEST(BenchCommand, PrintsTheDocumentedJson) {
 // model, and the model named in the output.
 TEST(BenchCommand, EveryModelIsBenchmarkedFromItsScenarioFile) {
   const std::string models = std::string(TUBEMPC_SOURCE_DIR) + "/models/";
-  for (const std::string m : {"pendulum", "cstr", "quadtank"}) {
+  for (const std::string& m : tubempc::testing::modelsWithScenarioFiles()) {
     const auto c =
         runApp("bench --ce-rtis 10 --tube-rtis 3 --json " + models + m + "/scenario.toml");
     ASSERT_EQ(c.status, 0) << m << ": " << c.out;
@@ -106,7 +106,7 @@ TEST(ValidateCommand, CertaintyEquivalentSqpAgreesWithIpopt) {
 // `--settings paper` with a message.
 TEST(ValidateCommand, EveryModelsShippedProblemsAgreeWithIpopt) {
   const std::string models = std::string(TUBEMPC_SOURCE_DIR) + "/models/";
-  for (const std::string m : {"pendulum", "cstr", "quadtank"}) {
+  for (const std::string& m : tubempc::testing::modelsWithScenarioFiles()) {
     const auto c = runApp("validate --settings shipped --json " + models + m + "/scenario.toml");
     ASSERT_EQ(c.status, 0) << m << ": " << c.out;
     const auto j = nlohmann::json::parse(c.out);
@@ -271,4 +271,15 @@ TEST(InvariantCommand, ATargetThatIsNoEquilibriumFailsAndBadInputExits2) {
   EXPECT_EQ(runApp("invariant " + (dir / "missing.toml").string()).status, 2);
   EXPECT_EQ(runApp("invariant --grid 1").status, 2);
   std::filesystem::remove_all(dir);
+}
+
+// `tubempc models` lists every registered model with its sizes and summary line.
+TEST(ModelsCommand, ListsEveryRegisteredModel) {
+  const auto c = runApp("models");
+  ASSERT_EQ(c.status, 0) << c.out;
+  for (const tubempc::ModelEntry* m : tubempc::registeredModels())
+    EXPECT_NE(c.out.find(std::string(m->name) + " (" + std::to_string(m->nx) + " states, "),
+              std::string::npos)
+        << c.out;
+  EXPECT_NE(c.out.find("quadrotor (10 states, 3 inputs, 3 disturbances)"), std::string::npos);
 }

@@ -151,7 +151,7 @@ TEST(RunCommand, DefaultScenarioTubeKeepsTheWallAndCertaintyEquivalentCrossesIt)
 // the automatic bounder: the summary names the model's states and constraint rows, the CSVs
 // have its columns, and tube MPC keeps its guarantees (issue 9).
 TEST(RunCommand, EveryModelRunsFromItsScenarioFile) {
-  for (const char* name : {"cstr", "quadtank", "pendulum"}) {
+  for (const std::string& name : tubempc::testing::modelsWithScenarioFiles()) {
     const fs::path cfg = fs::path(TUBEMPC_SOURCE_DIR) / "models" / name / "scenario.toml";
     const fs::path out = scratch(std::string(name) + "_model_out");
     const auto r =

@@ -94,6 +94,26 @@ TEST(ConfigDocs, MissingRowsMarkersAndUnknownTablesAreMismatches) {
   EXPECT_EQ(m[0], "unknown table marker `<!-- keys:begin [tube.brake] -->`");
 }
 
+// A model registered since the docs were written (docs/tutorial.md, step 3) has no section:
+// regenerating adds one with its markers and table after the last model's, and then the docs
+// agree with the definitions.
+TEST(ConfigDocs, RegeneratingAddsAMissingModelsSection) {
+  const std::string docs = readFile(kDocs);
+  const std::string begin = "<!-- keys:begin [model: pendulum] -->\n";
+  const auto at = docs.find(begin);
+  ASSERT_NE(at, std::string::npos);
+  std::string without = docs;
+  without.erase(at, docs.find("<!-- keys:end -->\n", at) + 18 - at);
+  ASSERT_EQ(configKeyTableMismatches(without).size(), 1u);
+  const std::string regenerated = withConfigKeyTables(without);
+  EXPECT_TRUE(configKeyTableMismatches(regenerated).empty())
+      << join(configKeyTableMismatches(regenerated));
+  const auto section = regenerated.find("### The pendulum model (`name = \"pendulum\"`)");
+  ASSERT_NE(section, std::string::npos);
+  EXPECT_LT(regenerated.find("<!-- keys:begin [model: quadtank] -->"), section);
+  EXPECT_LT(section, regenerated.find("## `[task]`"));
+}
+
 TEST(ConfigDocs, GeneratedTablesHaveARowPerKey) {
   const std::string all = configKeyTables();
   for (const std::string& table : configTables()) {

@@ -248,10 +248,13 @@ TEST(LoadScenarioErrors, OutOfRange) {
   EXPECT_ERROR("[sim]\nduration = 0.1\n", "config.toml: sim.duration: must be >= ce.period");
   EXPECT_ERROR("[sim]\ndisturbance = \"gusty\"\n", "config.toml: sim.disturbance: must be one of");
   EXPECT_ERROR("[sim]\nexit_tol = nan\n", "config.toml: sim.exit_tol: must be a finite number");
-  EXPECT_ERROR(
-      "[model]\nname = \"car\"\n",
-      "config.toml: model.name: unknown model 'car' (available: cstr, pendulum, quadrotor, "
-      "quadtank)");
+  // The list is every registered model, in folder order (a new model's folder adds itself).
+  std::string available;
+  for (const ModelEntry* e : registeredModels())
+    available += (available.empty() ? "" : ", ") + std::string(e->name);
+  EXPECT_NE(available.find("cstr, pendulum, quadrotor, quadtank"), std::string::npos);
+  EXPECT_ERROR("[model]\nname = \"car\"\n",
+               "config.toml: model.name: unknown model 'car' (available: " + available + ")");
   EXPECT_ERROR("[task]\nP = [1, 1, 1, -1, 0, 0, 0, 0, 0, 0]\n", "config.toml: task.P[3]: must be");
   EXPECT_ERROR("[ce]\nenabled = false\n[tube]\nenabled = false\n",
                "config.toml: ce.enabled: at least one of ce.enabled and tube.enabled");

@@ -5,12 +5,14 @@
 // These tests run serially (tests/CMakeLists.txt): the fast loop needs a core of its own.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
 
 #include "test_util.hpp"
+#include "tubempc/config/load_scenario.hpp"
 
 using tubempc::testing::runApp;
 
@@ -75,13 +77,14 @@ TEST(RealtimeCommand, DisturbancesFarOutsideWAreCountedAndFailTheRun) {
 // Every other registered model in real time, from its scenario file and its own time unit
 // (a minute of the CSTR is a wall-clock second here): the same report and the same guarantee.
 TEST(RealtimeCommand, EveryModelHoldsItsTubeInRealTime) {
-  for (const char* name : {"cstr", "quadtank", "pendulum"}) {
+  for (const std::string& name : tubempc::testing::modelsWithScenarioFiles()) {
     SCOPED_TRACE(name);
-    // The quadruple tank's samples are 5 s apart (its first one falls back): three of them.
-    const std::string duration = std::string(name) == "quadtank" ? "12" : "2";
-    const auto j = realtime(std::string(TUBEMPC_SOURCE_DIR) + "/models/" + name +
-                                "/scenario.toml --duration " + duration,
-                            0);
+    const std::string cfg = std::string(TUBEMPC_SOURCE_DIR) + "/models/" + name + "/scenario.toml";
+    // At least 2 s, and three tube periods where they are longer (the quadruple tank's samples
+    // are 5 s apart, and its first one falls back).
+    const double period = tubempc::loadScenario(cfg).tube.loop.period;
+    const std::string duration = std::to_string(std::max(2.0, 2.4 * period));
+    const auto j = realtime(cfg + " --duration " + duration, 0);
     ASSERT_FALSE(j.empty());
     EXPECT_EQ(j.at("model"), name);
     EXPECT_EQ(j.at("tube_exits"), 0) << j.dump();

@@ -29,7 +29,8 @@ std::string configKeyTable(std::string_view table);
 /// count only at the start of a line.
 std::string configKeyTables();
 
-/// `markdown` with the text between each pair of markers replaced by the generated table.
+/// `markdown` with the text between each pair of markers replaced by the generated table; a
+/// registered model without markers gets a section with them after the last model's table.
 std::string withConfigKeyTables(std::string_view markdown);
 
 /// Where the marked tables of `markdown` disagree with the key definitions: one line per table

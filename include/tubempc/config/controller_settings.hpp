@@ -5,6 +5,7 @@
 #include <string>
 
 #include "tubempc/config/scenario.hpp"
+#include "tubempc/config/stored_invariant_set.hpp"
 #include "tubempc/control/tube_controller.hpp"
 #include "tubempc/model/equilibrium.hpp"
 #include "tubempc/ocp/ce_ocp.hpp"
@@ -90,6 +91,16 @@ InvariantSet<M::nx, M::nu> invariantSet(const ScenarioConfig& c, const M& m, con
   return computeInvariantSet(m, b, Vec<M::nx>(c.task.xref), o);
 }
 
+/// The set the controller uses: the model's stored set where it verifies for this scenario
+/// (shippedSetFor), else invariantSet's search.
+template <InputAffineModel M, class Bounder>
+InvariantSet<M::nx, M::nu> terminalInvariantSet(const ScenarioConfig& c, const M& m,
+                                                const Bounder& b) {
+  std::string why;
+  InvariantSet<M::nx, M::nu> set = shippedSetFor(c, m, b, why);
+  return set.status == InvariantStatus::Ok ? set : invariantSet(c, m, b);
+}
+
 /// Tube OCP settings of [tube] and [task], with the terminal ingredients it enables (the LQR
 /// cost-to-go P_T, the braking backup tail, containment in the invariant set).
 template <InputAffineModel M, class Bounder>
@@ -112,9 +123,12 @@ TubeOcpSettings tubeSettings(const ScenarioConfig& c, const M& m, const Bounder&
     s.tail = brakingTail(m, c.task.xref, s.uref, t.braking.input, t.braking.horizon,
                          t.braking.points, t.braking.margin);
   if (t.terminalSet != "none") {
-    const InvariantSet<M::nx, M::nu> set = invariantSet(c, m, b);
+    const InvariantSet<M::nx, M::nu> set = terminalInvariantSet(c, m, b);
     if (set.status != InvariantStatus::Ok)
-      throw InvalidInput(std::string("tube.terminal_set: ") + to_string(set.status));
+      throw InvalidInput(std::string("tube.terminal_set: ") + to_string(set.status) +
+                         (t.terminalSet == "backup"
+                              ? " (tube.terminal_set = \"none\" runs without the set)"
+                              : ""));
     using Mode = TubeOcpSettings::TerminalSet::Mode;
     s.terminalSet.mode = t.terminalSet == "hard"   ? Mode::Hard
                          : t.terminalSet == "soft" ? Mode::Soft

@@ -85,8 +85,9 @@ struct TubeConfig {
   double stateBackoff = 0.005;    ///< (10) kept this far inside X [m]
   std::string handover = "fuse";  ///< initial set under a delay: fuse | enclose | inherit
   /// The invariant set: none | backup | soft | hard. The quadrotor's tubes reach it from about
-  /// 5 s on, but its SDP costs 4.5 s at every controller start (docs/invariant.md).
-  std::string terminalSet = "none";
+  /// 5 s on; its stored set (models/quadrotor/invariant_set.json) spares the SDP's seconds at
+  /// every controller start (docs/invariant.md).
+  std::string terminalSet = "backup";
   std::string terminalSetSize = "largest";  ///< which set: largest | smallest
   /// The invariant set's radius bound: Q(k, k) <= (D scale_k)^2 on the components Omega
   /// depends on, for D in radius x {0.1, 0.25, 0.5, 1} (docs/invariant.md).

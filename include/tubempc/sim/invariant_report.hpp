@@ -27,6 +27,9 @@ struct InvariantReport {
   /// adversarial disturbance chatters on the boundary, an O(h^2) error), +inf when the excess
   /// does not shrink with h. <= a tolerance: the set holds in the simulation.
   double simExcess = INFINITY;
+  /// The model's stored set (config/stored_invariant_set.hpp): "verified" when controllers of
+  /// this scenario use it instead of the search, else why not.
+  std::string storedSet;
 };
 
 /// The search with `grid` x `grid` (lambda, kappa) per radius, then `starts` boundary points
@@ -55,6 +58,8 @@ InvariantReport invariantReport(const ScenarioConfig& c, const M& m, const Bound
   r.check = set.check;
   r.lmis = set.lmis;
   r.verified = set.verified;
+  shippedSetFor(c, m, b, r.storedSet);
+  if (r.storedSet.empty()) r.storedSet = "verified";
   if (set.status != InvariantStatus::Ok) return r;
   InvariantSimOptions so;
   so.starts = starts;

@@ -91,8 +91,9 @@ struct InvariantSet {
   double smallestTrace = INFINITY;  ///< trace of the smallest set (the Largest search's shape)
   double scale = 1;                 ///< Largest: Q >= scale Q_small (1 for Smallest)
   InvariantCheck check;
-  int lmis = 0;      ///< LMIs solved
-  int verified = 0;  ///< of which passed checkInvariantSet
+  int lmis = 0;         ///< LMIs solved
+  int verified = 0;     ///< of which passed checkInvariantSet
+  bool stored = false;  ///< taken from the model's stored set (config/stored_invariant_set.hpp)
 };
 
 /// Phi, the input margins and the state margins of the candidate, with the model's bounder.
