@@ -2,17 +2,23 @@
 // stages themselves are differentiated, so derivatives are consistent with the
 // simulation). For x' = F(x, u) with u held constant:
 //   X = d x / d(x_start, u),   X_0 = [I 0],   dk_i = F_x(x_i) (X + c_i h dk_{i-1}) + [0 F_u]
+// The product F_x Xs is most of the work, and F_x is mostly exact zeros (the tube ODE's 65 x 65
+// state block has about 430 nonzeros, the quadrotor's 10 x 10 has 11; docs/performance.md):
+// each stage lists the nonzeros of F_x and adds one row of Xs per nonzero. Skipping a zero
+// term changes no sum, so the result is the dense product's up to the order of additions.
+// The stage matrices are row-major, so that every such row is one contiguous axpy.
 // All workspace is allocated at construction.
 #pragma once
 #include <vector>
 
-#include "tubempc/core/product.hpp"
 #include "tubempc/core/types.hpp"
 
 namespace tubempc {
 
 class Rk4Sensitivity {
  public:
+  using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
   Rk4Sensitivity(int nx, int nu)
       : nx_(nx),
         nu_(nu),
@@ -21,7 +27,10 @@ class Rk4Sensitivity {
         J_(4, MatXX(nx, nx + nu)),
         dk_(nx, nx + nu),
         acc_(nx, nx + nu),
-        Xs_(nx, nx + nu) {}
+        Xs_(nx, nx + nu),
+        rowCount_(static_cast<std::size_t>(nx)),
+        cols_(static_cast<std::size_t>(nx) * nx),
+        vals_(static_cast<std::size_t>(nx) * nx) {}
 
   /// One step: from (x, X) to (x, X) in place. dyn(x, u, xdot, J*) -> bool.
   template <class Dyn>
@@ -39,7 +48,7 @@ class Rk4Sensitivity {
       }
       if (!dyn(xs_, u, k_[i], &J_[i])) return false;
       // dk = F_x Xs + [0 F_u]
-      assignProduct(dk_, J_[i].leftCols(nx_), Xs_);
+      sparseProduct(J_[i]);
       dk_.rightCols(nu_) += J_[i].rightCols(nu_);
       acc_ += w[i] * dk_;
     }
@@ -64,11 +73,34 @@ class Rk4Sensitivity {
   }
 
  private:
+  // dk_ = J.leftCols(nx) Xs_ over the nonzeros of J's state block, listed per row.
+  void sparseProduct(const MatXX& J) {
+    const int n = nx_;
+    std::fill(rowCount_.begin(), rowCount_.end(), 0);
+    for (int col = 0; col < n; ++col)
+      for (int r = 0; r < n; ++r) {
+        const double v = J(r, col);
+        if (v != 0) {
+          const std::size_t at = static_cast<std::size_t>(r) * n + rowCount_[r]++;
+          cols_[at] = col;
+          vals_[at] = v;
+        }
+      }
+    for (int r = 0; r < n; ++r) {
+      auto row = dk_.row(r);
+      row.setZero();
+      const std::size_t base = static_cast<std::size_t>(r) * n;
+      for (int e = 0; e < rowCount_[r]; ++e) row += vals_[base + e] * Xs_.row(cols_[base + e]);
+    }
+  }
+
   int nx_, nu_;
   VecX xs_;
   std::vector<VecX> k_;
   std::vector<MatXX> J_;
-  MatXX dk_, acc_, Xs_;
+  RowMat dk_, acc_, Xs_;
+  std::vector<int> rowCount_, cols_;  ///< per row of F_x: its nonzeros' columns ...
+  std::vector<double> vals_;          ///< ... and values (row r at r nx)
 };
 
 }  // namespace tubempc

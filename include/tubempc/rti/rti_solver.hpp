@@ -73,6 +73,7 @@ class RtiSolver {
     Jx0z_ = MatXX::Zero(nx + nu, nx);
     cz_ = VecX::Zero(nx + nu);
     tmpZ_ = VecX::Zero(nx + nu);
+    vz_ = VecX::Zero(nx + nu);
     B_ = MatXX::Zero(nU_, nU_);
     gLold_ = VecX::Zero(nU_);
     gLnew_ = VecX::Zero(nU_);
@@ -367,6 +368,15 @@ class RtiSolver {
   void accumulateSmooth(int k, int n, const NodeEval& e, double w) {
     const int nx = d_.nx, nu = d_.nu;
     if (e.g.cwiseAbs().maxCoeff() == 0.0 && !e.hasHessian) return;
+    if (!e.hasHessian) {
+      // A gradient alone: g0 += w JUz^T g through S_n^T g_x, two matrix-vector products
+      // instead of the products that form JUz and Jx0z (docs/performance.md).
+      vz_.noalias() = Sn_[n].transpose() * e.g.head(nx);
+      if (k > 0)
+        g0_.head(k * nu).noalias() += w * (Mu_[k].leftCols(k * nu).transpose() * vz_.head(nx));
+      g0_.segment(k * nu, nu) += w * (vz_.tail(nu) + e.g.tail(nu));
+      return;
+    }
     // Rows of dz: the state part is S_n [dx_k; du_k], the control part du_k.
     JUz_.topRows(nx).setZero();
     if (k > 0)
@@ -533,7 +543,7 @@ class RtiSolver {
   std::vector<MatXX> Sn_, Mx_, Mu_;
   NodeEval node_, term_;
   MatXX Gx_, Cx_, Pk_, JU_, Jx0_, JUz_, Jx0z_, HJU_, HJx0_;
-  VecX g0_, b0lo_, b0hi_, cst_, cz_, tmpZ_, ru_, dx0_, x0new_, xr_;
+  VecX g0_, b0lo_, b0hi_, cst_, cz_, tmpZ_, vz_, ru_, dx0_, x0new_, xr_;
   MatXX Jru_;
 };
 
