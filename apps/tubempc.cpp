@@ -96,8 +96,8 @@ int main(int argc, char** argv) {
   try {
     if (models->parsed()) {
       for (const tubempc::ModelEntry* m : tubempc::registeredModels())
-        std::cout << m->name << " (" << m->nx << " states, " << m->nu << " inputs, " << m->nw
-                  << " disturbances): " << m->summary << "\n";
+        std::cout << m->name << " (nx " << m->nx << ", nu " << m->nu << ", nw " << m->nw
+                  << "): " << m->summary << "\n";
       return 0;
     }
     if (check->parsed()) return tubempc::app::runTubeCheck(tc, std::cout);

@@ -141,23 +141,14 @@ void cstrCheck(const ScenarioConfig& c, const std::string& source) {
 }  // namespace
 
 const ModelEntry& modelEntry_cstr() {
-  static const ModelEntry e{.name = "cstr",
-                            .summary =
-                                "an exothermic continuous stirred-tank reactor: 2 states, "
-                                "1 input, feed disturbances; T <= T_max, C_A >= CA_min",
-                            .nx = Cstr::nx,
-                            .nu = Cstr::nu,
-                            .nw = Cstr::nw,
-                            .keys = cstrKeys,
-                            .defaults = cstrDefaults,
-                            .info = cstrInfo,
-                            .check = cstrCheck,
-                            .run = AutoCommands<Cstr, P>::run,
-                            .invariant = AutoCommands<Cstr, P>::invariant,
-                            .tubeCheck = AutoCommands<Cstr, P>::tubeCheck,
-                            .realtime = AutoCommands<Cstr, P>::realtime,
-                            .bench = AutoCommands<Cstr, P>::bench,
-                            .validate = AutoCommands<Cstr, P>::validate};
+  static const ModelEntry e =
+      autoEntry<Cstr, P>({.name = "cstr",
+                          .summary = "an exothermic continuous stirred-tank reactor: 2 states, "
+                                     "1 input, feed disturbances; T <= T_max, C_A >= CA_min",
+                          .keys = cstrKeys,
+                          .defaults = cstrDefaults,
+                          .info = cstrInfo,
+                          .check = cstrCheck});
   return e;
 }
 

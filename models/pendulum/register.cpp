@@ -90,23 +90,14 @@ void pendulumCheck(const ScenarioConfig& c, const std::string& source) {
 // 5. The entry: its name is the folder's, modelEntry_<folder>; the commands run the generic
 // code with the automatic bounder (config/model_commands.hpp).
 const ModelEntry& modelEntry_pendulum() {
-  static const ModelEntry e{.name = "pendulum",
-                            .summary =
-                                "a torque-driven pendulum: 2 states, 1 input; x1 <= "
-                                "angle_max (docs/tutorial.md)",
-                            .nx = Pendulum::nx,
-                            .nu = Pendulum::nu,
-                            .nw = Pendulum::nw,
-                            .keys = pendulumKeys,
-                            .defaults = pendulumDefaults,
-                            .info = pendulumInfo,
-                            .check = pendulumCheck,
-                            .run = AutoCommands<Pendulum, P>::run,
-                            .invariant = AutoCommands<Pendulum, P>::invariant,
-                            .tubeCheck = AutoCommands<Pendulum, P>::tubeCheck,
-                            .realtime = AutoCommands<Pendulum, P>::realtime,
-                            .bench = AutoCommands<Pendulum, P>::bench,
-                            .validate = AutoCommands<Pendulum, P>::validate};
+  static const ModelEntry e =
+      autoEntry<Pendulum, P>({.name = "pendulum",
+                              .summary = "a torque-driven pendulum: 2 states, 1 input; x1 <= "
+                                         "angle_max (docs/tutorial.md)",
+                              .keys = pendulumKeys,
+                              .defaults = pendulumDefaults,
+                              .info = pendulumInfo,
+                              .check = pendulumCheck});
   return e;
 }
 

@@ -133,23 +133,14 @@ void quadtankCheck(const ScenarioConfig& c, const std::string& source) {
 }  // namespace
 
 const ModelEntry& modelEntry_quadtank() {
-  static const ModelEntry e{.name = "quadtank",
-                            .summary =
-                                "Johansson's quadruple tank: 4 levels, 2 pumps, "
-                                "unmeasured flows; every level in [h_min, h_max]",
-                            .nx = QuadTank::nx,
-                            .nu = QuadTank::nu,
-                            .nw = QuadTank::nw,
-                            .keys = quadtankKeys,
-                            .defaults = quadtankDefaults,
-                            .info = quadtankInfo,
-                            .check = quadtankCheck,
-                            .run = AutoCommands<QuadTank, P>::run,
-                            .invariant = AutoCommands<QuadTank, P>::invariant,
-                            .tubeCheck = AutoCommands<QuadTank, P>::tubeCheck,
-                            .realtime = AutoCommands<QuadTank, P>::realtime,
-                            .bench = AutoCommands<QuadTank, P>::bench,
-                            .validate = AutoCommands<QuadTank, P>::validate};
+  static const ModelEntry e =
+      autoEntry<QuadTank, P>({.name = "quadtank",
+                              .summary = "Johansson's quadruple tank: 4 levels, 2 pumps, "
+                                         "unmeasured flows; every level in [h_min, h_max]",
+                              .keys = quadtankKeys,
+                              .defaults = quadtankDefaults,
+                              .info = quadtankInfo,
+                              .check = quadtankCheck});
   return e;
 }
 

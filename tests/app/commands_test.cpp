@@ -278,8 +278,8 @@ TEST(ModelsCommand, ListsEveryRegisteredModel) {
   const auto c = runApp("models");
   ASSERT_EQ(c.status, 0) << c.out;
   for (const tubempc::ModelEntry* m : tubempc::registeredModels())
-    EXPECT_NE(c.out.find(std::string(m->name) + " (" + std::to_string(m->nx) + " states, "),
+    EXPECT_NE(c.out.find(std::string(m->name) + " (nx " + std::to_string(m->nx) + ", nu "),
               std::string::npos)
         << c.out;
-  EXPECT_NE(c.out.find("quadrotor (10 states, 3 inputs, 3 disturbances)"), std::string::npos);
+  EXPECT_NE(c.out.find("quadrotor (nx 10, nu 3, nw 3): the paper's quadrotor"), std::string::npos);
 }

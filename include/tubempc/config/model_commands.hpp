@@ -57,4 +57,20 @@ struct AutoCommands {
   }
 };
 
+/// The entry of a model with the automatic bounder: `e` gives the name, summary, keys,
+/// defaults, info and checks; the sizes and every command come from M and AutoCommands<M, P>.
+template <InputAffineModel M, class P>
+ModelEntry autoEntry(ModelEntry e) {
+  e.nx = M::nx;
+  e.nu = M::nu;
+  e.nw = M::nw;
+  e.run = AutoCommands<M, P>::run;
+  e.invariant = AutoCommands<M, P>::invariant;
+  e.tubeCheck = AutoCommands<M, P>::tubeCheck;
+  e.realtime = AutoCommands<M, P>::realtime;
+  e.bench = AutoCommands<M, P>::bench;
+  e.validate = AutoCommands<M, P>::validate;
+  return e;
+}
+
 }  // namespace tubempc
