@@ -15,21 +15,22 @@ const json& field(const json& j, const char* key, const std::string& source) {
   return j.at(key);
 }
 
-double number(const json& j, const char* key, const std::string& source) {
-  const json& v = field(j, key, source);
-  if (!v.is_number() || !std::isfinite(v.get<double>()))
-    throw InvalidInput(source + ": " + key + ": not a finite number");
+// The number v, or InvalidInput(message).
+double finite(const json& v, const std::string& message) {
+  if (!v.is_number() || !std::isfinite(v.get<double>())) throw InvalidInput(message);
   return v.get<double>();
+}
+
+double number(const json& j, const char* key, const std::string& source) {
+  return finite(field(j, key, source), source + ": " + key + ": not a finite number");
 }
 
 VecX vector(const json& v, const std::string& what) {
   if (!v.is_array() || v.empty()) throw InvalidInput(what + ": not a non-empty array");
   VecX out(static_cast<Eigen::Index>(v.size()));
-  for (std::size_t i = 0; i < v.size(); ++i) {
-    if (!v[i].is_number() || !std::isfinite(v[i].get<double>()))
-      throw InvalidInput(what + ": entry " + std::to_string(i + 1) + " is not a finite number");
-    out(static_cast<Eigen::Index>(i)) = v[i].get<double>();
-  }
+  for (std::size_t i = 0; i < v.size(); ++i)
+    out(static_cast<Eigen::Index>(i)) =
+        finite(v[i], what + ": entry " + std::to_string(i + 1) + " is not a finite number");
   return out;
 }
 

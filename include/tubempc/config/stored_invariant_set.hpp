@@ -52,9 +52,7 @@ InvariantSet<M::nx, M::nu> verifyStoredSet(const StoredInvariantSet& s, const M&
   }
   // The centre must be held at rest by u_ref (the search derives it; a cache must show it).
   const Vec<nu> uref = s.uref;
-  Vec<nx> fx;
-  m.template f<double>(xref, m.system().W.q, fx);
-  if (!((m.system().G * uref + fx).norm() <= 1e-9 * (1 + fx.norm()))) {
+  if (!holdsAtRest(m, xref, uref)) {
     why = "u_ref does not hold x_ref at rest (f(x_ref, q_w) + G u_ref != 0)";
     return out;
   }

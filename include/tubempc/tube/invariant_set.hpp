@@ -96,6 +96,14 @@ struct InvariantSet {
   bool stored = false;  ///< taken from the model's stored set (config/stored_invariant_set.hpp)
 };
 
+/// u_ref holds x_ref at rest: f(x_ref, q_w) + G u_ref = 0 to 1e-9 (1 + |f|).
+template <InputAffineModel M>
+bool holdsAtRest(const M& m, const Vec<M::nx>& xref, const Vec<M::nu>& uref) {
+  Vec<M::nx> fx;
+  m.template f<double>(xref, m.system().W.q, fx);
+  return (m.system().G * uref + fx).norm() <= 1e-9 * (1 + fx.norm());
+}
+
 /// Phi, the input margins and the state margins of the candidate, with the model's bounder.
 template <InputAffineModel M, NonlinearityBounder<M> B>
 InvariantCheck checkInvariantSet(const M& m, const B& bounder, const Vec<M::nx>& xref,
@@ -147,7 +155,7 @@ InvariantSet<M::nx, M::nu> computeInvariantSet(const M& m, const B& bounder, con
   Vec<nx> fx;
   m.template f<double>(xref, sys.W.q, fx);
   out.uref = sys.G.colPivHouseholderQr().solve(-fx);
-  if (!((sys.G * out.uref + fx).norm() <= 1e-9 * (1 + fx.norm()))) {
+  if (!holdsAtRest(m, xref, out.uref)) {
     out.status = InvariantStatus::NotEquilibrium;
     return out;
   }
