@@ -58,8 +58,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, tubempc::limits::kMaxRuns));
   run->add_option("--seed", ra.seed, "random seed (overrides sim.seed)")
       ->check(CLI::Range(0LL, std::numeric_limits<long long>::max()));
-  run->add_option("--controller", ra.controller, "ce, tube or both")
-      ->check(CLI::IsMember({"ce", "tube", "both"}))
+  run->add_option("--controller", ra.controller,
+                  "ce, tube, tube-zo (the zero-order tube mode) or both")
+      ->check(CLI::IsMember({"ce", "tube", "tube-zo", "both"}))
       ->capture_default_str();
   run->add_option("--jobs,-j", ra.jobs, "worker threads (default: one per core)")
       ->check(CLI::Range(1, tubempc::limits::kMaxJobs));

@@ -3,9 +3,10 @@
 # Non-interactive; needs root (or sudo).
 set -euo pipefail
 # clang: scripts/compiler.sh; libclang-rt-14-dev: its sanitizer runtimes (Debian 12's clang is 14).
+# valgrind: the instruction-count guard of tests/perf (docs/performance.md, "Instruction budgets").
 PKGS=(build-essential clang libclang-rt-14-dev cmake ninja-build pkg-config git ccache
       libeigen3-dev libgtest-dev libbenchmark-dev libcli11-dev libtomlplusplus-dev
-      nlohmann-json3-dev coinor-libipopt-dev libdsdp-dev python3 python3-matplotlib)
+      nlohmann-json3-dev coinor-libipopt-dev libdsdp-dev python3 python3-matplotlib valgrind)
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

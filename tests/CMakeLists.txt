@@ -61,6 +61,8 @@ set(TUBEMPC_SLOW_TESTS                                                    # Rele
     ClosedLoop.FrozenHighLevelRunsOnTheBackupTailUntilItEnds             # 8 s
     ClosedLoop.LongRunsStayCertifiedAtHover                              # 6 s
     ModelsTubeCheck.CstrHeuristicTubeHoldsUnderEveryDisturbanceKind     # 2 s
+    ZeroOrder.ClosedLoopWithDelayKeepsTheWallAndItsTubes                 # 5.6 s
+    RunCommand.ZeroOrderModeWritesItsOwnBlock                            # 2.8 s
     # Wall-clock runs of `tubempc realtime`: under the sanitizers the 20 us fast loop cannot
     # keep its period, and a starved fast loop really does let the plant leave its tube.
     RealtimeCommand.TubeHoldsThePlantUnderUniformAndAdversarialDisturbances  # 6 s
@@ -73,3 +75,21 @@ string(REPLACE ";" "," slow_csv "${TUBEMPC_SLOW_TESTS}")
 add_test(NAME SlowLabelsNameExistingTests
          COMMAND ${CMAKE_COMMAND} -DTESTS_DIR=${CMAKE_CURRENT_BINARY_DIR} -DSLOW_TESTS=${slow_csv}
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/check_slow_labels.cmake)
+
+# The instruction-count regression guard (tests/perf, docs/performance.md "Instruction
+# budgets"): one CE and one tube RTI counted under valgrind's callgrind against the committed
+# budgets. Counted in the portable Release build only: the sanitizers and -march=native change
+# the counts (and valgrind cannot run a sanitized program). The self-test runs everywhere.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME InstructionBudget.CheckFailsWhenItMust
+         COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/perf/instruction_budget.py
+                 --self-test)
+if(CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT TUBEMPC_NATIVE AND NOT TUBEMPC_SANITIZE)
+  add_executable(tubempc_rti_instructions perf/rti_instructions.cpp)
+  target_link_libraries(tubempc_rti_instructions PRIVATE tubempc)
+  add_test(NAME InstructionBudget.CeAndTubeRtiWithinBudget
+           COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/perf/instruction_budget.py
+                   $<TARGET_FILE:tubempc_rti_instructions>
+                   ${CMAKE_CURRENT_SOURCE_DIR}/perf/budgets.json)
+  set_tests_properties(InstructionBudget.CeAndTubeRtiWithinBudget PROPERTIES TIMEOUT 900)
+endif()

@@ -582,10 +582,19 @@ void figuresSection(std::ostream& o, const json& s, const std::vector<Controller
 
 }  // namespace
 
-void writeReport(const json& summary, const std::string& dir) {
+void writeReport(const json& given, const std::string& dir) {
+  // A zero-order run's block ("tube_zero_order") is rendered as the tube controller's.
+  json summary = given;
+  const bool zeroOrder = summary.contains("tube_zero_order") && !summary.contains("tube");
+  if (zeroOrder) {
+    summary["tube"] = summary["tube_zero_order"];
+    summary.erase("tube_zero_order");
+  }
   std::vector<Controller> ctl;
   for (const auto& [key, title] : kControllers)
-    if (const json* j = find(summary, {key}); j && j->is_object()) ctl.push_back({key, title, j});
+    if (const json* j = find(summary, {key}); j && j->is_object())
+      ctl.push_back(
+          {key, zeroOrder && std::string(key) == "tube" ? "tube (zero-order mode)" : title, j});
 
   std::ostringstream o;
   std::string scenario = kNone;

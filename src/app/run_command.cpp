@@ -12,6 +12,7 @@
 #include <iostream>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <numeric>
 #include <thread>
 #include <utility>
 
@@ -40,8 +41,9 @@ json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
   std::vector<double> constraintMax;
   int byMethod[3] = {0, 0, 0}, byCause[6] = {0, 0, 0, 0, 0, 0}, inTail = 0, hoFail = 0,
       tailSteps = 0, terminalSteps = 0, endless = 0, invalid = 0;
-  std::vector<double> finalErr, sampleUs, certifyUs;
+  std::vector<double> finalErr, trackCost, sampleUs, certifyUs;
   RtiSamples rti;
+  json statuses = json::object();  // RTIs by status, as `tubempc bench` counts them
   for (const RunResult& r : c.runs) {
     violating += r.violated() ? 1 : 0;
     maxViol = std::max(maxViol, std::max(0.0, r.maxExcess));
@@ -69,26 +71,37 @@ json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
     softened += r.softenedSamples;
     maxSlack = std::max(maxSlack, r.maxSlack);
     finalErr.push_back(r.finalError);
-    for (const RtiInfo& i : r.rti) rti.add(i);
+    trackCost.push_back(r.trackingCost);
+    for (const RtiInfo& i : r.rti) {
+      rti.add(i);
+      const std::string k = to_string(i.status);
+      statuses[k] = statuses.value(k, 0) + 1;
+    }
     sampleUs.insert(sampleUs.end(), r.sampleUs.begin(), r.sampleUs.end());
     certifyUs.insert(certifyUs.end(), r.certifyUs.begin(), r.certifyUs.end());
   }
   json j = rti.json();
+  j["rti_status"] = statuses;
   j["violating_runs"] = violating;
   j["max_violation"] = maxViol;
   j["constraint_max"] = constraintMax;
   j["final_error"] = percentileJson(finalErr);
+  j["tracking_cost"] = percentileJson(trackCost);
+  j["tracking_cost"]["mean"] = trackCost.empty()
+                                   ? 0.0
+                                   : std::accumulate(trackCost.begin(), trackCost.end(), 0.0) /
+                                         static_cast<double>(trackCost.size());
+  j["tracking_cost_per_run"] = trackCost;  // run r under the same disturbance in every mode
   j["input_bound_violations"] = inputViol;
   j["fallbacks"] = fallbacks;
   j["rti_failures"] = rtiFail;
   j["samples"] = samples;
   j["sample_us"] = percentileJson(sampleUs);
   const RunResult& n = c.nominal;
-  j["nominal"] = {{"violated", n.violated()},
-                  {"max_violation", std::max(0.0, n.maxExcess)},
-                  {"constraint_max", n.constraintMax},
-                  {"final_error", n.finalError},
-                  {"fallbacks", n.fallbacks}};
+  j["nominal"] = {
+      {"violated", n.violated()},          {"max_violation", std::max(0.0, n.maxExcess)},
+      {"constraint_max", n.constraintMax}, {"final_error", n.finalError},
+      {"tracking_cost", n.trackingCost},   {"fallbacks", n.fallbacks}};
   if (!tube) {
     // Past the wall the hard CE QP is infeasible (relaxed) and the soft one cuts into it
     // (softened): neither is a plain "ok" sample.
@@ -163,6 +176,8 @@ json settingsJson(const ScenarioConfig& c) {
   tube["braking"] = c.tube.braking.enabled;
   tube["bounder"] = c.tube.bounder;
   tube["handover"] = c.tube.handover;
+  tube["mode"] = c.tube.mode;
+  tube["zero_order_multipliers"] = c.tube.zeroOrderMultipliers;
   tube["terminal_set"] = c.tube.terminalSet;
   tube["terminal_set_weight"] = c.tube.terminalSetWeight;
   tube["terminal_set_size"] = c.tube.terminalSetSize;
@@ -300,8 +315,11 @@ ScenarioConfig resolveConfig(const RunArgs& a) {
   const std::string src = a.config.empty() ? "embedded default" : a.config;
   if (a.runs >= 0) cfg.sim.runs = a.runs;
   if (a.seed >= 0) cfg.sim.seed = static_cast<std::uint64_t>(a.seed);
-  if (a.controller != "ce" && a.controller != "tube" && a.controller != "both")
-    throw InvalidInput("run: --controller must be ce, tube or both (got '" + a.controller + "')");
+  if (a.controller != "ce" && a.controller != "tube" && a.controller != "both" &&
+      a.controller != "tube-zo")
+    throw InvalidInput("run: --controller must be ce, tube, tube-zo or both (got '" + a.controller +
+                       "')");
+  if (a.controller == "tube-zo") cfg.tube.mode = "zero_order";
   validateScenario(cfg, src);
   return cfg;
 }
@@ -331,7 +349,7 @@ int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
   opt.jobs =
       a.jobs > 0 ? a.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   opt.jobs = std::min(opt.jobs, limits::kMaxJobs);
-  opt.ce = a.controller != "tube";
+  opt.ce = a.controller == "ce" || a.controller == "both";
   opt.tube = a.controller != "ce";
   checkMemory(cfg, {opt.jobs, opt.ce, opt.tube, opt.recordRuns, opt.recordEvery},
               a.config.empty() ? "embedded default" : a.config);
@@ -367,9 +385,12 @@ int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
          {"settings", settingsJson(cfg)},
          {"elapsed_s", clock.us() * 1e-6}};
   if (res.ce.ran) s["ce"] = controllerJson(res.ce, false, cfg.sim.exitTol);
+  // The zero-order mode's block has its own name, so that its figures are never read as the
+  // full mode's.
+  const char* tubeKey = cfg.tube.mode == "zero_order" ? "tube_zero_order" : "tube";
   if (res.tube.ran) {
-    s["tube"] = controllerJson(res.tube, true, cfg.sim.exitTol);
-    s["tube"]["feedback_law_ns"] = {{"median", res.muNs.median}, {"p99", res.muNs.p99}};
+    s[tubeKey] = controllerJson(res.tube, true, cfg.sim.exitTol);
+    s[tubeKey]["feedback_law_ns"] = {{"median", res.muNs.median}, {"p99", res.muNs.p99}};
   }
 
   const fs::path stage = dir / ".partial";
@@ -417,7 +438,7 @@ int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
   }
 
   out << std::setprecision(4);
-  for (const char* c : {"ce", "tube"}) {
+  for (const char* c : {"ce", tubeKey}) {
     if (!s.contains(c)) continue;
     const json& j = s[c];
     out << c << ": " << j["violating_runs"] << " of " << cfg.sim.runs
@@ -436,8 +457,8 @@ int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
   if (s.contains("figures_note"))
     out << "figures: " << s["figures_note"].get<std::string>() << "\n";
   out << "report: " << (dir / "report.md").string() << " (figures and CSVs beside it)\n";
-  if (!s.contains("tube")) return 0;
-  const json& t = s["tube"];
+  if (!s.contains(tubeKey)) return 0;
+  const json& t = s[tubeKey];
   const bool held = t["violating_runs"] == 0 && t["tube_exits"] == 0 &&
                     t["input_bound_violations"] == 0 && !t["nominal"]["violated"].get<bool>();
   return held ? 0 : 1;

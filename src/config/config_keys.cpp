@@ -285,6 +285,24 @@ std::vector<Table> makeDefinitions() {
             .doc = "the initial set at the hand-over instant: `\"fuse\"` (intersection of the "
                    "two below), `\"enclose\"` (the motion over the delay), `\"inherit\"` (the "
                    "active tube's cross-section); `docs/handover.md`"},
+           {.name = "mode",
+            .field = at<&S::tube, &TubeConfig::mode>,
+            .range = oneOf({"full", "zero_order"}),
+            .doc = "`\"full\"`: the tube OCP (65 states, 35 controls for the quadrotor) at "
+                   "every sample; `\"zero_order\"`: the gains `(lambda, kappa, K)` of the "
+                   "start tube kept, `Q` propagated along the last centre path, and only the "
+                   "centre problem (the size of the certainty-equivalent one) solved with "
+                   "constraints tightened by that `Q`; certified like the full mode "
+                   "([method 10](method.md#10-the-zero-order-tube-mode))",
+            .also = "`\"zero_order\"` needs `terminal_set` `\"none\"` or `\"backup\"`; "
+                    "`tubempc run --controller tube-zo` sets it"},
+           {.name = "zero_order_multipliers",
+            .field = at<&S::tube, &TubeConfig::zeroOrderMultipliers>,
+            .range = oneOf({"heuristic", "fixed"}),
+            .doc = "the zero-order mode's `(lambda, kappa)` per interval: `\"heuristic\"`, those "
+                   "of [method 4](method.md#4-the-initial-guess) at the interval's start on the "
+                   "propagated tube; `\"fixed\"`, the start tube's, shifted with `K`",
+            .also = "read only when `mode = \"zero_order\"`"},
            {.name = "terminal_set",
             .field = at<&S::tube, &TubeConfig::terminalSet>,
             .range = oneOf({"none", "backup", "soft", "hard"}),

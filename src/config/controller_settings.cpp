@@ -16,6 +16,8 @@ TubeControllerOptions tubeControllerOptions(const ScenarioConfig& c) {
   o.iterations = c.tube.loop.iterations;
   o.shift = c.tube.loop.shift;
   o.perInterval = static_cast<int>(std::lround(c.tube.loop.dt / c.tube.certifyStep));
+  o.zeroOrder = c.tube.mode == "zero_order";
+  o.zeroOrderHeuristicMultipliers = c.tube.zeroOrderMultipliers == "heuristic";
   const std::string& h = c.tube.handover;
   o.handover = h == "enclose"   ? HandoverMethod::Enclose
                : h == "inherit" ? HandoverMethod::Inherit

@@ -135,6 +135,11 @@ void validateScenario(const ScenarioConfig& c, const std::string& source) {
   if (!(u.kappaMin <= u.kappaMax))
     k.fail("tube.kappa_min",
            "must be <= tube.kappa_max = " + fmt(u.kappaMax) + " (got " + fmt(u.kappaMin) + ")");
+  if (u.mode == "zero_order" && (u.terminalSet == "soft" || u.terminalSet == "hard"))
+    k.fail("tube.mode", "\"zero_order\" needs tube.terminal_set = \"none\" or \"backup\" (got \"" +
+                            u.terminalSet +
+                            "\"): a soft or hard terminal set is a term of the full "
+                            "tube OCP");
   k.multiple("tube.dt", u.loop.dt, u.certifyStep, "tube.certify_step");
   if (!(std::round(u.loop.dt / u.certifyStep) <= limits::kMaxPerInterval))
     k.fail("tube.certify_step",

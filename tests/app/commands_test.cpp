@@ -18,7 +18,7 @@ TEST(BenchCommand, PrintsTheDocumentedJson) {
   ASSERT_EQ(c.status, 0) << c.out;
   const auto j = nlohmann::json::parse(c.out);
   // The paper's settings and the shipped ones (the default scenario), in the same shape.
-  for (const char* ctl : {"ce", "tube", "ce_shipped", "tube_shipped"}) {
+  for (const char* ctl : {"ce", "tube", "ce_shipped", "tube_shipped", "tube_zero_order"}) {
     const auto& r = j.at(ctl);
     for (const char* k : {"median", "p99", "max"}) {
       EXPECT_GT(r.at("rti_us").at(k).get<double>(), 0.0) << ctl << " " << k;
@@ -38,6 +38,13 @@ TEST(BenchCommand, PrintsTheDocumentedJson) {
   EXPECT_EQ(j.at("tube").at("rtis"), 4);
   EXPECT_EQ(j.at("ce_shipped").at("rtis"), 30);
   EXPECT_EQ(j.at("tube_shipped").at("rtis"), 4);
+  // The zero-order mode of the shipped settings: the same keys as the full mode's row, the
+  // centre problem's RTIs, all of them ok.
+  const auto& zo = j.at("tube_zero_order");
+  for (const auto& [k, v] : j.at("tube_shipped").items()) EXPECT_TRUE(zo.contains(k)) << k;
+  EXPECT_EQ(zo.at("rtis"), 4);
+  EXPECT_EQ(zo.at("rti_status").value("ok", 0), 4) << zo.at("rti_status").dump();
+  EXPECT_EQ(zo.at("settings").at("steps"), 6);
   // What was measured: the paper's tube (3 RK4 steps, no terminal ingredients, one RTI per
   // sample) and the shipped one (examples/quadrotor.toml: 6 steps, P_T, 30 tail rows, 2 RTIs).
   const auto& paper = j.at("tube").at("settings");
@@ -78,6 +85,10 @@ TEST(BenchCommand, EveryModelIsBenchmarkedFromItsScenarioFile) {
     EXPECT_GE(st.value("ok", 0), 2) << m << " " << st.dump();
     EXPECT_EQ(st.value("ok", 0) + st.value("step rejected", 0), 3) << m << " " << st.dump();
     EXPECT_GT(j.at("tube_shipped").at("rti_us").at("median").get<double>(), 0.0) << m;
+    // Every shipped scenario allows the zero-order mode (terminal set none or backup).
+    ASSERT_TRUE(j.contains("tube_zero_order")) << m;
+    const auto& zs = j.at("tube_zero_order").at("rti_status");
+    EXPECT_EQ(zs.value("ok", 0), 3) << m << " " << zs.dump();
   }
 }
 

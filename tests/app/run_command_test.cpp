@@ -174,7 +174,54 @@ TEST(RunCommand, EveryModelRunsFromItsScenarioFile) {
     std::string header;
     ASSERT_TRUE(std::getline(csv, header));
     EXPECT_EQ(std::count(header.begin(), header.end(), ','), 1 + 3 * nx + nu) << header;
+    // The zero-order mode of the same scenario keeps the same guarantees (docs/method.md
+    // section 10), in its own summary block.
+    const fs::path zout = scratch(std::string(name) + "_model_zo_out");
+    const auto z = runApp("run " + cfg.string() + " --controller tube-zo --runs 2 --out " +
+                          zout.string() + " -q --no-figures");
+    EXPECT_EQ(z.status, 0) << name << ": " << z.out;
+    std::ifstream zf(zout / "summary.json");
+    ASSERT_TRUE(zf.good()) << z.out;
+    const auto zs = nlohmann::json::parse(zf);
+    ASSERT_TRUE(zs.contains("tube_zero_order")) << name;
+    const auto& zt = zs.at("tube_zero_order");
+    EXPECT_EQ(zt.at("violating_runs"), 0) << name;
+    EXPECT_EQ(zt.at("tube_exits"), 0) << name;
+    EXPECT_EQ(zt.at("input_bound_violations"), 0) << name;
+    EXPECT_LE(zt.at("fallbacks").get<int>(), zt.at("samples").get<int>() / 10) << name;
   }
+}
+
+// `--controller tube-zo`: the zero-order mode alone, in its own summary block
+// ("tube_zero_order"; no "tube", no "ce"), its settings saying so, its per-run tracking costs
+// read back (one per run), and the report naming the mode.
+TEST(RunCommand, ZeroOrderModeWritesItsOwnBlock) {
+  const fs::path cfg = writeConfig("zo", "[sim]\nruns = 3\n");
+  const fs::path out = scratch("zo_out");
+  const auto r = runApp("run " + cfg.string() + " --controller tube-zo --out " + out.string() +
+                        " -q --no-figures");
+  EXPECT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("tube_zero_order: 0 of 3 runs crossed"), std::string::npos) << r.out;
+  std::ifstream f(out / "summary.json");
+  ASSERT_TRUE(f.good()) << r.out;
+  const auto s = nlohmann::json::parse(f);
+  EXPECT_FALSE(s.contains("tube"));
+  EXPECT_FALSE(s.contains("ce"));
+  EXPECT_EQ(s.at("settings").at("tube").at("mode"), "zero_order");
+  const auto& t = s.at("tube_zero_order");
+  EXPECT_EQ(t.at("violating_runs"), 0);
+  EXPECT_EQ(t.at("tube_exits"), 0);
+  const auto& costs = t.at("tracking_cost_per_run");
+  ASSERT_EQ(costs.size(), 3u);
+  for (const auto& c : costs) EXPECT_GT(c.get<double>(), 0.0);
+  EXPECT_LE(t.at("tracking_cost").at("median").get<double>(),
+            t.at("tracking_cost").at("max").get<double>());
+  std::ifstream rep(out / "report.md");
+  const std::string text((std::istreambuf_iterator<char>(rep)), {});
+  EXPECT_NE(text.find("zero-order"), std::string::npos);
+  // A bad mode name is refused, naming the flag's choices.
+  const auto bad = runApp("run --controller tube-z --out " + out.string() + " -q");
+  EXPECT_EQ(bad.status, 2) << bad.out;
 }
 
 }  // namespace

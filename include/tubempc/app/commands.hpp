@@ -51,7 +51,7 @@ struct RunArgs {
   std::string out;                  ///< output directory; empty: results/<scenario>
   int runs = -1;                    ///< >= 0 overrides sim.runs
   long long seed = -1;              ///< >= 0 overrides sim.seed
-  std::string controller = "both";  ///< ce | tube | both
+  std::string controller = "both";  ///< ce | tube | tube-zo (zero-order tube mode) | both
   int jobs = 0;                     ///< worker threads; 0: one per core
   bool figures = true;              ///< call scripts/figures.py (embedded) for the PNGs
   bool progress = true;             ///< progress on `err`

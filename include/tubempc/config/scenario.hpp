@@ -84,6 +84,12 @@ struct TubeConfig {
   double inputBackoff = 0.02;     ///< (7) kept this fraction of each half-range inside U
   double stateBackoff = 0.005;    ///< (10) kept this far inside X [m]
   std::string handover = "fuse";  ///< initial set under a delay: fuse | enclose | inherit
+  /// full: the tube OCP at every sample; zero_order: fixed gains, the centre problem with
+  /// back-offs from the propagated Q (docs/method.md section 10).
+  std::string mode = "full";
+  /// zero_order: (lambda, kappa) per interval from the heuristics on the propagated tube
+  /// (heuristic) or the start tube's (fixed).
+  std::string zeroOrderMultipliers = "heuristic";
   /// The invariant set: none | backup | soft | hard. The quadrotor's tubes reach it from about
   /// 5 s on; its stored set (models/quadrotor/invariant_set.json) spares the SDP's seconds at
   /// every controller start (docs/invariant.md).

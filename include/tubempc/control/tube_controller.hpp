@@ -6,6 +6,10 @@
 // With a computation delay d the tube starts at t + d from an initial set that holds the
 // state there by construction (control/handover.hpp, docs/handover.md), and it carries its
 // certified backup tail (control/tube_certify.hpp).
+// In the zero-order mode (TubeControllerOptions::zeroOrder, method section 10) each sample keeps
+// (lambda, kappa, K) of the last solution, propagates Q along the last centre path, and
+// solves only the centre problem (ocp/zero_order_ocp.hpp) with the constraints tightened by
+// that Q; its tube is certified and handed over exactly as in the full mode.
 // "method" = docs/method.md, the project's method page.
 #pragma once
 #include <array>
@@ -17,6 +21,7 @@
 #include "tubempc/core/ellipsoid.hpp"
 #include "tubempc/core/timer.hpp"
 #include "tubempc/ocp/tube_ocp.hpp"
+#include "tubempc/ocp/zero_order_ocp.hpp"
 #include "tubempc/rti/rti_solver.hpp"
 
 namespace tubempc {
@@ -89,6 +94,12 @@ struct TubeControllerOptions {
   RtiOptions startSqp = tubeStartSqpOptions();     ///< options of that offline SQP
   HandoverMethod handover = HandoverMethod::Fuse;  ///< initial set under a delay
   BackupTail tail;  ///< certified backup tail published with every tube (none: 0 intervals)
+  /// The zero-order mode (method section 10): the centre problem with fixed gains instead of
+  /// the full tube OCP at each sample; initialise() still solves the full problem once.
+  bool zeroOrder = false;
+  /// Zero-order mode: (lambda, kappa) of each interval from the heuristics of method section 4
+  /// at the interval's start on the propagated tube (true), or kept from the start tube with K.
+  bool zeroOrderHeuristicMultipliers = true;
 };
 
 /// What the low level does while the high level computes one sample: it runs `active` (if
@@ -103,11 +114,17 @@ template <class Dyn>
 class TubeController {
  public:
   using Ocp = TubeOcp<Dyn>;
-  static constexpr int nx = Dyn::nx, nu = Dyn::nu, nz = Dyn::nz;
+  using Layout = typename Dyn::Layout;
+  static constexpr int nx = Dyn::nx, nu = Dyn::nu, nz = Dyn::nz, nv = Dyn::nv;
   static constexpr int kMaxIterations = 16;
 
   TubeController(const Ocp& ocp, const RtiOptions& rti, const TubeControllerOptions& o)
-      : ocp_(ocp), opt_(o), rtiOpt_(rti), rti_(ocp_, rti) {
+      : ocp_(ocp),
+        opt_(o),
+        rtiOpt_(rti),
+        rti_(ocp_, rti),
+        zoOcp_(ocp_),
+        zoRti_(zoOcp_, zeroOrderRtiOptions(rti)) {
     if (o.iterations < 1 || o.iterations > kMaxIterations)
       throw InvalidInput("tube controller: iterations must be in 1.." +
                          std::to_string(kMaxIterations));
@@ -115,7 +132,20 @@ class TubeController {
     if (o.tail.intervals < 0 || o.tail.perInterval < 1 ||
         (o.tail.intervals > 0 && (o.tail.input.size() != nu || !o.tail.input.allFinite())))
       throw InvalidInput("tube controller: the backup tail needs nu finite inputs and a grid");
+    if (const char* why = ZeroOrderOcp<Dyn>::unsupported(ocp_.settings()); o.zeroOrder && why)
+      throw InvalidInput(std::string("tube controller: ") + why);
+    const TubeOcpSettings& ts = ocp_.settings();
+    zoBounds_.lambdaMin = ts.lambdaMin;  // the heuristics within the OCP's bounds
+    zoBounds_.lambdaMax = ts.lambdaMax;
+    zoBounds_.kappaMin = ts.kappaMin;
+    zoBounds_.kappaMax = ts.kappaMax;
     z0_.setZero();
+    const int N = ocp_.dims().N;
+    gains_.assign(N, Vec<nv>::Zero());
+    tubeControls_.assign(N, Vec<nv>::Zero());
+    Qnodes_.assign(N * ocp_.dims().steps + 1, Mat<nx, nx>::Zero());
+    Knodes_.assign(N, Mat<nu, nx>::Zero());
+    centre_.assign(N, VecX::Zero(nu));
     prepareTerminal();
   }
   TubeController(const TubeController&) = delete;  // rti_ refers to ocp_
@@ -174,6 +204,7 @@ class TubeController {
     }
     if (!rti_.setControls(x0, s.controls))
       throw InvalidInput("tube controller: the start tube leaves the domain");
+    startZeroOrder(x0, s.controls);
     first_ = true;
     return s;
   }
@@ -184,6 +215,7 @@ class TubeController {
     for (int k = 0; k < ocp_.dims().N; ++k) ocp_.setReference(k, s.references[k]);
     if (!rti_.setControls(s.x0, s.controls))
       throw InvalidInput("tube controller: the start tube leaves the domain");
+    startZeroOrder(s.x0, s.controls);
     first_ = true;
   }
 
@@ -211,6 +243,18 @@ class TubeController {
     }
     ocp_.setInitialShape(Q0_);
     xm_ = q0_;
+    ocp_.embed(xm_, zx_);
+    z0_ = zx_;
+    if (opt_.zeroOrder) {
+      const RtiStatus st = zeroOrderIterations();
+      rtiStatus_ = st;
+      tRti_ = sw.us();
+      Stopwatch sc;
+      cert_ = certifyFromZ0(tubeControls_, t + ho.delay, out);
+      tCertify_ = sc.us();
+      if (cert_.status == CertifyStatus::Ok) return TubeUpdate::Published;
+      return st == RtiStatus::Ok ? TubeUpdate::CertificationFailed : TubeUpdate::RtiFailed;
+    }
     if (opt_.shift && !first_) rti_.shift();
     first_ = false;
     // With a trust region a rejected step is retried from the same point, smaller; any other
@@ -228,8 +272,6 @@ class TubeController {
     }
     rtiStatus_ = st;
     tRti_ = sw.us();
-    ocp_.embed(xm_, zx_);
-    z0_ = zx_;
     Stopwatch sc;
     cert_ = certifyFromZ0(rti_.controls(), t + ho.delay, out);
     tCertify_ = sc.us();
@@ -257,6 +299,16 @@ class TubeController {
   const Mat<nx, nx>& initialShape() const { return Q0_; }
   const Ocp& ocp() const { return ocp_; }
   const RtiSolver<Ocp>& solver() const { return rti_; }
+  /// The centre input of the first interval of the last sample's solution (either mode).
+  Vec<nu> firstCentreInput() const {
+    return opt_.zeroOrder ? Vec<nu>(zoRti_.controls()[0])
+                          : Vec<nu>(rti_.controls()[0].template segment<nu>(Layout::kUx));
+  }
+  /// The tube controls (lambda, kappa, u_x, K) of the last zero-order sample.
+  const std::vector<Vec<nv>>& zeroOrderControls() const { return tubeControls_; }
+  const ZeroOrderOcp<Dyn>& zeroOrderOcp() const { return zoOcp_; }
+  /// Zero-order propagations so far that ended early and held their last Q (propagate()).
+  long heldPropagations() const { return heldPropagations_; }
   int iterationsDone() const { return iterationsDone_; }
   const RtiInfo& iterationInfo(int i) const { return info_[static_cast<std::size_t>(i)]; }
   RtiStatus rtiStatus() const { return rtiStatus_; }
@@ -265,6 +317,116 @@ class TubeController {
   double certifyMicros() const { return tCertify_; }
 
  private:
+  // The centre solver's options: the caller's QP options and relaxation, without the tube's
+  // rollout, merit line search and trust region (the centre problem has no Q to keep positive
+  // definite; certification judges the step).
+  static RtiOptions zeroOrderRtiOptions(const RtiOptions& rti) {
+    RtiOptions o;
+    o.qp = rti.qp;
+    o.levenbergMarquardt = rti.levenbergMarquardt;
+    o.relaxInfeasible = rti.relaxInfeasible;
+    return o;
+  }
+  // The zero-order start: the gains of the start controls, their centre inputs.
+  void startZeroOrder(const VecX& x0, const std::vector<VecX>& controls) {
+    for (int k = 0; k < ocp_.dims().N; ++k) {
+      gains_[k] = controls[k];
+      centre_[k] = controls[k].segment(Layout::kUx, nu);
+    }
+    zoRti_.setControls(x0, centre_);
+  }
+  // One zero-order sample (method section 10): shift, then per iteration propagate Q along the
+  // centre path of the current controls with the fixed gains, set the back-offs and run one
+  // RTI of the centre problem. tubeControls_ receives the gains with the new centre inputs.
+  RtiStatus zeroOrderIterations() {
+    if (opt_.shift && !first_) {
+      zoRti_.shift();
+      for (int k = 0; k + 1 < ocp_.dims().N; ++k) gains_[k] = gains_[k + 1];
+    }
+    first_ = false;
+    RtiStatus st = RtiStatus::Ok;
+    for (int it = 0; it < opt_.iterations; ++it) {
+      Stopwatch sp;
+      const bool ok = propagate() && zoOcp_.setBackoffs(Qnodes_, Knodes_);
+      const double tp = sp.us();
+      if (ok) {
+        st = zoRti_.prepare();
+        if (st == RtiStatus::Ok) st = zoRti_.feedback(xm_);
+        info_[static_cast<std::size_t>(it)] = zoRti_.info();
+      } else {
+        st = RtiStatus::IntegrationFailed;
+        info_[static_cast<std::size_t>(it)] = RtiInfo{};
+        info_[static_cast<std::size_t>(it)].status = st;
+      }
+      RtiInfo& inf = info_[static_cast<std::size_t>(it)];
+      inf.tIntegrate += tp;
+      inf.tPrepare += tp;
+      ++iterationsDone_;
+      if (st != RtiStatus::Ok) break;
+    }
+    packTubeControls();
+    return st;
+  }
+  // The tube controls of the current centre inputs; (lambda, kappa) as the last propagation
+  // chose them when they follow the heuristics.
+  void packTubeControls() {
+    for (int k = 0; k < ocp_.dims().N; ++k) {
+      const double lambda = tubeControls_[k](Layout::kLambda),
+                   kappa = tubeControls_[k](Layout::kKappa);
+      tubeControls_[k] = gains_[k];
+      tubeControls_[k].template segment<nu>(Layout::kUx) = zoRti_.controls()[k];
+      if (opt_.zeroOrderHeuristicMultipliers && lambda > 0) {
+        tubeControls_[k](Layout::kLambda) = lambda;
+        tubeControls_[k](Layout::kKappa) = kappa;
+      }
+    }
+  }
+  // Q at the N steps + 1 RK4 nodes of the centre problem's grid: the tube ODE from z0_ with
+  // the fixed gains and the centre solver's current inputs, (lambda, kappa) from the
+  // heuristics at each interval's start (or fixed). Where the ODE is undefined (the bounder's
+  // domain left, Q no longer finite) the last defined Q is held to the end: the centre problem
+  // still steers away from the constraints that node saw, and certification judges the tube.
+  // Measured on the CSTR (10 runs): failing the RTI there instead left 40 of 400 samples on
+  // the previous plan, each of which then failed certification.
+  bool propagate() {
+    packTubeControls();
+    const int N = ocp_.dims().N, S = ocp_.dims().steps;
+    const double h = ocp_.dims().dt / S;
+    const auto& dyn = ocp_.tubeDynamics();
+    const auto& sys = dyn.model().system();
+    Vec<nz> z = z0_, zn;
+    unpackSym<nx>(z.template tail<Dyn::nQ>(), Qnodes_[0]);
+    const auto holdFrom = [&](int k, int node) {
+      for (int j = node; j <= N * S; ++j) Qnodes_[j] = Qnodes_[node - 1];
+      for (int i = k; i < N; ++i) Layout::unpackK(tubeControls_[i], Knodes_[i]);
+      ++heldPropagations_;
+      return true;
+    };
+    for (int k = 0; k < N; ++k) {
+      Vec<nv>& v = tubeControls_[k];
+      if (opt_.zeroOrderHeuristicMultipliers) {
+        const Mat<nx, nx>& Q = Qnodes_[k * S];
+        const Vec<nx> q = z.template head<nx>();
+        Mat<nx, nx> A, Om;
+        Mat<nx, Dyn::nw> B;
+        linearize(dyn.model(), q, sys.W.q, A, B);
+        if (!dyn.bounder().template omega<double>(q, Q, Om)) return holdFrom(k, k * S + 1);
+        v(Layout::kLambda) = heuristicLambda<nx, Dyn::nw>(B, sys.W.Q, Q, zoBounds_);
+        v(Layout::kKappa) = heuristicKappa<nx>(Om, Q, zoBounds_);
+      }
+      Layout::unpackK(v, Knodes_[k]);
+      const auto F = [&](const Vec<nz>& zz, Vec<nz>& zd) {
+        return dyn.template rhs<double>(zz, v, zd);
+      };
+      for (int s = 1; s <= S; ++s) {
+        if (!rk4Step<nz>(F, z, h, zn) || !zn.allFinite()) return holdFrom(k, k * S + s);
+        z = zn;
+        unpackSym<nx>(z.template tail<Dyn::nQ>(), Qnodes_[k * S + s]);
+      }
+    }
+    return true;
+  }
+
   // The invariant set of tube.terminal_set with its law, prepared once (set-up: may allocate).
   void prepareTerminal() {
     const auto& ts = ocp_.settings().terminalSet;
@@ -364,6 +526,14 @@ class TubeController {
   TubeControllerOptions opt_;
   RtiOptions rtiOpt_;
   RtiSolver<Ocp> rti_;
+  ZeroOrderOcp<Dyn> zoOcp_;                    ///< the centre problem of the zero-order mode
+  RtiSolver<ZeroOrderOcp<Dyn>> zoRti_;         ///< its solver (refers to zoOcp_)
+  std::vector<Vec<nv>> gains_, tubeControls_;  ///< fixed (lambda, kappa, K); with u_x
+  std::vector<Mat<nx, nx>> Qnodes_;            ///< the propagated Q at the RK4 nodes
+  std::vector<Mat<nu, nx>> Knodes_;            ///< K per interval
+  std::vector<VecX> centre_;                   ///< centre inputs (start)
+  HeuristicOptions zoBounds_;                  ///< bounds of the heuristic (lambda, kappa)
+  long heldPropagations_ = 0;
   std::array<RtiInfo, kMaxIterations> info_{};
   int iterationsDone_ = 0;
   RtiStatus rtiStatus_ = RtiStatus::NotPrepared;

@@ -185,6 +185,10 @@ class TubeOcp {
   const OcpDims& dims() const { return d_; }
   const Dyn& tubeDynamics() const { return dyn_; }
   const TubeOcpSettings& settings() const { return s_; }
+  /// The bounder's domain rows |q_j| + sqrt(Q_jj) <= limit as {j, limit}, and the back-off of
+  /// (7) per input, in its units (inputBackoff times the half-range).
+  const std::vector<std::pair<int, double>>& domainLimits() const { return domain_; }
+  const VecX& inputBackoffs() const { return bu_; }
   const VecX& ulo(int k) const { return frozen_ ? flo_[k] : ulo_; }
   const VecX& uhi(int k) const { return frozen_ ? fhi_[k] : uhi_; }
 

@@ -69,6 +69,13 @@ class RtiSolver {
     JU_ = MatXX::Zero(rows, nU_);
     Jx0_ = MatXX::Zero(rows, nx);
     cst_ = VecX::Zero(rows);
+    rowIdx_ = Eigen::ArrayXi::Zero(rows);
+    colIdx_ = Eigen::ArrayXi::Zero(nx);
+    Jc_ = MatXX::Zero(rows, nx);
+    Sc_ = MatXX::Zero(nx, nx + nu);
+    JUc_ = MatXX::Zero(rows, nU_);
+    Jx0c_ = MatXX::Zero(rows, nx);
+    cstc_ = VecX::Zero(rows);
     JUz_ = MatXX::Zero(nx + nu, nU_);
     Jx0z_ = MatXX::Zero(nx + nu, nx);
     cz_ = VecX::Zero(nx + nu);
@@ -338,17 +345,42 @@ class RtiSolver {
 
   // Jacobian rows J (rows x (nx + nu)) of a node quantity at node n of interval k, pulled
   // back: JU_ = d/dU, Jx0_ = d/dx_0, cst_ = the offset from e_k (to add to the value).
+  // Only the m rows of J with a nonzero state part and the q state columns they touch enter
+  // the products (residual rows of zero weight, constraints on a few states); the other rows
+  // pull back to zero apart from their control part. Exact: the skipped terms are zeros.
   void pullBack(int k, int n, const MatXX& J, int rows) {
     const int nx = d_.nx, nu = d_.nu;
-    auto Pk = Pk_.topRows(rows);
-    assignProduct(Pk, J.leftCols(nx), Sn_[n].leftCols(nx));
+    int m = 0, q = 0;
+    for (int r = 0; r < rows; ++r)
+      if ((J.row(r).head(nx).array() != 0).any()) rowIdx_(m++) = r;
+    for (int c = 0; c < nx; ++c)
+      if ((J.col(c).head(rows).array() != 0).any()) colIdx_(q++) = c;
     auto JU = JU_.topRows(rows);
     JU.setZero();
-    if (k > 0) assignProduct(JU.leftCols(k * nu), Pk, Mu_[k].leftCols(k * nu));
-    JU.middleCols(k * nu, nu) = J.rightCols(nu);
-    addProduct(JU.middleCols(k * nu, nu), J.leftCols(nx), Sn_[n].rightCols(nu));
-    assignProduct(Jx0_.topRows(rows), Pk, Mx_[k]);
-    cst_.head(rows).noalias() = Pk * e_[k];
+    JU.middleCols(k * nu, nu) = J.topRows(rows).rightCols(nu);
+    Jx0_.topRows(rows).setZero();
+    cst_.head(rows).setZero();
+    if (m == 0) return;
+    const auto ri = rowIdx_.head(m);
+    const auto ci = colIdx_.head(q);
+    auto Jc = Jc_.topLeftCorner(m, q);
+    Jc = J(ri, ci);
+    auto Sc = Sc_.topRows(q);
+    Sc = Sn_[n](ci, Eigen::all);
+    auto Pk = Pk_.topRows(m);
+    assignProduct(Pk, Jc, Sc.leftCols(nx));
+    auto JUc = JUc_.topRows(m);
+    if (k > 0) assignProduct(JUc.leftCols(k * nu), Pk, Mu_[k].leftCols(k * nu));
+    assignProduct(JUc.middleCols(k * nu, nu), Jc, Sc.rightCols(nu));
+    assignProduct(Jx0c_.topRows(m), Pk, Mx_[k]);
+    cstc_.head(m).noalias() = Pk * e_[k];
+    for (int i = 0; i < m; ++i) {
+      const int r = rowIdx_(i);
+      if (k > 0) JU.row(r).head(k * nu) = JUc.row(i).head(k * nu);
+      JU.row(r).segment(k * nu, nu) += JUc.row(i).segment(k * nu, nu);
+      Jx0_.row(r) = Jx0c_.row(i);
+      cst_(r) = cstc_(i);
+    }
   }
   void pullBackTerminal(const MatXX& J, int rows) {
     const int nx = d_.nx;
@@ -544,6 +576,10 @@ class RtiSolver {
   NodeEval node_, term_;
   MatXX Gx_, Cx_, Pk_, JU_, Jx0_, JUz_, Jx0z_, HJU_, HJx0_;
   VecX g0_, b0lo_, b0hi_, cst_, cz_, tmpZ_, vz_, ru_, dx0_, x0new_, xr_;
+  // pullBack's compaction: nonzero rows and state columns of J, and the compact products.
+  Eigen::ArrayXi rowIdx_, colIdx_;
+  MatXX Jc_, Sc_, JUc_, Jx0c_;
+  VecX cstc_;
   MatXX Jru_;
 };
 

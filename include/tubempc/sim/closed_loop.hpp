@@ -59,8 +59,11 @@ struct RunResult {
   double maxExcess = -INFINITY;       ///< max over fine steps and rows of C^T x - c
   std::vector<double> constraintMax;  ///< per row k: max over fine steps of C_k^T x - c_k
   double finalError = 0;              ///< |x - x_ref| at the end, over the weighed states
-  int tubeExits = 0;                  ///< fine steps inside the active tube's time range with
-                                      ///< (x-q)^T Q^-1 (x-q) > 1 + exitTol
+  /// The closed loop's tracking cost int (x - x_ref)^T diag(P) (x - x_ref) dt (the task's P), on
+  /// the fine grid: what both controllers trade against safety, comparable run by run.
+  double trackingCost = 0;
+  int tubeExits = 0;  ///< fine steps inside the active tube's time range with
+                      ///< (x-q)^T Q^-1 (x-q) > 1 + exitTol
   double maxTubeRatio = 0;
   int inputViolations = 0;        ///< fine steps with u outside U (by more than 1e-9)
   int samples = 0;                ///< MPC samples
@@ -144,6 +147,15 @@ double finalError(const Vec<NX>& x, const VecX& xref, const VecX& weight) {
     if (weight.size() == 0 || (i < weight.size() && weight(i) > 0))
       s += (x(i) - xref(i)) * (x(i) - xref(i));
   return std::sqrt(s);
+}
+
+/// (x - xref)^T diag(weight) (x - xref) (weight 1 for an empty weight).
+template <int NX>
+double weightedSquare(const Vec<NX>& x, const VecX& xref, const VecX& weight) {
+  double s = 0;
+  for (int i = 0; i < NX; ++i)
+    s += (weight.size() == 0 ? 1.0 : weight(i)) * (x(i) - xref(i)) * (x(i) - xref(i));
+  return s;
 }
 
 template <InputAffineModel M>
@@ -281,6 +293,7 @@ RunResult runTubeLoop(TubeController<Dyn>& ctrl, const PublishedTube<Dyn::nx, Dy
                         detail::toStd<nx>(Q.diagonal())});
     }
     const Vec<Dyn::nw> w = dist.at(t, B, g);
+    r.trackingCost += hf * detail::weightedSquare<nx>(x, xref, o.errorWeight);
     plantStep(m, x, u, w, hf);
   }
   detail::constraintExcess(m, x, r);
@@ -336,6 +349,7 @@ RunResult runCeLoop(CeController<M>& ctrl, const M& m, const VecX& x0, const Vec
     if (clk.recordSteps && n % clk.recordSteps == 0)
       r.rows.push_back({t, detail::toStd<nx>(x), detail::toStd<nu>(u), {}, {}});
     const Vec<M::nw> w = dist.at(t, B, push);
+    r.trackingCost += hf * detail::weightedSquare<nx>(x, xref, o.errorWeight);
     plantStep(m, x, u, w, hf);
   }
   detail::constraintExcess(m, x, r);

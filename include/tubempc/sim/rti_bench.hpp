@@ -138,13 +138,14 @@ RtiBenchRow benchTubeController(std::string name, const ScenarioConfig& cfg, con
         c.update(t, VecX(x), out);
         for (int i = 0; i < c.iterationsDone(); ++i) infos.push_back(c.iterationInfo(i));
         if (c.iterationsDone() == 0) return std::optional<Vec<M::nu>>();
-        return std::optional<Vec<M::nu>>(c.solver().controls()[0].template segment<M::nu>(2));
+        return std::optional<Vec<M::nu>>(c.firstCentreInput());
       },
       row.infos);
   return row;
 }
 
-/// The shipped rows of a configured model: the settings and RTI options of `tubempc run`.
+/// The shipped rows of a configured model: the settings and RTI options of `tubempc run`, and
+/// the zero-order mode of the same settings ("tube_zero_order").
 template <InputAffineModel M, class Bounder>
 void benchShipped(const ScenarioConfig& cfg, const M& m, const Bounder& b, int ceRtis, int tubeRtis,
                   std::uint64_t seed, RtiBenchReport& out) {
@@ -155,6 +156,12 @@ void benchShipped(const ScenarioConfig& cfg, const M& m, const Bounder& b, int c
       benchCe("ce_shipped", m, ce, ceRtiOptions(), cfg.task.x0, ceRtis, loop(cfg.ce.loop), seed));
   out.rows.push_back(
       benchTubeController("tube_shipped", cfg, m, b, ce, tubeRtis, loop(cfg.tube.loop), seed + 1));
+  // The zero-order mode of the same scenario (method section 10), where its terminal set allows.
+  ScenarioConfig zo = cfg;
+  zo.tube.mode = "zero_order";
+  if (!ZeroOrderOcp<TubeDynamics<M, Bounder>>::unsupported(tubeSettings(zo, m, b)))
+    out.rows.push_back(benchTubeController("tube_zero_order", zo, m, b, ce, tubeRtis,
+                                           loop(zo.tube.loop), seed + 1));
 }
 
 }  // namespace tubempc
