@@ -9,82 +9,37 @@
 #include <string>
 
 #include "alloc_counter.hpp"
-#include "quadrotor/bounder.hpp"
-#include "quadrotor/from_config.hpp"
-#include "quadrotor/instances.hpp"  // the shared instances
-#include "tubempc/config/load_scenario.hpp"
+#include "quadrotor_loop.hpp"
+#include "test_util.hpp"
 #include "tubempc/config/model_registry.hpp"
 #include "tubempc/control/tube_controller.hpp"
-#include "tubempc/sim/closed_loop.hpp"
 
 using namespace tubempc;
-using Dyn = TubeDynamics<Quadrotor, QuadrotorBounder>;
+using World = tubempc::testing::QuadrotorLoop;
+using Dyn = World::Dyn;
 using Layout = Dyn::Layout;
-using Tube = PublishedTube<Dyn::nx, Dyn::nu>;
+using Tube = World::Tube;
 
 namespace {
 
-constexpr int nx = Dyn::nx, nu = Dyn::nu, nz = Dyn::nz, nv = Dyn::nv;
+constexpr int nx = Dyn::nx, nu = Dyn::nu, nv = Dyn::nv;
 
+// The default scenario in the zero-order mode.
 ScenarioConfig zeroOrderScenario() {
   ScenarioConfig c = defaultScenario();
   c.tube.mode = "zero_order";
   return c;
 }
 
-// The default scenario in the zero-order mode, its start from x0 (the full problem's),
-// computed once.
-struct World {
-  ScenarioConfig cfg = zeroOrderScenario();
-  Quadrotor m{quadrotorParams(cfg.model)};
-  QuadrotorBounder b{m};
-  TubeOcp<Dyn> ocp{Dyn(m, b), tubeSettings(cfg, m)};
-  TubeControllerOptions topt = tubeControllerOptions(cfg);
-  TubeStart st;
-  Tube initial;
-
-  World() {
-    const auto uc = ceCentreInputs(CeOcp<Quadrotor>(m, ceSettings(cfg, m)), cfg.task.x0, 3);
-    TubeController<Dyn> c(ocp, tubeRtiOptions(), topt);
-    initial = c.makeBuffer();
-    st = c.initialise(cfg.task.x0, uc, &initial);
-  }
-  RunResult run(const ClosedLoopOptions& o, const TubeStart& s) const {
-    TubeController<Dyn> c(ocp, tubeRtiOptions(), topt);
-    c.start(s);
-    return runTubeLoop(c, initial, cfg.task.x0, cfg.task.xref,
-                       {cfg.tube.loop.period, cfg.tube.loop.delay}, o);
-  }
-  ClosedLoopOptions options(const char* disturbance, std::uint64_t seed) const {
-    ClosedLoopOptions o;
-    o.duration = cfg.sim.duration;
-    o.finePeriod = cfg.sim.finePeriod;
-    o.disturbance = disturbance;
-    o.hold = cfg.sim.disturbanceHold;
-    o.seed = seed;
-    o.errorWeight = cfg.task.Pdiag;
-    return o;
-  }
-};
-
 class ZeroOrder : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() { w_ = std::make_unique<World>(); }
+  static void SetUpTestSuite() { w_ = std::make_unique<World>(zeroOrderScenario()); }
   static void TearDownTestSuite() { w_.reset(); }
   static const World& w() { return *w_; }
 
  private:
   inline static std::unique_ptr<World> w_;
 };
-
-// A random symmetric positive definite shape of size about `scale`.
-Mat<nx, nx> randomShape(std::mt19937_64& rng, double scale) {
-  std::normal_distribution<double> n(0.0, 1.0);
-  Mat<nx, nx> A;
-  for (int i = 0; i < nx; ++i)
-    for (int j = 0; j < nx; ++j) A(i, j) = n(rng);
-  return scale * (A * A.transpose() / nx + 0.1 * Mat<nx, nx>::Identity());
-}
 
 }  // namespace
 
@@ -101,7 +56,7 @@ TEST_F(ZeroOrder, BackoffsAreTheFullOcpsQTermsAtTheSameTube) {
   std::uniform_real_distribution<double> un(-0.3, 0.3);
   const int nodes = d.N * d.steps + 1;
   std::vector<Mat<nx, nx>> Q(nodes);
-  for (auto& Qn : Q) Qn = randomShape(rng, 1e-3);
+  for (auto& Qn : Q) Qn = tubempc::testing::randomSpd<nx>(rng, 1e-4, 4e-3);
   std::vector<Mat<nu, nx>> K(d.N);
   std::vector<Vec<nv>> v(d.N);
   for (int k = 0; k < d.N; ++k) {
@@ -159,7 +114,7 @@ TEST_F(ZeroOrder, ClosedLoopWithDelayKeepsTheWallAndItsTubes) {
   ASSERT_GT(w().cfg.tube.loop.delay, 0.0);
   for (const char* dist : {"none", "uniform", "adversarial"})
     for (std::uint64_t seed : {1, 2}) {
-      const RunResult r = w().run(w().options(dist, seed), w().st);
+      const RunResult r = w().run(w().options(dist, seed));
       const std::string what = std::string(dist) + " seed " + std::to_string(seed);
       EXPECT_EQ(r.tubeExits, 0) << what << ": max ratio " << r.maxTubeRatio;
       EXPECT_FALSE(r.violated()) << what << ": max excess " << r.maxExcess;

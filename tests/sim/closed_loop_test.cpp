@@ -10,40 +10,14 @@
 #include <memory>
 #include <string>
 
-#include "quadrotor/bounder.hpp"
-#include "quadrotor/from_config.hpp"
-#include "quadrotor/instances.hpp"  // the shared instances
-#include "tubempc/config/load_scenario.hpp"
+#include "quadrotor_loop.hpp"
 
 using namespace tubempc;
-using Dyn = TubeDynamics<Quadrotor, QuadrotorBounder>;
-using Tube = PublishedTube<Dyn::nx, Dyn::nu>;
+using World = tubempc::testing::QuadrotorLoop;  // the default scenario, computed once
+using Dyn = World::Dyn;
+using Tube = World::Tube;
 
 namespace {
-
-// The default scenario, its tube OCP and the start from x0, computed once.
-struct World {
-  ScenarioConfig cfg = defaultScenario();
-  Quadrotor m{quadrotorParams(cfg.model)};
-  QuadrotorBounder b{m};
-  TubeOcp<Dyn> ocp{Dyn(m, b), tubeSettings(cfg, m)};
-  TubeControllerOptions topt = tubeControllerOptions(cfg);
-  TubeStart st;
-  Tube initial;
-
-  World() {
-    const auto uc = ceCentreInputs(CeOcp<Quadrotor>(m, ceSettings(cfg, m)), cfg.task.x0, 3);
-    TubeController<Dyn> c(ocp, tubeRtiOptions(), topt);
-    initial = c.makeBuffer();
-    st = c.initialise(cfg.task.x0, uc, &initial);
-  }
-  RunResult run(const ClosedLoopOptions& o) const {
-    TubeController<Dyn> c(ocp, tubeRtiOptions(), topt);
-    c.start(st);
-    return runTubeLoop(c, initial, cfg.task.x0, cfg.task.xref,
-                       {cfg.tube.loop.period, cfg.tube.loop.delay}, o);
-  }
-};
 
 class ClosedLoop : public ::testing::Test {
  protected:
@@ -51,14 +25,7 @@ class ClosedLoop : public ::testing::Test {
   static void TearDownTestSuite() { w_.reset(); }
   static const World& w() { return *w_; }
   static ClosedLoopOptions options(const char* disturbance, std::uint64_t seed = 1) {
-    ClosedLoopOptions o;
-    o.duration = w().cfg.sim.duration;
-    o.finePeriod = w().cfg.sim.finePeriod;
-    o.disturbance = disturbance;
-    o.hold = w().cfg.sim.disturbanceHold;
-    o.seed = seed;
-    o.errorWeight = w().cfg.task.Pdiag;  // the position error
-    return o;
+    return w().options(disturbance, seed);
   }
 
  private:

@@ -141,11 +141,9 @@ class TubeController {
     zoBounds_.kappaMax = ts.kappaMax;
     z0_.setZero();
     const int N = ocp_.dims().N;
-    gains_.assign(N, Vec<nv>::Zero());
     tubeControls_.assign(N, Vec<nv>::Zero());
     Qnodes_.assign(N * ocp_.dims().steps + 1, Mat<nx, nx>::Zero());
     Knodes_.assign(N, Mat<nu, nx>::Zero());
-    centre_.assign(N, VecX::Zero(nu));
     prepareTerminal();
   }
   TubeController(const TubeController&) = delete;  // rti_ refers to ocp_
@@ -245,35 +243,12 @@ class TubeController {
     xm_ = q0_;
     ocp_.embed(xm_, zx_);
     z0_ = zx_;
-    if (opt_.zeroOrder) {
-      const RtiStatus st = zeroOrderIterations();
-      rtiStatus_ = st;
-      tRti_ = sw.us();
-      Stopwatch sc;
-      cert_ = certifyFromZ0(tubeControls_, t + ho.delay, out);
-      tCertify_ = sc.us();
-      if (cert_.status == CertifyStatus::Ok) return TubeUpdate::Published;
-      return st == RtiStatus::Ok ? TubeUpdate::CertificationFailed : TubeUpdate::RtiFailed;
-    }
-    if (opt_.shift && !first_) rti_.shift();
-    first_ = false;
-    // With a trust region a rejected step is retried from the same point, smaller; any other
-    // failure ends the sample's iterations. Either way the solver keeps its last accepted
-    // controls, and those are what certification checks: a failed RTI still publishes when
-    // the tube of its kept (shifted) controls certifies from the new initial set.
-    RtiStatus st = RtiStatus::Ok;
-    for (int it = 0; it < opt_.iterations; ++it) {
-      st = rti_.prepare();
-      if (st == RtiStatus::Ok) st = rti_.feedback(xm_);
-      info_[static_cast<std::size_t>(it)] = rti_.info();
-      ++iterationsDone_;
-      if (st == RtiStatus::StepRejected && rtiOpt_.trustRadius > 0) continue;
-      if (st != RtiStatus::Ok) break;
-    }
+    const RtiStatus st = opt_.zeroOrder ? zeroOrderIterations() : fullIterations();
     rtiStatus_ = st;
     tRti_ = sw.us();
     Stopwatch sc;
-    cert_ = certifyFromZ0(rti_.controls(), t + ho.delay, out);
+    cert_ = opt_.zeroOrder ? certifyFromZ0(tubeControls_, t + ho.delay, out)
+                           : certifyFromZ0(rti_.controls(), t + ho.delay, out);
     tCertify_ = sc.us();
     if (cert_.status == CertifyStatus::Ok) return TubeUpdate::Published;
     return st == RtiStatus::Ok ? TubeUpdate::CertificationFailed : TubeUpdate::RtiFailed;
@@ -327,21 +302,46 @@ class TubeController {
     o.relaxInfeasible = rti.relaxInfeasible;
     return o;
   }
-  // The zero-order start: the gains of the start controls, their centre inputs.
-  void startZeroOrder(const VecX& x0, const std::vector<VecX>& controls) {
-    for (int k = 0; k < ocp_.dims().N; ++k) {
-      gains_[k] = controls[k];
-      centre_[k] = controls[k].segment(Layout::kUx, nu);
+  // The full mode's iterations of one sample. With a trust region a rejected step is retried
+  // from the same point, smaller; any other failure ends the sample's iterations. Either way
+  // the solver keeps its last accepted controls, and those are what certification checks: a
+  // failed RTI still publishes when the tube of its kept (shifted) controls certifies from the
+  // new initial set.
+  RtiStatus fullIterations() {
+    if (opt_.shift && !first_) rti_.shift();
+    first_ = false;
+    RtiStatus st = RtiStatus::Ok;
+    for (int it = 0; it < opt_.iterations; ++it) {
+      st = rti_.prepare();
+      if (st == RtiStatus::Ok) st = rti_.feedback(xm_);
+      info_[static_cast<std::size_t>(it)] = rti_.info();
+      ++iterationsDone_;
+      if (st == RtiStatus::StepRejected && rtiOpt_.trustRadius > 0) continue;
+      if (st != RtiStatus::Ok) break;
     }
-    zoRti_.setControls(x0, centre_);
+    return st;
+  }
+  // The zero-order start (set-up): the start controls' gains, their centre inputs.
+  void startZeroOrder(const VecX& x0, const std::vector<VecX>& controls) {
+    std::vector<VecX> centre;
+    for (int k = 0; k < ocp_.dims().N; ++k) {
+      tubeControls_[k] = controls[k];
+      centre.push_back(controls[k].segment(Layout::kUx, nu));
+    }
+    zoRti_.setControls(x0, centre);
   }
   // One zero-order sample (method section 10): shift, then per iteration propagate Q along the
   // centre path of the current controls with the fixed gains, set the back-offs and run one
-  // RTI of the centre problem. tubeControls_ receives the gains with the new centre inputs.
+  // RTI of the centre problem. tubeControls_ receives the new centre inputs. The shift moves K
+  // (and fixed multipliers) with the horizon; heuristic (lambda, kappa) stay per interval,
+  // propagate() recomputes them.
   RtiStatus zeroOrderIterations() {
     if (opt_.shift && !first_) {
       zoRti_.shift();
-      for (int k = 0; k + 1 < ocp_.dims().N; ++k) gains_[k] = gains_[k + 1];
+      const int nk = nu * nx, from = opt_.zeroOrderHeuristicMultipliers ? Layout::kK : 0;
+      for (int k = 0; k + 1 < ocp_.dims().N; ++k)
+        tubeControls_[k].tail(nk + Layout::kK - from) =
+            tubeControls_[k + 1].tail(nk + Layout::kK - from);
     }
     first_ = false;
     RtiStatus st = RtiStatus::Ok;
@@ -367,19 +367,10 @@ class TubeController {
     packTubeControls();
     return st;
   }
-  // The tube controls of the current centre inputs; (lambda, kappa) as the last propagation
-  // chose them when they follow the heuristics.
+  // The centre solver's current inputs into the tube controls.
   void packTubeControls() {
-    for (int k = 0; k < ocp_.dims().N; ++k) {
-      const double lambda = tubeControls_[k](Layout::kLambda),
-                   kappa = tubeControls_[k](Layout::kKappa);
-      tubeControls_[k] = gains_[k];
+    for (int k = 0; k < ocp_.dims().N; ++k)
       tubeControls_[k].template segment<nu>(Layout::kUx) = zoRti_.controls()[k];
-      if (opt_.zeroOrderHeuristicMultipliers && lambda > 0) {
-        tubeControls_[k](Layout::kLambda) = lambda;
-        tubeControls_[k](Layout::kKappa) = kappa;
-      }
-    }
   }
   // Q at the N steps + 1 RK4 nodes of the centre problem's grid: the tube ODE from z0_ with
   // the fixed gains and the centre solver's current inputs, (lambda, kappa) from the
@@ -526,13 +517,12 @@ class TubeController {
   TubeControllerOptions opt_;
   RtiOptions rtiOpt_;
   RtiSolver<Ocp> rti_;
-  ZeroOrderOcp<Dyn> zoOcp_;                    ///< the centre problem of the zero-order mode
-  RtiSolver<ZeroOrderOcp<Dyn>> zoRti_;         ///< its solver (refers to zoOcp_)
-  std::vector<Vec<nv>> gains_, tubeControls_;  ///< fixed (lambda, kappa, K); with u_x
-  std::vector<Mat<nx, nx>> Qnodes_;            ///< the propagated Q at the RK4 nodes
-  std::vector<Mat<nu, nx>> Knodes_;            ///< K per interval
-  std::vector<VecX> centre_;                   ///< centre inputs (start)
-  HeuristicOptions zoBounds_;                  ///< bounds of the heuristic (lambda, kappa)
+  ZeroOrderOcp<Dyn> zoOcp_;             ///< the centre problem of the zero-order mode
+  RtiSolver<ZeroOrderOcp<Dyn>> zoRti_;  ///< its solver (refers to zoOcp_)
+  std::vector<Vec<nv>> tubeControls_;   ///< (lambda, kappa, u_x, K): K fixed, u_x the centre's
+  std::vector<Mat<nx, nx>> Qnodes_;     ///< the propagated Q at the RK4 nodes
+  std::vector<Mat<nu, nx>> Knodes_;     ///< K per interval
+  HeuristicOptions zoBounds_;           ///< bounds of the heuristic (lambda, kappa)
   long heldPropagations_ = 0;
   std::array<RtiInfo, kMaxIterations> info_{};
   int iterationsDone_ = 0;

@@ -61,4 +61,27 @@ void evalRhs(const M& m, const Vec<M::nx>& x, const Vec<M::nu>& u, const Vec<M::
   xdot.noalias() += m.system().G * u;
 }
 
+/// The nominal dynamics xdot = f(x, q_w) + G u (u: its first nu entries) of an OCP over the
+/// model's states, and with J also [A G] into the first nx + nu columns of *J. False where
+/// xdot is not finite.
+template <InputAffineModel M>
+bool nominalDynamics(const M& m, const VecX& x, const VecX& u, VecX& xdot, MatXX* J) {
+  constexpr int nx = M::nx, nu = M::nu;
+  const auto& sys = m.system();
+  const Vec<nx> xx = x;
+  Vec<nx> fx;
+  if (J) {
+    Mat<nx, nx> A;
+    Mat<nx, M::nw> B;
+    linearize(m, xx, sys.W.q, A, B, &fx);
+    J->leftCols(nx) = A;
+    J->middleCols(nx, nu) = sys.G;
+  } else {
+    m.template f<double>(xx, sys.W.q, fx);
+  }
+  xdot = fx;
+  xdot.noalias() += sys.G * u.head(nu);
+  return xdot.allFinite();
+}
+
 }  // namespace tubempc

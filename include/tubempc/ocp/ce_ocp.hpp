@@ -107,22 +107,8 @@ class CeOcp {
   const VecX& startControl() const { return u0_; }
 
   bool dynamics(const VecX& x, const VecX& u, VecX& xdot, MatXX* J) const {
-    const auto& sys = m_.system();
-    const Vec<nx> xx = x;
-    Vec<nx> fx;
-    if (J) {
-      Mat<nx, nx> A;
-      Mat<nx, nw> B;
-      linearize(m_, xx, sys.W.q, A, B, &fx);
-      J->leftCols(nx) = A;
-      J->middleCols(nx, nu) = sys.G;
-      J->rightCols(ns_).setZero();
-    } else {
-      m_.template f<double>(xx, sys.W.q, fx);
-    }
-    xdot = fx;
-    xdot.noalias() += sys.G * u.head(nu);
-    return xdot.allFinite();
+    if (J) J->rightCols(ns_).setZero();  // the slacks do not enter the dynamics
+    return nominalDynamics(m_, x, u, xdot, J);
   }
 
   bool node(int, int s, const VecX& x, const VecX& u, NodeEval& e, bool) const {

@@ -189,6 +189,8 @@ class TubeOcp {
   /// (7) per input, in its units (inputBackoff times the half-range).
   const std::vector<std::pair<int, double>>& domainLimits() const { return domain_; }
   const VecX& inputBackoffs() const { return bu_; }
+  /// sqrt(2) U with U^T U = P_T (empty without a terminal weight): 1/2 |r|^2 = d^T P_T d.
+  const MatXX& terminalFactor() const { return sqrtPT_; }
   const VecX& ulo(int k) const { return frozen_ ? flo_[k] : ulo_; }
   const VecX& uhi(int k) const { return frozen_ ? fhi_[k] : uhi_; }
 

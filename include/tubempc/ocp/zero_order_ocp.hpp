@@ -46,7 +46,8 @@ class ZeroOrderOcp {
       : dyn_(tube.tubeDynamics()),
         s_(tube.settings()),
         domain_(tube.domainLimits()),
-        bu_(tube.inputBackoffs()) {
+        bu_(tube.inputBackoffs()),
+        sqrtPT_(tube.terminalFactor()) {
     const auto& sys = dyn_.model().system();
     nX_ = sys.X.count();
     d_.nx = nx;
@@ -62,10 +63,6 @@ class ZeroOrderOcp {
     d_.nxm = nx;
     sqrtP_ = (2.0 * s_.Pdiag).cwiseSqrt();
     sqrtR_ = (2.0 * s_.dt * s_.Rdiag).cwiseSqrt();
-    if (d_.nrT) {
-      Eigen::LLT<MatXX> llt(0.5 * (s_.PT + s_.PT.transpose()));
-      sqrtPT_ = std::sqrt(2.0) * MatXX(llt.matrixU());  // checked by TubeOcp
-    }
     const int nodes = d_.N * (d_.steps + 1);
     pathBackoff_ = MatXX::Zero(d_.nh, nodes);
     tailBackoff_ = VecX::Zero(d_.nhT);
@@ -117,22 +114,7 @@ class ZeroOrderOcp {
   double pathBackoff(int k, int s, int r) const { return pathBackoff_(r, k * (d_.steps + 1) + s); }
 
   bool dynamics(const VecX& x, const VecX& u, VecX& xdot, MatXX* J) const {
-    const auto& m = dyn_.model();
-    const auto& sys = m.system();
-    const Vec<nx> q = x;
-    Vec<nx> fx;
-    if (J) {
-      Mat<nx, nx> A;
-      Mat<nx, nw> B;
-      linearize(m, q, sys.W.q, A, B, &fx);
-      J->leftCols(nx) = A;
-      J->rightCols(nu) = sys.G;
-    } else {
-      m.template f<double>(q, sys.W.q, fx);
-    }
-    xdot = fx;
-    xdot.noalias() += sys.G * u;
-    return xdot.allFinite();
+    return nominalDynamics(dyn_.model(), x, u, xdot, J);
   }
 
   bool node(int k, int s, const VecX& x, const VecX&, NodeEval& e, bool) const {
