@@ -84,6 +84,10 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter)
 add_test(NAME InstructionBudget.CheckFailsWhenItMust
          COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/perf/instruction_budget.py
                  --self-test)
+# scripts/perf_table.py, the performance page's table, on a short bench of every model.
+add_test(NAME PerfTable.EveryModelHasAColumn
+         COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/perf/perf_table_test.py
+                 $<TARGET_FILE:tubempc_app>)
 if(CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT TUBEMPC_NATIVE AND NOT TUBEMPC_SANITIZE)
   add_executable(tubempc_rti_instructions perf/rti_instructions.cpp)
   target_link_libraries(tubempc_rti_instructions PRIVATE tubempc)

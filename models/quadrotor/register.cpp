@@ -153,12 +153,16 @@ RtiBenchReport quadrotorBench(const ScenarioConfig& c, int ceRtis, int tubeRtis,
     const Quadrotor m;
     const QuadrotorTask task;
     const CeOcpSettings ce = quadrotorCeSettings(m, task);
-    r.rows.push_back(benchCe("ce", m, ce, RtiOptions{}, task.x0, ceRtis, BenchLoop{}, seed));
+    // The paper's OCPs become infeasible on the way (method section 8.4): each flight is timed
+    // up to its first failed RTI, then restarts from x0.
+    BenchLoop paper;
+    paper.restartOnFailure = true;
+    r.rows.push_back(benchCe("ce", m, ce, RtiOptions{}, task.x0, ceRtis, paper, seed));
     RtiOptions opt;
     opt.rolloutNodes = true;
     opt.meritLineSearch = true;
     r.rows.push_back(benchTube("tube", m, QuadrotorBounder(m), quadrotorTubeSettings(m, task), ce,
-                               opt, task.x0, tubeRtis, BenchLoop{}, seed + 1));
+                               opt, task.x0, tubeRtis, paper, seed + 1));
   }
   const Quadrotor m(quadrotorParams(c.model));
   if (c.tube.bounder == "auto")

@@ -29,7 +29,10 @@ nlohmann::json rowJson(const RtiBenchRow& r) {
                    {"iterations", r.loop.iterations},
                    {"period", r.loop.period},
                    {"terminal_residuals", r.dims.nrT},
-                   {"terminal_constraints", r.dims.nhT}};
+                   {"terminal_constraints", r.dims.nhT},
+                   {"restart_on_failure", r.loop.restartOnFailure}};
+  j["flights"] = r.flights;
+  j["infeasible_ends"] = r.infeasibleEnds;
   return j;
 }
 }  // namespace
@@ -68,7 +71,11 @@ int runBench(const BenchArgs& a, std::ostream& out) {
           << r["phases_us"]["integration"].get<double>() << ", condensing "
           << r["phases_us"]["condensing"].get<double>() << ", QP "
           << r["phases_us"]["qp"].get<double>() << ", other "
-          << r["phases_us"]["other"].get<double>() << "\n";
+          << r["phases_us"]["other"].get<double>();
+      if (r["infeasible_ends"].get<int>() > 0)
+        out << "; " << r["flights"] << " flights from x0, " << r["infeasible_ends"]
+            << " ended by an infeasible RTI (not timed)";
+      out << "\n";
     }
   }
   return 0;

@@ -32,10 +32,25 @@ TEST(BenchCommand, PrintsTheDocumentedJson) {
     for (const char* k : {"integration", "condensing", "qp", "other"})
       EXPECT_LE(r.at("phases_us").at(k).get<double>(), rtiMedian) << ctl << " " << k;
     EXPECT_GE(r.at("phases_us").at("other").get<double>(), -1e-9) << ctl;
+    for (const char* k : {"integration", "condensing", "qp"})
+      EXPECT_GE(r.at("phases_p99_us").at(k).get<double>(), r.at("phases_us").at(k).get<double>())
+          << ctl << " " << k;
     EXPECT_LE(r.at("rti_us").at("median").get<double>(), r.at("rti_us").at("max").get<double>());
   }
   EXPECT_EQ(j.at("ce").at("rtis"), 30);
   EXPECT_EQ(j.at("tube").at("rtis"), 4);
+  // The paper's OCPs become infeasible on the way (method 8.4: the CE one from t = 1.4 s, 7
+  // samples): their rows time each flight up to its first failed RTI and restart from x0, so
+  // every timed RTI is ok, and every flight but the last ended infeasible.
+  for (const char* ctl : {"ce", "tube"}) {
+    const auto& r = j.at(ctl);
+    EXPECT_EQ(r.at("rti_status").value("ok", 0), r.at("rtis").get<int>()) << ctl;
+    EXPECT_EQ(r.at("infeasible_ends").get<int>(), r.at("flights").get<int>() - 1) << ctl;
+    EXPECT_TRUE(r.at("settings").at("restart_on_failure").get<bool>()) << ctl;
+  }
+  EXPECT_GE(j.at("ce").at("flights").get<int>(), 3);  // 30 RTIs, at most 8 per flight
+  EXPECT_EQ(j.at("tube_shipped").at("flights"), 1);
+  EXPECT_EQ(j.at("tube_shipped").at("infeasible_ends"), 0);
   EXPECT_EQ(j.at("ce_shipped").at("rtis"), 30);
   EXPECT_EQ(j.at("tube_shipped").at("rtis"), 4);
   // The zero-order mode of the shipped settings: the same keys as the full mode's row, the

@@ -1,7 +1,7 @@
 // Per-RTI timing samples and their summary in the shape of paper Table II, shared by
 // `tubempc bench` and `tubempc run` (and the percentile JSON every command prints) (median / p99 /
-// max of the whole RTI and of the feedback phase; medians of integration, condensing, QP and the
-// rest).
+// max of the whole RTI and of the feedback phase; medians and p99 of integration, condensing, QP
+// and the rest).
 #pragma once
 #include <nlohmann/json.hpp>
 #include <vector>
@@ -34,6 +34,7 @@ struct RtiSamples {
   }
   nlohmann::json json() const {
     auto med = [](const std::vector<double>& v) { return percentiles(v).median; };
+    auto p99 = [](const std::vector<double>& v) { return percentiles(v).p99; };
     return {{"rti_us", percentileJson(rti)},
             {"feedback_us", percentileJson(feedback)},
             {"phases_us",
@@ -41,6 +42,11 @@ struct RtiSamples {
               {"condensing", med(condense)},
               {"qp", med(qp)},
               {"other", med(other)}}},
+            {"phases_p99_us",
+             {{"integration", p99(integrate)},
+              {"condensing", p99(condense)},
+              {"qp", p99(qp)},
+              {"other", p99(other)}}},
             {"rtis", rti.size()},
             {"failed_rtis", failures}};
   }

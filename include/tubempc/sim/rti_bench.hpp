@@ -24,6 +24,10 @@ struct BenchLoop {
   double period = 0.2;
   int iterations = 1;
   bool shift = true;
+  /// The paper's rows: their OCP becomes infeasible during the flight (method section 8.4), so
+  /// a failed RTI ends the flight untimed, and the next flight starts from x0 under a new
+  /// disturbance seed. The row then times the RTIs of the OCP where it has a solution.
+  bool restartOnFailure = false;
 };
 
 /// One row of the benchmark: every RTI's info, with the OCP's sizes and the loop.
@@ -32,6 +36,8 @@ struct RtiBenchRow {
   std::vector<RtiInfo> infos;
   OcpDims dims;
   BenchLoop loop;
+  int flights = 0;         ///< flights from x0 the row's RTIs come from
+  int infeasibleEnds = 0;  ///< flights ended by a failed RTI (restartOnFailure), not timed
 };
 
 /// The rows of `tubempc bench` for one model, in print order.
@@ -62,23 +68,40 @@ void benchLoop(const M& m, const VecX& x0, int rtis, const BenchLoop& loop, std:
   if (static_cast<int>(out.size()) > rtis) out.resize(static_cast<std::size_t>(rtis));
 }
 
-// One sample of a bare RTI solver: the loop's RTIs from x (at most `rtis` in the row), the
-// first control's input part, then the shift.
-template <InputAffineModel M, class Ocp, class FirstInput>
-void benchRti(RtiSolver<Ocp>& rti, const M& m, const VecX& x0, int rtis, const BenchLoop& loop,
-              std::uint64_t seed, const FirstInput& firstInput, std::vector<RtiInfo>& out) {
-  benchLoop(
-      m, x0, rtis, loop, seed,
-      [&](double, const Vec<M::nx>& x, std::vector<RtiInfo>& infos) {
-        for (int i = 0; i < loop.iterations && static_cast<int>(infos.size()) < rtis; ++i) {
-          if (rti.prepare() == RtiStatus::Ok) rti.feedback(VecX(x));
-          infos.push_back(rti.info());
-        }
-        const Vec<M::nu> u = firstInput(rti);
-        if (loop.shift) rti.shift();
-        return std::optional<Vec<M::nu>>(u);
-      },
-      out);
+// Flights of a bare RTI solver from x0 until the row holds `rtis` RTIs. Each flight starts a
+// new solver (no warm start or trust region carried over) by `start(rti)`; each sample runs the
+// loop's RTIs from the measured state, applies the first control's input part, then shifts. Without
+// restartOnFailure there is one flight, and failed RTIs are timed like the others. A flight whose
+// first RTI fails ends the row short (the caller sees fewer RTIs) instead of restarting forever.
+template <InputAffineModel M, class Ocp, class Start, class FirstInput>
+void benchFlights(const Ocp& ocp, const RtiOptions& opt, const M& m, const VecX& x0, int rtis,
+                  std::uint64_t seed, const Start& start, const FirstInput& firstInput,
+                  RtiBenchRow& row) {
+  const BenchLoop& loop = row.loop;
+  while (static_cast<int>(row.infos.size()) < rtis) {
+    RtiSolver<Ocp> rti(ocp, opt);
+    start(rti);
+    const std::size_t before = row.infos.size();
+    bool failed = false;
+    benchLoop(
+        m, x0, rtis, loop, seed + static_cast<std::uint64_t>(1000 * row.flights),
+        [&](double, const Vec<M::nx>& x, std::vector<RtiInfo>& infos) {
+          for (int i = 0; i < loop.iterations && static_cast<int>(infos.size()) < rtis; ++i) {
+            if (rti.prepare() == RtiStatus::Ok) rti.feedback(VecX(x));
+            failed = loop.restartOnFailure && rti.info().status != RtiStatus::Ok;
+            if (failed) return std::optional<Vec<M::nu>>();
+            infos.push_back(rti.info());
+          }
+          const Vec<M::nu> u = firstInput(rti);
+          if (loop.shift) rti.shift();
+          return std::optional<Vec<M::nu>>(u);
+        },
+        row.infos);
+    ++row.flights;
+    if (!failed) break;
+    ++row.infeasibleEnds;
+    if (row.infos.size() == before) break;
+  }
 }
 
 /// Certainty-equivalent MPC from x0, started at the settings' reference input.
@@ -86,12 +109,11 @@ template <InputAffineModel M>
 RtiBenchRow benchCe(std::string name, const M& m, const CeOcpSettings& s, const RtiOptions& opt,
                     const VecX& x0, int rtis, const BenchLoop& loop, std::uint64_t seed) {
   const CeOcp<M> ocp(m, s);
-  RtiSolver<CeOcp<M>> rti(ocp, opt);
-  rti.setControls(x0, std::vector<VecX>(static_cast<std::size_t>(s.N), s.uref));
+  const std::vector<VecX> start(static_cast<std::size_t>(s.N), s.uref);
   RtiBenchRow row{std::move(name), {}, ocp.dims(), loop};
-  benchRti(
-      rti, m, x0, rtis, loop, seed, [](const auto& r) { return Vec<M::nu>(r.controls()[0]); },
-      row.infos);
+  benchFlights(
+      ocp, opt, m, x0, rtis, seed, [&](auto& r) { r.setControls(x0, start); },
+      [](const auto& r) { return Vec<M::nu>(r.controls()[0]); }, row);
   return row;
 }
 
@@ -105,13 +127,10 @@ RtiBenchRow benchTube(std::string name, const M& m, const Bounder& b, const Tube
   const auto uc = ceCentreInputs(CeOcp<M>(m, ce), x0, s.N);
   const auto init = initialiseTube(ocp, x0, uc, opt, 30);
   if (init.status != TubeInitStatus::Ok) throw InvalidInput("bench: tube initialisation failed");
-  RtiSolver<TubeOcp<Dyn>> rti(ocp, opt);
-  rti.setControls(x0, init.reduced);
   RtiBenchRow row{std::move(name), {}, ocp.dims(), loop};
-  benchRti(
-      rti, m, x0, rtis, loop, seed,
-      [](const auto& r) { return Vec<M::nu>(r.controls()[0].template segment<M::nu>(2)); },
-      row.infos);
+  benchFlights(
+      ocp, opt, m, x0, rtis, seed, [&](auto& r) { r.setControls(x0, init.reduced); },
+      [](const auto& r) { return Vec<M::nu>(r.controls()[0].template segment<M::nu>(2)); }, row);
   return row;
 }
 
@@ -129,7 +148,7 @@ RtiBenchRow benchTubeController(std::string name, const ScenarioConfig& cfg, con
   const VecX x0 = cfg.task.x0;
   c.initialise(x0, ceCentreInputs(CeOcp<M>(m, ce), x0, ocp.dims().N));
   PublishedTube<M::nx, M::nu> out = c.makeBuffer();
-  RtiBenchRow row{std::move(name), {}, ocp.dims(), loop};
+  RtiBenchRow row{std::move(name), {}, ocp.dims(), loop, 1};
   // A sample without RTIs (a measurement the controller refuses) ends the row early rather
   // than looping: the row then holds fewer RTIs than asked, which the caller sees.
   benchLoop(
