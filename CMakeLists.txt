@@ -27,6 +27,7 @@ if(CCACHE_PROGRAM)
   set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
 endif()
 
+include(GNUInstallDirs)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
@@ -41,10 +42,15 @@ if(TUBEMPC_WITH_DSDP)
   find_library(DSDP_LIBRARY dsdp REQUIRED)
 endif()
 
-add_library(tubempc_flags INTERFACE)
-target_compile_options(tubempc_flags INTERFACE -Wall -Wextra -Wpedantic)
+# Warnings: for this project's own code only (not a usage requirement of the package).
+add_library(tubempc_warnings INTERFACE)
+target_compile_options(tubempc_warnings INTERFACE -Wall -Wextra -Wpedantic)
+# Code-generation flags every translation unit that includes the headers must share (Eigen's
+# alignment follows -march, the sanitizers need their runtime): usage requirements of the core.
+set(TUBEMPC_ABI_OPTIONS "")
+set(TUBEMPC_ABI_LINK_OPTIONS "")
 if(TUBEMPC_NATIVE)
-  target_compile_options(tubempc_flags INTERFACE -march=native)
+  list(APPEND TUBEMPC_ABI_OPTIONS -march=native)
 endif()
 if(TUBEMPC_SANITIZE)
   # AddressSanitizer and the UndefinedBehaviorSanitizer checks that find arithmetic and
@@ -53,13 +59,46 @@ if(TUBEMPC_SANITIZE)
   # compile of the template-heavy code; ASan reports null and out-of-object accesses itself,
   # and Eigen's own alignment assertions are on (the Sanitize build does not define NDEBUG).
   set(TUBEMPC_SANITIZERS address,signed-integer-overflow,shift,integer-divide-by-zero,bool,enum,return,unreachable,vla-bound,float-cast-overflow,bounds)
-  target_compile_options(tubempc_flags INTERFACE -fsanitize=${TUBEMPC_SANITIZERS}
-                                                 -fno-omit-frame-pointer -fno-sanitize-recover=all)
-  target_link_options(tubempc_flags INTERFACE -fsanitize=${TUBEMPC_SANITIZERS})
+  list(APPEND TUBEMPC_ABI_OPTIONS -fsanitize=${TUBEMPC_SANITIZERS} -fno-omit-frame-pointer
+       -fno-sanitize-recover=all)
+  list(APPEND TUBEMPC_ABI_LINK_OPTIONS -fsanitize=${TUBEMPC_SANITIZERS})
 endif()
 
-# The library: headers under include/tubempc, non-template code under src/.
-file(GLOB_RECURSE TUBEMPC_SOURCES CONFIGURE_DEPENDS src/*.cpp)
+# The libraries (docs/install.md): each with the usage requirements its users need.
+#   tubempc::tubempc  the core: models' interface, tubes, OCPs, QP, RTI, controllers (Eigen)
+#   tubempc::validate the Ipopt bridge (Ipopt private and optional: a stub reports its absence)
+#   tubempc::scenario scenarios (TOML), the registered models, closed-loop runs (JSON results)
+# and, not installed, tubempc_commands (the program's commands, CLI11) and the program.
+file(GLOB TUBEMPC_CORE_SOURCES CONFIGURE_DEPENDS src/qp/*.cpp src/tube/*.cpp)
+add_library(tubempc_core STATIC ${TUBEMPC_CORE_SOURCES})
+add_library(tubempc::tubempc ALIAS tubempc_core)
+set_target_properties(tubempc_core PROPERTIES EXPORT_NAME tubempc OUTPUT_NAME tubempc)
+target_include_directories(tubempc_core PUBLIC
+                           $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                           $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(tubempc_core PUBLIC cxx_std_20)
+target_compile_options(tubempc_core PUBLIC ${TUBEMPC_ABI_OPTIONS})
+target_link_options(tubempc_core PUBLIC ${TUBEMPC_ABI_LINK_OPTIONS})
+target_link_libraries(tubempc_core PUBLIC Eigen3::Eigen Threads::Threads
+                                   PRIVATE $<BUILD_INTERFACE:tubempc_warnings>)
+if(TUBEMPC_WITH_DSDP)
+  # Only src/tube/invariant_lmi.cpp sees DSDP; the rest asks haveSdpSolver().
+  # (<dsdp/dsdp5.h> is found under the standard include path; find_path above checks it.)
+  set_source_files_properties(src/tube/invariant_lmi.cpp PROPERTIES
+                              COMPILE_DEFINITIONS TUBEMPC_HAVE_DSDP=1)
+  target_link_libraries(tubempc_core PRIVATE ${DSDP_LIBRARY})
+endif()
+
+add_library(tubempc_validate STATIC src/validate/ipopt_ocp.cpp)
+add_library(tubempc::validate ALIAS tubempc_validate)
+set_target_properties(tubempc_validate PROPERTIES EXPORT_NAME validate)
+target_link_libraries(tubempc_validate PUBLIC tubempc_core
+                                       PRIVATE $<BUILD_INTERFACE:tubempc_warnings>)
+if(TUBEMPC_WITH_IPOPT)
+  target_link_libraries(tubempc_validate PRIVATE PkgConfig::IPOPT)
+  target_compile_definitions(tubempc_validate PUBLIC TUBEMPC_HAVE_IPOPT=1)
+endif()
+
 # The models: one folder each under models/, registered by its register.cpp (docs/models.md,
 # "Adding a model"); the list of entries is generated from the folders.
 set(TUBEMPC_GENERATED ${CMAKE_CURRENT_BINARY_DIR}/generated)
@@ -84,38 +123,41 @@ foreach(reg IN LISTS TUBEMPC_MODEL_REGISTERS)
   endif()
 endforeach()
 configure_file(cmake/model_list.cpp.in ${TUBEMPC_GENERATED}/model_list.cpp @ONLY)
-add_library(tubempc STATIC ${TUBEMPC_SOURCES} ${TUBEMPC_MODEL_SOURCES}
-                           ${TUBEMPC_GENERATED}/model_list.cpp)
-add_library(tubempc::tubempc ALIAS tubempc)
-target_include_directories(tubempc PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
-# Models are included as "<name>/<name>.hpp".
-target_include_directories(tubempc PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/models>)
-# scripts/figures.py and examples/quadrotor.toml are embedded in the library, so that
-# `tubempc run` works from any directory and without a source tree.
+# scripts/figures.py and examples/quadrotor.toml are embedded, so that `tubempc run` works
+# from any directory and without a source tree.
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
              ${CMAKE_CURRENT_SOURCE_DIR}/scripts/figures.py
              ${CMAKE_CURRENT_SOURCE_DIR}/examples/quadrotor.toml)
 file(READ ${CMAKE_CURRENT_SOURCE_DIR}/scripts/figures.py TUBEMPC_FIGURES_PY)
 file(READ ${CMAKE_CURRENT_SOURCE_DIR}/examples/quadrotor.toml TUBEMPC_DEFAULT_TOML)
 configure_file(cmake/embedded.hpp.in ${TUBEMPC_GENERATED}/tubempc/embedded.hpp @ONLY)
-target_include_directories(tubempc PUBLIC $<BUILD_INTERFACE:${TUBEMPC_GENERATED}>)
-target_link_libraries(tubempc PUBLIC Eigen3::Eigen Threads::Threads tubempc_flags CLI11::CLI11
-                              PRIVATE nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus)
-if(TUBEMPC_WITH_IPOPT)
-  target_link_libraries(tubempc PRIVATE PkgConfig::IPOPT)
-  target_compile_definitions(tubempc PUBLIC TUBEMPC_HAVE_IPOPT=1)
-endif()
-if(TUBEMPC_WITH_DSDP)
-  # Only src/tube/invariant_lmi.cpp sees DSDP; the rest asks haveSdpSolver().
-  # (<dsdp/dsdp5.h> is found under the standard include path; find_path above checks it.)
-  set_source_files_properties(src/tube/invariant_lmi.cpp PROPERTIES
-                              COMPILE_DEFINITIONS TUBEMPC_HAVE_DSDP=1)
-  target_link_libraries(tubempc PRIVATE ${DSDP_LIBRARY})
-endif()
+
+file(GLOB TUBEMPC_SCENARIO_SOURCES CONFIGURE_DEPENDS src/config/*.cpp src/sim/*.cpp)
+add_library(tubempc_scenario STATIC ${TUBEMPC_SCENARIO_SOURCES} ${TUBEMPC_MODEL_SOURCES}
+                                    ${TUBEMPC_GENERATED}/model_list.cpp)
+add_library(tubempc::scenario ALIAS tubempc_scenario)
+set_target_properties(tubempc_scenario PROPERTIES EXPORT_NAME scenario)
+# Models are included as "<name>/<name>.hpp".
+target_include_directories(tubempc_scenario PUBLIC
+                           $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/models>
+                           $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/tubempc/models>
+                           PRIVATE ${TUBEMPC_GENERATED})
+target_link_libraries(tubempc_scenario PUBLIC tubempc_core tubempc_validate
+                                              nlohmann_json::nlohmann_json
+                                              tomlplusplus::tomlplusplus
+                                       PRIVATE $<BUILD_INTERFACE:tubempc_warnings>)
+
+file(GLOB TUBEMPC_COMMAND_SOURCES CONFIGURE_DEPENDS src/app/*.cpp)
+add_library(tubempc_commands STATIC ${TUBEMPC_COMMAND_SOURCES})
+target_include_directories(tubempc_commands PRIVATE ${TUBEMPC_GENERATED})
+target_link_libraries(tubempc_commands PUBLIC tubempc_scenario CLI11::CLI11
+                                       PRIVATE tubempc_warnings)
 
 add_executable(tubempc_app apps/tubempc.cpp)
 set_target_properties(tubempc_app PROPERTIES OUTPUT_NAME tubempc)
-target_link_libraries(tubempc_app PRIVATE tubempc CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(tubempc_app PRIVATE tubempc_commands tubempc_warnings)
+
+include(cmake/install.cmake)
 
 if(TUBEMPC_BUILD_TESTS)
   enable_testing()

@@ -4,7 +4,7 @@ include(GoogleTest)
 # The allocation counter and its own test, compiled once and linked into every test executable
 # (an object library: a static one would drop the test's registration).
 add_library(tubempc_alloc_counter OBJECT alloc_counter.cpp alloc_counter_test.cpp)
-target_link_libraries(tubempc_alloc_counter PRIVATE tubempc GTest::gtest)
+target_link_libraries(tubempc_alloc_counter PRIVATE tubempc_commands tubempc_warnings GTest::gtest)
 
 # One test executable per folder (tests/<folder>/*_test.cpp -> test_<folder>): the folders
 # mirror include/tubempc/, and one binary per folder keeps link times sane on 2 cores.
@@ -18,7 +18,7 @@ foreach(dir ${TEST_DIRS})
       target_link_options(test_${dir} PRIVATE
         -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free
         -Wl,--wrap=aligned_alloc,--wrap=posix_memalign)
-      target_link_libraries(test_${dir} PRIVATE tubempc GTest::gtest GTest::gtest_main
+      target_link_libraries(test_${dir} PRIVATE tubempc_commands tubempc_warnings GTest::gtest GTest::gtest_main
                                                 nlohmann_json::nlohmann_json)
       if(TARGET PkgConfig::IPOPT)
         target_link_libraries(test_${dir} PRIVATE PkgConfig::IPOPT)
@@ -88,9 +88,17 @@ add_test(NAME InstructionBudget.CheckFailsWhenItMust
 add_test(NAME PerfTable.EveryModelHasAColumn
          COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/perf/perf_table_test.py
                  $<TARGET_FILE:tubempc_app>)
+# The installed package: install into a temporary prefix, build and run examples/cpp against it
+# (tests/package/consumer_test.sh; about 100 s, most of it compiling the example).
+add_test(NAME Package.InstalledConsumerBuildsAndRuns
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/consumer_test.sh ${PROJECT_BINARY_DIR}
+                 ${PROJECT_SOURCE_DIR})
+# Both run benchmarks or a compile: the Release pass runs them, the sanitizer pass skips them.
+set_tests_properties(PerfTable.EveryModelHasAColumn Package.InstalledConsumerBuildsAndRuns
+                     PROPERTIES LABELS slow TIMEOUT 900)
 if(CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT TUBEMPC_NATIVE AND NOT TUBEMPC_SANITIZE)
   add_executable(tubempc_rti_instructions perf/rti_instructions.cpp)
-  target_link_libraries(tubempc_rti_instructions PRIVATE tubempc)
+  target_link_libraries(tubempc_rti_instructions PRIVATE tubempc_commands tubempc_warnings)
   add_test(NAME InstructionBudget.CeAndTubeRtiWithinBudget
            COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/perf/instruction_budget.py
                    $<TARGET_FILE:tubempc_rti_instructions>
