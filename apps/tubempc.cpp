@@ -67,6 +67,16 @@ int main(int argc, char** argv) {
   bool noFigures = false, quiet = false;
   run->add_flag("--no-figures", noFigures, "do not call python3/matplotlib");
   run->add_flag("--quiet,-q", quiet, "no progress on stderr");
+  run->add_option("--shard", ra.shard,
+                  "I/N: run shard I of N (0 <= I < N) and write OUT/partial.json for `merge`");
+  tubempc::app::MergeArgs ma;
+  bool mergeNoFigures = false;
+  auto* merge = app.add_subcommand(
+      "merge", "combine the partial results of every shard of a campaign (run --shard I/N)");
+  merge->add_option("shards", ma.shards, "each shard's output directory or partial.json")
+      ->required();
+  merge->add_option("--out", ma.out, "output directory (default: results/<scenario>)");
+  merge->add_flag("--no-figures", mergeNoFigures, "do not call python3/matplotlib");
   tubempc::app::RealtimeArgs rt;
   auto* realtime =
       app.add_subcommand("realtime", "the two-rate controller on two threads in real time");
@@ -110,6 +120,10 @@ int main(int argc, char** argv) {
       ra.figures = !noFigures;
       ra.progress = !quiet;
       return tubempc::app::runRun(ra, std::cout, std::cerr);
+    }
+    if (merge->parsed()) {
+      ma.figures = !mergeNoFigures;
+      return tubempc::app::runMerge(ma, std::cout);
     }
   } catch (const tubempc::InvalidInput& e) {
     std::cerr << "error: " << e.what() << "\n";

@@ -63,6 +63,7 @@ set(TUBEMPC_SLOW_TESTS                                                    # Rele
     ModelsTubeCheck.CstrHeuristicTubeHoldsUnderEveryDisturbanceKind     # 2 s
     ZeroOrder.ClosedLoopWithDelayKeepsTheWallAndItsTubes                 # 5.6 s
     RunCommand.ZeroOrderModeWritesItsOwnBlock                            # 2.8 s
+    ShardMerge.MergedShardsEqualTheUnsplitRun                            # 3 s
     # Wall-clock runs of `tubempc realtime`: under the sanitizers the 20 us fast loop cannot
     # keep its period, and a starved fast loop really does let the plant leave its tube.
     RealtimeCommand.TubeHoldsThePlantUnderUniformAndAdversarialDisturbances  # 6 s

@@ -17,6 +17,7 @@
 #include <utility>
 
 #include "tubempc/app/commands.hpp"
+#include "tubempc/app/partial_result.hpp"
 #include "tubempc/app/report.hpp"
 #include "tubempc/app/rti_samples.hpp"
 #include "tubempc/config/load_scenario.hpp"
@@ -339,11 +340,54 @@ void checkOutDir(const fs::path& dir) {
 
 }  // namespace
 
+namespace {
+
+// "I/N" of --shard as (I, N); throws InvalidInput for anything else.
+std::pair<int, int> parseShard(const std::string& s) {
+  const auto slash = s.find('/');
+  int i = -1, n = -1;
+  try {
+    std::size_t a = 0, b = 0;
+    if (slash != std::string::npos) {
+      i = std::stoi(s.substr(0, slash), &a);
+      n = std::stoi(s.substr(slash + 1), &b);
+    }
+    if (a != slash || b != s.size() - slash - 1) i = n = -1;
+  } catch (const std::exception&) {
+    i = n = -1;
+  }
+  if (n < 1 || n > limits::kMaxShards || i < 0 || i >= n)
+    throw InvalidInput("run: --shard must be I/N with 0 <= I < N <= " +
+                       std::to_string(limits::kMaxShards) + " (got '" + s + "')");
+  return {i, n};
+}
+
+// Writes a partial result into dir/partial.json (staged, then moved into place).
+void writePartial(const fs::path& dir, const RunOutcome& o) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw InvalidInput("run: cannot create " + dir.string() + ": " + ec.message());
+  writeText(dir / "partial.json.tmp", partialJson(o).dump() + "\n");
+  fs::rename(dir / "partial.json.tmp", dir / "partial.json", ec);
+  if (ec) throw InvalidInput("run: cannot write " + (dir / "partial.json").string());
+}
+
+// The outputs of a whole campaign (run, or merge): summary.json, CSVs, figures, report.md.
+int writeRun(const ScenarioConfig& cfg, const RunOutcome& o, const fs::path& dir, bool figures,
+             std::ostream& out);
+
+}  // namespace
+
 int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
   const ScenarioConfig cfg = resolveConfig(a);
-  const fs::path dir = a.out.empty() ? fs::path("results") / cfg.scenario : fs::path(a.out);
+  const auto [shard, shards] = a.shard.empty() ? std::pair{0, 1} : parseShard(a.shard);
+  fs::path dir = a.out.empty() ? fs::path("results") / cfg.scenario : fs::path(a.out);
+  if (a.out.empty() && !a.shard.empty())
+    dir /= "shard-" + std::to_string(shard) + "-of-" + std::to_string(shards);
   checkOutDir(dir);
   ScenarioRunOptions opt;
+  opt.shard = shard;
+  opt.shards = shards;
   if (a.jobs < 0 || a.jobs > limits::kMaxJobs)
     throw InvalidInput("run: --jobs must be in 1.." + std::to_string(limits::kMaxJobs));
   opt.jobs =
@@ -368,22 +412,75 @@ int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
       err << (tty ? "\r" : "") << "run: " << done << "/" << total << " closed loops, " << std::fixed
           << std::setprecision(0) << t << " s" << (done == total || !tty ? "\n" : "") << std::flush;
     };
+  const auto [first, last] = shardRuns(cfg.sim.runs, shard, shards);
   if (a.progress)
     err << "run: scenario '" << cfg.scenario << "', " << cfg.sim.runs
-        << " disturbed runs + 1 nominal per controller, " << opt.jobs << " worker(s)\n";
-  const ScenarioResult res = runScenario(cfg, opt);
-  const ModelEntry& model = findModel(cfg.model.name);
+        << " disturbed runs + 1 nominal per controller, " << opt.jobs << " worker(s)"
+        << (shards > 1 ? ", shard " + std::to_string(shard) + "/" + std::to_string(shards) +
+                             ": runs " + std::to_string(first) + ".." + std::to_string(last - 1) +
+                             (shard == 0 ? " and the nominal ones" : "")
+                       : "")
+        << "\n";
+  RunOutcome o;
+  o.result = runScenario(cfg, opt);
+  o.configToml = toToml(cfg);
+  o.configName = a.config.empty() ? "embedded default" : a.config;
+  o.controller = a.controller;
+  o.runs = cfg.sim.runs;
+  o.shard = shard;
+  o.shards = shards;
+  o.recordRuns = opt.recordRuns;
+  o.recordEvery = opt.recordEvery;
+  o.jobs = opt.jobs;
+  o.elapsedS = clock.us() * 1e-6;
+  if (shards == 1) return writeRun(cfg, o, dir, a.figures, out);
+  writePartial(dir, o);
+  out << "run: shard " << shard << "/" << shards << " (runs " << first << " to " << last - 1
+      << ") written to " << (dir / "partial.json").string()
+      << "; combine every shard with `tubempc merge`\n";
+  return 0;
+}
 
+int runMerge(const MergeArgs& a, std::ostream& out) {
+  std::vector<RunOutcome> parts;
+  for (const std::string& s : a.shards) {
+    fs::path p(s);
+    std::error_code ec;
+    if (fs::is_directory(p, ec)) p /= "partial.json";
+    std::ifstream in(p);
+    if (!in) throw InvalidInput("merge: cannot read " + p.string());
+    json j;
+    try {
+      j = json::parse(in);
+    } catch (const json::exception& e) {
+      throw InvalidInput("merge: " + p.string() + " is not JSON (" + e.what() + ")");
+    }
+    parts.push_back(partialFromJson(j, p.string()));
+  }
+  const RunOutcome m = mergePartials(std::move(parts));
+  const ScenarioConfig cfg = parseScenario(m.configToml, "merge: the shards' scenario");
+  const fs::path dir = a.out.empty() ? fs::path("results") / cfg.scenario : fs::path(a.out);
+  checkOutDir(dir);
+  return writeRun(cfg, m, dir, a.figures, out);
+}
+
+namespace {
+
+int writeRun(const ScenarioConfig& cfg, const RunOutcome& o, const fs::path& dir, bool figures,
+             std::ostream& out) {
+  const ScenarioResult& res = o.result;
+  const ModelEntry& model = findModel(cfg.model.name);
   json s{{"scenario", cfg.scenario},
          {"runs", cfg.sim.runs},
          {"seed", cfg.sim.seed},
          {"model", modelJson(cfg)},
          {"duration", cfg.sim.duration},
-         {"recorded_runs", std::min(opt.recordRuns, cfg.sim.runs)},
-         {"jobs", opt.jobs},
-         {"config", a.config.empty() ? "embedded default" : a.config},
+         {"recorded_runs", std::min(o.recordRuns, cfg.sim.runs)},
+         {"jobs", o.jobs},
+         {"config", o.configName},
          {"settings", settingsJson(cfg)},
-         {"elapsed_s", clock.us() * 1e-6}};
+         {"elapsed_s", o.elapsedS}};
+  if (o.mergedShards > 0) s["merged_shards"] = o.mergedShards;
   if (res.ce.ran) s["ce"] = controllerJson(res.ce, false, cfg.sim.exitTol);
   // The zero-order mode's block has its own name, so that its figures are never read as the
   // full mode's.
@@ -403,12 +500,12 @@ int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
     writeText(stage / "config.toml", toToml(cfg));
     writeText(stage / "figures.py", embedded::kFiguresPy);
     if (res.ce.ran) {
-      writeTrajectories(stage / "trajectories_ce.csv", res.ce, opt.recordRuns, false, model.nx,
+      writeTrajectories(stage / "trajectories_ce.csv", res.ce, o.recordRuns, false, model.nx,
                         model.nu);
       files.emplace_back("trajectories_ce.csv");
     }
     if (res.tube.ran) {
-      writeTrajectories(stage / "trajectories_tube.csv", res.tube, opt.recordRuns, true, model.nx,
+      writeTrajectories(stage / "trajectories_tube.csv", res.tube, o.recordRuns, true, model.nx,
                         model.nu);
       writeTubes(stage / "tubes.csv", res, model.nx);
       files.emplace_back("trajectories_tube.csv");
@@ -416,7 +513,7 @@ int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
     }
     writeText(stage / "summary.json", s.dump(2) + "\n");  // the figures read the model block
     std::string note;
-    if (a.figures) {
+    if (figures) {
       const auto pngs = drawFigures(stage, note);
       s["figures"] = pngs;
       files.insert(files.end(), pngs.begin(), pngs.end());
@@ -463,5 +560,7 @@ int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
                     t["input_bound_violations"] == 0 && !t["nominal"]["violated"].get<bool>();
   return held ? 0 : 1;
 }
+
+}  // namespace
 
 }  // namespace tubempc::app

@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 #include <ostream>
 #include <string>
+#include <vector>
 
 #include "tubempc/sim/lqr_tube_check.hpp"
 
@@ -55,6 +56,9 @@ struct RunArgs {
   int jobs = 0;                     ///< worker threads; 0: one per core
   bool figures = true;              ///< call scripts/figures.py (embedded) for the PNGs
   bool progress = true;             ///< progress on `err`
+  /// "I/N": run shard I of N of the campaign and write DIR/partial.json only (docs/run.md,
+  /// "Campaigns on many machines"); empty: the whole campaign.
+  std::string shard;
 };
 
 /// The paper's experiment for a scenario: closed-loop Monte Carlo of both controllers, then
@@ -63,6 +67,17 @@ struct RunArgs {
 /// controller (if it ran) kept its guarantees on every run (no constraint crossing, no tube
 /// exit, no input-bound violation), 1 otherwise; throws InvalidInput on bad input.
 int runRun(const RunArgs& a, std::ostream& out, std::ostream& err);
+
+struct MergeArgs {
+  std::vector<std::string> shards;  ///< each a shard's output directory or its partial.json
+  std::string out;                  ///< output directory; empty: results/<scenario>
+  bool figures = true;
+};
+
+/// Combines the partial results of every shard of one campaign into the outputs `run` writes
+/// for the unsplit campaign (the same summary, p99 figures included, CSVs and report).
+/// Returns as runRun; throws InvalidInput for a missing, repeated or foreign shard.
+int runMerge(const MergeArgs& a, std::ostream& out);
 
 struct RealtimeArgs {
   std::string config;     ///< TOML file; empty: the embedded default scenario

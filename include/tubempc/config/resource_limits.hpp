@@ -19,6 +19,7 @@ inline constexpr double kMaxHorizon = 100.0;           ///< tube.braking.horizon
 inline constexpr double kMaxFineSteps = 1e8;           ///< sim.duration / sim.fine_period
 inline constexpr int kMaxRuns = 1000000;               ///< sim.runs (and --runs)
 inline constexpr int kMaxJobs = 256;                   ///< --jobs
+inline constexpr int kMaxShards = 1000000;             ///< --shard I/N: N
 inline constexpr double kMaxMemoryBytes = 4e9;         ///< estimated peak memory of one command
 inline constexpr long long kMaxConfigBytes = 1 << 20;  ///< size of a scenario file
 

@@ -4,6 +4,7 @@
 #pragma once
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "tubempc/config/scenario.hpp"
@@ -17,6 +18,10 @@ struct ScenarioRunOptions {
   bool ce = true, tube = true;  ///< which controllers (and-ed with the config's enabled)
   int recordRuns = 50;          ///< disturbed runs whose trajectories are kept
   double recordEvery = 0.01;    ///< [s]
+  /// A campaign split over machines (`tubempc run --shard I/N`, docs/run.md): this process runs
+  /// shard `shard` of `shards`, the disturbed runs shardRuns() gives (same seeds as unsplit),
+  /// and shard 0 also the nominal ones. The other entries of `runs` stay default.
+  int shard = 0, shards = 1;
   /// Called from worker threads after each finished run (done, total).
   std::function<void(int, int)> progress;
 };
@@ -32,6 +37,15 @@ struct ScenarioResult {
   std::vector<TubeRow> initialTube;  ///< the initial suboptimal tube from x0 (Fig. 3)
   Percentiles muNs;                  ///< one low-level evaluation (interpolation + mu) [ns]
 };
+
+/// The disturbed runs [first, second) of shard `shard` of `shards`: contiguous blocks whose
+/// sizes differ by at most one, in shard order.
+inline std::pair<int, int> shardRuns(int runs, int shard, int shards) {
+  const auto at = [&](int i) {
+    return static_cast<int>(static_cast<long long>(runs) * i / shards);
+  };
+  return {at(shard), at(shard + 1)};
+}
 
 /// Throws InvalidInput for a config the model cannot run (unknown model, infeasible start).
 ScenarioResult runScenario(const ScenarioConfig& cfg, const ScenarioRunOptions& opt);

@@ -115,7 +115,12 @@ ScenarioResult runScenarioWith(const M& m, const Bounder& bounder, const Scenari
     int controller, run;
   };
   std::vector<Task> tasks;
+  if (opt.shards < 1 || opt.shard < 0 || opt.shard >= opt.shards)
+    throw InvalidInput("run: shard " + std::to_string(opt.shard) + " of " +
+                       std::to_string(opt.shards) + " does not exist");
+  const auto [first, last] = shardRuns(cfg.sim.runs, opt.shard, opt.shards);
   for (int r = -1; r < cfg.sim.runs; ++r) {
+    if (r < 0 ? opt.shard != 0 : (r < first || r >= last)) continue;
     if (doCe) tasks.push_back({0, r});
     if (doTube) tasks.push_back({1, r});
   }
