@@ -106,3 +106,26 @@ if(CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT TUBEMPC_NATIVE AND NOT TUBEMPC_SA
                    ${CMAKE_CURRENT_SOURCE_DIR}/perf/budgets.json)
   set_tests_properties(InstructionBudget.CeAndTubeRtiWithinBudget PROPERTIES TIMEOUT 900)
 endif()
+
+# The example of every API page (docs/api/<page>.md, one ```cpp block each) is extracted,
+# compiled and run, so that the pages cannot drift from the headers. Not in the sanitizer
+# build: the Release pass has compiled and run them.
+if(NOT TUBEMPC_SANITIZE)
+  file(GLOB api_pages CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/docs/api/*.md)
+  list(FILTER api_pages EXCLUDE REGEX "README\\.md$")
+  set(doc_dir ${CMAKE_CURRENT_BINARY_DIR}/doc_examples)
+  foreach(page IN LISTS api_pages)
+    get_filename_component(name ${page} NAME_WE)
+    add_custom_command(
+      OUTPUT ${doc_dir}/${name}.cpp
+      COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/docs/extract_examples.py
+              ${doc_dir} ${page}
+      DEPENDS ${page} ${CMAKE_CURRENT_SOURCE_DIR}/docs/extract_examples.py
+      COMMENT "Extracting the example of docs/api/${name}.md")
+    add_executable(doc_example_${name} ${doc_dir}/${name}.cpp)
+    target_link_libraries(doc_example_${name} PRIVATE tubempc_scenario)
+    # From the source tree: the examples read models/<name>/scenario.toml by relative path.
+    add_test(NAME DocExample.${name} COMMAND doc_example_${name}
+             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  endforeach()
+endif()
