@@ -93,6 +93,11 @@ RtiInfo rtiFromJson(const json& j) {
   return i;
 }
 
+json tubeRowJson(const TubeRow& w) { return {w.sample, num(w.t), nums(w.q), nums(w.Qdiag)}; }
+TubeRow tubeRowFromJson(const json& w) {
+  return {w.at(0).get<int>(), toNum(w.at(1)), toNums(w.at(2)), toNums(w.at(3))};
+}
+
 json runJson(const RunResult& r) {
   json j;
   for (const auto& [k, f] : kInts) j[k] = r.*f;
@@ -108,8 +113,7 @@ json runJson(const RunResult& r) {
   for (const TrajectoryRow& w : r.rows)
     j["rows"].push_back({num(w.t), nums(w.x), nums(w.u), nums(w.q), nums(w.Qdiag)});
   j["tubes"] = json::array();
-  for (const TubeRow& w : r.tubes)
-    j["tubes"].push_back({w.sample, num(w.t), nums(w.q), nums(w.Qdiag)});
+  for (const TubeRow& w : r.tubes) j["tubes"].push_back(tubeRowJson(w));
   return j;
 }
 RunResult runFromJson(const json& j) {
@@ -125,8 +129,7 @@ RunResult runFromJson(const json& j) {
   for (const json& w : j.at("rows"))
     r.rows.push_back(
         {toNum(w.at(0)), toNums(w.at(1)), toNums(w.at(2)), toNums(w.at(3)), toNums(w.at(4))});
-  for (const json& w : j.at("tubes"))
-    r.tubes.push_back({w.at(0).get<int>(), toNum(w.at(1)), toNums(w.at(2)), toNums(w.at(3))});
+  for (const json& w : j.at("tubes")) r.tubes.push_back(tubeRowFromJson(w));
   return r;
 }
 
@@ -174,8 +177,7 @@ json partialJson(const RunOutcome& o) {
          {"tube", controllerJson(o.result.tube, first, last, lead)}};
   if (lead) {
     j["initial_tube"] = json::array();
-    for (const TubeRow& w : o.result.initialTube)
-      j["initial_tube"].push_back({w.sample, num(w.t), nums(w.q), nums(w.Qdiag)});
+    for (const TubeRow& w : o.result.initialTube) j["initial_tube"].push_back(tubeRowJson(w));
     const Percentiles& p = o.result.muNs;
     j["mu_ns"] = {num(p.median), num(p.p99), num(p.max), num(p.mean), p.count};
   }
@@ -208,9 +210,7 @@ RunOutcome partialFromJson(const json& j, const std::string& source) {
     readController(j.at("ce"), runs, first, last, lead, o.result.ce);
     readController(j.at("tube"), runs, first, last, lead, o.result.tube);
     if (lead) {
-      for (const json& w : j.at("initial_tube"))
-        o.result.initialTube.push_back(
-            {w.at(0).get<int>(), toNum(w.at(1)), toNums(w.at(2)), toNums(w.at(3))});
+      for (const json& w : j.at("initial_tube")) o.result.initialTube.push_back(tubeRowFromJson(w));
       const json& p = j.at("mu_ns");
       o.result.muNs = {toNum(p.at(0)), toNum(p.at(1)), toNum(p.at(2)), toNum(p.at(3)),
                        p.at(4).get<int>()};
@@ -253,12 +253,11 @@ RunOutcome mergePartials(std::vector<RunOutcome> parts) {
   m.mergedShards = n;
   for (std::size_t i = 1; i < parts.size(); ++i) {
     RunOutcome& p = parts[i];
-    for (ControllerResult* c : {&m.result.ce, &m.result.tube}) {
-      ControllerResult& from = c == &m.result.ce ? p.result.ce : p.result.tube;
-      if (!c->ran) continue;
-      const auto [first, last] = shardRuns(m.runs, p.shard, n);
-      for (int r = first; r < last; ++r) c->runs[r] = std::move(from.runs[r]);
-    }
+    const auto [first, last] = shardRuns(m.runs, p.shard, n);
+    for (auto [to, from] :
+         {std::pair{&m.result.ce, &p.result.ce}, std::pair{&m.result.tube, &p.result.tube}})
+      if (to->ran)
+        for (int r = first; r < last; ++r) to->runs[r] = std::move(from->runs[r]);
     m.jobs += p.jobs;
     m.elapsedS += p.elapsedS;
   }

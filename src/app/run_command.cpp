@@ -338,10 +338,6 @@ void checkOutDir(const fs::path& dir) {
     throw InvalidInput("run: --out " + dir.string() + ": cannot write into " + p.string());
 }
 
-}  // namespace
-
-namespace {
-
 // "I/N" of --shard as (I, N); throws InvalidInput for anything else.
 std::pair<int, int> parseShard(const std::string& s) {
   const auto slash = s.find('/');
