@@ -8,6 +8,12 @@ option(TUBEMPC_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(TUBEMPC_BUILD_BENCH "Build the Google Benchmark suite" ON)
 option(TUBEMPC_WITH_IPOPT "Build the Ipopt validation bridge" ON)
 option(TUBEMPC_WITH_DSDP "Solve the invariant-set LMI with DSDP (libdsdp-dev)" ON)
+# The Python module (docs/python.md). Not with the sanitizers: python3 itself would need
+# their runtime preloaded.
+option(TUBEMPC_BUILD_PYTHON "Build the Python module (pybind11-dev, python3-dev, python3-numpy)" ON)
+if(TUBEMPC_SANITIZE)
+  set(TUBEMPC_BUILD_PYTHON OFF)
+endif()
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -36,6 +42,17 @@ find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 if(TUBEMPC_WITH_IPOPT)
   pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+endif()
+if(TUBEMPC_BUILD_PYTHON)
+  # Debian's interpreter, where python3-numpy and python3-dask are (a python3 earlier on PATH,
+  # e.g. pyenv's, lacks them); -DPython_EXECUTABLE=... picks another.
+  if(NOT Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3)
+  endif()
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(pybind11 2.6 CONFIG REQUIRED)
+  # The static libraries go into the module, a shared object.
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 endif()
 if(TUBEMPC_WITH_DSDP)
   find_path(DSDP_INCLUDE_DIR dsdp/dsdp5.h REQUIRED)
@@ -158,6 +175,9 @@ set_target_properties(tubempc_app PROPERTIES OUTPUT_NAME tubempc)
 target_link_libraries(tubempc_app PRIVATE tubempc_commands tubempc_warnings)
 
 include(cmake/install.cmake)
+if(TUBEMPC_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 
 if(TUBEMPC_BUILD_TESTS)
   enable_testing()

@@ -90,10 +90,11 @@ add_test(NAME PerfTable.EveryModelHasAColumn
          COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/perf/perf_table_test.py
                  $<TARGET_FILE:tubempc_app>)
 # The installed package: install into a temporary prefix, build and run examples/cpp against it
-# (tests/package/consumer_test.sh; about 100 s, most of it compiling the example).
+# (tests/package/consumer_test.sh; about 100 s, most of it compiling the example), and with the
+# Python module examples/python/quadrotor.py against the installed module.
 add_test(NAME Package.InstalledConsumerBuildsAndRuns
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/consumer_test.sh ${PROJECT_BINARY_DIR}
-                 ${PROJECT_SOURCE_DIR})
+                 ${PROJECT_SOURCE_DIR} $<$<BOOL:${TUBEMPC_BUILD_PYTHON}>:${Python_EXECUTABLE}>)
 # Both run benchmarks or a compile: the Release pass runs them, the sanitizer pass skips them.
 set_tests_properties(PerfTable.EveryModelHasAColumn Package.InstalledConsumerBuildsAndRuns
                      PROPERTIES LABELS slow TIMEOUT 900)
@@ -127,5 +128,20 @@ if(NOT TUBEMPC_SANITIZE)
     # From the source tree: the examples read models/<name>/scenario.toml by relative path.
     add_test(NAME DocExample.${name} COMMAND doc_example_${name}
              WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  endforeach()
+endif()
+
+# The Python module (python/, docs/python.md) against the program of the same build: same
+# scenario and seeds, same results (tests/python). Not in the sanitizer build, which has no
+# module.
+if(TUBEMPC_BUILD_PYTHON)
+  foreach(suite bindings campaign)
+    add_test(NAME Python.${suite} COMMAND ${Python_EXECUTABLE} -m unittest -v test_${suite}
+             WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python)
+    set_tests_properties(
+      Python.${suite}
+      PROPERTIES ENVIRONMENT
+                 "PYTHONPATH=${PROJECT_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;TUBEMPC_EXE=$<TARGET_FILE:tubempc_app>;TUBEMPC_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
+                 TIMEOUT 900)
   endforeach()
 endif()

@@ -174,6 +174,12 @@ RtiBenchReport quadrotorBench(const ScenarioConfig& c, int ceRtis, int tubeRtis,
 
 // `tubempc validate`: the paper's settings first (ce, tube: 3 RK4 steps, no terminal
 // ingredients, free gains), then the configured (shipped) ones.
+std::unique_ptr<ScenarioController> quadrotorController(const ScenarioConfig& c, bool tube) {
+  const Quadrotor m(quadrotorParams(c.model));
+  if (c.tube.bounder == "auto") return quadrotorAutoController(m, c, tube);
+  return makeControllerWith(m, lemma1(m, c), c, tube);
+}
+
 ValidationReport quadrotorValidate(const ScenarioConfig& c, const ValidationOptions& o) {
   ValidationReport r;
   r.model = c.model.name;
@@ -217,6 +223,7 @@ const ModelEntry& modelEntry_quadrotor() {
                             .tubeCheck = quadrotorTubeCheck,
                             .realtime = quadrotorRealtime,
                             .bench = quadrotorBench,
+                            .controller = quadrotorController,
                             .validate = quadrotorValidate};
   return e;
 }

@@ -47,4 +47,9 @@ void quadrotorAutoBench(const Quadrotor& m, const ScenarioConfig& c, int ceRtis,
   benchShipped(c, m, autoBounder(m), ceRtis, tubeRtis, seed, out);
 }
 
+std::unique_ptr<ScenarioController> quadrotorAutoController(const Quadrotor& m,
+                                                            const ScenarioConfig& c, bool tube) {
+  return makeControllerWith(m, autoBounder(m), c, tube);
+}
+
 }  // namespace tubempc

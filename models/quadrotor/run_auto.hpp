@@ -7,6 +7,7 @@
 #include "tubempc/sim/lqr_tube_check.hpp"
 #include "tubempc/sim/realtime_run.hpp"
 #include "tubempc/sim/rti_bench.hpp"
+#include "tubempc/sim/scenario_controller.hpp"
 #include "tubempc/sim/scenario_run.hpp"
 #include "tubempc/validate/ocp_validation.hpp"
 
@@ -21,6 +22,8 @@ TubeCheckReport quadrotorAutoTubeCheck(const Quadrotor& m, const ScenarioConfig&
 RealtimeOutcome quadrotorAutoRealtime(const Quadrotor& m, const ScenarioConfig& c, double duration);
 void quadrotorAutoValidate(const Quadrotor& m, const ScenarioConfig& c, const ValidationOptions& o,
                            ValidationReport& out);
+std::unique_ptr<ScenarioController> quadrotorAutoController(const Quadrotor& m,
+                                                            const ScenarioConfig& c, bool tube);
 void quadrotorAutoBench(const Quadrotor& m, const ScenarioConfig& c, int ceRtis, int tubeRtis,
                         std::uint64_t seed, RtiBenchReport& out);
 

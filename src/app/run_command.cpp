@@ -16,6 +16,7 @@
 #include <thread>
 #include <utility>
 
+#include "tubempc/app/campaign.hpp"
 #include "tubempc/app/commands.hpp"
 #include "tubempc/app/partial_result.hpp"
 #include "tubempc/app/report.hpp"
@@ -368,11 +369,49 @@ void writePartial(const fs::path& dir, const RunOutcome& o) {
   if (ec) throw InvalidInput("run: cannot write " + (dir / "partial.json").string());
 }
 
-// The outputs of a whole campaign (run, or merge): summary.json, CSVs, figures, report.md.
-int writeRun(const ScenarioConfig& cfg, const RunOutcome& o, const fs::path& dir, bool figures,
-             std::ostream& out);
-
 }  // namespace
+
+RunOutcome runCampaign(const ScenarioConfig& cfg, const ScenarioRunOptions& opt,
+                       const std::string& configName, const std::string& controller) {
+  Stopwatch clock;
+  RunOutcome o;
+  o.result = runScenario(cfg, opt);
+  o.configToml = toToml(cfg);
+  o.configName = configName;
+  o.controller = controller;
+  o.runs = cfg.sim.runs;
+  o.shard = opt.shard;
+  o.shards = opt.shards;
+  o.recordRuns = opt.recordRuns;
+  o.recordEvery = opt.recordEvery;
+  o.jobs = opt.jobs;
+  o.elapsedS = clock.us() * 1e-6;
+  return o;
+}
+
+json runSummary(const ScenarioConfig& cfg, const RunOutcome& o) {
+  const ScenarioResult& res = o.result;
+  json s{{"scenario", cfg.scenario},
+         {"runs", cfg.sim.runs},
+         {"seed", cfg.sim.seed},
+         {"model", modelJson(cfg)},
+         {"duration", cfg.sim.duration},
+         {"recorded_runs", std::min(o.recordRuns, cfg.sim.runs)},
+         {"jobs", o.jobs},
+         {"config", o.configName},
+         {"settings", settingsJson(cfg)},
+         {"elapsed_s", o.elapsedS}};
+  if (o.mergedShards > 0) s["merged_shards"] = o.mergedShards;
+  if (res.ce.ran) s["ce"] = controllerJson(res.ce, false, cfg.sim.exitTol);
+  // The zero-order mode's block has its own name, so that its figures are never read as the
+  // full mode's.
+  const char* tubeKey = cfg.tube.mode == "zero_order" ? "tube_zero_order" : "tube";
+  if (res.tube.ran) {
+    s[tubeKey] = controllerJson(res.tube, true, cfg.sim.exitTol);
+    s[tubeKey]["feedback_law_ns"] = {{"median", res.muNs.median}, {"p99", res.muNs.p99}};
+  }
+  return s;
+}
 
 int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
   const ScenarioConfig cfg = resolveConfig(a);
@@ -417,19 +456,9 @@ int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
                              (shard == 0 ? " and the nominal ones" : "")
                        : "")
         << "\n";
-  RunOutcome o;
-  o.result = runScenario(cfg, opt);
-  o.configToml = toToml(cfg);
-  o.configName = a.config.empty() ? "embedded default" : a.config;
-  o.controller = a.controller;
-  o.runs = cfg.sim.runs;
-  o.shard = shard;
-  o.shards = shards;
-  o.recordRuns = opt.recordRuns;
-  o.recordEvery = opt.recordEvery;
-  o.jobs = opt.jobs;
-  o.elapsedS = clock.us() * 1e-6;
-  if (shards == 1) return writeRun(cfg, o, dir, a.figures, out);
+  const RunOutcome o =
+      runCampaign(cfg, opt, a.config.empty() ? "embedded default" : a.config, a.controller);
+  if (shards == 1) return writeCampaign(cfg, o, dir, a.figures, out);
   writePartial(dir, o);
   out << "run: shard " << shard << "/" << shards << " (runs " << first << " to " << last - 1
       << ") written to " << (dir / "partial.json").string()
@@ -457,34 +486,16 @@ int runMerge(const MergeArgs& a, std::ostream& out) {
   const ScenarioConfig cfg = parseScenario(m.configToml, "merge: the shards' scenario");
   const fs::path dir = a.out.empty() ? fs::path("results") / cfg.scenario : fs::path(a.out);
   checkOutDir(dir);
-  return writeRun(cfg, m, dir, a.figures, out);
+  return writeCampaign(cfg, m, dir, a.figures, out);
 }
 
-namespace {
-
-int writeRun(const ScenarioConfig& cfg, const RunOutcome& o, const fs::path& dir, bool figures,
-             std::ostream& out) {
+int writeCampaign(const ScenarioConfig& cfg, const RunOutcome& o, const std::string& outDir,
+                  bool figures, std::ostream& out) {
+  const fs::path dir(outDir);
   const ScenarioResult& res = o.result;
   const ModelEntry& model = findModel(cfg.model.name);
-  json s{{"scenario", cfg.scenario},
-         {"runs", cfg.sim.runs},
-         {"seed", cfg.sim.seed},
-         {"model", modelJson(cfg)},
-         {"duration", cfg.sim.duration},
-         {"recorded_runs", std::min(o.recordRuns, cfg.sim.runs)},
-         {"jobs", o.jobs},
-         {"config", o.configName},
-         {"settings", settingsJson(cfg)},
-         {"elapsed_s", o.elapsedS}};
-  if (o.mergedShards > 0) s["merged_shards"] = o.mergedShards;
-  if (res.ce.ran) s["ce"] = controllerJson(res.ce, false, cfg.sim.exitTol);
-  // The zero-order mode's block has its own name, so that its figures are never read as the
-  // full mode's.
+  json s = runSummary(cfg, o);
   const char* tubeKey = cfg.tube.mode == "zero_order" ? "tube_zero_order" : "tube";
-  if (res.tube.ran) {
-    s[tubeKey] = controllerJson(res.tube, true, cfg.sim.exitTol);
-    s[tubeKey]["feedback_law_ns"] = {{"median", res.muNs.median}, {"p99", res.muNs.p99}};
-  }
 
   const fs::path stage = dir / ".partial";
   std::error_code ec;
@@ -556,7 +567,5 @@ int writeRun(const ScenarioConfig& cfg, const RunOutcome& o, const fs::path& dir
                     t["input_bound_violations"] == 0 && !t["nominal"]["violated"].get<bool>();
   return held ? 0 : 1;
 }
-
-}  // namespace
 
 }  // namespace tubempc::app

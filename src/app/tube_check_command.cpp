@@ -54,6 +54,40 @@ void addTubeCheckOptions(CLI::App& cmd, TubeCheckArgs& a) {
       ->capture_default_str();
 }
 
+nlohmann::json tubeCheckJson(const TubeCheckReport& rep, const LqrTubeCheck& s) {
+  if (rep.status != HeuristicStatus::Ok) return {{"error", to_string(rep.status)}, {"held", false}};
+  const auto& r = rep.result;
+  const bool held = r.ok && r.maxTubeRatio <= 1.0 + kRatioTol && r.inputBoundViolations == 0 &&
+                    r.fineGridViolations7 == 0 && r.fineGridIndefinite == 0;
+  nlohmann::json j{{"runs", r.runs},
+                   {"seed", s.check.seed},
+                   {"bounder", rep.bounder},
+                   {"max_tube_ratio", r.maxTubeRatio},
+                   {"input_bound_violations", r.inputBoundViolations},
+                   {"tube_radius_end", r.tubeRadiusEnd}};
+  j["max_tube_ratio_by_disturbance"] = {
+      {"uniform", r.maxRatio[0]}, {"boundary", r.maxRatio[1]}, {"adversarial", r.maxRatio[2]}};
+  j["max_tube_ratio_after_start"] = r.maxRatioAfterStart;
+  j["fine_step"] = s.check.fineStep;
+  j["fine_steps"] = r.fineSteps;
+  j["fine_grid_violations_7"] = r.fineGridViolations7;
+  j["fine_grid_indefinite_Q"] = r.fineGridIndefinite;
+  j["ratio_tolerance"] = kRatioTol;
+  j["held"] = held;
+  for (std::size_t k = 0; k < rep.intervals.size(); ++k) {
+    const auto& h = rep.intervals[k];
+    j["intervals"].push_back({{"lambda", h.lambda},
+                              {"kappa", h.kappa},
+                              {"alpha", h.alpha},
+                              {"u_x", rep.centreInputs[k]},
+                              {"hurwitz_unscaled", h.hurwitzUnscaled},
+                              {"hurwitz_scaled", h.hurwitzScaled},
+                              {"worst_violation_7", h.worstViolation7}});
+  }
+  j["seconds"] = rep.seconds;
+  return j;
+}
+
 int runTubeCheck(const TubeCheckArgs& a, std::ostream& out) {
   ScenarioConfig cfg = a.config.empty() ? defaultScenario() : loadScenario(a.config);
   if (!a.bounder.empty()) {
@@ -70,35 +104,9 @@ int runTubeCheck(const TubeCheckArgs& a, std::ostream& out) {
       out << "heuristic tube failed: " << to_string(rep.status) << "\n";
     return 1;
   }
-  const bool held = r.ok && r.maxTubeRatio <= 1.0 + kRatioTol && r.inputBoundViolations == 0 &&
-                    r.fineGridViolations7 == 0 && r.fineGridIndefinite == 0;
+  const nlohmann::json j = tubeCheckJson(rep, a.scenario);
+  const bool held = j["held"].get<bool>();
   if (a.json) {
-    nlohmann::json j{{"runs", r.runs},
-                     {"seed", a.scenario.check.seed},
-                     {"bounder", rep.bounder},
-                     {"max_tube_ratio", r.maxTubeRatio},
-                     {"input_bound_violations", r.inputBoundViolations},
-                     {"tube_radius_end", r.tubeRadiusEnd}};
-    j["max_tube_ratio_by_disturbance"] = {
-        {"uniform", r.maxRatio[0]}, {"boundary", r.maxRatio[1]}, {"adversarial", r.maxRatio[2]}};
-    j["max_tube_ratio_after_start"] = r.maxRatioAfterStart;
-    j["fine_step"] = a.scenario.check.fineStep;
-    j["fine_steps"] = r.fineSteps;
-    j["fine_grid_violations_7"] = r.fineGridViolations7;
-    j["fine_grid_indefinite_Q"] = r.fineGridIndefinite;
-    j["ratio_tolerance"] = kRatioTol;
-    j["held"] = held;
-    for (std::size_t k = 0; k < rep.intervals.size(); ++k) {
-      const auto& h = rep.intervals[k];
-      j["intervals"].push_back({{"lambda", h.lambda},
-                                {"kappa", h.kappa},
-                                {"alpha", h.alpha},
-                                {"u_x", rep.centreInputs[k]},
-                                {"hurwitz_unscaled", h.hurwitzUnscaled},
-                                {"hurwitz_scaled", h.hurwitzScaled},
-                                {"worst_violation_7", h.worstViolation7}});
-    }
-    j["seconds"] = rep.seconds;
     out << j.dump() << "\n";
   } else {
     out << std::setprecision(6);

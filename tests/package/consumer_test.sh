@@ -3,10 +3,11 @@
 # into a temporary prefix, then examples/cpp (a model of the user's own and its tube MPC) is
 # configured with find_package(tubempc), built against the prefix and run; it exits non-zero
 # when its closed loop broke the wall, the input box or its tubes. The installed program and
-# package version are checked too.
-#   consumer_test.sh BUILD_DIR SOURCE_DIR
+# package version are checked too. With PYTHON (a build with the Python module), the installed
+# module is imported from the prefix and examples/python/quadrotor.py runs against it.
+#   consumer_test.sh BUILD_DIR SOURCE_DIR [PYTHON]
 set -euo pipefail
-build=$1 src=$2
+build=$1 src=$2 python=${3:-}
 # Inside the build tree (a fixed path, so that ccache finds the example's object again).
 tmp=$build/package_test
 rm -rf "$tmp"
@@ -42,4 +43,13 @@ if cmake -S "$tmp/too_new" -B "$tmp/too_new/build" -DCMAKE_PREFIX_PATH="$tmp/pre
   exit 1
 fi
 grep -q "not compatible\|version" "$tmp/too_new.log"
+if [ -n "$python" ]; then
+  pydir=$(echo "$tmp"/prefix/lib/python3*/dist-packages)
+  test -f "$pydir/tubempc/__init__.py"
+  (cd "$tmp" && PYTHONPATH="$pydir" "$python" -c \
+    "import tubempc, sys; sys.exit(not tubempc.__file__.startswith('$pydir'))")
+  (cd "$tmp" && PYTHONPATH="$pydir" "$python" "$src/examples/python/quadrotor.py" 2 fig4.png)
+  test -s "$tmp/fig4.png"
+  echo "package: the installed Python module ran examples/python/quadrotor.py"
+fi
 echo "package: installed, found, consumer built and ran"

@@ -1,11 +1,17 @@
 // The command-line subcommands, kept out of main() so that tests can call them.
 #pragma once
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 #include <ostream>
 #include <string>
 #include <vector>
 
 #include "tubempc/sim/lqr_tube_check.hpp"
+
+namespace tubempc {
+struct InvariantReport;
+struct ScenarioConfig;
+}  // namespace tubempc
 
 namespace tubempc::app {
 
@@ -22,6 +28,10 @@ void addTubeCheckOptions(CLI::App& cmd, TubeCheckArgs& a);
 /// Runs the check and prints it (JSON with --json). Returns 0 when the tube held
 /// (max ratio <= 1 + 1e-6, no input-bound violation), 1 otherwise; throws InvalidInput.
 int runTubeCheck(const TubeCheckArgs& a, std::ostream& out);
+
+/// What `tube-check --json` prints for a report of the check `s`; "held" says whether the tube
+/// held ({"error": status, "held": false} when the heuristic tube failed).
+nlohmann::json tubeCheckJson(const TubeCheckReport& rep, const LqrTubeCheck& s);
 
 struct BenchArgs {
   std::string config;  ///< TOML file; empty: the embedded default scenario
@@ -100,5 +110,9 @@ struct InvariantArgs {
 /// an SDP search, a double-precision check of Phi and the bounds, and a simulation from its
 /// boundary under adversarial disturbances. 0 when all hold, 1 otherwise; throws InvalidInput.
 int runInvariant(const InvariantArgs& a, std::ostream& out);
+
+/// What `invariant --json` prints for the set of `cfg`; "held" says whether it is invariant
+/// ({"error": status, "lmis": n, "held": false} when the search found none).
+nlohmann::json invariantJson(const ScenarioConfig& cfg, const InvariantReport& set);
 
 }  // namespace tubempc::app

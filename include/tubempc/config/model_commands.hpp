@@ -7,6 +7,7 @@
 #include "tubempc/sim/lqr_tube_check.hpp"
 #include "tubempc/sim/realtime_runner.hpp"
 #include "tubempc/sim/rti_bench.hpp"
+#include "tubempc/sim/scenario_controller_with.hpp"
 #include "tubempc/sim/scenario_runner.hpp"
 #include "tubempc/tube/auto_bounder.hpp"
 #include "tubempc/validate/ocp_validation.hpp"
@@ -48,6 +49,10 @@ struct AutoCommands {
     benchShipped(c, m, AutoBounder<M>(m), ceRtis, tubeRtis, seed, r);
     return r;
   }
+  static std::unique_ptr<ScenarioController> controller(const ScenarioConfig& c, bool tube) {
+    const M m(modelParams<P>(c.model));
+    return makeControllerWith(m, AutoBounder<M>(m), c, tube);
+  }
   static ValidationReport validate(const ScenarioConfig& c, const ValidationOptions& o) {
     const M m(modelParams<P>(c.model));
     ValidationReport r;
@@ -69,6 +74,7 @@ ModelEntry autoEntry(ModelEntry e) {
   e.tubeCheck = AutoCommands<M, P>::tubeCheck;
   e.realtime = AutoCommands<M, P>::realtime;
   e.bench = AutoCommands<M, P>::bench;
+  e.controller = AutoCommands<M, P>::controller;
   e.validate = AutoCommands<M, P>::validate;
   return e;
 }

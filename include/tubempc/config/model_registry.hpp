@@ -7,6 +7,7 @@
 #include <any>
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -18,6 +19,7 @@ namespace tubempc {
 
 struct ScenarioRunOptions;
 struct ScenarioResult;
+class ScenarioController;
 struct InvariantReport;
 struct LqrTubeCheck;
 struct TubeCheckReport;
@@ -77,6 +79,9 @@ struct ModelEntry {
   /// `tubempc bench`: the closed-loop RTI timings of the configured controllers, `ceRtis` and
   /// `tubeRtis` RTIs (sim/rti_bench.hpp); a model may add rows (the quadrotor: the paper's).
   RtiBenchReport (*bench)(const ScenarioConfig&, int ceRtis, int tubeRtis, std::uint64_t seed);
+  /// A controller of the configured scenario, the tube one when `tube`, started from task.x0
+  /// (sim/scenario_controller.hpp: the Python bindings' controllers).
+  std::unique_ptr<ScenarioController> (*controller)(const ScenarioConfig&, bool tube);
   /// `tubempc validate`: our SQP against Ipopt on the configured OCPs
   /// (validate/ocp_validation.hpp); a model may add blocks (the quadrotor: the paper's).
   ValidationReport (*validate)(const ScenarioConfig&, const ValidationOptions&);

@@ -53,23 +53,39 @@ class CeController {
     if (!rti_.setControls(x0, u) || rti_.sqp(x0, sqpIterations) != RtiStatus::Ok)
       throw InvalidInput("ce controller: the certainty-equivalent OCP fails from x0");
     first_ = true;
+    prepared_ = false;
     u_ = rti_.controls()[0].head(nu);
     relaxedSamples_ = softenedSamples_ = 0;
   }
 
-  /// One sample from measurement x. On failure (returned status not Ok) input() is the first
-  /// control of the shifted previous plan, or the previous input if x is not finite.
+  /// The preparation phase of the next sample (docs/method.md section 7): the shift and the
+  /// first RTI's linearisation, which need no measurement. update() runs it when it was not
+  /// called; calling it early keeps it out of the feedback latency. Idempotent until update().
+  RtiStatus prepare() {
+    if (prepared_) return prepStatus_;
+    if (shift_ && !first_) rti_.shift();  // keeps the plan aligned with time in any case
+    first_ = false;
+    prepared_ = true;
+    prepStatus_ = rti_.prepare();
+    return prepStatus_;
+  }
+
+  /// One sample from measurement x (prepare() first, if it was not called). On failure
+  /// (returned status not Ok) input() is the first control of the shifted previous plan, or the
+  /// previous input if x is not finite.
   CeSample update(const VecX& x) {
     iterationsDone_ = 0;
     last_ = CeSample{};
-    if (shift_ && !first_) rti_.shift();  // keeps the plan aligned with time in any case
-    first_ = false;
     if (!x.allFinite()) {
+      if (!prepared_ && shift_ && !first_) rti_.shift();  // the sample passes either way
+      first_ = prepared_ = false;
       last_.status = RtiStatus::InvalidMeasurement;
       return last_;
     }
+    prepare();
+    prepared_ = false;
     for (int it = 0; it < iterations_; ++it) {
-      last_.status = rti_.prepare();
+      last_.status = it == 0 ? prepStatus_ : rti_.prepare();
       if (last_.status == RtiStatus::Ok) last_.status = rti_.feedback(x);
       const RtiInfo& info = rti_.info();
       info_[static_cast<std::size_t>(it)] = info;
@@ -105,6 +121,8 @@ class CeController {
   int iterations_;
   bool shift_;
   bool first_ = true;
+  bool prepared_ = false;  // prepare() ran for the coming sample
+  RtiStatus prepStatus_ = RtiStatus::NotPrepared;
   int iterationsDone_ = 0;
   int relaxedSamples_ = 0, softenedSamples_ = 0;
   CeSample last_;

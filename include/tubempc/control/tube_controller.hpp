@@ -204,6 +204,7 @@ class TubeController {
       throw InvalidInput("tube controller: the start tube leaves the domain");
     startZeroOrder(x0, s.controls);
     first_ = true;
+    prepared_ = false;
     return s;
   }
 
@@ -215,6 +216,27 @@ class TubeController {
       throw InvalidInput("tube controller: the start tube leaves the domain");
     startZeroOrder(s.x0, s.controls);
     first_ = true;
+    prepared_ = false;
+  }
+
+  /// The preparation phase of the next sample (docs/method.md section 7), which needs no
+  /// measurement: the shift and, in the full mode, the first RTI's linearisation (the
+  /// zero-order mode prepares the shift only: its propagation starts from the measured initial
+  /// set). update() runs it when it was not called; calling it early keeps it out of the
+  /// feedback latency. Idempotent until update().
+  RtiStatus prepare() {
+    if (prepared_) return prepStatus_;
+    prepared_ = true;
+    prepStatus_ = RtiStatus::Ok;
+    const bool shift = opt_.shift && !first_;
+    first_ = false;
+    if (opt_.zeroOrder) {
+      if (shift) shiftZeroOrder();
+    } else {
+      if (shift) rti_.shift();
+      prepStatus_ = rti_.prepare();
+    }
+    return prepStatus_;
   }
 
   /// One MPC sample from measurement x at absolute time t, handed over at once.
@@ -243,6 +265,8 @@ class TubeController {
     xm_ = q0_;
     ocp_.embed(xm_, zx_);
     z0_ = zx_;
+    prepare();  // nothing of it depends on the measurement or the initial set
+    prepared_ = false;
     const RtiStatus st = opt_.zeroOrder ? zeroOrderIterations() : fullIterations();
     rtiStatus_ = st;
     tRti_ = sw.us();
@@ -308,11 +332,9 @@ class TubeController {
   // failed RTI still publishes when the tube of its kept (shifted) controls certifies from the
   // new initial set.
   RtiStatus fullIterations() {
-    if (opt_.shift && !first_) rti_.shift();
-    first_ = false;
     RtiStatus st = RtiStatus::Ok;
     for (int it = 0; it < opt_.iterations; ++it) {
-      st = rti_.prepare();
+      st = it == 0 ? prepStatus_ : rti_.prepare();
       if (st == RtiStatus::Ok) st = rti_.feedback(xm_);
       info_[static_cast<std::size_t>(it)] = rti_.info();
       ++iterationsDone_;
@@ -336,14 +358,6 @@ class TubeController {
   // (and fixed multipliers) with the horizon; heuristic (lambda, kappa) stay per interval,
   // propagate() recomputes them.
   RtiStatus zeroOrderIterations() {
-    if (opt_.shift && !first_) {
-      zoRti_.shift();
-      const int nk = nu * nx, from = opt_.zeroOrderHeuristicMultipliers ? Layout::kK : 0;
-      for (int k = 0; k + 1 < ocp_.dims().N; ++k)
-        tubeControls_[k].tail(nk + Layout::kK - from) =
-            tubeControls_[k + 1].tail(nk + Layout::kK - from);
-    }
-    first_ = false;
     RtiStatus st = RtiStatus::Ok;
     for (int it = 0; it < opt_.iterations; ++it) {
       Stopwatch sp;
@@ -366,6 +380,14 @@ class TubeController {
     }
     packTubeControls();
     return st;
+  }
+  // The zero-order shift: the centre plan, and K (and fixed multipliers) with the horizon.
+  void shiftZeroOrder() {
+    zoRti_.shift();
+    const int nk = nu * nx, from = opt_.zeroOrderHeuristicMultipliers ? Layout::kK : 0;
+    for (int k = 0; k + 1 < ocp_.dims().N; ++k)
+      tubeControls_[k].tail(nk + Layout::kK - from) =
+          tubeControls_[k + 1].tail(nk + Layout::kK - from);
   }
   // The centre solver's current inputs into the tube controls.
   void packTubeControls() {
@@ -530,6 +552,8 @@ class TubeController {
   CertifyReport cert_;
   double tRti_ = 0, tCertify_ = 0;
   bool first_ = true;
+  bool prepared_ = false;  // prepare() ran for the coming sample
+  RtiStatus prepStatus_ = RtiStatus::NotPrepared;
   std::uint64_t id_ = 0;
   bool hasTerm_ = false;
   FeedbackSample<nx, nu> termSample_;

@@ -1,0 +1,29 @@
+// A campaign as `tubempc run` computes and writes it, for the program and the Python bindings:
+// run it (or one shard of it), its summary.json, and every output file.
+#pragma once
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <string>
+
+#include "tubempc/app/partial_result.hpp"
+#include "tubempc/sim/scenario_run.hpp"
+
+namespace tubempc::app {
+
+/// Runs the campaign (opt.shard of opt.shards) and records what `run` reports: the outcome
+/// before any file is written. `configName` names the scenario's source in the summary,
+/// `controller` is --controller's value. Throws InvalidInput.
+RunOutcome runCampaign(const ScenarioConfig& cfg, const ScenarioRunOptions& opt,
+                       const std::string& configName, const std::string& controller);
+
+/// summary.json of a whole campaign (run or merged), without the keys the figures add
+/// ("figures", "figures_note").
+nlohmann::json runSummary(const ScenarioConfig& cfg, const RunOutcome& o);
+
+/// Writes summary.json, config.toml, the CSVs, the figures (when `figures`) and report.md into
+/// `dir`, staged so that a failure leaves it as it was, and prints the outcome on `out`.
+/// Returns 0 when the tube controller (if it ran) kept its guarantees on every run, else 1.
+int writeCampaign(const ScenarioConfig& cfg, const RunOutcome& o, const std::string& dir,
+                  bool figures, std::ostream& out);
+
+}  // namespace tubempc::app
