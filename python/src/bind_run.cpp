@@ -3,9 +3,8 @@
 #include <pybind11/stl.h>
 
 #include <algorithm>
-#include <iostream>
 #include <mutex>
-#include <thread>
+#include <sstream>
 
 #include "bindings.hpp"
 #include "convert.hpp"
@@ -29,16 +28,12 @@ struct RunRequest {
   int shard = 0, shards = 1;
 };
 
-// The scenario with run()'s overrides, as `tubempc run` resolves its options.
-ScenarioConfig resolve(const py::object& config, const RunRequest& r) {
+// The scenario with run()'s overrides and the options, as `tubempc run` resolves them.
+ScenarioConfig resolve(const py::object& config, const RunRequest& r, ScenarioRunOptions& opt) {
   ScenarioConfig cfg = toConfig(config);
   if (r.runs >= 0) cfg.sim.runs = r.runs;
   if (r.seed >= 0) cfg.sim.seed = static_cast<std::uint64_t>(r.seed);
-  const std::string& c = r.controller;
-  if (c != "ce" && c != "tube" && c != "both" && c != "tube-zo")
-    throw InvalidInput("run: controller must be ce, tube, tube-zo or both (got '" + c + "')");
-  if (c == "tube-zo") cfg.tube.mode = "zero_order";
-  validateScenario(cfg, "run");
+  opt = app::campaignOptions(cfg, r.controller, r.jobs, "run");
   return cfg;
 }
 
@@ -88,17 +83,10 @@ py::dict resultsDict(const ScenarioConfig& cfg, const app::RunOutcome& o) {
   return out;
 }
 
-// Runs the campaign with the GIL released; `progress(done, total)` is called with it held.
-app::RunOutcome runOutcome(const ScenarioConfig& cfg, const RunRequest& r, const py::object& config,
-                           const py::object& progress) {
-  ScenarioRunOptions opt;
-  if (r.jobs < 0 || r.jobs > limits::kMaxJobs)
-    throw InvalidInput("run: jobs must be in 0.." + std::to_string(limits::kMaxJobs));
-  opt.jobs =
-      r.jobs > 0 ? r.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  opt.jobs = std::min(opt.jobs, limits::kMaxJobs);
-  opt.ce = r.controller == "ce" || r.controller == "both";
-  opt.tube = r.controller != "ce";
+// Runs the campaign with the GIL released (opt: from resolve); `progress(done, total)` is called
+// with it held.
+app::RunOutcome runOutcome(const ScenarioConfig& cfg, ScenarioRunOptions opt, const RunRequest& r,
+                           const py::object& config, const py::object& progress) {
   if (r.recordRuns < 0) throw InvalidInput("run: record_runs must be >= 0");
   if (!(r.recordEvery > 0)) throw InvalidInput("run: record_every must be > 0");
   opt.recordRuns = r.recordRuns;
@@ -135,6 +123,15 @@ app::RunOutcome runOutcome(const ScenarioConfig& cfg, const RunRequest& r, const
   return o;
 }
 
+// `run`'s files for the campaign in the directory `out` (str or os.PathLike).
+void writeTo(const py::object& out, const ScenarioConfig& cfg, const app::RunOutcome& o,
+             bool figures) {
+  const std::string dir = py::cast<std::string>(py::module_::import("os").attr("fspath")(out));
+  py::gil_scoped_release release;
+  std::ostringstream ignored;
+  app::writeCampaign(cfg, o, dir, figures, ignored);
+}
+
 }  // namespace
 
 void bindRun(py::module_& m) {
@@ -144,15 +141,10 @@ void bindRun(py::module_& m) {
          int jobs, int recordRuns, double recordEvery, const py::object& progress,
          const py::object& out, bool figures) {
         const RunRequest r{controller, runs, seed, jobs, recordRuns, recordEvery, 0, 1};
-        const ScenarioConfig cfg = resolve(config, r);
-        const app::RunOutcome o = runOutcome(cfg, r, config, progress);
-        if (!out.is_none()) {
-          const std::string dir =
-              py::cast<std::string>(py::module_::import("os").attr("fspath")(out));
-          py::gil_scoped_release release;
-          std::ostringstream ignored;
-          app::writeCampaign(cfg, o, dir, figures, ignored);
-        }
+        ScenarioRunOptions opt;
+        const ScenarioConfig cfg = resolve(config, r, opt);
+        const app::RunOutcome o = runOutcome(cfg, opt, r, config, progress);
+        if (!out.is_none()) writeTo(out, cfg, o, figures);
         return resultsDict(cfg, o);
       },
       py::arg("config") = py::none(), py::kw_only(), py::arg("controller") = "both",
@@ -165,8 +157,9 @@ void bindRun(py::module_& m) {
       [](const py::object& config, int shard, int shards, const std::string& controller, int runs,
          long long seed, int jobs, int recordRuns, double recordEvery, const py::object& progress) {
         const RunRequest r{controller, runs, seed, jobs, recordRuns, recordEvery, shard, shards};
-        const ScenarioConfig cfg = resolve(config, r);
-        const app::RunOutcome o = runOutcome(cfg, r, config, progress);
+        ScenarioRunOptions opt;
+        const ScenarioConfig cfg = resolve(config, r, opt);
+        const app::RunOutcome o = runOutcome(cfg, opt, r, config, progress);
         py::gil_scoped_release release;
         return app::partialJson(o).dump();
       },
@@ -196,13 +189,7 @@ void bindRun(py::module_& m) {
           o = app::mergePartials(std::move(parts));
           cfg = parseScenario(o.configToml, "merge: the shards' scenario");
         }
-        if (!out.is_none()) {
-          const std::string dir =
-              py::cast<std::string>(py::module_::import("os").attr("fspath")(out));
-          py::gil_scoped_release release;
-          std::ostringstream ignored;
-          app::writeCampaign(cfg, o, dir, figures, ignored);
-        }
+        if (!out.is_none()) writeTo(out, cfg, o, figures);
         return resultsDict(cfg, o);
       },
       py::arg("partials"), py::kw_only(), py::arg("out") = py::none(), py::arg("figures") = false);

@@ -314,15 +314,8 @@ std::vector<std::string> drawFigures(const fs::path& dir, std::string& note) {
 
 ScenarioConfig resolveConfig(const RunArgs& a) {
   ScenarioConfig cfg = a.config.empty() ? defaultScenario() : loadScenario(a.config);
-  const std::string src = a.config.empty() ? "embedded default" : a.config;
   if (a.runs >= 0) cfg.sim.runs = a.runs;
   if (a.seed >= 0) cfg.sim.seed = static_cast<std::uint64_t>(a.seed);
-  if (a.controller != "ce" && a.controller != "tube" && a.controller != "both" &&
-      a.controller != "tube-zo")
-    throw InvalidInput("run: --controller must be ce, tube, tube-zo or both (got '" + a.controller +
-                       "')");
-  if (a.controller == "tube-zo") cfg.tube.mode = "zero_order";
-  validateScenario(cfg, src);
   return cfg;
 }
 
@@ -371,6 +364,23 @@ void writePartial(const fs::path& dir, const RunOutcome& o) {
 
 }  // namespace
 
+ScenarioRunOptions campaignOptions(ScenarioConfig& cfg, const std::string& controller, int jobs,
+                                   const std::string& source) {
+  if (controller != "ce" && controller != "tube" && controller != "both" && controller != "tube-zo")
+    throw InvalidInput("run: controller (--controller) must be ce, tube, tube-zo or both (got '" +
+                       controller + "')");
+  if (controller == "tube-zo") cfg.tube.mode = "zero_order";
+  validateScenario(cfg, source);
+  if (jobs < 0 || jobs > limits::kMaxJobs)
+    throw InvalidInput("run: jobs (--jobs) must be in 0.." + std::to_string(limits::kMaxJobs));
+  ScenarioRunOptions opt;
+  opt.jobs = jobs > 0 ? jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  opt.jobs = std::min(opt.jobs, limits::kMaxJobs);
+  opt.ce = controller == "ce" || controller == "both";
+  opt.tube = controller != "ce";
+  return opt;
+}
+
 RunOutcome runCampaign(const ScenarioConfig& cfg, const ScenarioRunOptions& opt,
                        const std::string& configName, const std::string& controller) {
   Stopwatch clock;
@@ -414,24 +424,17 @@ json runSummary(const ScenarioConfig& cfg, const RunOutcome& o) {
 }
 
 int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
-  const ScenarioConfig cfg = resolveConfig(a);
+  ScenarioConfig cfg = resolveConfig(a);
+  const std::string source = a.config.empty() ? "embedded default" : a.config;
+  ScenarioRunOptions opt = campaignOptions(cfg, a.controller, a.jobs, source);
   const auto [shard, shards] = a.shard.empty() ? std::pair{0, 1} : parseShard(a.shard);
   fs::path dir = a.out.empty() ? fs::path("results") / cfg.scenario : fs::path(a.out);
   if (a.out.empty() && !a.shard.empty())
     dir /= "shard-" + std::to_string(shard) + "-of-" + std::to_string(shards);
   checkOutDir(dir);
-  ScenarioRunOptions opt;
   opt.shard = shard;
   opt.shards = shards;
-  if (a.jobs < 0 || a.jobs > limits::kMaxJobs)
-    throw InvalidInput("run: --jobs must be in 1.." + std::to_string(limits::kMaxJobs));
-  opt.jobs =
-      a.jobs > 0 ? a.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  opt.jobs = std::min(opt.jobs, limits::kMaxJobs);
-  opt.ce = a.controller == "ce" || a.controller == "both";
-  opt.tube = a.controller != "ce";
-  checkMemory(cfg, {opt.jobs, opt.ce, opt.tube, opt.recordRuns, opt.recordEvery},
-              a.config.empty() ? "embedded default" : a.config);
+  checkMemory(cfg, {opt.jobs, opt.ce, opt.tube, opt.recordRuns, opt.recordEvery}, source);
   std::mutex progressMutex;
   Stopwatch clock;
   double lastPrint = -1;

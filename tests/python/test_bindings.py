@@ -204,7 +204,7 @@ class Config(unittest.TestCase):
                              ("/nonexistent.toml", "nonexistent")):
             with self.subTest(bad=bad), self.assertRaisesRegex(ValueError, message):
                 tubempc.config(bad)
-        with self.assertRaisesRegex(ValueError, "controller must be"):
+        with self.assertRaisesRegex(ValueError, "controller .*must be ce, tube, tube-zo or both"):
             tubempc.run(PENDULUM, controller="mpc")
 
 

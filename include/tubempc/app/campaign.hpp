@@ -10,6 +10,13 @@
 
 namespace tubempc::app {
 
+/// `run`'s choice of controllers on a scenario: `controller` is ce | tube | tube-zo (the tube
+/// controller in the zero-order mode: sets tube.mode) | both; `jobs` worker threads, 0: one per
+/// core. Checks the scenario again (validateScenario, `source` in messages) and returns the
+/// options with default recording. Throws InvalidInput.
+ScenarioRunOptions campaignOptions(ScenarioConfig& cfg, const std::string& controller, int jobs,
+                                   const std::string& source);
+
 /// Runs the campaign (opt.shard of opt.shards) and records what `run` reports: the outcome
 /// before any file is written. `configName` names the scenario's source in the summary,
 /// `controller` is --controller's value. Throws InvalidInput.

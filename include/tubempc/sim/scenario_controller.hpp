@@ -6,6 +6,9 @@
 // The tube controller keeps two tubes like the closed loop (sim/closed_loop.hpp): the active
 // one, whose boundary feedback law input() evaluates, and the one the last update() published,
 // which takes over at its start time (t + tube.delay) if it holds the state then.
+//
+// For scripting and bindings: the calls take and return VecX and may allocate. The real-time
+// path is the controllers themselves with a PublishedTube (docs/realtime.md).
 #pragma once
 #include <memory>
 #include <string>
