@@ -1,6 +1,8 @@
 """What the Python tests share: the program, the pendulum's scenario, scratch directories and
 the summary without its wall-clock figures."""
+import atexit
 import os
+import shutil
 import subprocess
 import tempfile
 
@@ -19,7 +21,10 @@ def cli(*args, check=True):
 
 
 def scratch(name):
-    return tempfile.mkdtemp(prefix="tubempc-py-%s-" % name)
+    """A new directory, removed when the tests end."""
+    d = tempfile.mkdtemp(prefix="tubempc-py-%s-" % name)
+    atexit.register(shutil.rmtree, d, True)
+    return d
 
 
 def without_timings(j):
