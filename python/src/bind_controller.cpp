@@ -29,8 +29,6 @@ py::dict gridDict(const TubeGrid& g, int nx, int nu) {
   return d;
 }
 
-VecX state(const Eigen::Ref<const VecX>& x) { return x; }
-
 }  // namespace
 
 void bindController(py::module_& m) {
@@ -57,31 +55,26 @@ default), a TOML path or a dict of TOML tables.)doc")
           "The preparation phase of the next sample (no measurement needed); optional.")
       .def(
           "update",
-          [](ScenarioController& c, const Eigen::Ref<const VecX>& x, double t) {
-            const VecX xs = state(x);
+          [](ScenarioController& c, const VecX& x, double t) {
             py::gil_scoped_release release;
-            return c.update(t, xs);
+            return c.update(t, x);
           },
           py::arg("x"), py::arg("t") = 0.0,
           "One MPC sample from measurement x at time t; returns what happened ('ok', "
           "'published', ...). A published tube takes over at t + tube.delay.")
       .def(
-          "input",
-          [](ScenarioController& c, const Eigen::Ref<const VecX>& x, double t) {
-            return c.input(t, state(x));
-          },
+          "input", [](ScenarioController& c, const VecX& x, double t) { return c.input(t, x); },
           py::arg("x"), py::arg("t") = 0.0,
           "The input at (t, x): CE the plan's first control, tube the boundary feedback law "
-          "mu(t, x) of the active tube (a few hundred ns).")
+          "mu(t, x) of the active tube (microseconds from Python).")
       .def(
           "feedback",
-          [](ScenarioController& c, const Eigen::Ref<const VecX>& x, double t) {
-            const VecX xs = state(x);
+          [](ScenarioController& c, const VecX& x, double t) {
             {
               py::gil_scoped_release release;
-              c.update(t, xs);
+              c.update(t, x);
             }
-            return c.input(t, xs);
+            return c.input(t, x);
           },
           py::arg("x"), py::arg("t") = 0.0, "update(x, t), then input(x, t).")
       .def_property_readonly("rti_status",

@@ -3,7 +3,6 @@
 #include <pybind11/stl.h>
 
 #include <algorithm>
-#include <mutex>
 #include <sstream>
 
 #include "bindings.hpp"
@@ -76,8 +75,7 @@ py::dict resultsDict(const ScenarioConfig& cfg, const app::RunOutcome& o) {
   };
   if (o.result.ce.ran) out["ce"] = controller(o.result.ce, false);
   if (o.result.tube.ran) {
-    out[cfg.tube.mode == "zero_order" ? "tube_zero_order" : "tube"] =
-        controller(o.result.tube, true);
+    out[app::tubeKey(cfg)] = controller(o.result.tube, true);
     out["initial_tube"] = tubeRowsDict(o.result.initialTube, nx);
   }
   return out;
@@ -101,11 +99,9 @@ app::RunOutcome runOutcome(const ScenarioConfig& cfg, ScenarioRunOptions opt, co
                                ? "config dict"
                                : py::cast<std::string>(py::str(config));
   checkMemory(cfg, {opt.jobs, opt.ce, opt.tube, opt.recordRuns, opt.recordEvery}, name);
-  std::mutex m;
-  std::string callbackError;
+  std::string callbackError;  // written with the GIL held, which serialises the callbacks
   if (!progress.is_none())
     opt.progress = [&](int done, int total) {
-      std::lock_guard<std::mutex> g(m);
       py::gil_scoped_acquire gil;
       if (!callbackError.empty()) return;
       try {

@@ -413,12 +413,9 @@ json runSummary(const ScenarioConfig& cfg, const RunOutcome& o) {
          {"elapsed_s", o.elapsedS}};
   if (o.mergedShards > 0) s["merged_shards"] = o.mergedShards;
   if (res.ce.ran) s["ce"] = controllerJson(res.ce, false, cfg.sim.exitTol);
-  // The zero-order mode's block has its own name, so that its figures are never read as the
-  // full mode's.
-  const char* tubeKey = cfg.tube.mode == "zero_order" ? "tube_zero_order" : "tube";
   if (res.tube.ran) {
-    s[tubeKey] = controllerJson(res.tube, true, cfg.sim.exitTol);
-    s[tubeKey]["feedback_law_ns"] = {{"median", res.muNs.median}, {"p99", res.muNs.p99}};
+    json& t = s[tubeKey(cfg)] = controllerJson(res.tube, true, cfg.sim.exitTol);
+    t["feedback_law_ns"] = {{"median", res.muNs.median}, {"p99", res.muNs.p99}};
   }
   return s;
 }
@@ -459,8 +456,7 @@ int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
                              (shard == 0 ? " and the nominal ones" : "")
                        : "")
         << "\n";
-  const RunOutcome o =
-      runCampaign(cfg, opt, a.config.empty() ? "embedded default" : a.config, a.controller);
+  const RunOutcome o = runCampaign(cfg, opt, source, a.controller);
   if (shards == 1) return writeCampaign(cfg, o, dir, a.figures, out);
   writePartial(dir, o);
   out << "run: shard " << shard << "/" << shards << " (runs " << first << " to " << last - 1
@@ -498,7 +494,6 @@ int writeCampaign(const ScenarioConfig& cfg, const RunOutcome& o, const std::str
   const ScenarioResult& res = o.result;
   const ModelEntry& model = findModel(cfg.model.name);
   json s = runSummary(cfg, o);
-  const char* tubeKey = cfg.tube.mode == "zero_order" ? "tube_zero_order" : "tube";
 
   const fs::path stage = dir / ".partial";
   std::error_code ec;
@@ -545,7 +540,7 @@ int writeCampaign(const ScenarioConfig& cfg, const RunOutcome& o, const std::str
   }
 
   out << std::setprecision(4);
-  for (const char* c : {"ce", tubeKey}) {
+  for (const char* c : {"ce", tubeKey(cfg)}) {
     if (!s.contains(c)) continue;
     const json& j = s[c];
     out << c << ": " << j["violating_runs"] << " of " << cfg.sim.runs
@@ -564,8 +559,8 @@ int writeCampaign(const ScenarioConfig& cfg, const RunOutcome& o, const std::str
   if (s.contains("figures_note"))
     out << "figures: " << s["figures_note"].get<std::string>() << "\n";
   out << "report: " << (dir / "report.md").string() << " (figures and CSVs beside it)\n";
-  if (!s.contains(tubeKey)) return 0;
-  const json& t = s[tubeKey];
+  if (!s.contains(tubeKey(cfg))) return 0;
+  const json& t = s[tubeKey(cfg)];
   const bool held = t["violating_runs"] == 0 && t["tube_exits"] == 0 &&
                     t["input_bound_violations"] == 0 && !t["nominal"]["violated"].get<bool>();
   return held ? 0 : 1;

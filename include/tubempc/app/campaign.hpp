@@ -23,6 +23,12 @@ ScenarioRunOptions campaignOptions(ScenarioConfig& cfg, const std::string& contr
 RunOutcome runCampaign(const ScenarioConfig& cfg, const ScenarioRunOptions& opt,
                        const std::string& configName, const std::string& controller);
 
+/// The tube controller's key in the summary: "tube", or "tube_zero_order" in the zero-order
+/// mode, so that its figures are never read as the full mode's.
+inline const char* tubeKey(const ScenarioConfig& cfg) {
+  return cfg.tube.mode == "zero_order" ? "tube_zero_order" : "tube";
+}
+
 /// summary.json of a whole campaign (run or merged), without the keys the figures add
 /// ("figures", "figures_note").
 nlohmann::json runSummary(const ScenarioConfig& cfg, const RunOutcome& o);

@@ -5,6 +5,7 @@
 #pragma once
 #include <cmath>
 #include <memory>
+#include <string>
 
 #include "tubempc/config/controller_settings.hpp"
 #include "tubempc/sim/scenario_controller.hpp"
@@ -12,6 +13,13 @@
 namespace tubempc {
 
 namespace scenario_detail {
+
+// A measurement of nx entries; `who` names the controller in the message.
+inline void checkState(const VecX& x, int nx, const char* who) {
+  if (x.size() != nx)
+    throw InvalidInput(std::string(who) + ": x needs " + std::to_string(nx) + " entries (got " +
+                       std::to_string(x.size()) + ")");
+}
 
 template <InputAffineModel M>
 class CeHandle final : public ScenarioController {
@@ -26,9 +34,7 @@ class CeHandle final : public ScenarioController {
   int nu() const override { return M::nu; }
   RtiStatus prepare() override { return ctrl_.prepare(); }
   std::string update(double, const VecX& x) override {
-    if (x.size() != M::nx)
-      throw InvalidInput("ce controller: x needs " + std::to_string(M::nx) + " entries (got " +
-                         std::to_string(x.size()) + ")");
+    checkState(x, M::nx, "ce controller");
     return to_string(ctrl_.update(x).status);
   }
   RtiStatus rtiStatus() const override { return ctrl_.lastSample().status; }
@@ -69,18 +75,14 @@ class TubeHandle final : public ScenarioController {
   int nu() const override { return kNu; }
   RtiStatus prepare() override { return ctrl_.prepare(); }
   std::string update(double t, const VecX& x) override {
-    if (x.size() != kNx)
-      throw InvalidInput("tube controller: x needs " + std::to_string(kNx) + " entries (got " +
-                         std::to_string(x.size()) + ")");
+    checkState(x, kNx, "tube controller");
     const TubeUpdate up = ctrl_.update(t, x, {delay_, &active_}, back_);
     pending_ = up == TubeUpdate::Published;
     return to_string(up);
   }
   RtiStatus rtiStatus() const override { return ctrl_.rtiStatus(); }
   VecX input(double t, const VecX& x) override {
-    if (x.size() != kNx)
-      throw InvalidInput("tube controller: x needs " + std::to_string(kNx) + " entries (got " +
-                         std::to_string(x.size()) + ")");
+    checkState(x, kNx, "tube controller");
     const Vec<kNx> xs(x);
     Vec<kNx> g;
     // The hand-over of the closed loop: at its start the published tube takes over if it
