@@ -86,8 +86,10 @@ endif()
 #   tubempc::validate the Ipopt bridge (Ipopt private and optional: a stub reports its absence)
 #   tubempc::scenario scenarios (TOML), the registered models, closed-loop runs (JSON results)
 # and, not installed, tubempc_commands (the program's commands, CLI11) and the program.
-file(GLOB TUBEMPC_CORE_SOURCES CONFIGURE_DEPENDS src/qp/*.cpp src/tube/*.cpp)
+file(GLOB TUBEMPC_CORE_SOURCES CONFIGURE_DEPENDS src/core/*.cpp src/qp/*.cpp src/tube/*.cpp)
 add_library(tubempc_core STATIC ${TUBEMPC_CORE_SOURCES})
+# The multi-versioned kernels must round alike in every clone (include/tubempc/core/simd.hpp).
+set_source_files_properties(src/core/simd.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 add_library(tubempc::tubempc ALIAS tubempc_core)
 set_target_properties(tubempc_core PROPERTIES EXPORT_NAME tubempc OUTPUT_NAME tubempc)
 target_include_directories(tubempc_core PUBLIC

@@ -1,0 +1,23 @@
+// Vector kernels that use the widest SIMD unit of the CPU they run on, in the default portable
+// build (docs/performance.md, "Vector units"): each is compiled for AVX-512, AVX2 and plain
+// x86-64 (SSE2), and the loader picks the clone for the CPU (function multi-versioning), so one
+// binary runs everywhere and is fast where it can be. Without multi-versioning (another
+// architecture, or a compiler without target_clones) they are plain loops.
+// The kernels are element-wise: no fused multiply-add (compiled with -ffp-contract=off) and no
+// re-association, so every clone returns bitwise the same result as the scalar loop.
+// They allocate nothing and throw nothing (real-time safe).
+#pragma once
+
+namespace tubempc::simd {
+
+/// y[i] += a x[i], i < n. x and y must not overlap.
+void axpy(int n, double a, const double* x, double* y);
+
+/// y[i] = x[i] + a z[i], i < n. y may be x; otherwise no overlaps.
+void addScaled(int n, const double* x, double a, const double* z, double* y);
+
+/// The instruction set the kernels run with here: "avx512f", "avx2" or "sse2" (or "scalar"
+/// where the build has no multi-versioning).
+const char* isa();
+
+}  // namespace tubempc::simd
