@@ -70,6 +70,12 @@ TEST(Quadrotor, JacobiansMatchFiniteDifferences) {
     EXPECT_LT((A - fdJacobian(fOfX, x)).cwiseAbs().maxCoeff(), 1e-6);
     EXPECT_LT((B - fdJacobian(fOfW, w)).cwiseAbs().maxCoeff(), 1e-6);
     EXPECT_LT((fx - fOfX(x)).norm(), 1e-14);
+    // The state-only Jacobian of the CE dynamics is bitwise the full one's state part.
+    Mat<10, 10> Ax;
+    Vec<10> fxx;
+    jacobianX(m, x, w, Ax, fxx);
+    EXPECT_EQ(Ax, A);
+    EXPECT_EQ(fxx, fx);
   }
 }
 

@@ -28,6 +28,26 @@ void linearize(const M& m, const Vec<M::nx, T>& x, const Vec<M::nw, T>& w, Mat<M
   }
 }
 
+/// A = df/dx (x, w) and fx = f(x, w), seeding the nx state directions only (linearize()
+/// seeds nw more for B). Each direction's arithmetic is independent of the others, so A is
+/// bitwise linearize()'s.
+template <InputAffineModel M>
+void jacobianX(const M& m, const Vec<M::nx>& x, const Vec<M::nw>& w, Mat<M::nx, M::nx>& A,
+               Vec<M::nx>& fx) {
+  constexpr int nx = M::nx, nw = M::nw;
+  using D = Dual<double, nx>;
+  Vec<nx, D> xd;
+  Vec<nw, D> wd;
+  for (int i = 0; i < nx; ++i) xd(i) = D::variable(x(i), i);
+  for (int i = 0; i < nw; ++i) wd(i) = D(w(i));
+  Vec<nx, D> out;
+  m.template f<D>(xd, wd, out);
+  for (int i = 0; i < nx; ++i) {
+    for (int j = 0; j < nx; ++j) A(i, j) = out(i).d[j];
+    fx(i) = out(i).v;
+  }
+}
+
 /// Hessians of every component of f with respect to z = (x, w):
 /// H[i](a, b) = d^2 f_i / dz_a dz_b, (nx + nw) x (nx + nw), by nested duals.
 template <InputAffineModel M>
@@ -72,8 +92,7 @@ bool nominalDynamics(const M& m, const VecX& x, const VecX& u, VecX& xdot, MatXX
   Vec<nx> fx;
   if (J) {
     Mat<nx, nx> A;
-    Mat<nx, M::nw> B;
-    linearize(m, xx, sys.W.q, A, B, &fx);
+    jacobianX(m, xx, sys.W.q, A, fx);
     J->leftCols(nx) = A;
     J->middleCols(nx, nu) = sys.G;
   } else {
