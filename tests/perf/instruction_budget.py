@@ -2,9 +2,10 @@
 """The instruction-count regression guard (docs/performance.md, "Instruction budgets").
 
 Runs tubempc_rti_instructions under valgrind's callgrind, reads the instruction count (Ir) of
-each dumped block ("ce", "tube") from callgrind's output files, divides by the RTIs, and
-compares each with its committed budget in budgets.json: a count above budget * (1 +
-tolerance) fails. Instruction counts do not move with the host's load, unlike wall-clock time.
+each dumped block ("ce", "tube", "certify") from callgrind's output files, divides by the
+RTIs (the program repeats each block that many times), and compares each with its committed
+budget in budgets.json: a count above budget * (1 + tolerance) fails; a block without a budget
+is printed and not checked. Instruction counts do not move with the host's load, unlike wall-clock time.
 
   instruction_budget.py PROGRAM BUDGETS            check (exit 1 on a regression)
   instruction_budget.py PROGRAM BUDGETS --print    print the counts as a budgets file
@@ -73,6 +74,8 @@ def self_test():
     assert check({"ce": 105.0, "tube": 1000.0}, budgets) == []
     assert len(check({"ce": 111.0, "tube": 1000.0}, budgets)) == 1
     assert len(check({"ce": 100.0}, budgets)) == 1
+    # A block without a budget is not checked.
+    assert check({"ce": 100.0, "tube": 1000.0, "certify": 1e9}, budgets) == []
     # A dump file is read back: its name and its total.
     with tempfile.NamedTemporaryFile("w", delete=False) as f:
         f.write("version: 1\ndesc: Trigger: Client Request: tube\nevents: Ir\n"
@@ -100,7 +103,8 @@ def main():
         return 0
     for name, v in sorted(counts.items()):
         b = budgets["per_rti"].get(name)
-        print("%s: %.4g instructions per RTI (budget %s)" % (name, v, "%.4g" % b if b else "-"))
+        print("%s: %.4g instructions per call (budget %s)"
+              % (name, v, "%.4g" % b if b else "none yet: not checked"))
     bad = check(counts, budgets)
     for m in bad:
         print("instruction_budget: REGRESSION " + m)

@@ -4,8 +4,10 @@
 // it instruments only the measured RTIs: `rtis` certainty-equivalent and tube RTIs (prepare +
 // feedback, the shift between them) of the default scenario's shipped settings, in a loop from
 // x0 after one warm-up RTI, and dumps the counts of each block under the names "ce" and
-// "tube". Set-up (the start SQPs, the heuristic tube) runs uninstrumented. Outside valgrind
-// the client requests do nothing and it runs the same RTIs.
+// "tube"; then `rtis` certifications (control/tube_certify.hpp, with the backup tail) of the
+// tube controller's first sample as `tubempc run` computes it, dumped as "certify". Set-up
+// (the start SQPs, the heuristic tube, the controller's first sample) runs uninstrumented.
+// Outside valgrind the client requests do nothing and it runs the same computations.
 #include <valgrind/callgrind.h>
 
 #include <cstdio>
@@ -16,6 +18,7 @@
 #include "quadrotor/from_config.hpp"
 #include "quadrotor/instances.hpp"  // the shared instances
 #include "tubempc/config/load_scenario.hpp"
+#include "tubempc/control/tube_controller.hpp"
 #include "tubempc/control/tube_init.hpp"
 #include "tubempc/rti/rti_solver.hpp"
 
@@ -68,7 +71,23 @@ int main(int argc, char** argv) {
   RtiSolver<TubeOcp<Dyn>> tubeRti(tube, tubeRtiOptions());
   tubeRti.setControls(x0, init.reduced);
   const bool tubeOk = measure(tubeRti, x0, n, "tube");
-  std::printf("rti_instructions: %d RTIs each; ce %s, tube %s\n", n, ceOk ? "ok" : "FAILED",
-              tubeOk ? "ok" : "FAILED");
-  return ceOk && tubeOk ? 0 : 1;
+
+  // The controller's certification of one sample: its first update from x0, then the same
+  // certification of that sample's controls from x0 (initial shape eps I, as update() without
+  // a delay), once as a warm-up and `n` times counted.
+  TubeController<Dyn> ctrl(tube, tubeRtiOptions(), tubeControllerOptions(cfg));
+  ctrl.initialise(x0, uc);
+  PublishedTube<Dyn::nx, Dyn::nu> buf = ctrl.makeBuffer();
+  bool certOk = ctrl.update(0.0, x0, buf) == TubeUpdate::Published;
+  const std::vector<VecX> controls = ctrl.solver().controls();
+  certOk = certOk && ctrl.certify(0.0, x0, controls, buf).status == CertifyStatus::Ok;
+  CALLGRIND_START_INSTRUMENTATION;
+  CALLGRIND_ZERO_STATS;
+  for (int i = 0; i < n; ++i)
+    certOk = certOk && ctrl.certify(0.0, x0, controls, buf).status == CertifyStatus::Ok;
+  CALLGRIND_DUMP_STATS_AT("certify");
+  CALLGRIND_STOP_INSTRUMENTATION;
+  std::printf("rti_instructions: %d RTIs and certifications each; ce %s, tube %s, certify %s\n", n,
+              ceOk ? "ok" : "FAILED", tubeOk ? "ok" : "FAILED", certOk ? "ok" : "FAILED");
+  return ceOk && tubeOk && certOk ? 0 : 1;
 }

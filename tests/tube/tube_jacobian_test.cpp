@@ -6,11 +6,13 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <random>
 
 #include "alloc_counter.hpp"
 #include "quadrotor/bounder.hpp"
 #include "quadrotor/instances.hpp"  // the shared instances
+#include "quadrotor/settings.hpp"
 #include "test_util.hpp"
 
 using namespace tubempc;
@@ -273,6 +275,88 @@ TEST(TubeJacobian, ToyModelMatchesDualReferenceAndFiniteDifferences) {
     expectMatchesReference(toy.dyn, z, v);
     if (trial < 5) expectMatchesFiniteDifferences(toy.dyn, z, v);
   }
+}
+
+// Entries of J outside the pattern P that are nonzero (the pattern must cover them all).
+int uncovered(const Eigen::MatrixXd& J, const Eigen::MatrixXd& P) {
+  int n = 0;
+  for (Eigen::Index i = 0; i < J.rows(); ++i)
+    for (Eigen::Index j = 0; j < J.cols(); ++j) n += J(i, j) != 0.0 && P(i, j) == 0.0;
+  return n;
+}
+
+TEST(TubeJacobian, SparsityCoversTheNonzerosAtEveryPoint) {
+  // The pattern traced at one point covers the reference Jacobian's nonzeros at random
+  // points and at the special ones (and the structured Jacobian's, which dynamics() returns).
+  QuadPoints pts;
+  for (auto form : {QuadrotorBounder::Form::Trace, QuadrotorBounder::Form::Volume,
+                    QuadrotorBounder::Form::Printed}) {
+    QuadrotorBounder b(pts.m, form);
+    QuadDyn dyn(pts.m, b);
+    TubeJacobian<QuadDyn> jac(dyn);
+    const Eigen::MatrixXd P = jac.sparsity(QuadDyn::Layout::packState(
+        Vec<10>::Zero().eval(), Mat<10, 10>(1e-4 * Mat<10, 10>::Identity())));
+    EXPECT_LT(P.sum(), 0.25 * static_cast<double>(P.size()));  // it is sparse
+    for (int trial = 0; trial < 10; ++trial) {
+      Vec<QuadDyn::nz> z, zd;
+      Vec<QuadDyn::nv> v;
+      pts.random(z, v);
+      if (trial == 0) z.head<10>().setZero();  // level angles: the kink of |q_j|
+      Eigen::MatrixXd Jref, J(QuadDyn::nz, QuadDyn::nz + QuadDyn::nv);
+      ASSERT_TRUE(referenceJacobian(dyn, z, v, zd, Jref));
+      ASSERT_TRUE(jac.eval(z, v, zd, J));
+      EXPECT_EQ(uncovered(Jref, P), 0) << b.name() << " trial " << trial;
+      EXPECT_EQ(uncovered(J, P), 0) << b.name() << " trial " << trial;
+      if (trial == 1) {
+        // The check can fail: without any one of the entries the pattern does not cover J.
+        for (int e = 0; e < 3; ++e) {
+          Eigen::Index i = 0, j = 0;
+          (Jref.array() != 0.0).cast<double>().matrix().cwiseProduct(P).maxCoeff(&i, &j);
+          if (e == 1) i = 0, j = 3;    // dq1'/dq4 = 1: a centre-row entry
+          if (e == 2) i = 10, j = 13;  // dQ'_11/dQ_14 = 2: a shape entry
+          ASSERT_NE(Jref(i, j), 0.0);
+          Eigen::MatrixXd Pm = P;
+          Pm(i, j) = 0.0;
+          EXPECT_GE(uncovered(Jref, Pm), 1);
+        }
+      }
+    }
+  }
+  ToyPoints toy;
+  TubeJacobian<ToyDyn> tj(toy.dyn);
+  Vec<ToyDyn::nz> tz, tzd;
+  Vec<ToyDyn::nv> tv;
+  toy.random(tz, tv);
+  const Eigen::MatrixXd P = tj.sparsity(tz);
+  for (int trial = 0; trial < 10; ++trial) {
+    toy.random(tz, tv);
+    Eigen::MatrixXd Jref;
+    ASSERT_TRUE(referenceJacobian(toy.dyn, tz, tv, tzd, Jref));
+    EXPECT_EQ(uncovered(Jref, P), 0) << "toy trial " << trial;
+  }
+}
+
+TEST(TubeJacobian, TubeOcpSparsityCoversItsDynamics) {
+  // TubeOcp::dynamicsSparsity() (for the RTI's sparse sensitivities) against dynamics()' J
+  // at sample points.
+  QuadPoints pts;
+  QuadDyn dyn(pts.m, QuadrotorBounder(pts.m));
+  const TubeOcp<QuadDyn> ocp(dyn, quadrotorTubeSettings(pts.m));
+  const MatXX& P = ocp.dynamicsSparsity();
+  ASSERT_EQ(P.rows(), QuadDyn::nz);
+  ASSERT_EQ(P.cols(), QuadDyn::nz + QuadDyn::nv);
+  EXPECT_TRUE(((P.array() == 0.0) || (P.array() == 1.0)).all());
+  for (int trial = 0; trial < 10; ++trial) {
+    Vec<QuadDyn::nz> z;
+    Vec<QuadDyn::nv> v;
+    pts.random(z, v);
+    VecX zdot;
+    MatXX J;
+    ASSERT_TRUE(ocp.dynamics(VecX(z), VecX(v), zdot, &J));
+    EXPECT_EQ(uncovered(J, P), 0) << trial;
+  }
+  std::printf("tube Jacobian pattern: %d of %d entries\n", static_cast<int>(P.sum()),
+              static_cast<int>(P.size()));
 }
 
 TEST(TubeJacobian, WritesIntoABlockOfALargerMatrix) {

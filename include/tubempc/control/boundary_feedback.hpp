@@ -8,7 +8,7 @@
 // Everything independent of x is prepared once per tube sample (FeedbackSample), so one
 // evaluation is about 2 nu nx + 2 nu^2 + nx flops; no allocation, no exceptions.
 #pragma once
-#include <Eigen/Cholesky>
+#include <Eigen/Cholesky>  // LLT for the users of this header
 #include <cmath>
 
 #include "tubempc/core/types.hpp"
@@ -47,19 +47,75 @@ inline const char* to_string(MuStatus s) {
 /// to a factor nu). 1e-20 means |M^(1/2) c| below 1e-10 of its scale: round-off level.
 inline constexpr double kMuRelTol = 1e-20;
 
+namespace feedback_detail {
+/// The Cholesky factor of a symmetric positive definite N x N matrix into the lower triangle
+/// of L (its strict upper triangle keeps Q's), column by column in plain loops for
+/// compile-time N: Eigen's LLT runs its blocked code at these sizes, several times the
+/// N^3 / 6 multiply-adds. False when Q is not (numerically) positive definite.
+template <int N>
+bool cholesky(const Mat<N, N>& Q, Mat<N, N>& L) {
+  L = Q;
+  // Unrolled (N is fixed): the loops' bounds depend on j, which otherwise keeps them scalar
+  // with a loop test per multiply-add.
+#pragma GCC unroll 16
+  for (int j = 0; j < N; ++j) {
+#pragma GCC unroll 16
+    for (int k = 0; k < j; ++k) {
+      const double ljk = L(j, k);
+#pragma GCC unroll 16
+      for (int i = j; i < N; ++i) L(i, j) -= ljk * L(i, k);
+    }
+    if (!(L(j, j) > 0.0)) return false;
+    const double d = std::sqrt(L(j, j)), inv = 1.0 / d;
+    L(j, j) = d;
+#pragma GCC unroll 16
+    for (int i = j + 1; i < N; ++i) L(i, j) *= inv;
+  }
+  return true;
+}
+
+/// X = (L L^T)^-1 B in place (B holds X on return): forward then backward substitution,
+/// skipping the exact zeros of the right-hand side (G is sparse).
+template <int N, int K>
+void choleskySolve(const Mat<N, N>& L, Mat<N, K>& B) {
+  for (int c = 0; c < K; ++c) {
+#pragma GCC unroll 16
+    for (int k = 0; k < N; ++k) {
+      if (B(k, c) == 0.0) continue;
+      B(k, c) /= L(k, k);
+      const double y = B(k, c);
+#pragma GCC unroll 16
+      for (int i = k + 1; i < N; ++i) B(i, c) -= y * L(i, k);
+    }
+#pragma GCC unroll 16
+    for (int k = N - 1; k >= 0; --k) {
+      double s = B(k, c);
+#pragma GCC unroll 16
+      for (int i = k + 1; i < N; ++i) s -= L(i, k) * B(i, c);
+      B(k, c) = s / L(k, k);
+    }
+  }
+}
+}  // namespace feedback_detail
+
 /// Prepares the sample of tube time t. Returns false when Q is not positive definite.
 template <int NX, int NU>
 bool prepareFeedback(const Vec<NX>& q, const Mat<NX, NX>& Q, const Vec<NU>& ux,
                      const Mat<NU, NX>& K, const Mat<NX, NU>& G, FeedbackSample<NX, NU>& s,
                      double relTol = kMuRelTol) {
-  Eigen::LLT<Mat<NX, NX>> llt(Q);
-  if (llt.info() != Eigen::Success) return false;
-  const Mat<NX, NU> QinvG = llt.solve(G);
+  Mat<NX, NX> L;
+  if (!feedback_detail::cholesky<NX>(Q, L)) return false;
+  Mat<NX, NU> QinvG = G;
+  feedback_detail::choleskySolve<NX, NU>(L, QinvG);
   s.q = q;
   s.ux = ux;
-  s.M.noalias() = K * Q * K.transpose();
+  // Coefficient-based products (lazyProduct): Eigen's GEMM costs more at these sizes.
+  const Mat<NU, NX> KQ = K.lazyProduct(Q);
+  s.M = KQ.lazyProduct(K.transpose());
   s.GtQinv = QinvG.transpose();
-  s.zeroTol = relTol * (s.M * (G.transpose() * QinvG)).trace();
+  // trace(M G^T Q^-1 G) = sum_ij M_ij (G^T Q^-1 G)_ji.
+  const Mat<NU, NU> S = G.transpose().lazyProduct(QinvG);
+  s.zeroTol = relTol * s.M.cwiseProduct(S.transpose()).sum();
   return s.M.allFinite() && s.GtQinv.allFinite();
 }
 

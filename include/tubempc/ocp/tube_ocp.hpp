@@ -151,6 +151,9 @@ class TubeOcp {
     d_.nhT = tl.count() + (setHard_ ? 1 : 0);
     d_.nxm = mx;
     sqrtP_ = (2.0 * s.Pdiag).cwiseSqrt();
+    // The Jacobian's pattern, traced at the reference with the initial shape eps I.
+    sparsity_ = jac_.sparsity(
+        Layout::packState(Vec<mx>(s.xref), Mat<mx, mx>(s.eps * Mat<mx, mx>::Identity())));
     // Control residual weights: sqrt(2 w) so that 1/2 r^2 = w (.)^2.
     wu_ = VecX::Zero(nv);
     wu_(Layout::kLambda) = std::sqrt(2.0 * s.wLambdaKappa);
@@ -228,6 +231,10 @@ class TubeOcp {
       }
   }
 
+  /// A superset of the nonzeros of [dF/dz dF/dv] at every point, nz x (nz + nv) of 1.0 / 0.0
+  /// (TubeJacobian::sparsity; dynamics() still writes every entry of J).
+  const MatXX& dynamicsSparsity() const { return sparsity_; }
+
   bool dynamics(const VecX& z, const VecX& v, VecX& zdot, MatXX* J) const {
     if (!J) {
       Vec<nz> zd;
@@ -240,7 +247,9 @@ class TubeOcp {
     Vec<nz> zd;
     if (!jac_.eval(Vec<nz>(z), Vec<nv>(v), zd, *J)) return false;
     zdot = zd;
-    return zdot.allFinite() && J->allFinite();
+    // J finite: x * 0 is 0 for a finite x, NaN otherwise; the sum vectorises, while
+    // allFinite() tests entry by entry (about half the Jacobian's cost at nz = 65).
+    return zdot.allFinite() && (J->array() * 0.0).sum() == 0.0;
   }
 
   bool node(int, int, const VecX& z, const VecX& v, NodeEval& e, bool) const {
@@ -407,6 +416,7 @@ class TubeOcp {
 
   Dyn dyn_;
   TubeJacobian<Dyn> jac_;  ///< exact structured Jacobian of the tube ODE for dynamics()
+  MatXX sparsity_;         ///< its pattern (dynamicsSparsity())
   TubeOcpSettings s_;
   OcpDims d_;
   std::vector<std::pair<int, double>> domain_;

@@ -263,6 +263,75 @@ class TubeJacobian {
 
   const Dyn& tubeDynamics() const { return dyn_; }
 
+  /// The nz x (nz + nv) pattern (1.0 / 0.0) of the entries of J that eval() can make nonzero,
+  /// from the dependence traces of f and Omega at z (set-up: allocates). The traces record
+  /// which inputs a value depends on, not the values, so the pattern holds at every point
+  /// where f and the bounder branch into the same dependence: true of every shipped model and
+  /// bounder (their branches change values only; the automatic bounder reports a fixed
+  /// dependence). Where the bounder is not valid at z, its part is dense.
+  Eigen::MatrixXd sparsity(const Vec<nz>& z) const {
+    using jacobian_detail::Trace;
+    const auto& sys = dyn_.model().system();
+    Eigen::MatrixXd P = Eigen::MatrixXd::Zero(nz, nz + nv);
+    const Vec<nx> q = z.template head<nx>();
+    Mat<nx, nx> Q;
+    unpackSym<nx>(z.template tail<nQ>(), Q);
+    // f: first-order (d) and second-order (n) dependence of each output.
+    using TF = Trace<nxw>;
+    Vec<nx, TF> xt, out;
+    Vec<nw, TF> wt;
+    for (int i = 0; i < nx; ++i) xt(i) = TF::variable(q(i), i);
+    for (int i = 0; i < nw; ++i) wt(i) = TF::variable(sys.W.q(i), nx + i);
+    dyn_.model().template f<TF>(xt, wt, out);
+    const auto sym = [&](int r, int s, int col) { P(nx + kSym.at(r, s), col) = 1.0; };
+    // Acl = A - G K: A's dependence, and G's rows in full.
+    Eigen::Matrix<bool, nx, nx> acl = Eigen::Matrix<bool, nx, nx>::Constant(false);
+    for (int i = 0; i < nx; ++i)
+      for (int j = 0; j < nx; ++j) {
+        acl(i, j) = out(i).d.test(j) || (sys.G.row(i).array() != 0.0).any();
+        if (out(i).d.test(j)) P(i, j) = 1.0;  // centre rows: A
+      }
+    for (int l = 0; l < nu; ++l)
+      for (int t = 0; t < gNnz_[l]; ++t) {
+        const int r = gRows_[l][t];
+        P(r, nz + Layout::kUx + l) = 1.0;  // G
+        for (int j = 0; j < nx; ++j)
+          for (int s = 0; s < nx; ++s) sym(r, s, nz + Layout::kIndex(l, j));  // K
+      }
+    for (int k = 0; k < nQ; ++k)
+      P(nx + k, nz + Layout::kLambda) = P(nx + k, nz + Layout::kKappa) = 1.0;
+    for (int a = 0; a < nx; ++a)
+      for (int b = a; b < nx; ++b) {
+        const int col = nx + kSym.at(a, b);
+        sym(a, b, col);  // c E_ab
+        for (int i = 0; i < nx; ++i) {
+          if (acl(i, a)) sym(i, b, col);
+          if (acl(i, b)) sym(i, a, col);
+        }
+      }
+    // q_j through A(q), B(q): rows (i, s) of the outputs i with q_j in a second derivative.
+    for (int i = 0; i < nx; ++i)
+      for (int j = 0; j < nx; ++j)
+        if (out(i).n.test(j))
+          for (int s = 0; s < nx; ++s) sym(i, s, j);
+    // Omega: the traced dependence of each entry, dense where the bounder is not valid at z.
+    using TB = Trace<nb>;
+    Vec<nx, TB> qb;
+    Mat<nx, nx, TB> Qb, Omb;
+    for (int i = 0; i < nx; ++i) qb(i) = TB::variable(q(i), i);
+    for (int i = 0; i < nx; ++i)
+      for (int j = i; j < nx; ++j) {
+        Qb(i, j) = TB::variable(Q(i, j), nx + kSym.at(i, j));
+        Qb(j, i) = Qb(i, j);
+      }
+    const bool valid = dyn_.bounder().template omega<TB>(qb, Qb, Omb);
+    for (int r = 0; r < nx; ++r)
+      for (int s = r; s < nx; ++s)
+        for (int d = 0; d < nb; ++d)
+          if (!valid || Omb(r, s).d.test(d)) sym(r, s, d);
+    return P;
+  }
+
   /// zdot = F(z, v) and J = [dF/dz dF/dv] (nz x (nz + nv), any outer stride). Returns false
   /// where F is undefined (the bounder is not valid); zdot and J are then unspecified.
   bool eval(const Vec<nz>& z, const Vec<nv>& v, Vec<nz>& zdot,
@@ -274,8 +343,6 @@ class TubeJacobian {
     Mat<nx, nx> Q;
     unpackSym<nx>(z.template tail<nQ>(), Q);
     const double lam = v(Layout::kLambda), kap = v(Layout::kKappa);
-    Mat<nu, nx> K;
-    Layout::unpackK(v, K);
     const Vec<nw> qw = sys.W.q;
 
     // Omega and the inputs it depends on.
@@ -293,35 +360,27 @@ class TubeJacobian {
     int nfd = 0, nfx = 0;
     traceModel(q, qw, fdirs, nfd, nfx);
 
-    J.setZero();
-    // Centre rows. The values repeat TubeDynamics::centre/phi operation by operation, so that
-    // zdot is bitwise the zdot of rhs<double> (the trace and linearize() values are the
-    // plain double arithmetic): integrators see one function with or without J.
-    Vec<nx> qdot = fx;
-    qdot += sys.G * v.template segment<nu>(Layout::kUx);
-    zdot.template head<nx>() = qdot;
+    // Every column is written whole: zeros by column (contiguous, unlike Ref's setZero, which
+    // runs entry by entry), then the structural entries.
+    for (int col = 0; col < nz + nv; ++col) std::fill_n(J.col(col).data(), nz, 0.0);
+    // Values: TubeDynamics' own kernel on the same inputs (the trace and linearize() values are
+    // the plain double arithmetic), so that zdot is bitwise rhs<double>'s: integrators see one
+    // function with or without J.
+    typename Dyn::template Terms<double> terms;
+    dyn_.template rate<double>(fx, A, B, Om, Q, v, zdot, terms);
+    const Mat<nx, nx>& Acl = terms.Acl;
+    const Mat<nw, nx>& W = terms.W;
+    const double c = 1.0 / lam + 1.0 / kap;
+    // Centre rows.
     J.template block<nx, nx>(0, 0) = A;
     J.template block<nx, nu>(0, nz + Layout::kUx) = sys.G;
 
-    // Shape rows: value.
-    const Mat<nx, nx> Acl = A - sys.G * K;
-    const Mat<nw, nx> W = sys.W.Q * B.transpose();
-    const Mat<nx, nx> BWB = B * sys.W.Q * B.transpose();
-    const Mat<nx, nx> AQ = Acl * Q;
-    const double c = 1.0 / lam + 1.0 / kap;
-    Mat<nx, nx> Qdot = AQ + AQ.transpose();
-    Qdot += c * Q;
-    Qdot += lam * (B * sys.W.Q * B.transpose());  // as phi writes it (same rounding)
-    Qdot += kap * Om;
-    packSym<nx>(Qdot, zdot.template tail<nQ>());
-
     // d/dlambda, d/dkappa.
     const double il2 = 1.0 / (lam * lam), ik2 = 1.0 / (kap * kap);
-    for (int r = 0; r < nx; ++r)
-      for (int s = r; s < nx; ++s) {
-        const int row = nx + kSym.at(r, s);
-        J(row, nz + Layout::kLambda) = BWB(r, s) - il2 * Q(r, s);
-        J(row, nz + Layout::kKappa) = Om(r, s) - ik2 * Q(r, s);
+    for (int r = 0, k = 0; r < nx; ++r)
+      for (int s = r; s < nx; ++s, ++k) {
+        J(nx + k, nz + Layout::kLambda) = terms.BWB(k) - il2 * Q(r, s);
+        J(nx + k, nz + Layout::kKappa) = Om(r, s) - ik2 * Q(r, s);
       }
 
     // d/dK_ij: T1 = -(G e_i)(Q e_j)^T, dQ' = T1 + T1^T; G's nonzeros are fixed.
