@@ -109,9 +109,18 @@ bool prepareFeedback(const Vec<NX>& q, const Mat<NX, NX>& Q, const Vec<NU>& ux,
   feedback_detail::choleskySolve<NX, NU>(L, QinvG);
   s.q = q;
   s.ux = ux;
-  // Coefficient-based products (lazyProduct): Eigen's GEMM costs more at these sizes.
-  const Mat<NU, NX> KQ = K.lazyProduct(Q);
-  s.M = KQ.lazyProduct(K.transpose());
+  // M = K Q K^T = Y^T Y with Y = L^T K^T (triangular: half the multiply-adds of K Q, and M
+  // exactly symmetric). Coefficient-based products: Eigen's GEMM costs more at these sizes.
+  Mat<NX, NU> Y;
+  for (int c = 0; c < NU; ++c)
+#pragma GCC unroll 16
+    for (int i = 0; i < NX; ++i) {
+      double y = 0.0;
+#pragma GCC unroll 16
+      for (int k = i; k < NX; ++k) y += L(k, i) * K(c, k);
+      Y(i, c) = y;
+    }
+  s.M = Y.transpose().lazyProduct(Y);
   s.GtQinv = QinvG.transpose();
   // trace(M G^T Q^-1 G) = sum_ij M_ij (G^T Q^-1 G)_ji.
   const Mat<NU, NU> S = G.transpose().lazyProduct(QinvG);

@@ -167,14 +167,16 @@ class TubeDynamics {
     const auto& G = sys.G;
     const auto& Qw = sys.W.Q;
     const T lambda = v(Layout::kLambda), kappa = v(Layout::kKappa);
-    // Acl = A - G K, row r of K being v's entries kIndex(l, 0..nx).
+    // Acl = A - G K, row l of K being v's entries kIndex(l, 0..nx).
     t.Acl = A;
     for (int l = 0; l < nu; ++l)
       for (int k = 0; k < gNnz_[l]; ++k) {
         const int r = gRows_[l][k];
         for (int j = 0; j < nx; ++j) t.Acl(r, j) -= G(r, l) * v(Layout::kIndex(l, j));
       }
-    // W = Q_w B^T.
+#pragma GCC unroll 16
+    // W = Q_w B^T. Loops are unrolled (their sizes are fixed): the packed loop's bounds
+    // depend on r, which otherwise leaves a loop test per multiply-add.
     for (int j = 0; j < nx; ++j)
       for (int a = 0; a < nw; ++a) {
         T s(0);
@@ -185,14 +187,17 @@ class TubeDynamics {
     Mat<nx, nx, T> P;
     for (int r = 0; r < nx; ++r) {
       Vec<nx, T> acc = Vec<nx, T>::Zero();
+#pragma GCC unroll 16
       for (int j = 0; j < nx; ++j)
         if (!isZero(t.Acl(r, j))) acc += t.Acl(r, j) * Q.col(j);
       P.col(r) = acc;
     }
     const T c = T(1) / lambda + T(1) / kappa;
+#pragma GCC unroll 16
     for (int r = 0, k = 0; r < nx; ++r) {
       bool bRow = false;  // row r of B has a nonzero: vech(B W) has one in row r
       for (int a = 0; a < nw; ++a) bRow = bRow || !isZero(B(r, a));
+#pragma GCC unroll 16
       for (int s = r; s < nx; ++s, ++k) {
         T bwb(0);
         if (bRow)
