@@ -5,7 +5,8 @@ Runs tubempc_rti_instructions under valgrind's callgrind, reads the instruction 
 each dumped block ("ce", "tube", "certify") from callgrind's output files, divides by the
 RTIs (the program repeats each block that many times), and compares each with its committed
 budget in budgets.json: a count above budget * (1 + tolerance) fails; a block without a budget
-is printed and not checked. Instruction counts do not move with the host's load, unlike wall-clock time.
+is printed and not checked. Instruction counts do not move with the host's load, unlike
+wall-clock time.
 
   instruction_budget.py PROGRAM BUDGETS            check (exit 1 on a regression)
   instruction_budget.py PROGRAM BUDGETS --print    print the counts as a budgets file
