@@ -99,3 +99,61 @@ TEST(Rk4Sensitivity, FourthOrderConvergence) {
   const double e1 = (run(16) - ref).norm(), e2 = (run(32) - ref).norm();
   EXPECT_NEAR(e1 / e2, 16.0, 2.0);
 }
+
+// A fixed pattern of F_x gives the scan's sensitivities bit for bit when it covers every
+// nonzero (here: all of F_x, the densest superset), and a pattern that misses one is caught
+// by verifyNext() and the scan takes over (same result again).
+TEST(Rk4Sensitivity, FixedPatternEqualsTheScanAndAWrongOneIsCaught) {
+  Quadrotor m;
+  CeOcpSettings s;
+  s.xref = VecX::Zero(10);
+  s.uref = m.hoverInput();
+  s.Pdiag = VecX::Ones(10);
+  s.Rdiag = VecX::Ones(3);
+  CeOcp<Quadrotor> p(m, s);
+  auto dyn = [&](const VecX& x, const VecX& uu, VecX& xd, MatXX* J) {
+    return p.dynamics(x, uu, xd, J);
+  };
+  const VecX x0 = VecX::LinSpaced(10, -0.3, 0.4);
+  VecX u(3);
+  u << 0.1, -0.2, 11.0;
+  auto integrate = [&](Rk4Sensitivity& rk, VecX& x, Rk4Sensitivity::RowMat& X) {
+    x = x0;
+    X = Rk4Sensitivity::RowMat::Zero(10, 13);
+    X.leftCols(10).setIdentity();
+    rk.verifyNext();
+    for (int i = 0; i < 3; ++i) ASSERT_TRUE(rk.step(dyn, x, X, u, 0.05));
+  };
+  Rk4Sensitivity scan(10, 3), dense(10, 3), wrong(10, 3);
+  dense.setPattern(MatXX::Ones(10, 13));
+  VecX xd(10);
+  MatXX J = MatXX::Zero(10, 13);
+  ASSERT_TRUE(p.dynamics(x0, u, xd, &J));
+  MatXX missing = (J.array() != 0).cast<double>().matrix();
+  int r = 0;
+  while (missing.row(r).head(10).isZero()) ++r;
+  for (int c = 0; c < 10; ++c)
+    if (missing(r, c) != 0) {
+      missing(r, c) = 0;
+      break;
+    }
+  wrong.setPattern(missing);
+  VecX xa, xb, xc;
+  Rk4Sensitivity::RowMat Xa, Xb, Xc;
+  integrate(scan, xa, Xa);
+  integrate(dense, xb, Xb);
+  integrate(wrong, xc, Xc);
+  EXPECT_TRUE(dense.fixedPattern());
+  EXPECT_FALSE(dense.patternViolated());
+  EXPECT_EQ(xa, xb);
+  EXPECT_EQ(Xa, Xb);
+  EXPECT_TRUE(wrong.patternViolated());
+  EXPECT_FALSE(wrong.fixedPattern());
+  EXPECT_EQ(Xa, Xc);
+  // The column-major interface integrates through a row-major copy: the same numbers.
+  VecX x = x0;
+  MatXX X = MatXX::Zero(10, 13);
+  X.leftCols(10).setIdentity();
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(scan.step(dyn, x, X, u, 0.05));
+  EXPECT_EQ(MatXX(Xa), X);
+}

@@ -4,11 +4,16 @@
 //   X = d x / d(x_start, u),   X_0 = [I 0],   dk_i = F_x(x_i) (X + c_i h dk_{i-1}) + [0 F_u]
 // The product F_x Xs is most of the work, and F_x is mostly exact zeros (the tube ODE's 65 x 65
 // state block has about 430 nonzeros, the quadrotor's 10 x 10 has 11; docs/performance.md):
-// each stage lists the nonzeros of F_x and adds one row of Xs per nonzero. Skipping a zero
-// term changes no sum, so the result is the dense product's up to the order of additions.
-// The stage matrices are row-major, so that every such row is one contiguous axpy.
-// All workspace is allocated at construction.
+// each row of dk is the sum of one row of Xs per nonzero of that row of F_x. The nonzeros come
+// either from a fixed pattern (setPattern(), a superset given by the problem: listed once, read
+// at every stage without a scan) or from a scan of F_x at every stage. Skipping a zero term
+// changes no sum, and the terms are added in column order either way, so both give the dense
+// product's result up to the order of additions.
+// The stage matrices are row-major, so that every such row is one contiguous axpy; one pass
+// per row of dk also forms the row of the next stage's Xs and of the weighted sum.
+// All workspace is allocated at construction (and by setPattern()).
 #pragma once
+#include <cstddef>
 #include <vector>
 
 #include "tubempc/core/types.hpp"
@@ -24,37 +29,51 @@ class Rk4Sensitivity {
         nu_(nu),
         xs_(nx),
         k_(4, VecX(nx)),
-        J_(4, MatXX(nx, nx + nu)),
+        J_(nx, nx + nu),
         dk_(nx, nx + nu),
         acc_(nx, nx + nu),
-        Xs_(nx, nx + nu),
+        Xa_(nx, nx + nu),
+        Xb_(nx, nx + nu),
+        Xr_(nx, nx + nu),
+        rowStart_(static_cast<std::size_t>(nx) + 1),
         rowCount_(static_cast<std::size_t>(nx)),
         cols_(static_cast<std::size_t>(nx) * nx),
         vals_(static_cast<std::size_t>(nx) * nx) {}
 
-  /// One step: from (x, X) to (x, X) in place. dyn(x, u, xdot, J*) -> bool.
-  template <class Dyn>
-  bool step(const Dyn& dyn, VecX& x, MatXX& X, const VecX& u, double h) {
-    static constexpr double c[4] = {0.0, 0.5, 0.5, 1.0};
-    static constexpr double w[4] = {1.0, 2.0, 2.0, 1.0};
-    acc_.setZero();
-    for (int i = 0; i < 4; ++i) {
-      if (i == 0) {
-        xs_ = x;
-        Xs_ = X;
-      } else {
-        xs_ = x + (c[i] * h) * k_[i - 1];
-        Xs_ = X + (c[i] * h) * dk_;
-      }
-      if (!dyn(xs_, u, k_[i], &J_[i])) return false;
-      // dk = F_x Xs + [0 F_u]
-      sparseProduct(J_[i]);
-      dk_.rightCols(nu_) += J_[i].rightCols(nu_);
-      acc_ += w[i] * dk_;
+  /// Fixes where F_x may be nonzero: pattern is nx x (nx + nu) (the state block is read),
+  /// != 0 wherever [F_x F_u] may be nonzero at any point. A superset is exact; an entry of
+  /// F_x outside it would be dropped, so verifyNext() checks one stage against it.
+  void setPattern(const MatXX& pattern) {
+    const int n = nx_;
+    fixed_ = true;
+    violated_ = false;
+    std::size_t at = 0;
+    for (int r = 0; r < n; ++r) {
+      rowStart_[r] = static_cast<int>(at);
+      for (int c = 0; c < n; ++c)
+        if (pattern(r, c) != 0) cols_[at++] = c;
     }
-    x += (h / 6.0) * (k_[0] + 2.0 * k_[1] + 2.0 * k_[2] + k_[3]);
-    X += (h / 6.0) * acc_;
-    return true;
+    rowStart_[n] = static_cast<int>(at);
+  }
+  /// Whether a fixed pattern is in use (false before setPattern() or after a violation).
+  bool fixedPattern() const { return fixed_; }
+  /// The next step's first stage scans F_x and, if it has a nonzero outside the pattern,
+  /// drops the pattern for good (scanning from then on) and sets patternViolated().
+  void verifyNext() { verify_ = fixed_; }
+  bool patternViolated() const { return violated_; }
+
+  /// One step: from (x, X) to (x, X) in place. dyn(x, u, xdot, J*) -> bool. X is nx x
+  /// (nx + nu); row-major X is used in place, column-major X goes through a row-major copy.
+  template <class Dyn, class XMat>
+  bool step(const Dyn& dyn, VecX& x, XMat& X, const VecX& u, double h) {
+    if constexpr (XMat::IsRowMajor) {
+      return stepRowMajor(dyn, x, X, u, h);
+    } else {
+      Xr_ = X;
+      if (!stepRowMajor(dyn, x, Xr_, u, h)) return false;
+      X = Xr_;
+      return true;
+    }
   }
 
   /// One step without sensitivities.
@@ -73,34 +92,143 @@ class Rk4Sensitivity {
   }
 
  private:
-  // dk_ = J.leftCols(nx) Xs_ over the nonzeros of J's state block, listed per row.
-  void sparseProduct(const MatXX& J) {
+  using RowVec = Eigen::Map<Eigen::RowVectorXd>;
+
+  template <class Dyn>
+  bool stepRowMajor(const Dyn& dyn, VecX& x, RowMat& X, const VecX& u, double h) {
+    static constexpr double c[4] = {0.0, 0.5, 0.5, 1.0};
+    static constexpr double w[4] = {1.0, 2.0, 2.0, 1.0};
+    const int n = nx_, nz = nx_ + nu_;
+    const double* Xs = X.data();  // stage 0: Xs = X
+    RowMat* next = &Xa_;
+    for (int i = 0; i < 4; ++i) {
+      if (i == 0)
+        xs_ = x;
+      else
+        xs_ = x + (c[i] * h) * k_[i - 1];
+      if (!dyn(xs_, u, k_[i], &J_)) return false;
+      if (verify_) {
+        verify_ = false;
+        if (!patternHolds()) {
+          fixed_ = false;
+          violated_ = true;
+        }
+      }
+      if (fixed_)
+        gatherValues();
+      else
+        scanValues();
+      // Row r: dk = sum_e v_e Xs.row(c_e) + [0 F_u], then acc += w dk and the next stage's
+      // Xs = X + c h dk (into the buffer not being read).
+      const double ch = i < 3 ? c[i + 1] * h : 0.0;
+      for (int r = 0; r < n; ++r) {
+        RowVec d(dk_.data() + static_cast<Eigen::Index>(r) * nz, nz);
+        rowProduct(Xs, rowStart_[r], rowEnd(r), d.data());
+        d.tail(nu_) += J_.row(r).tail(nu_);
+        RowVec a(acc_.data() + static_cast<Eigen::Index>(r) * nz, nz);
+        if (i == 0) {
+          a = d;
+        } else if (i < 3) {
+          a += w[i] * d;
+        } else {
+          a += d;  // w[3] = 1; X is no longer read (stage 3 reads Xs)
+          X.row(r) += (h / 6.0) * a;
+        }
+        if (i < 3) next->row(r) = X.row(r) + ch * d;
+      }
+      if (i < 3) {
+        Xs = next->data();
+        next = next == &Xa_ ? &Xb_ : &Xa_;
+      }
+    }
+    x += (h / 6.0) * (k_[0] + 2.0 * k_[1] + 2.0 * k_[2] + k_[3]);
+    return true;
+  }
+
+  // d = sum over entries e0..e1 of vals_[e] Xs.row(cols_[e]), in blocks of 8, 4, 2 columns
+  // held in registers over all the entries; each column's terms are added in entry order
+  // from zero, as one axpy per entry would (the same sums as the scan's, bit for bit).
+  void rowProduct(const double* Xs, int e0, int e1, double* d) const {
+    const int nz = nx_ + nu_;
+    int j = 0;
+    j = blockProduct<8>(Xs, e0, e1, d, j);
+    j = blockProduct<4>(Xs, e0, e1, d, j);
+    j = blockProduct<2>(Xs, e0, e1, d, j);
+    for (; j < nz; ++j) {
+      double s = 0;
+      for (int e = e0; e < e1; ++e)
+        s += vals_[e] * Xs[static_cast<std::ptrdiff_t>(cols_[e]) * nz + j];
+      d[j] = s;
+    }
+  }
+
+  // Columns j.. of d in blocks of B while B fit; returns the first column left.
+  template <int B>
+  int blockProduct(const double* Xs, int e0, int e1, double* d, int j) const {
+    using Block = Eigen::Array<double, B, 1>;
+    const int nz = nx_ + nu_;
+    for (; j + B <= nz; j += B) {
+      Block s = Block::Zero();
+      for (int e = e0; e < e1; ++e)
+        s +=
+            vals_[e] * Eigen::Map<const Block>(Xs + static_cast<std::ptrdiff_t>(cols_[e]) * nz + j);
+      Eigen::Map<Block>(d + j) = s;
+    }
+    return j;
+  }
+
+  // End of row r's entries: the fixed pattern keeps the start of row r + 1, the scan counts.
+  int rowEnd(int r) const { return fixed_ ? rowStart_[r + 1] : rowStart_[r] + rowCount_[r]; }
+
+  // The fixed pattern's values, read from F_x.
+  void gatherValues() {
     const int n = nx_;
-    std::fill(rowCount_.begin(), rowCount_.end(), 0);
+    for (int r = 0; r < n; ++r)
+      for (int e = rowStart_[r]; e < rowStart_[r + 1]; ++e) vals_[e] = J_(r, cols_[e]);
+  }
+  // The nonzeros of F_x, listed per row in column order (row r from r nx on).
+  void scanValues() {
+    const int n = nx_;
+    for (int r = 0; r < n; ++r) {
+      rowStart_[r] = r * n;
+      rowCount_[r] = 0;
+    }
     for (int col = 0; col < n; ++col)
       for (int r = 0; r < n; ++r) {
-        const double v = J(r, col);
+        const double v = J_(r, col);
         if (v != 0) {
           const std::size_t at = static_cast<std::size_t>(r) * n + rowCount_[r]++;
           cols_[at] = col;
           vals_[at] = v;
         }
       }
+  }
+  // Whether every nonzero of F_x is in the fixed pattern (rows listed in column order).
+  bool patternHolds() const {
+    const int n = nx_;
     for (int r = 0; r < n; ++r) {
-      auto row = dk_.row(r);
-      row.setZero();
-      const std::size_t base = static_cast<std::size_t>(r) * n;
-      for (int e = 0; e < rowCount_[r]; ++e) row += vals_[base + e] * Xs_.row(cols_[base + e]);
+      int e = rowStart_[r];
+      for (int col = 0; col < n; ++col) {
+        const bool listed = e < rowStart_[r + 1] && cols_[e] == col;
+        if (listed)
+          ++e;
+        else if (J_(r, col) != 0)
+          return false;
+      }
     }
+    return true;
   }
 
   int nx_, nu_;
+  bool fixed_ = false, verify_ = false, violated_ = false;
   VecX xs_;
   std::vector<VecX> k_;
-  std::vector<MatXX> J_;
-  RowMat dk_, acc_, Xs_;
-  std::vector<int> rowCount_, cols_;  ///< per row of F_x: its nonzeros' columns ...
-  std::vector<double> vals_;          ///< ... and values (row r at r nx)
+  MatXX J_;
+  RowMat dk_, acc_, Xa_, Xb_, Xr_;  ///< stage derivative, weighted sum, Xs buffers, X copy
+  std::vector<int> rowStart_;       ///< per row of F_x: where its entries start in cols_
+  std::vector<int> rowCount_;       ///< scan: entries of each row
+  std::vector<int> cols_;           ///< the entries' columns ...
+  std::vector<double> vals_;        ///< ... and values at this stage
 };
 
 }  // namespace tubempc

@@ -13,6 +13,15 @@
 // r is a least-squares residual (Gauss-Newton Hessian), c a smooth term with exact
 // gradient and, optionally, Hessian (the tube's trace(P Q) is linear). A problem class
 // provides the functions below; the solver owns all workspaces.
+//
+// Optional members, detected by the solver:
+//   const MatXX& dynamicsSparsity() const   nx x (nx + nu), != 0 wherever [F_x F_u] may be
+//       nonzero at any (x, u) (a superset is fine). The integrator then lists the nonzeros
+//       of F_x once instead of scanning F_x at every RK4 stage (integrator/rk4_sensitivity.hpp);
+//       every preparation checks its first stage against the pattern and falls back to the
+//       scan if an entry outside it is nonzero.
+//   void limitStep(int k, const VecX& u, lo, hi) const   tightens the QP's step bounds of
+//       interval k (a trust region on strongly nonlinear controls).
 #pragma once
 #include <concepts>
 

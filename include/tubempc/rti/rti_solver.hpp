@@ -52,7 +52,7 @@ class RtiSolver {
     x_.assign(d_.N + 1, VecX::Zero(nx));
     u_.assign(d_.N, VecX::Zero(nu));
     xn_.assign(d_.N * (S + 1), VecX::Zero(nx));
-    Sn_.assign(d_.N * (S + 1), MatXX::Zero(nx, nx + nu));
+    Sn_.assign(d_.N * (S + 1), RowMat::Zero(nx, nx + nu));
     Mx_.assign(d_.N + 1, MatXX::Zero(nx, nx));
     Mu_.assign(d_.N + 1, MatXX::Zero(nx, nU_));
     e_.assign(d_.N + 1, VecX::Zero(nx));
@@ -97,6 +97,14 @@ class RtiSolver {
     xr_ = VecX::Zero(nx);
     uOld_.assign(d_.N, VecX::Zero(nu));
     xOld_.assign(d_.N + 1, VecX::Zero(nx));
+    lsRows_ = Eigen::ArrayXi::Zero(rows);
+    mirror_ = Eigen::ArrayXi::Zero(rows);
+    JUt_ = MatXX::Zero(nU_, rows);
+    // Optional fixed pattern of [F_x F_u] (ocp/ocp.hpp): no scan of F_x at every RK4 stage.
+    if constexpr (requires { problem.dynamicsSparsity(); }) {
+      const MatXX& pattern = problem.dynamicsSparsity();
+      if (pattern.rows() == nx && pattern.cols() == nx + nu) rk_.setPattern(pattern);
+    }
   }
 
   const OcpDims& dims() const { return d_; }
@@ -133,6 +141,7 @@ class RtiSolver {
     const auto dyn = dynamics();
     // 1. Integration and sensitivities, interval by interval from each node.
     Stopwatch sw;
+    rk_.verifyNext();  // one stage per preparation checks a fixed pattern of F_x
     for (int k = 0; k < N; ++k) {
       const int b = k * (S + 1);
       xn_[b] = x_[k];
@@ -156,7 +165,10 @@ class RtiSolver {
     for (int k = 0; k < N; ++k) {
       const auto A = Sn_[k * (S + 1) + S].leftCols(nx);
       const auto B = Sn_[k * (S + 1) + S].rightCols(nu);
-      assignProduct(Mx_[k + 1], A, Mx_[k]);
+      if (k == 0)
+        Mx_[1] = A;  // A Mx_0 with Mx_0 = I
+      else
+        assignProduct(Mx_[k + 1], A, Mx_[k]);
       // Only the columns of earlier controls are nonzero in Mu_k.
       Mu_[k + 1].setZero();
       if (k > 0) assignProduct(Mu_[k + 1].leftCols(k * nu), A, Mu_[k].leftCols(k * nu));
@@ -179,7 +191,7 @@ class RtiSolver {
         if (s < S) {
           if (d_.nr > 0) {
             pullBack(k, n, node_.Jr, d_.nr);
-            accumulateLeastSquares(node_.r, d_.nr, h);
+            accumulateLeastSquares(node_.r, d_.nr, h, (k + 1) * nu);
           }
           accumulateSmooth(k, n, node_, h);
           cost += h * (0.5 * node_.r.squaredNorm() + node_.c);
@@ -203,7 +215,7 @@ class RtiSolver {
     if (!p_.terminal(x_[N], term_, true)) return fail(RtiStatus::EvaluationFailed);
     if (d_.nrT > 0) {
       pullBackTerminal(term_.Jr, d_.nrT);
-      accumulateLeastSquares(term_.r, d_.nrT, 1.0);
+      accumulateLeastSquares(term_.r, d_.nrT, 1.0, nU_);
       cost += 0.5 * term_.r.squaredNorm();
     }
     cost += term_.c;
@@ -347,12 +359,19 @@ class RtiSolver {
   // back: JU_ = d/dU, Jx0_ = d/dx_0, cst_ = the offset from e_k (to add to the value).
   // Only the m rows of J with a nonzero state part and the q state columns they touch enter
   // the products (residual rows of zero weight, constraints on a few states); the other rows
-  // pull back to zero apart from their control part. Exact: the skipped terms are zeros.
+  // pull back to zero apart from their control part. A row whose state part is the negative
+  // of the previous such row's (the two sides of a tightened input bound, method (7)) pulls
+  // back to the negative: its products are not formed (negation commutes with rounding).
+  // Exact: the skipped terms are zeros. Also lists the nonzero rows for the least squares.
   void pullBack(int k, int n, const MatXX& J, int rows) {
     const int nx = d_.nx, nu = d_.nu;
-    int m = 0, q = 0;
-    for (int r = 0; r < rows; ++r)
-      if ((J.row(r).head(nx).array() != 0).any()) rowIdx_(m++) = r;
+    int m = 0, q = 0, t = 0;
+    for (int r = 0; r < rows; ++r) {
+      const bool state = (J.row(r).head(nx).array() != 0).any();
+      if (state) rowIdx_(m++) = r;
+      if (state || (J.row(r).tail(nu).array() != 0).any()) lsRows_(t++) = r;
+    }
+    nLs_ = t;
     for (int c = 0; c < nx; ++c)
       if ((J.col(c).head(rows).array() != 0).any()) colIdx_(q++) = c;
     auto JU = JU_.topRows(rows);
@@ -361,25 +380,45 @@ class RtiSolver {
     Jx0_.topRows(rows).setZero();
     cst_.head(rows).setZero();
     if (m == 0) return;
-    const auto ri = rowIdx_.head(m);
     const auto ci = colIdx_.head(q);
-    auto Jc = Jc_.topLeftCorner(m, q);
-    Jc = J(ri, ci);
-    auto Sc = Sc_.topRows(q);
-    Sc = Sn_[n](ci, Eigen::all);
-    auto Pk = Pk_.topRows(m);
-    assignProduct(Pk, Jc, Sc.leftCols(nx));
-    auto JUc = JUc_.topRows(m);
-    if (k > 0) assignProduct(JUc.leftCols(k * nu), Pk, Mu_[k].leftCols(k * nu));
-    assignProduct(JUc.middleCols(k * nu, nu), Jc, Sc.rightCols(nu));
-    assignProduct(Jx0c_.topRows(m), Pk, Mx_[k]);
-    cstc_.head(m).noalias() = Pk * e_[k];
+    // Distinct state parts (up to sign): mirror_(i) = +-(1 + the distinct row of row i).
+    int nd = 0;
     for (int i = 0; i < m; ++i) {
       const int r = rowIdx_(i);
-      if (k > 0) JU.row(r).head(k * nu) = JUc.row(i).head(k * nu);
-      JU.row(r).segment(k * nu, nu) += JUc.row(i).segment(k * nu, nu);
-      Jx0_.row(r) = Jx0c_.row(i);
-      cst_(r) = cstc_(i);
+      if (i > 0) {
+        const int rp = rowIdx_(i - 1);
+        bool negated = true;
+        for (int j = 0; j < q && negated; ++j) negated = J(r, ci(j)) == -J(rp, ci(j));
+        if (negated) {
+          mirror_(i) = -mirror_(i - 1);
+          continue;
+        }
+      }
+      Jc_.row(nd).head(q) = J(r, ci);
+      mirror_(i) = ++nd;
+    }
+    auto Jc = Jc_.topLeftCorner(nd, q);
+    auto Sc = Sc_.topRows(q);
+    Sc = Sn_[n](ci, Eigen::all);
+    auto Pk = Pk_.topRows(nd);
+    assignProduct(Pk, Jc, Sc.leftCols(nx));
+    auto JUc = JUc_.topRows(nd);
+    if (k > 0) assignProduct(JUc.leftCols(k * nu), Pk, Mu_[k].leftCols(k * nu));
+    assignProduct(JUc.middleCols(k * nu, nu), Jc, Sc.rightCols(nu));
+    if (k == 0) {
+      Jx0c_.topRows(nd) = Pk;  // Mx_0 = I, e_0 = 0
+      cstc_.head(nd).setZero();
+    } else {
+      assignProduct(Jx0c_.topRows(nd), Pk, Mx_[k]);
+      cstc_.head(nd).noalias() = Pk * e_[k];
+    }
+    for (int i = 0; i < m; ++i) {
+      const int r = rowIdx_(i), j = std::abs(mirror_(i)) - 1;
+      const double sign = mirror_(i) > 0 ? 1.0 : -1.0;
+      if (k > 0) JU.row(r).head(k * nu) = sign * JUc.row(j).head(k * nu);
+      JU.row(r).segment(k * nu, nu) += sign * JUc.row(j).segment(k * nu, nu);
+      Jx0_.row(r) = sign * Jx0c_.row(j);
+      cst_(r) = sign * cstc_(j);
     }
   }
   void pullBackTerminal(const MatXX& J, int rows) {
@@ -387,14 +426,32 @@ class RtiSolver {
     assignProduct(JU_.topRows(rows), J.leftCols(nx), Mu_[d_.N]);
     assignProduct(Jx0_.topRows(rows), J.leftCols(nx), Mx_[d_.N]);
     cst_.head(rows).noalias() = J.leftCols(nx) * e_[d_.N];
+    nLs_ = 0;
+    for (int r = 0; r < rows; ++r)
+      if ((J.row(r).head(nx).array() != 0).any()) lsRows_(nLs_++) = r;
   }
-  // 1/2 w |r + cst + JU dU + Jx0 dx0|^2.
-  void accumulateLeastSquares(const VecX& r, int rows, double w) {
-    auto JU = JU_.topRows(rows);
-    qp_.H.template selfadjointView<Eigen::Upper>().rankUpdate(JU.transpose(), w);
+  // 1/2 w |r + cst + JU dU + Jx0 dx0|^2 over the rows pullBack listed (the others have zero
+  // Jacobians) and the first c columns of dU (the later controls do not reach the node).
+  // The rank-t update is written out: Eigen's blocked one costs more than the sums on these
+  // small blocks, and a zero entry of JU skips its column.
+  void accumulateLeastSquares(const VecX& r, int rows, double w, int c) {
     cst_.head(rows) += r.head(rows);
-    g0_.noalias() += w * (JU.transpose() * cst_.head(rows));
-    addProduct(Gx_, JU.transpose(), Jx0_.topRows(rows), w);
+    const int t = nLs_, nx = d_.nx;
+    for (int i = 0; i < t; ++i) JUt_.col(i).head(c) = JU_.row(lsRows_(i)).head(c).transpose();
+    for (int b = 0; b < c; ++b)
+      for (int i = 0; i < t; ++i) {
+        const double s = w * JUt_(b, i);
+        if (s != 0) qp_.H.col(b).head(b + 1) += s * JUt_.col(i).head(b + 1);
+      }
+    for (int i = 0; i < t; ++i) {
+      const int row = lsRows_(i);
+      const double s = w * cst_(row);
+      if (s != 0) g0_.head(c) += s * JUt_.col(i).head(c);
+      for (int j = 0; j < nx; ++j) {
+        const double sj = w * Jx0_(row, j);
+        if (sj != 0) Gx_.col(j).head(c) += sj * JUt_.col(i).head(c);
+      }
+    }
   }
   // w (g^T dz + 1/2 dz^T H dz) with dz = d(x_ks, u_k) expressed in (dx0, dU).
   void accumulateSmooth(int k, int n, const NodeEval& e, double w) {
@@ -572,12 +629,17 @@ class RtiSolver {
   VecX gLold_, gLnew_, sB_, yB_, Bs_, yC_;
 
   std::vector<VecX> x_, u_, xn_, e_, gap_, uOld_, xOld_;
-  std::vector<MatXX> Sn_, Mx_, Mu_;
+  using RowMat = Rk4Sensitivity::RowMat;
+  std::vector<RowMat> Sn_;  ///< row-major like the integrator's stages (no copy per step)
+  std::vector<MatXX> Mx_, Mu_;
   NodeEval node_, term_;
   MatXX Gx_, Cx_, Pk_, JU_, Jx0_, JUz_, Jx0z_, HJU_, HJx0_;
   VecX g0_, b0lo_, b0hi_, cst_, cz_, tmpZ_, vz_, ru_, dx0_, x0new_, xr_;
-  // pullBack's compaction: nonzero rows and state columns of J, and the compact products.
-  Eigen::ArrayXi rowIdx_, colIdx_;
+  // pullBack's compaction: nonzero rows and state columns of J, and the compact products;
+  // the rows of distinct state parts (mirror_), and the nonzero rows for the least squares.
+  Eigen::ArrayXi rowIdx_, colIdx_, mirror_, lsRows_;
+  int nLs_ = 0;
+  MatXX JUt_;  ///< the least squares' rows of JU, transposed
   MatXX Jc_, Sc_, JUc_, Jx0c_;
   VecX cstc_;
   MatXX Jru_;
