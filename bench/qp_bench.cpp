@@ -1,11 +1,13 @@
 // Benchmarks of the dense QP solver on condensed-MPC-like problems: cold vs warm-started
-// solves at the certainty-equivalent size (18 x 40) and the tube size (105 x 200).
+// solves at the certainty-equivalent size (18 x 40) and the tube size (105 x 200), the
+// latter also with the tube QP's diagonal-plus-block Hessian.
 //
 // The QPs look like condensed MPC: H = Gamma^T Q Gamma + R from a random marginally stable
 // linear system (dense, ill-conditioned), input boxes on every variable, general rows that
 // are state constraints C x_k = C Gamma_k u + const, and an optimum planted with `active`
 // constraints active (5-20). Warm runs cycle through a sequence of nearby problems (the next
-// sample of an MPC loop: gradient perturbed by 1e-3) and start from the previous active set.
+// sample of an MPC loop: gradient perturbed by 1e-3, H scaled by 1 + 1e-4 s) and start from the
+// previous active set.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -25,7 +27,11 @@ struct MpcLikeQp {
   MpcLikeQp(int nv, int nc) : qp(nv, nc), active(0) {}
 };
 
-MpcLikeQp makeMpcLikeQp(int nu, int horizon, int nc, int active, std::uint64_t seed) {
+// coupled > 0 keeps the tube QP's Hessian pattern (docs/qp.md, "Structure of H"): only the
+// first `coupled` inputs of every stage couple (the tube's centre inputs, through the
+// least-squares cost), the others keep their diagonal entry alone.
+MpcLikeQp makeMpcLikeQp(int nu, int horizon, int nc, int active, std::uint64_t seed,
+                        int coupled = 0) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> N(0.0, 1.0);
   std::uniform_real_distribution<double> U(0.0, 1.0);
@@ -48,6 +54,10 @@ MpcLikeQp makeMpcLikeQp(int nu, int horizon, int nc, int active, std::uint64_t s
     }
   }
   qp.H = Gamma.transpose() * Gamma + 1e-2 * MatXX::Identity(nv, nv);
+  if (coupled > 0)  // a principal block plus a diagonal of a positive definite H: still so
+    for (int j = 0; j < nv; ++j)
+      for (int i = 0; i < nv; ++i)
+        if (i != j && (i % nu >= coupled || j % nu >= coupled)) qp.H(i, j) = 0.0;
   // General rows: random state constraints c^T x_k at random stages.
   for (int r = 0; r < nc; ++r) {
     const int k = 1 + static_cast<int>(U(rng) * horizon) % horizon;
@@ -86,23 +96,27 @@ MpcLikeQp makeMpcLikeQp(int nu, int horizon, int nc, int active, std::uint64_t s
 }
 
 // A sequence of nearby problems, as consecutive MPC samples would give.
-std::vector<DenseQp> sequence(int nu, int horizon, int nc, int active, int count) {
-  const MpcLikeQp base = makeMpcLikeQp(nu, horizon, nc, active, 1234 + nc);
+std::vector<DenseQp> sequence(int nu, int horizon, int nc, int active, int count, int coupled = 0) {
+  const MpcLikeQp base = makeMpcLikeQp(nu, horizon, nc, active, 1234 + nc, coupled);
   std::vector<DenseQp> seq(count, base.qp);
   std::mt19937_64 rng(99);
   std::normal_distribution<double> N(0.0, 1.0);
-  for (int s = 1; s < count; ++s)
+  for (int s = 1; s < count; ++s) {
     for (int i = 0; i < base.qp.nv(); ++i)
       seq[s].g(i) = seq[s - 1].g(i) + 1e-3 * N(rng) * (1 + std::abs(base.qp.g(i)));
+    seq[s].H *= 1.0 + 1e-4 * s;  // a new linearisation: every sample factorises, as in the RTI
+  }
   return seq;
 }
 
-void runQp(benchmark::State& st, bool warm) {
+void runQp(benchmark::State& st, bool warm, int coupled = 0, bool structure = true) {
   const int nu = static_cast<int>(st.range(0)), horizon = static_cast<int>(st.range(1));
   const int nc = static_cast<int>(st.range(2)), active = static_cast<int>(st.range(3));
-  const std::vector<DenseQp> seq = sequence(nu, horizon, nc, active, 16);
+  const std::vector<DenseQp> seq = sequence(nu, horizon, nc, active, 16, coupled);
   const int nv = nu * horizon;
-  DenseQpSolver solver(nv, nc);
+  QpOptions opt;
+  opt.exploitStructure = structure;
+  DenseQpSolver solver(nv, nc, opt);
   QpSolution sol(nv, nc);
   solver.solve(seq.back(), sol);  // warm runs start from a previous sample's active set
   std::size_t k = 0;
@@ -138,19 +152,46 @@ void mpcSizes(benchmark::internal::Benchmark* b) {
 BENCHMARK(BM_QpCold)->Apply(mpcSizes);
 BENCHMARK(BM_QpWarm)->Apply(mpcSizes);
 
+// The tube QP's pattern: 3 x 35 controls, 3 coupled per stage (a 9 x 9 block plus a
+// diagonal). Range 4: 1 = structure exploited (default), 0 = the dense path.
+void tubeLike(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"nu", "N", "nc", "act", "structure"});
+  for (const int structure : {1, 0}) {
+    b->Args({35, 3, 200, 5, structure});
+    b->Args({35, 3, 200, 20, structure});
+  }
+  b->Unit(benchmark::kMicrosecond);
+}
+void BM_QpTubeLikeCold(benchmark::State& st) { runQp(st, false, 3, st.range(4) != 0); }
+void BM_QpTubeLikeWarm(benchmark::State& st) { runQp(st, true, 3, st.range(4) != 0); }
+BENCHMARK(BM_QpTubeLikeCold)->Apply(tubeLike);
+BENCHMARK(BM_QpTubeLikeWarm)->Apply(tubeLike);
+
 // The floor of every solve: input check, Cholesky, U^-1 and one unconstrained minimiser.
+// Two Hessians a rounding step apart alternate, so that every solve factorises; range 1 = 1
+// solves one H throughout, which reuses the factorisation (the RTI's relaxed re-solve).
 void BM_QpFactorOnly(benchmark::State& st) {
   const int nv = static_cast<int>(st.range(0));
   MpcLikeQp m = makeMpcLikeQp(nv / 3, 3, 0, 0, 5);
   m.qp.lb.setConstant(-INFINITY);
   m.qp.ub.setConstant(INFINITY);
+  DenseQp other = m.qp;
+  if (st.range(1) == 0) other.H(0, 0) = std::nextafter(other.H(0, 0), INFINITY);
   DenseQpSolver solver(nv, 0);
   QpSolution sol(nv, 0);
+  bool flip = false;
   for (auto _ : st) {
-    solver.solve(m.qp, sol);
+    solver.solve(flip ? other : m.qp, sol);
+    flip = !flip;
     benchmark::DoNotOptimize(sol.x.data());
   }
 }
-BENCHMARK(BM_QpFactorOnly)->Arg(18)->Arg(105)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_QpFactorOnly)
+    ->ArgNames({"nv", "sameH"})
+    ->Args({18, 0})
+    ->Args({105, 0})
+    ->Args({18, 1})
+    ->Args({105, 1})
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace

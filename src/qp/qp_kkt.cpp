@@ -7,27 +7,45 @@
 
 namespace tubempc {
 
+void DenseQpSolver::hessianTimesX(const MatXX& H) {
+  // H x from the upper triangle (the only part the solver reads). Dense H column by column;
+  // otherwise the diagonal plus the coupled block found by factorize() for this H.
+  if (nb_ == n_) {
+    hx_.setZero();
+    for (int j = 0; j < n_; ++j) {
+      const auto hj = H.col(j).head(j);
+      hx_.head(j) += x_(j) * hj;
+      hx_(j) += hj.dot(x_.head(j)) + H(j, j) * x_(j);
+    }
+    return;
+  }
+  hx_ = H.diagonal().cwiseProduct(x_);
+  for (int jj = 1; jj < nb_; ++jj) {
+    const int j = blk_[jj];
+    const double* hj = H.col(j).data();
+    double acc = 0;
+    for (int ii = 0; ii < jj; ++ii) {
+      const int i = blk_[ii];
+      hx_(i) += hj[i] * x_(j);
+      acc += hj[i] * x_(i);
+    }
+    hx_(j) += acc;
+  }
+}
+
 void DenseQpSolver::computeStationarity(const DenseQp& qp) {
   // y = -sign * u turns the internal n^T x >= b multipliers into the documented convention.
-  yb_.setZero();
-  yc_.setZero();
+  // A^T y runs over the active rows only (the others have y = 0): O(q n) instead of O(nc n).
+  aty_.setZero();
   for (int j = 0; j < q_; ++j) {
     const int k = actIdx_[j];
     const double y = -actSign_[j] * u_(j);
     if (k < n_)
-      yb_(k) += y;
+      aty_(k) += y;
     else
-      yc_(k - n_) += y;
+      aty_.noalias() += y * qp.A.row(k - n_).transpose();
   }
-  // H x from the upper triangle (the only part the solver reads), column by column.
-  hx_.setZero();
-  for (int j = 0; j < n_; ++j) {
-    const auto hj = qp.H.col(j).head(j);
-    hx_.head(j) += x_(j) * hj;
-    hx_(j) += hj.dot(x_.head(j)) + qp.H(j, j) * x_(j);
-  }
-  aty_ = yb_;
-  if (nc_ > 0) aty_.noalias() += qp.A.transpose() * yc_;
+  hessianTimesX(qp.H);
   res_ = hx_ + qp.g + aty_;
   statScale_ = std::max({1.0, hx_.lpNorm<Eigen::Infinity>(), qp.g.lpNorm<Eigen::Infinity>(),
                          aty_.lpNorm<Eigen::Infinity>()});

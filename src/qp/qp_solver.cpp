@@ -15,11 +15,15 @@ DenseQpSolver::DenseQpSolver(int nv, int nc, QpOptions options) : n_(nv), nc_(nc
   const int n = nv;
   L_ = MatXX::Zero(n, n);
   J_ = MatXX::Zero(n, n);
+  Jb_ = MatXX::Zero(n, n);
+  jd_ = VecX::Zero(n);
+  Hlast_ = MatXX::Zero(n, n);
+  blk_.assign(n, 0);
+  coupled_.assign(n, 0);
   R_ = MatXX::Zero(n, n);
   for (VecX* v : {&d_, &z_, &r_, &np_, &x_, &u_, &bAct_, &w_, &v_, &tmp_, &dx_, &du_, &res_, &rp_,
-                  &hx_, &aty_, &yb_})
+                  &hx_, &aty_})
     *v = VecX::Zero(n);
-  yc_ = VecX::Zero(nc);
   s_ = VecX::Zero(nc);
   rowNorm_ = VecX::Zero(nc);
   actIdx_.assign(n, 0);
@@ -60,19 +64,26 @@ QpStatus DenseQpSolver::solve(const DenseQp& qp, QpSolution& sol) {
   return st;
 }
 
-QpStatus DenseQpSolver::checkInput(const DenseQp& qp) const {
+QpStatus DenseQpSolver::checkInput(const DenseQp& qp) {
   if (qp.H.rows() != n_ || qp.H.cols() != n_ || qp.g.size() != n_ || qp.lb.size() != n_ ||
       qp.ub.size() != n_ || qp.A.rows() != nc_ || qp.A.cols() != n_ || qp.lbA.size() != nc_ ||
       qp.ubA.size() != nc_)
     return QpStatus::InvalidInput;
+  // Squared row norms of A, column by column. A finite sum of squares proves its row finite,
+  // so A's finiteness scan only runs over rows whose sum is not (bad data or overflow).
+  rowNorm_.setZero();
+  for (int j = 0; j < n_; ++j) rowNorm_ += qp.A.col(j).cwiseAbs2();
   if (opt_.checkFinite) {
     // Upper triangle of H only: that is all the solver reads.
     for (int j = 0; j < n_; ++j)
       if (!qp.H.col(j).head(j + 1).allFinite()) return QpStatus::InvalidInput;
-    if (!qp.g.allFinite() || !qp.A.allFinite()) return QpStatus::InvalidInput;
+    if (!qp.g.allFinite()) return QpStatus::InvalidInput;
+    for (int r = 0; r < nc_; ++r)
+      if (!std::isfinite(rowNorm_(r)) && !qp.A.row(r).allFinite()) return QpStatus::InvalidInput;
     if (qp.lb.hasNaN() || qp.ub.hasNaN() || qp.lbA.hasNaN() || qp.ubA.hasNaN())
       return QpStatus::InvalidInput;
   }
+  rowNorm_ = rowNorm_.cwiseSqrt();
   // Crossed bounds are a (trivial) infeasibility, not bad data.
   for (int k = 0; k < n_ + nc_; ++k) {
     const double lo = lower(qp, k), hi = upper(qp, k);
@@ -144,9 +155,6 @@ QpStatus DenseQpSolver::run(const DenseQp& qp) {
   x_.setZero();
   if (const QpStatus st = checkInput(qp); st != QpStatus::Optimal) return st;
   if (!factorize(qp.H)) return QpStatus::InvalidInput;
-  rowNorm_.setZero();
-  for (int j = 0; j < n_; ++j) rowNorm_ += qp.A.col(j).cwiseAbs2();
-  rowNorm_ = rowNorm_.cwiseSqrt();
   buildWorkingSet(qp);
   haveIterate_ = true;
 

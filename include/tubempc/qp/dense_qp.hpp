@@ -54,6 +54,7 @@ struct QpOptions {
   int refinementSteps = 2;       ///< iterative-refinement sweeps on the final KKT system
   double acceptTol = 1e-6;       ///< scaled KKT residual above which the result is rejected
   bool checkFinite = true;       ///< scan the input for NaN / inf entries (O(nv^2 + nc nv))
+  bool exploitStructure = true;  ///< factorise only H's coupled block (false: always dense)
 };
 
 enum class QpStatus : std::uint8_t {

@@ -39,8 +39,13 @@ class DenseQpSolver {
 
  private:
   QpStatus run(const DenseQp& qp);
-  QpStatus checkInput(const DenseQp& qp) const;
+  QpStatus checkInput(const DenseQp& qp);  // also sets rowNorm_
   bool factorize(const MatXX& H);
+  bool sameHessian(const MatXX& H) const;
+  void findCoupled(const MatXX& H);
+  bool factorBlock(const MatXX& H, double pivotMin);
+  void resetJ();
+  void hessianTimesX(const MatXX& H);
   void loadNormal(const DenseQp& qp, int k, int sign);
   void computeD(int k, int sign);
   bool dependent() const;
@@ -61,9 +66,21 @@ class DenseQpSolver {
   QpInfo info_;
 
   // Factors: H = L L^T and J = L^-T Q with J^T N = [R; 0] for the active normals N.
-  MatXX L_, J_, R_;
+  // H's structure (docs/qp.md, "Structure of H"): the coupled indices blk_ (ascending) have
+  // off-diagonal entries, the others only a diagonal. L_ holds the Cholesky factor of the
+  // block H(blk_, blk_) and Jb_ its L^-T, both in their leading nb_ x nb_ corner; jd_ holds
+  // 1 / sqrt(H_ii) of the other indices. resetJ() builds the initial J = L^-T from them, so
+  // a solve on an unchanged H (Hlast_, bitwise) starts without refactorising.
+  MatXX L_, J_, Jb_, R_, Hlast_;
+  VecX jd_;
+  std::vector<int> blk_;
+  std::vector<std::uint8_t> coupled_;
+  int nb_ = 0;
+  bool factorValid_ = false;  // Jb_, jd_ and blk_ belong to Hlast_ and the two options below
+  double factorPdTol_ = 0;
+  bool factorStructure_ = true;
   int q_ = 0;  // active (working-set) size
-  VecX d_, z_, r_, np_, x_, u_, bAct_, w_, v_, tmp_, dx_, du_, res_, rp_, hx_, aty_, yb_, yc_;
+  VecX d_, z_, r_, np_, x_, u_, bAct_, w_, v_, tmp_, dx_, du_, res_, rp_, hx_, aty_;
   VecX s_, rowNorm_;         // A x and |A_k| per general row
   double statScale_ = 1;     // max(1, |Hx|, |g|, |A^T y|) of the last computeStationarity()
   std::vector<int> actIdx_;  // constraint id per working-set slot
