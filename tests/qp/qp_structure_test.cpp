@@ -3,6 +3,8 @@
 // Every case is compared with the dense path (QpOptions::exploitStructure = false).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <vector>
 
 #include "alloc_counter.hpp"
@@ -54,6 +56,8 @@ struct Pair {
   Pair(int nv, int nc) : s(nv, nc), d(nv, nc) {}
 };
 
+double worstAgreement = 0;  // largest relative difference seen, printed by the first test
+
 // Solves qp cold with and without the structure and checks the two agree.
 void expectSameAsDense(const DenseQp& qp, const char* what) {
   const int nv = qp.nv(), nc = qp.nc();
@@ -65,6 +69,8 @@ void expectSameAsDense(const DenseQp& qp, const char* what) {
   p.dense = dense.solve(qp, p.d);
   ASSERT_EQ(p.structured, QpStatus::Optimal) << what;
   ASSERT_EQ(p.dense, QpStatus::Optimal) << what;
+  worstAgreement = std::max({worstAgreement, relDiff(p.s.x, p.d.x), relDiff(p.s.yBound, p.d.yBound),
+                             relDiff(p.s.yConstr, p.d.yConstr)});
   EXPECT_LT(relDiff(p.s.x, p.d.x), kAgree) << what;
   EXPECT_LT(relDiff(p.s.yBound, p.d.yBound), kAgree) << what;
   EXPECT_LT(relDiff(p.s.yConstr, p.d.yConstr), kAgree) << what;
@@ -107,10 +113,13 @@ TEST(DenseQpStructure, DiagonalPlusBlockAgreesWithDensePath) {
     for (int i = 0; i < 105; ++i) P.qp.g(i) += 1e-3 * N(rng) * (1 + std::abs(P.qp.g(i)));
     ASSERT_EQ(structured.solve(P.qp, s), QpStatus::Optimal);
     ASSERT_EQ(dense.solve(P.qp, d), QpStatus::Optimal);
+    worstAgreement = std::max({worstAgreement, relDiff(s.x, d.x), relDiff(s.yConstr, d.yConstr)});
     EXPECT_LT(relDiff(s.x, d.x), kAgree) << "sample " << k;
     EXPECT_LT(relDiff(s.yConstr, d.yConstr), kAgree) << "sample " << k;
     EXPECT_EQ(s.constrSet, d.constrSet) << "sample " << k;
   }
+  std::printf("[ info ] structured vs dense path: worst relative difference of x, y %.1e\n",
+              worstAgreement);
 }
 
 // Diagonal H (no coupled index at all) and a block that is all of H but one index.
