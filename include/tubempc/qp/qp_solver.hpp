@@ -68,9 +68,9 @@ class DenseQpSolver {
   // Factors: H = L L^T and J = L^-T Q with J^T N = [R; 0] for the active normals N.
   // H's structure (docs/qp.md, "Structure of H"): the coupled indices blk_ (ascending) have
   // off-diagonal entries, the others only a diagonal. L_ holds the Cholesky factor of the
-  // block H(blk_, blk_) and Jb_ its L^-T, both in their leading nb_ x nb_ corner; jd_ holds
-  // 1 / sqrt(H_ii) of the other indices. resetJ() builds the initial J = L^-T from them, so
-  // a solve on an unchanged H (Hlast_, bitwise) starts without refactorising.
+  // block H(blk_, blk_) in its leading nb_ x nb_ corner, jd_ 1 / sqrt(H_ii) of the other
+  // indices. resetJ() builds the initial J = L^-T from them (Jb_: the block's part when
+  // nb_ < n), so a solve on an unchanged H (Hlast_, bitwise) skips the Cholesky.
   MatXX L_, J_, Jb_, R_, Hlast_;
   VecX jd_;
   std::vector<int> blk_;
