@@ -5,7 +5,9 @@
 // R q x q upper triangular. Then H^-1 = J J^T, J1 = J(:, 0:q) spans the active normals in the
 // H^-1 metric and J2 = J(:, q:n) spans their null space. Constraints enter and leave by plane
 // rotations applied to the columns of J (and rows of R), O(n (n - q)) per change.
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "tubempc/qp/qp_solver.hpp"
 
@@ -32,41 +34,108 @@ inline double givens(double a, double b, double& c, double& s) {
 
 }  // namespace
 
+bool DenseQpSolver::sameHessian(const MatXX& H) const {
+  // Bitwise, upper triangle (all the solver reads): O(n^2) against the O(n^3) it saves.
+  for (int j = 0; j < n_; ++j)
+    if (std::memcmp(H.col(j).data(), Hlast_.col(j).data(), sizeof(double) * (j + 1)) != 0)
+      return false;
+  return true;
+}
+
+void DenseQpSolver::findCoupled(const MatXX& H) {
+  // Index j is coupled if column j of the upper triangle has a nonzero above the diagonal or
+  // row j does (NaN counts as nonzero). The scans stop at the first nonzero, so a dense H
+  // costs O(n) here; rows are only scanned for indices whose column was all zero.
+  nb_ = 0;
+  for (int j = 0; j < n_; ++j) {
+    bool c = !opt_.exploitStructure;
+    const double* hj = H.col(j).data();
+    for (int i = 0; i < j && !c; ++i) c = hj[i] != 0.0;
+    for (int k = j + 1; k < n_ && !c; ++k) c = H(j, k) != 0.0;
+    coupled_[j] = c;
+    if (c) blk_[nb_++] = j;
+  }
+}
+
+bool DenseQpSolver::factorBlock(const MatXX& H, double pivotMin) {
+  const int nb = nb_;
+  // Block = L L^T, left-looking: one matrix-vector product per column. Measured 2.4x faster
+  // than the dot-product (Crout) form at n = 105, and unlike Eigen::LLT on a dynamic matrix
+  // it needs no blocking buffers. Row j of the block's upper triangle (blk_ ascends) is
+  // column j by symmetry.
+  for (int j = 0; j < nb; ++j) {
+    for (int i = j; i < nb; ++i) L_(i, j) = H(blk_[j], blk_[i]);
+    auto lj = L_.col(j).segment(j, nb - j);
+    if (j > 0) {
+      tmp_.head(j) = L_.row(j).head(j).transpose();  // contiguous copy for the kernel
+      lj.noalias() -= L_.block(j, 0, nb - j, j) * tmp_.head(j);
+    }
+    if (!(lj(0) > pivotMin)) return false;
+    const double d = std::sqrt(lj(0));
+    lj(0) = d;
+    lj.tail(nb - j - 1) /= d;
+  }
+  return true;
+}
+
+void DenseQpSolver::resetJ() {
+  // J = L^-T of the block, bordered by columns: with U = L^T = [U11 u; 0 d],
+  // U^-1 = [U11^-1, -U11^-1 u / d; 0, 1 / d]. The product runs over the full leading block
+  // (its lower part is zero): a plain gemv beat a triangular one and column axpys here.
+  // A dense H writes J_ directly; otherwise the block goes to Jb_ and is scattered, with
+  // 1 / sqrt(H_ii) (jd_) on the other indices and zeros elsewhere.
+  const int nb = nb_;
+  MatXX& Jb = nb == n_ ? J_ : Jb_;
+  Jb.topLeftCorner(nb, nb).setZero();
+  for (int j = 0; j < nb; ++j) {
+    const double dinv = 1.0 / L_(j, j);
+    Jb(j, j) = dinv;
+    if (j > 0) {
+      tmp_.head(j) = L_.row(j).head(j).transpose();
+      Jb.col(j).head(j).noalias() = Jb.topLeftCorner(j, j) * tmp_.head(j);
+      Jb.col(j).head(j) *= -dinv;
+    }
+  }
+  if (nb == n_) return;
+  for (int j = 0; j < n_; ++j) {
+    J_.col(j).setZero();  // column by column: J_ is dense after the rotations of a solve
+    if (!coupled_[j]) J_(j, j) = jd_(j);
+  }
+  for (int jj = 0; jj < nb; ++jj)
+    for (int ii = 0; ii <= jj; ++ii) J_(blk_[ii], blk_[jj]) = Jb_(ii, jj);
+}
+
 bool DenseQpSolver::factorize(const MatXX& H) {
+  q_ = 0;
+  // The relaxed re-solve of the RTI (and any QP on the same H) skips the Cholesky; J = L^-T
+  // is rebuilt from L (cheap unless H is dense, and storing it would cost every solve a copy).
+  if (factorValid_ && factorPdTol_ == opt_.pdTol && factorStructure_ == opt_.exploitStructure &&
+      sameHessian(H)) {
+    resetJ();
+    return true;
+  }
+  factorValid_ = false;
   const int n = n_;
   double maxDiag = 0;
   for (int j = 0; j < n; ++j) maxDiag = std::max(maxDiag, H(j, j));
   if (!(maxDiag > 0)) return false;
   const double pivotMin = opt_.pdTol * maxDiag;
-  // H = L L^T, left-looking: one matrix-vector product per column. Measured 2.4x faster than
-  // the dot-product (Crout) form at n = 105, and unlike Eigen::LLT on a dynamic matrix it
-  // needs no blocking buffers. The upper triangle of H is read (row j = column j by symmetry).
-  for (int j = 0; j < n; ++j) {
-    auto lj = L_.col(j).tail(n - j);
-    lj = H.row(j).tail(n - j).transpose();
-    if (j > 0) {
-      tmp_.head(j) = L_.row(j).head(j).transpose();  // contiguous copy for the kernel
-      lj.noalias() -= L_.block(j, 0, n - j, j) * tmp_.head(j);
-    }
-    if (!(lj(0) > pivotMin)) return false;
-    const double d = std::sqrt(lj(0));
-    lj(0) = d;
-    lj.tail(n - j - 1) /= d;
+  // With P the permutation that puts the coupled indices first, P H P^T = diag(H_BB, D), so
+  // L and L^-T are block diagonal too: a dense factor of H_BB and square roots of D. Working
+  // on the index set keeps J in the original order; a dense H is the plain dense path
+  // (docs/qp.md, "Structure of H").
+  findCoupled(H);
+  for (int i = 0; i < n; ++i) {
+    if (coupled_[i]) continue;
+    if (!(H(i, i) > pivotMin)) return false;
+    jd_(i) = 1.0 / std::sqrt(H(i, i));
   }
-  // J = L^-T, bordered by columns: with U = L^T = [U11 u; 0 d],
-  // U^-1 = [U11^-1, -U11^-1 u / d; 0, 1 / d]. The product runs over the full leading block
-  // (its lower part is zero): a plain gemv beat a triangular one and column axpys here.
-  J_.setZero();
-  for (int j = 0; j < n; ++j) {
-    const double dinv = 1.0 / L_(j, j);
-    J_(j, j) = dinv;
-    if (j > 0) {
-      tmp_.head(j) = L_.row(j).head(j).transpose();
-      J_.col(j).head(j).noalias() = J_.topLeftCorner(j, j) * tmp_.head(j);
-      J_.col(j).head(j) *= -dinv;
-    }
-  }
-  q_ = 0;
+  if (!factorBlock(H, pivotMin)) return false;
+  for (int j = 0; j < n; ++j) Hlast_.col(j).head(j + 1) = H.col(j).head(j + 1);
+  factorValid_ = true;
+  factorPdTol_ = opt_.pdTol;
+  factorStructure_ = opt_.exploitStructure;
+  resetJ();
   return true;
 }
 
@@ -89,14 +158,23 @@ bool DenseQpSolver::dependent() const {
 
 void DenseQpSolver::addActive(int k, int sign, bool equality, double u, double b) {
   const int n = n_, q = q_;
-  // Rotate d(q+1:n) into d(q), bottom up; J's columns follow so that J^T n stays d.
-  for (int i = n - 1; i > q; --i) {
-    const double b2 = d_(i);
-    if (b2 == 0.0) continue;  // cheap skip: bound normals often hit zeros of a triangular J
+  // Rotate d(q+1:n) into d(q), bottom up; J's columns follow so that J^T n stays d. Each
+  // nonzero d(i) is rotated into the next nonzero above it (or into d(q)): for a dense d
+  // that is the adjacent pair, for a sparse one (a bound normal against a triangular or
+  // block-diagonal J) it skips the zeros, O(n) per nonzero instead of per position.
+  int i = n - 1;
+  while (i > q) {
+    if (d_(i) == 0.0) {
+      --i;
+      continue;
+    }
+    int j = i - 1;
+    while (j > q && d_(j) == 0.0) --j;
     double c, s;
-    d_(i - 1) = givens(d_(i - 1), b2, c, s);
+    d_(j) = givens(d_(j), d_(i), c, s);
     d_(i) = 0.0;
-    rotateColumns(J_.col(i - 1).data(), J_.col(i).data(), n, c, s);
+    rotateColumns(J_.col(j).data(), J_.col(i).data(), n, c, s);
+    i = j;
   }
   R_.col(q).head(q + 1) = d_.head(q + 1);
   actIdx_[q] = k;
