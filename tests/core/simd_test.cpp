@@ -48,9 +48,28 @@ TEST(Simd, KernelsEqualThePlainLoopsBitwise) {
     }
 }
 
+TEST(Simd, SparseRowProductEqualsOneAxpyPerEntryBitwise) {
+  std::mt19937 rng(11);
+  for (int n : {0, 1, 7, 8, 13, 31, 32, 33, 100, 141})
+    for (int ne : {0, 1, 3, 11}) {
+      const int ld = n + 3, rows = 12;
+      const auto X = randomVector(rng, rows * ld);
+      const auto vals = randomVector(rng, ne);
+      std::vector<int> cols(static_cast<std::size_t>(ne));
+      for (int e = 0; e < ne; ++e) cols[e] = static_cast<int>(rng() % rows);
+      std::vector<double> d(static_cast<std::size_t>(n) + 1, -7.0), ref(d.size(), 0.0);
+      ref[n] = -7.0;
+      simd::sparseRowProduct(n, ne, vals.data(), cols.data(), X.data(), ld, d.data());
+      for (int e = 0; e < ne; ++e)
+        for (int j = 0; j < n; ++j) ref[j] += vals[e] * X[cols[e] * ld + j];
+      ASSERT_EQ(0, std::memcmp(d.data(), ref.data(), d.size() * sizeof(double)))
+          << n << " " << ne;  // d[n] untouched too
+    }
+}
+
 TEST(Simd, ReportsTheCloneAndAllocatesNothing) {
   const std::string isa = simd::isa();
-  EXPECT_TRUE(isa == "avx512f" || isa == "avx2" || isa == "sse2" || isa == "scalar") << isa;
+  EXPECT_TRUE(isa == "avx2" || isa == "sse2" || isa == "scalar") << isa;
   std::vector<double> x(100, 1.0), y(100, 2.0);
   tubempc::testing::AllocationScope scope;
   simd::axpy(100, 0.5, x.data(), y.data());

@@ -16,6 +16,7 @@
 #include <cstddef>
 #include <vector>
 
+#include "tubempc/core/simd.hpp"
 #include "tubempc/core/types.hpp"
 
 namespace tubempc {
@@ -145,36 +146,12 @@ class Rk4Sensitivity {
     return true;
   }
 
-  // d = sum over entries e0..e1 of vals_[e] Xs.row(cols_[e]), in blocks of 8, 4, 2 columns
-  // held in registers over all the entries; each column's terms are added in entry order
-  // from zero, as one axpy per entry would (the same sums as the scan's, bit for bit).
+  // d = sum over entries e0..e1 of vals_[e] Xs.row(cols_[e]): each column's terms added in
+  // entry order from zero, as one axpy per entry would (the same sums as the scan's, bit for
+  // bit), by the multi-versioned kernel of core/simd.hpp (the CPU's widest vector unit).
   void rowProduct(const double* Xs, int e0, int e1, double* d) const {
     const int nz = nx_ + nu_;
-    int j = 0;
-    j = blockProduct<8>(Xs, e0, e1, d, j);
-    j = blockProduct<4>(Xs, e0, e1, d, j);
-    j = blockProduct<2>(Xs, e0, e1, d, j);
-    for (; j < nz; ++j) {
-      double s = 0;
-      for (int e = e0; e < e1; ++e)
-        s += vals_[e] * Xs[static_cast<std::ptrdiff_t>(cols_[e]) * nz + j];
-      d[j] = s;
-    }
-  }
-
-  // Columns j.. of d in blocks of B while B fit; returns the first column left.
-  template <int B>
-  int blockProduct(const double* Xs, int e0, int e1, double* d, int j) const {
-    using Block = Eigen::Array<double, B, 1>;
-    const int nz = nx_ + nu_;
-    for (; j + B <= nz; j += B) {
-      Block s = Block::Zero();
-      for (int e = e0; e < e1; ++e)
-        s +=
-            vals_[e] * Eigen::Map<const Block>(Xs + static_cast<std::ptrdiff_t>(cols_[e]) * nz + j);
-      Eigen::Map<Block>(d + j) = s;
-    }
-    return j;
+    simd::sparseRowProduct(nz, e1 - e0, vals_.data() + e0, cols_.data() + e0, Xs, nz, d);
   }
 
   // End of row r's entries: the fixed pattern keeps the start of row r + 1, the scan counts.

@@ -65,22 +65,22 @@ class RtiSolver {
     b0lo_ = VecX::Zero(nc_);
     b0hi_ = VecX::Zero(nc_);
     const int rows = std::max({d_.nr, d_.nh, d_.nrT, d_.nhT, 1});
-    Pk_ = MatXX::Zero(rows, nx);
-    JU_ = MatXX::Zero(rows, nU_);
-    Jx0_ = MatXX::Zero(rows, nx);
-    cst_ = VecX::Zero(rows);
-    rowIdx_ = Eigen::ArrayXi::Zero(rows);
-    colIdx_ = Eigen::ArrayXi::Zero(nx);
-    Jc_ = MatXX::Zero(rows, nx);
-    Sc_ = MatXX::Zero(nx, nx + nu);
-    JUc_ = MatXX::Zero(rows, nU_);
-    Jx0c_ = MatXX::Zero(rows, nx);
-    cstc_ = VecX::Zero(rows);
-    JUz_ = MatXX::Zero(nx + nu, nU_);
-    Jx0z_ = MatXX::Zero(nx + nu, nx);
-    cz_ = VecX::Zero(nx + nu);
-    tmpZ_ = VecX::Zero(nx + nu);
-    vz_ = VecX::Zero(nx + nu);
+    pulledState_ = MatXX::Zero(rows, nx);
+    pulledU_ = MatXX::Zero(rows, nU_);
+    pulledX0_ = MatXX::Zero(rows, nx);
+    pulledOffset_ = VecX::Zero(rows);
+    stateRowIdx_ = Eigen::ArrayXi::Zero(rows);
+    stateColIdx_ = Eigen::ArrayXi::Zero(nx);
+    compactJ_ = MatXX::Zero(rows, nx);
+    compactS_ = MatXX::Zero(nx, nx + nu);
+    compactU_ = MatXX::Zero(rows, nU_);
+    compactX0_ = MatXX::Zero(rows, nx);
+    compactOffset_ = VecX::Zero(rows);
+    smoothU_ = MatXX::Zero(nx + nu, nU_);
+    smoothX0_ = MatXX::Zero(nx + nu, nx);
+    smoothOffset_ = VecX::Zero(nx + nu);
+    smoothHOffset_ = VecX::Zero(nx + nu);
+    smoothGrad_ = VecX::Zero(nx + nu);
     B_ = MatXX::Zero(nU_, nU_);
     gLold_ = VecX::Zero(nU_);
     gLnew_ = VecX::Zero(nU_);
@@ -88,8 +88,8 @@ class RtiSolver {
     yB_ = VecX::Zero(nU_);
     Bs_ = VecX::Zero(nU_);
     yC_ = VecX::Zero(nc_);
-    HJU_ = MatXX::Zero(nx + nu, nU_);
-    HJx0_ = MatXX::Zero(nx + nu, nx);
+    smoothHU_ = MatXX::Zero(nx + nu, nU_);
+    smoothHX0_ = MatXX::Zero(nx + nu, nx);
     ru_ = VecX::Zero(d_.nru);
     Jru_ = MatXX::Zero(d_.nru, nu);
     dx0_ = VecX::Zero(nx);
@@ -99,7 +99,7 @@ class RtiSolver {
     xOld_.assign(d_.N + 1, VecX::Zero(nx));
     lsRows_ = Eigen::ArrayXi::Zero(rows);
     mirror_ = Eigen::ArrayXi::Zero(rows);
-    JUt_ = MatXX::Zero(nU_, rows);
+    lsRowsUT_ = MatXX::Zero(nU_, rows);
     // Optional fixed pattern of [F_x F_u] (ocp/ocp.hpp): no scan of F_x at every RK4 stage.
     if constexpr (requires { problem.dynamicsSparsity(); }) {
       const MatXX& pattern = problem.dynamicsSparsity();
@@ -356,8 +356,8 @@ class RtiSolver {
   }
 
   // Jacobian rows J (rows x (nx + nu)) of a node quantity at node n of interval k, pulled
-  // back: JU_ = d/dU, Jx0_ = d/dx_0, cst_ = the offset from e_k (to add to the value).
-  // Only the m rows of J with a nonzero state part and the q state columns they touch enter
+  // back: pulledU_ = d/dU, pulledX0_ = d/dx_0, pulledOffset_ = the offset from e_k (to add to the
+  // value). Only the m rows of J with a nonzero state part and the q state columns they touch enter
   // the products (residual rows of zero weight, constraints on a few states); the other rows
   // pull back to zero apart from their control part. A row whose state part is the negative
   // of the previous such row's (the two sides of a tightened input bound, method (7)) pulls
@@ -368,25 +368,25 @@ class RtiSolver {
     int m = 0, q = 0, t = 0;
     for (int r = 0; r < rows; ++r) {
       const bool state = (J.row(r).head(nx).array() != 0).any();
-      if (state) rowIdx_(m++) = r;
+      if (state) stateRowIdx_(m++) = r;
       if (state || (J.row(r).tail(nu).array() != 0).any()) lsRows_(t++) = r;
     }
     nLs_ = t;
     for (int c = 0; c < nx; ++c)
-      if ((J.col(c).head(rows).array() != 0).any()) colIdx_(q++) = c;
-    auto JU = JU_.topRows(rows);
+      if ((J.col(c).head(rows).array() != 0).any()) stateColIdx_(q++) = c;
+    auto JU = pulledU_.topRows(rows);
     JU.setZero();
     JU.middleCols(k * nu, nu) = J.topRows(rows).rightCols(nu);
-    Jx0_.topRows(rows).setZero();
-    cst_.head(rows).setZero();
+    pulledX0_.topRows(rows).setZero();
+    pulledOffset_.head(rows).setZero();
     if (m == 0) return;
-    const auto ci = colIdx_.head(q);
+    const auto ci = stateColIdx_.head(q);
     // Distinct state parts (up to sign): mirror_(i) = +-(1 + the distinct row of row i).
     int nd = 0;
     for (int i = 0; i < m; ++i) {
-      const int r = rowIdx_(i);
+      const int r = stateRowIdx_(i);
       if (i > 0) {
-        const int rp = rowIdx_(i - 1);
+        const int rp = stateRowIdx_(i - 1);
         bool negated = true;
         for (int j = 0; j < q && negated; ++j) negated = J(r, ci(j)) == -J(rp, ci(j));
         if (negated) {
@@ -394,38 +394,38 @@ class RtiSolver {
           continue;
         }
       }
-      Jc_.row(nd).head(q) = J(r, ci);
+      compactJ_.row(nd).head(q) = J(r, ci);
       mirror_(i) = ++nd;
     }
-    auto Jc = Jc_.topLeftCorner(nd, q);
-    auto Sc = Sc_.topRows(q);
+    auto Jc = compactJ_.topLeftCorner(nd, q);
+    auto Sc = compactS_.topRows(q);
     Sc = Sn_[n](ci, Eigen::all);
-    auto Pk = Pk_.topRows(nd);
+    auto Pk = pulledState_.topRows(nd);
     assignProduct(Pk, Jc, Sc.leftCols(nx));
-    auto JUc = JUc_.topRows(nd);
+    auto JUc = compactU_.topRows(nd);
     if (k > 0) assignProduct(JUc.leftCols(k * nu), Pk, Mu_[k].leftCols(k * nu));
     assignProduct(JUc.middleCols(k * nu, nu), Jc, Sc.rightCols(nu));
     if (k == 0) {
-      Jx0c_.topRows(nd) = Pk;  // Mx_0 = I, e_0 = 0
-      cstc_.head(nd).setZero();
+      compactX0_.topRows(nd) = Pk;  // Mx_0 = I, e_0 = 0
+      compactOffset_.head(nd).setZero();
     } else {
-      assignProduct(Jx0c_.topRows(nd), Pk, Mx_[k]);
-      cstc_.head(nd).noalias() = Pk * e_[k];
+      assignProduct(compactX0_.topRows(nd), Pk, Mx_[k]);
+      compactOffset_.head(nd).noalias() = Pk * e_[k];
     }
     for (int i = 0; i < m; ++i) {
-      const int r = rowIdx_(i), j = std::abs(mirror_(i)) - 1;
+      const int r = stateRowIdx_(i), j = std::abs(mirror_(i)) - 1;
       const double sign = mirror_(i) > 0 ? 1.0 : -1.0;
       if (k > 0) JU.row(r).head(k * nu) = sign * JUc.row(j).head(k * nu);
       JU.row(r).segment(k * nu, nu) += sign * JUc.row(j).segment(k * nu, nu);
-      Jx0_.row(r) = sign * Jx0c_.row(j);
-      cst_(r) = sign * cstc_(j);
+      pulledX0_.row(r) = sign * compactX0_.row(j);
+      pulledOffset_(r) = sign * compactOffset_(j);
     }
   }
   void pullBackTerminal(const MatXX& J, int rows) {
     const int nx = d_.nx;
-    assignProduct(JU_.topRows(rows), J.leftCols(nx), Mu_[d_.N]);
-    assignProduct(Jx0_.topRows(rows), J.leftCols(nx), Mx_[d_.N]);
-    cst_.head(rows).noalias() = J.leftCols(nx) * e_[d_.N];
+    assignProduct(pulledU_.topRows(rows), J.leftCols(nx), Mu_[d_.N]);
+    assignProduct(pulledX0_.topRows(rows), J.leftCols(nx), Mx_[d_.N]);
+    pulledOffset_.head(rows).noalias() = J.leftCols(nx) * e_[d_.N];
     nLs_ = 0;
     for (int r = 0; r < rows; ++r)
       if ((J.row(r).head(nx).array() != 0).any()) lsRows_(nLs_++) = r;
@@ -435,21 +435,22 @@ class RtiSolver {
   // The rank-t update is written out: Eigen's blocked one costs more than the sums on these
   // small blocks, and a zero entry of JU skips its column.
   void accumulateLeastSquares(const VecX& r, int rows, double w, int c) {
-    cst_.head(rows) += r.head(rows);
+    pulledOffset_.head(rows) += r.head(rows);
     const int t = nLs_, nx = d_.nx;
-    for (int i = 0; i < t; ++i) JUt_.col(i).head(c) = JU_.row(lsRows_(i)).head(c).transpose();
+    for (int i = 0; i < t; ++i)
+      lsRowsUT_.col(i).head(c) = pulledU_.row(lsRows_(i)).head(c).transpose();
     for (int b = 0; b < c; ++b)
       for (int i = 0; i < t; ++i) {
-        const double s = w * JUt_(b, i);
-        if (s != 0) qp_.H.col(b).head(b + 1) += s * JUt_.col(i).head(b + 1);
+        const double s = w * lsRowsUT_(b, i);
+        if (s != 0) qp_.H.col(b).head(b + 1) += s * lsRowsUT_.col(i).head(b + 1);
       }
     for (int i = 0; i < t; ++i) {
       const int row = lsRows_(i);
-      const double s = w * cst_(row);
-      if (s != 0) g0_.head(c) += s * JUt_.col(i).head(c);
+      const double s = w * pulledOffset_(row);
+      if (s != 0) g0_.head(c) += s * lsRowsUT_.col(i).head(c);
       for (int j = 0; j < nx; ++j) {
-        const double sj = w * Jx0_(row, j);
-        if (sj != 0) Gx_.col(j).head(c) += sj * JUt_.col(i).head(c);
+        const double sj = w * pulledX0_(row, j);
+        if (sj != 0) Gx_.col(j).head(c) += sj * lsRowsUT_.col(i).head(c);
       }
     }
   }
@@ -460,33 +461,34 @@ class RtiSolver {
     if (!e.hasHessian) {
       // A gradient alone: g0 += w JUz^T g through S_n^T g_x, two matrix-vector products
       // instead of the products that form JUz and Jx0z (docs/performance.md).
-      vz_.noalias() = Sn_[n].transpose() * e.g.head(nx);
+      smoothGrad_.noalias() = Sn_[n].transpose() * e.g.head(nx);
       if (k > 0)
-        g0_.head(k * nu).noalias() += w * (Mu_[k].leftCols(k * nu).transpose() * vz_.head(nx));
-      g0_.segment(k * nu, nu) += w * (vz_.tail(nu) + e.g.tail(nu));
+        g0_.head(k * nu).noalias() +=
+            w * (Mu_[k].leftCols(k * nu).transpose() * smoothGrad_.head(nx));
+      g0_.segment(k * nu, nu) += w * (smoothGrad_.tail(nu) + e.g.tail(nu));
       return;
     }
     // Rows of dz: the state part is S_n [dx_k; du_k], the control part du_k.
-    JUz_.topRows(nx).setZero();
+    smoothU_.topRows(nx).setZero();
     if (k > 0)
-      assignProduct(JUz_.topRows(nx).leftCols(k * nu), Sn_[n].leftCols(nx),
+      assignProduct(smoothU_.topRows(nx).leftCols(k * nu), Sn_[n].leftCols(nx),
                     Mu_[k].leftCols(k * nu));
-    JUz_.topRows(nx).middleCols(k * nu, nu) = Sn_[n].rightCols(nu);
-    JUz_.bottomRows(nu).setZero();
-    JUz_.bottomRows(nu).middleCols(k * nu, nu).setIdentity();
-    assignProduct(Jx0z_.topRows(nx), Sn_[n].leftCols(nx), Mx_[k]);
-    Jx0z_.bottomRows(nu).setZero();
-    cz_.head(nx).noalias() = Sn_[n].leftCols(nx) * e_[k];
-    cz_.tail(nu).setZero();
-    g0_.noalias() += w * (JUz_.transpose() * e.g);
+    smoothU_.topRows(nx).middleCols(k * nu, nu) = Sn_[n].rightCols(nu);
+    smoothU_.bottomRows(nu).setZero();
+    smoothU_.bottomRows(nu).middleCols(k * nu, nu).setIdentity();
+    assignProduct(smoothX0_.topRows(nx), Sn_[n].leftCols(nx), Mx_[k]);
+    smoothX0_.bottomRows(nu).setZero();
+    smoothOffset_.head(nx).noalias() = Sn_[n].leftCols(nx) * e_[k];
+    smoothOffset_.tail(nu).setZero();
+    g0_.noalias() += w * (smoothU_.transpose() * e.g);
     if (e.hasHessian) {
       // Hessian terms: H += w JU^T Hc JU, g0 += w JU^T Hc cz, Gx += w JU^T Hc Jx0.
-      tmpZ_ = e.H * cz_;
-      g0_.noalias() += w * (JUz_.transpose() * tmpZ_);
-      HJU_.noalias() = e.H * JUz_;
-      qp_.H.noalias() += w * (JUz_.transpose() * HJU_);
-      HJx0_.noalias() = e.H * Jx0z_;
-      Gx_.noalias() += w * (JUz_.transpose() * HJx0_);
+      smoothHOffset_ = e.H * smoothOffset_;
+      g0_.noalias() += w * (smoothU_.transpose() * smoothHOffset_);
+      smoothHU_.noalias() = e.H * smoothU_;
+      qp_.H.noalias() += w * (smoothU_.transpose() * smoothHU_);
+      smoothHX0_.noalias() = e.H * smoothX0_;
+      Gx_.noalias() += w * (smoothU_.transpose() * smoothHX0_);
     }
   }
   // The terminal smooth term must be linear in x_N (its Hessian is not read).
@@ -496,11 +498,11 @@ class RtiSolver {
     g0_.noalias() += Mu_[d_.N].transpose() * e.g.head(nx);
   }
   void storeConstraints(const NodeEval& e, int rows, int row) {
-    qp_.A.middleRows(row, rows) = JU_.topRows(rows);
-    Cx_.middleRows(row, rows) = Jx0_.topRows(rows);
+    qp_.A.middleRows(row, rows) = pulledU_.topRows(rows);
+    Cx_.middleRows(row, rows) = pulledX0_.topRows(rows);
     // lo <= h + cst + J dU + Jx0 dx0 <= hi
-    b0lo_.segment(row, rows) = e.hlo.head(rows) - e.h.head(rows) - cst_.head(rows);
-    b0hi_.segment(row, rows) = e.hhi.head(rows) - e.h.head(rows) - cst_.head(rows);
+    b0lo_.segment(row, rows) = e.hlo.head(rows) - e.h.head(rows) - pulledOffset_.head(rows);
+    b0hi_.segment(row, rows) = e.hhi.head(rows) - e.h.head(rows) - pulledOffset_.head(rows);
   }
 
   // Applies the QP step. Multiple-shooting mode: linearised node update. Rollout mode:
@@ -628,20 +630,32 @@ class RtiSolver {
   MatXX B_;
   VecX gLold_, gLnew_, sB_, yB_, Bs_, yC_;
 
+  // The linearisation point (nodes x_, controls u_), every integrator node xn_ with its
+  // sensitivity Sn_ = d xn / d(x_k, u_k), the gaps, and the saved point of a line search.
   std::vector<VecX> x_, u_, xn_, e_, gap_, uOld_, xOld_;
   using RowMat = Rk4Sensitivity::RowMat;
   std::vector<RowMat> Sn_;  ///< row-major like the integrator's stages (no copy per step)
+  // Condensing: dx_k = Mx_k dx_0 + Mu_k dU + e_k.
   std::vector<MatXX> Mx_, Mu_;
   NodeEval node_, term_;
-  MatXX Gx_, Cx_, Pk_, JU_, Jx0_, JUz_, Jx0z_, HJU_, HJx0_;
-  VecX g0_, b0lo_, b0hi_, cst_, cz_, tmpZ_, vz_, ru_, dx0_, x0new_, xr_;
+  // The QP's dx_0 terms: g = g0_ + Gx_ dx_0, bounds b0lo_/b0hi_ - Cx_ dx_0.
+  MatXX Gx_, Cx_;
+  VecX g0_, b0lo_, b0hi_;
+  // One node's rows pulled back onto (dx_0, dU): pulledU_ = d/dU, pulledX0_ = d/dx_0,
+  // pulledOffset_ = the part from e_k; pulledState_ = J_x S_x (the rows through x_k).
+  MatXX pulledState_, pulledU_, pulledX0_;
+  VecX pulledOffset_;
+  // A smooth cost term's rows dz = (dx, du) of a node in (dx_0, dU), and H times them.
+  MatXX smoothU_, smoothX0_, smoothHU_, smoothHX0_;
+  VecX smoothOffset_, smoothHOffset_, smoothGrad_;
+  VecX ru_, dx0_, x0new_, xr_;
   // pullBack's compaction: nonzero rows and state columns of J, and the compact products;
   // the rows of distinct state parts (mirror_), and the nonzero rows for the least squares.
-  Eigen::ArrayXi rowIdx_, colIdx_, mirror_, lsRows_;
+  Eigen::ArrayXi stateRowIdx_, stateColIdx_, mirror_, lsRows_;
   int nLs_ = 0;
-  MatXX JUt_;  ///< the least squares' rows of JU, transposed
-  MatXX Jc_, Sc_, JUc_, Jx0c_;
-  VecX cstc_;
+  MatXX lsRowsUT_;  ///< the least squares' rows of JU, transposed
+  MatXX compactJ_, compactS_, compactU_, compactX0_;
+  VecX compactOffset_;
   MatXX Jru_;
 };
 
