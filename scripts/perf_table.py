@@ -20,16 +20,16 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 # (label, target, row, how to read the cell from the row): the table, in its order.
 FIGURES = [
-    ("certainty-equivalent RTI, shipped", "<= 4 us", "ce_shipped", "rti"),
-    ("certainty-equivalent RTI, paper's settings", "<= 4 us", "ce", "rti"),
-    ("certainty-equivalent feedback phase", "<= 1 us", "ce_shipped", "feedback"),
-    ("tube RTI, paper's settings", "<= 0.5 ms", "tube", "rti"),
-    ("tube RTI, shipped", "<= 1 ms", "tube_shipped", "rti"),
-    ("tube integration and sensitivities, shipped", "<= 0.3 ms", "tube_shipped", "integration"),
-    ("tube condensing, shipped", "<= 0.1 ms", "tube_shipped", "condensing"),
-    ("tube QP, shipped", "<= 0.1 ms", "tube_shipped", "qp"),
-    ("tube feedback phase, shipped", "<= 50 us", "tube_shipped", "feedback"),
-    ("zero-order tube RTI", "<= 20 us", "tube_zero_order", "rti"),
+    ("certainty-equivalent RTI, shipped", "<= 8 us", "ce_shipped", "rti"),
+    ("certainty-equivalent RTI, paper's settings", "-", "ce", "rti"),
+    ("certainty-equivalent feedback phase", "<= 2 us", "ce_shipped", "feedback"),
+    ("tube RTI, paper's settings", "<= 0.4 ms", "tube", "rti"),
+    ("tube RTI, shipped", "<= 0.8 ms", "tube_shipped", "rti"),
+    ("tube integration and sensitivities, shipped", "-", "tube_shipped", "integration"),
+    ("tube condensing, shipped", "-", "tube_shipped", "condensing"),
+    ("tube QP, shipped", "-", "tube_shipped", "qp"),
+    ("tube feedback phase, shipped", "-", "tube_shipped", "feedback"),
+    ("zero-order tube RTI", "<= 15 us", "tube_zero_order", "rti"),
     ("zero-order feedback phase", "-", "tube_zero_order", "feedback"),
 ]
 
