@@ -127,3 +127,26 @@ TEST(TubeDynamics, ExactTubeStaysPositiveDefiniteFromEpsI) {
     }
   }
 }
+
+TEST(TubeDynamics, StructuredLinearizationKeepsRhs) {
+  // rhs<double> linearises by the structured linearisation (model/linearization.hpp): the
+  // kernel on linearize()'s A, B, fx gives the same zdot (A, B may differ in the sign of a
+  // zero only, and the kernel skips exact zeros).
+  Fixture fx;
+  for (int trial = 0; trial < 20; ++trial) {
+    Vec<10> q;
+    Mat<10, 10> Q, Om, A;
+    Vec<Dyn::nv> v;
+    fx.random(q, Q, v);
+    const Vec<Dyn::nz> z = Layout::packState(q, Q);
+    Vec<Dyn::nz> zdot, ref;
+    ASSERT_TRUE(fx.dyn.rhs<double>(z, v, zdot));
+    Mat<10, 3> B;
+    Vec<10> f;
+    linearize(fx.m, q, fx.m.system().W.q, A, B, &f);
+    ASSERT_TRUE(fx.b.omega<double>(q, Q, Om));
+    Dyn::Terms<double> t;
+    fx.dyn.rate<double>(f, A, B, Om, Q, v, ref, t);
+    EXPECT_EQ(zdot, ref);
+  }
+}

@@ -19,6 +19,7 @@
 
 #include "tubempc/core/error.hpp"
 #include "tubempc/model/derivatives.hpp"
+#include "tubempc/model/linearization.hpp"
 #include "tubempc/ocp/ocp.hpp"
 
 namespace tubempc {
@@ -108,7 +109,7 @@ class CeOcp {
 
   bool dynamics(const VecX& x, const VecX& u, VecX& xdot, MatXX* J) const {
     if (J) J->rightCols(ns_).setZero();  // the slacks do not enter the dynamics
-    return nominalDynamics(m_, x, u, xdot, J);
+    return nominalDynamics(lin_, m_, x, u, xdot, J);
   }
 
   bool node(int, int s, const VecX& x, const VecX& u, NodeEval& e, bool) const {
@@ -170,6 +171,7 @@ class CeOcp {
   }
 
   M m_;
+  StructuredLinearization<M> lin_{m_};  ///< A of the dynamics (after m_: it traces m_)
   CeOcpSettings s_;
   OcpDims d_;
   int ns_ = 0;

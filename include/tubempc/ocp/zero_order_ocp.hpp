@@ -20,6 +20,7 @@
 
 #include "tubempc/core/error.hpp"
 #include "tubempc/model/derivatives.hpp"
+#include "tubempc/model/linearization.hpp"
 #include "tubempc/ocp/ocp.hpp"
 #include "tubempc/ocp/tube_ocp.hpp"
 
@@ -114,7 +115,7 @@ class ZeroOrderOcp {
   double pathBackoff(int k, int s, int r) const { return pathBackoff_(r, k * (d_.steps + 1) + s); }
 
   bool dynamics(const VecX& x, const VecX& u, VecX& xdot, MatXX* J) const {
-    return nominalDynamics(dyn_.model(), x, u, xdot, J);
+    return nominalDynamics(dyn_.linearization(), dyn_.model(), x, u, xdot, J);
   }
 
   bool node(int k, int s, const VecX& x, const VecX&, NodeEval& e, bool) const {

@@ -26,7 +26,7 @@
 // nested boxes recover most of it (factor 1.41 at q = 0 for K = 4, exact as K -> inf) for K
 // times the evaluations. docs/bounder.md has the measured figures.
 //
-// The enclosures. At construction a structural tracer (PairTrace below: value-independent,
+// The enclosures. At construction a structural tracer (model/pair_trace.hpp: value-independent,
 // rigorous, exact for branch-free f) finds the pairs (j, k) for which some d^2 f_i / dz_j dz_k
 // is not identically zero, and for each pair the rows i concerned. The nonlinear directions N
 // are the inputs in some pair. A Hessian entry depends only on inputs in N (if H_ijk depended
@@ -86,144 +86,14 @@
 
 #include "tubempc/core/error.hpp"
 #include "tubempc/core/interval.hpp"
+#include "tubempc/model/pair_trace.hpp"
 #include "tubempc/model/system.hpp"
 
 namespace tubempc {
 
 namespace auto_bounder_detail {
 
-/// Structural second-order tracer over N inputs: d, the inputs a quantity depends on; p (N x N
-/// bits, symmetric), the pairs (j, k) whose second derivative may be nonzero. Value-independent:
-/// a superset of the nonzero pattern of the Hessian at every point, for branch-free code.
-template <int N>
-struct PairTrace {
-  double v = 0;
-  std::bitset<N> d;
-  std::bitset<N * N> p;
-
-  PairTrace() = default;
-  template <class S, class = std::enable_if_t<std::is_arithmetic_v<S>>>
-  PairTrace(S x) : v(static_cast<double>(x)) {}  // NOLINT(google-explicit-constructor)
-
-  static PairTrace variable(double x, int i) {
-    PairTrace r(x);
-    r.d.set(i);
-    return r;
-  }
-  bool pair(int j, int k) const { return p.test(j * N + k); }
-  void addOuter(const std::bitset<N>& a, const std::bitset<N>& b) {
-    if (a.none() || b.none()) return;
-    for (int i = 0; i < N; ++i)
-      if (a.test(i))
-        for (int j = 0; j < N; ++j)
-          if (b.test(j)) {
-            p.set(i * N + j);
-            p.set(j * N + i);
-          }
-  }
-
-  PairTrace& operator+=(const PairTrace& b) {
-    v += b.v;
-    d |= b.d;
-    p |= b.p;
-    return *this;
-  }
-  PairTrace& operator-=(const PairTrace& b) {
-    v -= b.v;
-    d |= b.d;
-    p |= b.p;
-    return *this;
-  }
-  // (ab)'' = a'' b + a' b'^T + b' a'^T + a b''.
-  PairTrace& operator*=(const PairTrace& b) {
-    p |= b.p;
-    addOuter(d, b.d);
-    d |= b.d;
-    v *= b.v;
-    return *this;
-  }
-  // a / b = a (1/b), (1/b)'' = 2 b' b'^T / b^3 - b'' / b^2.
-  PairTrace& operator/=(const PairTrace& b) {
-    PairTrace inv = b;
-    inv.addOuter(b.d, b.d);
-    inv.v = 1.0 / b.v;
-    return *this *= inv;
-  }
-};
-
-#define TUBEMPC_PAIR_BINARY(op, opassign)                                      \
-  template <int N>                                                             \
-  PairTrace<N> operator op(PairTrace<N> a, const PairTrace<N>& b) {            \
-    return a opassign b;                                                       \
-  }                                                                            \
-  template <int N, class S, class = std::enable_if_t<std::is_arithmetic_v<S>>> \
-  PairTrace<N> operator op(PairTrace<N> a, const S& b) {                       \
-    return a opassign PairTrace<N>(b);                                         \
-  }                                                                            \
-  template <int N, class S, class = std::enable_if_t<std::is_arithmetic_v<S>>> \
-  PairTrace<N> operator op(const S& a, const PairTrace<N>& b) {                \
-    return PairTrace<N>(a) opassign b;                                         \
-  }
-TUBEMPC_PAIR_BINARY(+, +=)
-TUBEMPC_PAIR_BINARY(-, -=)
-TUBEMPC_PAIR_BINARY(*, *=)
-TUBEMPC_PAIR_BINARY(/, /=)
-#undef TUBEMPC_PAIR_BINARY
-
-template <int N>
-PairTrace<N> operator-(PairTrace<N> a) {
-  a.v = -a.v;
-  return a;
-}
-template <int N>
-PairTrace<N> operator+(const PairTrace<N>& a) {
-  return a;
-}
-
-// A smooth nonlinear function of a: (g(a))'' = g'' a' a'^T + g' a''.
-template <int N>
-PairTrace<N> nonlinear(const PairTrace<N>& a, double value) {
-  PairTrace<N> r = a;
-  r.v = value;
-  r.addOuter(a.d, a.d);
-  return r;
-}
-template <int N>
-PairTrace<N> sin(const PairTrace<N>& a) {
-  return nonlinear(a, std::sin(a.v));
-}
-template <int N>
-PairTrace<N> cos(const PairTrace<N>& a) {
-  return nonlinear(a, std::cos(a.v));
-}
-template <int N>
-PairTrace<N> tan(const PairTrace<N>& a) {
-  return nonlinear(a, std::tan(a.v));
-}
-template <int N>
-PairTrace<N> exp(const PairTrace<N>& a) {
-  return nonlinear(a, std::exp(a.v));
-}
-template <int N>
-PairTrace<N> log(const PairTrace<N>& a) {
-  return nonlinear(a, std::log(a.v));
-}
-template <int N>
-PairTrace<N> sqrt(const PairTrace<N>& a) {
-  return nonlinear(a, std::sqrt(a.v));
-}
-template <int N>
-PairTrace<N> pow(const PairTrace<N>& a, double e) {
-  return nonlinear(a, std::pow(a.v, e));
-}
-template <int N>
-PairTrace<N> atan(const PairTrace<N>& a) {
-  return nonlinear(a, std::atan(a.v));
-}
-template <int N>
-PairTrace<N> tanh(const PairTrace<N>& a) {
-  return nonlinear(a, std::tanh(a.v));
-}
+using trace_detail::PairTrace;
 
 /// A second-order forward jet along two seeded inputs z_j, z_k whose parts are intervals with
 /// ends of type T: v (the value), a = d/dz_j, b = d/dz_k, ab = d^2/dz_j dz_k, each enclosing the
@@ -474,22 +344,6 @@ concept DependencyTracer = requires(const T& t) {
 }  // namespace tubempc
 
 namespace Eigen {
-template <int N>
-struct NumTraits<tubempc::auto_bounder_detail::PairTrace<N>> : NumTraits<double> {
-  using Real = tubempc::auto_bounder_detail::PairTrace<N>;
-  using NonInteger = tubempc::auto_bounder_detail::PairTrace<N>;
-  using Nested = tubempc::auto_bounder_detail::PairTrace<N>;
-  using Literal = tubempc::auto_bounder_detail::PairTrace<N>;
-  enum {
-    IsComplex = 0,
-    IsInteger = 0,
-    IsSigned = 1,
-    RequireInitialization = 1,
-    ReadCost = 3,
-    AddCost = 3,
-    MulCost = 3
-  };
-};
 template <class T, bool D>
 struct NumTraits<tubempc::auto_bounder_detail::IntervalJet<T, D>> : NumTraits<double> {
   using Real = tubempc::auto_bounder_detail::IntervalJet<T, D>;

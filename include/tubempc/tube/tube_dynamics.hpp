@@ -9,8 +9,10 @@
 // "method" = docs/method.md, the project's method page.
 #pragma once
 #include <array>
+#include <type_traits>
 
 #include "tubempc/model/derivatives.hpp"
+#include "tubempc/model/linearization.hpp"
 #include "tubempc/tube/bounder.hpp"
 #include "tubempc/tube/sym_pack.hpp"
 
@@ -80,7 +82,8 @@ class TubeDynamics {
   template <class T>
   using Terms = ShapeTerms<nx, nw, T>;
 
-  TubeDynamics(const M& model, const Bounder& bounder) : model_(model), bounder_(bounder) {
+  TubeDynamics(const M& model, const Bounder& bounder)
+      : model_(model), bounder_(bounder), lin_(model_) {
     const auto& G = model_.system().G;
     for (int l = 0; l < nu; ++l)
       for (int r = 0; r < nx; ++r)
@@ -89,6 +92,19 @@ class TubeDynamics {
 
   const M& model() const { return model_; }
   const Bounder& bounder() const { return bounder_; }
+  /// The structured linearisation of the model (model/linearization.hpp).
+  const StructuredLinearization<M>& linearization() const { return lin_; }
+
+  /// A, B (and fx) at (q, q_w): the structured linearisation at T = double, linearize()
+  /// otherwise (duals and tracers of q must see every direction's dependence on q).
+  template <class T>
+  void linearizeAt(const Vec<nx, T>& q, Mat<nx, nx, T>& A, Mat<nx, nw, T>& B,
+                   Vec<nx, T>* fx = nullptr) const {
+    if constexpr (std::is_same_v<T, double>)
+      lin_(model_, q, model_.system().W.q, A, B, fx);
+    else
+      linearize(model_, q, Vec<nw, T>(model_.system().W.q.template cast<T>()), A, B, fx);
+  }
 
   /// Phi of method section 2. Returns false where the bounder is not valid.
   template <class T>
@@ -97,7 +113,7 @@ class TubeDynamics {
     Mat<nx, nx, T> A, Om;
     Mat<nx, nw, T> B;
     if (!bounder_.template omega<T>(q, Q, Om)) return false;
-    linearize(model_, q, Vec<nw, T>(model_.system().W.q.template cast<T>()), A, B);
+    linearizeAt<T>(q, A, B);
     const Vec<nv, T> v = Layout::packControls(lambda, kappa, Vec<nu, T>(Vec<nu, T>::Zero()), K);
     Terms<T> t;
     Vec<nQ, T> packed;
@@ -124,7 +140,7 @@ class TubeDynamics {
     if (!bounder_.template omega<T>(q, Q, Om)) return false;
     Mat<nx, nw, T> B;
     Vec<nx, T> fx;
-    linearize(model_, q, Vec<nw, T>(model_.system().W.q.template cast<T>()), A, B, &fx);
+    linearizeAt<T>(q, A, B, &fx);
     Terms<T> t;
     rate<T>(fx, A, B, Om, Q, v, zdot, t);
     return true;
@@ -214,6 +230,7 @@ class TubeDynamics {
 
   M model_;
   Bounder bounder_;
+  StructuredLinearization<M> lin_;
   std::array<std::array<int, nx>, nu> gRows_{};  ///< nonzero rows of each column of G
   std::array<int, nu> gNnz_{};
 };
