@@ -188,7 +188,11 @@ TEST(RunCommand, EveryModelRunsFromItsScenarioFile) {
     EXPECT_EQ(zt.at("violating_runs"), 0) << name;
     EXPECT_EQ(zt.at("tube_exits"), 0) << name;
     EXPECT_EQ(zt.at("input_bound_violations"), 0) << name;
-    EXPECT_LE(zt.at("fallbacks").get<int>(), zt.at("samples").get<int>() / 10) << name;
+    // A fallback is safe (the previous tube's law stays valid), and on the CSTR its count is
+    // chaotic: c7cd9fd's program fell back in 19 of 400 samples over 10 runs, and in 71 and 102
+    // of 400 with eps or w_K changed by 1e-5 relative (docs/performance.md, "The zero-order
+    // tube mode"). So the bound is a quarter of the samples: mostly published, not a count.
+    EXPECT_LE(zt.at("fallbacks").get<int>(), zt.at("samples").get<int>() / 4) << name;
   }
 }
 
