@@ -81,18 +81,17 @@ void evalRhs(const M& m, const Vec<M::nx>& x, const Vec<M::nu>& u, const Vec<M::
   xdot.noalias() += m.system().G * u;
 }
 
-/// The nominal dynamics xdot = f(x, q_w) + G u (u: its first nu entries) of an OCP over the
-/// model's states, and with J also [A G] into the first nx + nu columns of *J. False where
-/// xdot is not finite.
-template <InputAffineModel M>
-bool nominalDynamics(const M& m, const VecX& x, const VecX& u, VecX& xdot, MatXX* J) {
+/// nominalDynamics() with the state Jacobian from jac(x, A, fx) (A = df/dx, fx = f at (x, q_w)).
+template <InputAffineModel M, class Jac>
+bool nominalDynamicsWith(const M& m, const VecX& x, const VecX& u, VecX& xdot, MatXX* J,
+                         const Jac& jac) {
   constexpr int nx = M::nx, nu = M::nu;
   const auto& sys = m.system();
   const Vec<nx> xx = x;
   Vec<nx> fx;
   if (J) {
     Mat<nx, nx> A;
-    jacobianX(m, xx, sys.W.q, A, fx);
+    jac(xx, A, fx);
     J->leftCols(nx) = A;
     J->middleCols(nx, nu) = sys.G;
   } else {
@@ -101,6 +100,17 @@ bool nominalDynamics(const M& m, const VecX& x, const VecX& u, VecX& xdot, MatXX
   xdot = fx;
   xdot.noalias() += sys.G * u.head(nu);
   return xdot.allFinite();
+}
+
+/// The nominal dynamics xdot = f(x, q_w) + G u (u: its first nu entries) of an OCP over the
+/// model's states, and with J also [A G] into the first nx + nu columns of *J. False where
+/// xdot is not finite.
+template <InputAffineModel M>
+bool nominalDynamics(const M& m, const VecX& x, const VecX& u, VecX& xdot, MatXX* J) {
+  return nominalDynamicsWith(m, x, u, xdot, J,
+                             [&](const Vec<M::nx>& xx, Mat<M::nx, M::nx>& A, Vec<M::nx>& fx) {
+                               jacobianX(m, xx, m.system().W.q, A, fx);
+                             });
 }
 
 }  // namespace tubempc

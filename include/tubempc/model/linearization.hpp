@@ -161,21 +161,10 @@ class StructuredLinearization {
 template <InputAffineModel M>
 bool nominalDynamics(const StructuredLinearization<M>& lin, const M& m, const VecX& x,
                      const VecX& u, VecX& xdot, MatXX* J) {
-  constexpr int nx = M::nx, nu = M::nu;
-  const auto& sys = m.system();
-  const Vec<nx> xx = x;
-  Vec<nx> fx;
-  if (J) {
-    Mat<nx, nx> A;
-    lin.stateJacobian(m, xx, sys.W.q, A, fx);
-    J->leftCols(nx) = A;
-    J->middleCols(nx, nu) = sys.G;
-  } else {
-    m.template f<double>(xx, sys.W.q, fx);
-  }
-  xdot = fx;
-  xdot.noalias() += sys.G * u.head(nu);
-  return xdot.allFinite();
+  return nominalDynamicsWith(m, x, u, xdot, J,
+                             [&](const Vec<M::nx>& xx, Mat<M::nx, M::nx>& A, Vec<M::nx>& fx) {
+                               lin.stateJacobian(m, xx, m.system().W.q, A, fx);
+                             });
 }
 
 }  // namespace tubempc
