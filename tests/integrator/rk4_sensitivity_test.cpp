@@ -73,15 +73,22 @@ TEST(Rk4Sensitivity, TubeMatchesFiniteDifferences) {
   checkSensitivities(p, z, v, 0.2 / 3, 3, 1e-6);
 }
 
-TEST(Rk4Sensitivity, FourthOrderConvergence) {
-  // Halving h divides the error by about 16 (against a fine reference).
-  Quadrotor m;
+namespace {
+// The quadrotor's certainty-equivalent OCP with unit weights (its dynamics are what is tested).
+CeOcp<Quadrotor> quadrotorCe(const Quadrotor& m) {
   CeOcpSettings s;
   s.xref = VecX::Zero(10);
   s.uref = m.hoverInput();
   s.Pdiag = VecX::Ones(10);
   s.Rdiag = VecX::Ones(3);
-  CeOcp<Quadrotor> p(m, s);
+  return CeOcp<Quadrotor>(m, s);
+}
+}  // namespace
+
+TEST(Rk4Sensitivity, FourthOrderConvergence) {
+  // Halving h divides the error by about 16 (against a fine reference).
+  Quadrotor m;
+  const CeOcp<Quadrotor> p = quadrotorCe(m);
   auto dyn = [&](const VecX& x, const VecX& uu, VecX& xd, MatXX* J) {
     return p.dynamics(x, uu, xd, J);
   };
@@ -105,12 +112,7 @@ TEST(Rk4Sensitivity, FourthOrderConvergence) {
 // by verifyNext() and the scan takes over (same result again).
 TEST(Rk4Sensitivity, FixedPatternEqualsTheScanAndAWrongOneIsCaught) {
   Quadrotor m;
-  CeOcpSettings s;
-  s.xref = VecX::Zero(10);
-  s.uref = m.hoverInput();
-  s.Pdiag = VecX::Ones(10);
-  s.Rdiag = VecX::Ones(3);
-  CeOcp<Quadrotor> p(m, s);
+  const CeOcp<Quadrotor> p = quadrotorCe(m);
   auto dyn = [&](const VecX& x, const VecX& uu, VecX& xd, MatXX* J) {
     return p.dynamics(x, uu, xd, J);
   };
