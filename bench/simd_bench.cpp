@@ -1,6 +1,7 @@
-// The multi-versioned axpy (core/simd.hpp) against the same loop compiled for the build's
-// baseline (SSE2 in the portable build), on a tube-sized row (100: nz + nv of the quadrotor's
-// tube) and a CE-sized one (13). Run: ./build/bench/tubempc_bench --benchmark_filter=Axpy
+// The multi-versioned sparse row product (core/simd.hpp), the RK4 sensitivities' kernel, against
+// the same loop compiled for the build's baseline (SSE2 in the portable build): a tube-sized row
+// (13 entries over rows of 100: nz + nv of the quadrotor's tube) and a CE-sized one (2 entries
+// over rows of 13). Run: ./build/bench/tubempc_bench --benchmark_filter=SparseRow
 #include <benchmark/benchmark.h>
 
 #include <vector>
@@ -9,23 +10,28 @@
 
 namespace {
 
-// The baseline: the same loop, kept out of line so that it is compiled once, as the build's
-// other code is.
-[[gnu::noinline]] void plainAxpy(int n, double a, const double* __restrict x,
-                                 double* __restrict y) {
-  for (int i = 0; i < n; ++i) y[i] += a * x[i];
+// The baseline: one axpy per entry, kept out of line so that it is compiled once, as the
+// build's other code is (the same sums in the same order as the kernel's).
+[[gnu::noinline]] void plainRowProduct(int n, int ne, const double* vals, const int* cols,
+                                       const double* X, int ld, double* d) {
+  for (int j = 0; j < n; ++j) d[j] = 0;
+  for (int e = 0; e < ne; ++e)
+    for (int j = 0; j < n; ++j) d[j] += vals[e] * X[static_cast<long>(cols[e]) * ld + j];
 }
 
 template <bool Simd>
-void BM_Axpy(benchmark::State& st) {
-  const int n = static_cast<int>(st.range(0));
-  std::vector<double> x(static_cast<std::size_t>(n), 1.0), y(static_cast<std::size_t>(n), 0.0);
+void BM_SparseRow(benchmark::State& st) {
+  const int n = static_cast<int>(st.range(0)), ne = static_cast<int>(st.range(1)), rows = 65;
+  std::vector<double> X(static_cast<std::size_t>(rows) * n, 1e-3), d(static_cast<std::size_t>(n));
+  std::vector<double> vals(static_cast<std::size_t>(ne), 0.5);
+  std::vector<int> cols(static_cast<std::size_t>(ne));
+  for (int e = 0; e < ne; ++e) cols[e] = (e * 5) % rows;
   for (auto _ : st) {
     if constexpr (Simd)
-      tubempc::simd::axpy(n, 1e-9, x.data(), y.data());
+      tubempc::simd::sparseRowProduct(n, ne, vals.data(), cols.data(), X.data(), n, d.data());
     else
-      plainAxpy(n, 1e-9, x.data(), y.data());
-    benchmark::DoNotOptimize(y.data());
+      plainRowProduct(n, ne, vals.data(), cols.data(), X.data(), n, d.data());
+    benchmark::DoNotOptimize(d.data());
     benchmark::ClobberMemory();
   }
   st.SetLabel(Simd ? tubempc::simd::isa() : "baseline");
@@ -33,5 +39,5 @@ void BM_Axpy(benchmark::State& st) {
 
 }  // namespace
 
-BENCHMARK(BM_Axpy<false>)->Name("BM_AxpyBaseline")->Arg(13)->Arg(100)->Arg(6500);
-BENCHMARK(BM_Axpy<true>)->Name("BM_AxpySimd")->Arg(13)->Arg(100)->Arg(6500);
+BENCHMARK(BM_SparseRow<false>)->Name("BM_SparseRowBaseline")->Args({100, 13})->Args({13, 2});
+BENCHMARK(BM_SparseRow<true>)->Name("BM_SparseRowSimd")->Args({100, 13})->Args({13, 2});

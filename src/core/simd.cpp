@@ -14,14 +14,6 @@
 
 namespace tubempc::simd {
 
-TUBEMPC_CLONES void axpy(int n, double a, const double* __restrict x, double* __restrict y) {
-  for (int i = 0; i < n; ++i) y[i] += a * x[i];
-}
-
-TUBEMPC_CLONES void addScaled(int n, const double* x, double a, const double* z, double* y) {
-  for (int i = 0; i < n; ++i) y[i] = x[i] + a * z[i];
-}
-
 namespace {
 // Columns j..j+B of the sparse row product, the B sums held in registers over all entries.
 template <int B>

@@ -1,6 +1,6 @@
-// The multi-versioned kernels (core/simd.hpp) against the plain loops they replace: bitwise
-// equal for every length and offset (the clones may not fuse or re-associate), on the clone
-// this CPU picks.
+// The multi-versioned kernel (core/simd.hpp) against the plain loop it replaces: bitwise
+// equal for every length and entry count (the clones may not fuse or re-associate), on the
+// clone this CPU picks.
 #include "tubempc/core/simd.hpp"
 
 #include <gtest/gtest.h>
@@ -25,29 +25,6 @@ std::vector<double> randomVector(std::mt19937& rng, int n) {
 
 }  // namespace
 
-TEST(Simd, KernelsEqualThePlainLoopsBitwise) {
-  std::mt19937 rng(7);
-  for (int n = 0; n <= 70; ++n)
-    for (int off = 0; off < 3; ++off) {  // unaligned starts too
-      const auto x = randomVector(rng, n + off), z = randomVector(rng, n + off);
-      const auto y0 = randomVector(rng, n + off);
-      const double a = 0.3 + n * 1e-3;
-      auto y = y0, ref = y0;
-      simd::axpy(n, a, x.data() + off, y.data() + off);
-      for (int i = 0; i < n; ++i) ref[off + i] += a * x[off + i];
-      ASSERT_EQ(0, std::memcmp(y.data(), ref.data(), y.size() * sizeof(double))) << n;
-      auto w = y0;
-      simd::addScaled(n, x.data() + off, a, z.data() + off, w.data() + off);
-      for (int i = 0; i < n; ++i) ref[off + i] = x[off + i] + a * z[off + i];
-      for (int i = 0; i < off; ++i) ref[i] = y0[i];
-      ASSERT_EQ(0, std::memcmp(w.data() + off, ref.data() + off, n * sizeof(double))) << n;
-      // In place (y = x): the documented aliasing.
-      auto v = x;
-      simd::addScaled(n, v.data() + off, a, z.data() + off, v.data() + off);
-      ASSERT_EQ(0, std::memcmp(v.data() + off, ref.data() + off, n * sizeof(double))) << n;
-    }
-}
-
 TEST(Simd, SparseRowProductEqualsOneAxpyPerEntryBitwise) {
   std::mt19937 rng(11);
   for (int n : {0, 1, 7, 8, 13, 31, 32, 33, 100, 141})
@@ -70,10 +47,11 @@ TEST(Simd, SparseRowProductEqualsOneAxpyPerEntryBitwise) {
 TEST(Simd, ReportsTheCloneAndAllocatesNothing) {
   const std::string isa = simd::isa();
   EXPECT_TRUE(isa == "avx2" || isa == "sse2" || isa == "scalar") << isa;
-  std::vector<double> x(100, 1.0), y(100, 2.0);
+  std::vector<double> X(300, 1.0), d(100, 0.0);
+  const int cols[2] = {0, 2};
+  const double vals[2] = {0.5, 2.0};
   tubempc::testing::AllocationScope scope;
-  simd::axpy(100, 0.5, x.data(), y.data());
-  simd::addScaled(100, x.data(), 0.5, y.data(), y.data());
+  simd::sparseRowProduct(100, 2, vals, cols, X.data(), 100, d.data());
   EXPECT_EQ(scope.heapCalls(), 0u);
-  EXPECT_EQ(y[99], 1.0 + 0.5 * 2.5);
+  EXPECT_EQ(d[99], 2.5);
 }

@@ -10,12 +10,6 @@
 
 namespace tubempc::simd {
 
-/// y[i] += a x[i], i < n. x and y must not overlap.
-void axpy(int n, double a, const double* x, double* y);
-
-/// y[i] = x[i] + a z[i], i < n. y may be x; otherwise no overlaps.
-void addScaled(int n, const double* x, double a, const double* z, double* y);
-
 /// d[j] = sum_e vals[e] X[cols[e] ld + j] for j < n, e < ne: a sparse row times the rows of a
 /// row-major X (leading dimension ld). Each d[j] is summed in entry order from zero, as one
 /// axpy per entry would. d must not overlap X.
