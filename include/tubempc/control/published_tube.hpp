@@ -9,7 +9,6 @@
 // sample, the set's law, valid for every later t (the tube is then endless). Fixed capacity:
 // publishing and evaluating never allocate.
 #pragma once
-#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -139,13 +138,16 @@ class PublishedTube {
     Vec<NX> q;
     Mat<NX, NX> Q;
     tubeAt(t, q, Q);
-    const Eigen::LLT<Mat<NX, NX>> llt(Q);
-    if (llt.info() != Eigen::Success) {
+    // The fixed-size factor of the feedback law: the low level calls this at every fine step
+    // of a simulated loop, where Eigen's LLT cost 8 k instructions a call (docs/performance.md).
+    Mat<NX, NX> L;
+    if (!feedback_detail::cholesky<NX>(Q, L)) {
       g.setZero();
       return INFINITY;
     }
     const Vec<NX> d = x - q;
-    g = llt.solve(d);
+    g = d;
+    feedback_detail::choleskySolve<NX, 1>(L, g);
     return d.dot(g);
   }
 
