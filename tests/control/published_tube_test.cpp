@@ -114,3 +114,42 @@ TEST(PublishedTube, TheInvariantSetCoversEveryInstantAfterTheTube) {
   EXPECT_DOUBLE_EQ(tailed.tEnd(), 1.0);
   EXPECT_TRUE(tailed.inTerminal(1.5));
 }
+
+// The exit check of every fine step (sim/closed_loop.hpp): the ratio and its gradient agree
+// with an independent factorisation of the interpolated shape, +inf where that shape is not
+// positive definite, and no allocation.
+TEST(PublishedTube, RatioAgreesWithAnIndependentSolveAndFlagsIndefiniteShapes) {
+  constexpr int nx = 4, nu = 1;
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> n01(0, 1);
+  PublishedTube<nx, nu> tube(1, 2);
+  ASSERT_TRUE(tube.reset(0.0, 1.0, 1, 0, 1));
+  for (int j = 0; j <= 2; ++j) {
+    auto& s = tube.sample(0, j);
+    for (int i = 0; i < nx; ++i) s.q(i) = 0.1 * n01(rng);
+    s.ux.setZero();
+    s.M.setZero();
+    tube.shape(0, j) = tubempc::testing::randomSpd<nx>(rng, 0.01, 1.0);
+  }
+  for (int trial = 0; trial < 50; ++trial) {
+    const double t = trial / 49.0;
+    Vec<nx> x, g, q;
+    for (int i = 0; i < nx; ++i) x(i) = n01(rng);
+    Mat<nx, nx> Q;
+    tube.tubeAt(t, q, Q);
+    const Vec<nx> ref = Eigen::LDLT<Mat<nx, nx>>(Q).solve(x - q);
+    const double r = tube.ratio(t, x, g);
+    EXPECT_NEAR(r, (x - q).dot(ref), 1e-12 * (x - q).dot(ref)) << t;
+    EXPECT_LE((g - ref).norm(), 1e-12 * ref.norm()) << t;
+  }
+  // An indefinite shape (a negative eigenvalue at the second node) is no tube at all.
+  tube.shape(0, 1) = -tube.shape(0, 1);
+  Vec<nx> g;
+  EXPECT_EQ(tube.ratio(0.5, Vec<nx>::Zero(), g), INFINITY);
+  EXPECT_EQ(g, Vec<nx>::Zero());
+  double sink = 0;
+  const tubempc::testing::AllocationScope scope;
+  for (int i = 0; i < 10; ++i) sink += tube.ratio(0.1 * i, Vec<nx>::Ones(), g);
+  EXPECT_EQ(scope.heapCalls(), 0u);
+  EXPECT_GT(sink, 0.0);
+}
