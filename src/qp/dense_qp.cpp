@@ -18,4 +18,14 @@ const char* to_string(QpStatus s) {
   return "Unknown";
 }
 
+const char* to_string(QpPrepareStatus s) {
+  switch (s) {
+    case QpPrepareStatus::Ready:
+      return "Ready";
+    case QpPrepareStatus::InvalidInput:
+      return "InvalidInput";
+  }
+  return "Unknown";
+}
+
 }  // namespace tubempc

@@ -31,6 +31,8 @@ DenseQpSolver::DenseQpSolver(int nv, int nc, QpOptions options) : n_(nv), nc_(nc
   actEq_.assign(n, 0);
   side_.assign(n + nc, ActiveSide::Inactive);
   warm_.assign(n + nc, ActiveSide::Inactive);
+  role_.assign(n + nc, 0);
+  Aw_ = MatXX::Zero(n, n);
 }
 
 void DenseQpSolver::setWarmStart(const QpSolution& sol) {
@@ -39,6 +41,7 @@ void DenseQpSolver::setWarmStart(const QpSolution& sol) {
   std::copy(sol.boundSet.begin(), sol.boundSet.end(), warm_.begin());
   std::copy(sol.constrSet.begin(), sol.constrSet.end(), warm_.begin() + n_);
   haveWarm_ = true;
+  prepared_ = false;
 }
 
 QpStatus DenseQpSolver::solve(const DenseQp& qp, QpSolution& sol) {
@@ -64,11 +67,13 @@ QpStatus DenseQpSolver::solve(const DenseQp& qp, QpSolution& sol) {
   return st;
 }
 
-QpStatus DenseQpSolver::checkInput(const DenseQp& qp) {
-  if (qp.H.rows() != n_ || qp.H.cols() != n_ || qp.g.size() != n_ || qp.lb.size() != n_ ||
-      qp.ub.size() != n_ || qp.A.rows() != nc_ || qp.A.cols() != n_ || qp.lbA.size() != nc_ ||
-      qp.ubA.size() != nc_)
-    return QpStatus::InvalidInput;
+bool DenseQpSolver::sizesMatch(const DenseQp& qp) const {
+  return qp.H.rows() == n_ && qp.H.cols() == n_ && qp.g.size() == n_ && qp.lb.size() == n_ &&
+         qp.ub.size() == n_ && qp.A.rows() == nc_ && qp.A.cols() == n_ && qp.lbA.size() == nc_ &&
+         qp.ubA.size() == nc_;
+}
+
+bool DenseQpSolver::checkMatrices(const DenseQp& qp) {
   // Squared row norms of A, column by column. A finite sum of squares proves its row finite,
   // so A's finiteness scan only runs over rows whose sum is not (bad data or overflow).
   rowNorm_.setZero();
@@ -76,14 +81,18 @@ QpStatus DenseQpSolver::checkInput(const DenseQp& qp) {
   if (opt_.checkFinite) {
     // Upper triangle of H only: that is all the solver reads.
     for (int j = 0; j < n_; ++j)
-      if (!qp.H.col(j).head(j + 1).allFinite()) return QpStatus::InvalidInput;
-    if (!qp.g.allFinite()) return QpStatus::InvalidInput;
+      if (!qp.H.col(j).head(j + 1).allFinite()) return false;
     for (int r = 0; r < nc_; ++r)
-      if (!std::isfinite(rowNorm_(r)) && !qp.A.row(r).allFinite()) return QpStatus::InvalidInput;
-    if (qp.lb.hasNaN() || qp.ub.hasNaN() || qp.lbA.hasNaN() || qp.ubA.hasNaN())
-      return QpStatus::InvalidInput;
+      if (!std::isfinite(rowNorm_(r)) && !qp.A.row(r).allFinite()) return false;
   }
   rowNorm_ = rowNorm_.cwiseSqrt();
+  return true;
+}
+
+QpStatus DenseQpSolver::checkVectors(const DenseQp& qp) const {
+  if (opt_.checkFinite &&
+      (!qp.g.allFinite() || qp.lb.hasNaN() || qp.ub.hasNaN() || qp.lbA.hasNaN() || qp.ubA.hasNaN()))
+    return QpStatus::InvalidInput;
   // Crossed bounds are a (trivial) infeasibility, not bad data.
   for (int k = 0; k < n_ + nc_; ++k) {
     const double lo = lower(qp, k), hi = upper(qp, k);
@@ -98,35 +107,44 @@ void DenseQpSolver::loadNormal(const DenseQp& qp, int k, int sign) {
   if (sign < 0) np_ = -np_;
 }
 
-void DenseQpSolver::buildWorkingSet(const DenseQp& qp) {
+std::uint8_t DenseQpSolver::startRole(const DenseQp& qp, int k) const {
+  // 0: not in the start set, 1: equality, 2: warm inequality with a finite bound (added
+  // unless dependent), 3: warm inequality whose side is infinite (skipped).
+  const double lo = lower(qp, k), hi = upper(qp, k);
+  if (lo == hi) return 1;
+  if (!opt_.warmStart || !haveWarm_) return 0;
+  const ActiveSide w = warm_[k];
+  if (w == ActiveSide::Lower) return std::isfinite(lo) ? 2 : 3;
+  if (w == ActiveSide::Upper) return std::isfinite(hi) ? 2 : 3;
+  return 0;
+}
+
+void DenseQpSolver::addStartSet(const DenseQp& qp) {
   std::fill(side_.begin(), side_.end(), ActiveSide::Inactive);
   q_ = 0;
+  info_.warmStartCount = 0;
+  for (int k = 0; k < n_ + nc_; ++k) role_[k] = startRole(qp, k);
   // Equalities first: they never leave, and a dependent one is either redundant or caught as
   // a violated row (then infeasible) by the main loop.
   for (int k = 0; k < n_ + nc_; ++k) {
-    const double lo = lower(qp, k);
-    if (lo != upper(qp, k)) continue;
+    if (role_[k] != 1) continue;
     loadNormal(qp, k, 1);
     computeD(k, 1);
-    if (!dependent()) addActive(k, 1, true, 0.0, lo);
+    if (!dependent()) addActive(k, 1, true, 0.0, lower(qp, k));
   }
   // Warm start: the previous active inequalities, kept only while still meaningful.
-  if (opt_.warmStart && haveWarm_) {
-    for (int k = 0; k < n_ + nc_; ++k) {
-      const ActiveSide w = warm_[k];
-      if (w != ActiveSide::Lower && w != ActiveSide::Upper) continue;
-      const double lo = lower(qp, k), hi = upper(qp, k);
-      if (lo == hi) continue;
-      const int sign = w == ActiveSide::Lower ? 1 : -1;
-      const double bound = sign > 0 ? lo : hi;
-      if (!std::isfinite(bound)) continue;
-      loadNormal(qp, k, sign);
-      computeD(k, sign);
-      if (dependent()) continue;
-      addActive(k, sign, false, 0.0, sign * bound);
-      ++info_.warmStartCount;
-    }
+  for (int k = 0; k < n_ + nc_; ++k) {
+    if (role_[k] != 2) continue;
+    const int sign = warm_[k] == ActiveSide::Lower ? 1 : -1;
+    loadNormal(qp, k, sign);
+    computeD(k, sign);
+    if (dependent()) continue;
+    addActive(k, sign, false, 0.0, sign > 0 ? lower(qp, k) : -upper(qp, k));
+    ++info_.warmStartCount;
   }
+}
+
+void DenseQpSolver::finishStartSet(const DenseQp& qp) {
   // x = minimiser on the working set. Negative inequality multipliers mean the guess is not
   // dual feasible: drop the most negative one and re-solve until it is (then the pair is a
   // valid Goldfarb-Idnani start). Cold start: x = -H^-1 g, q = equalities only.
@@ -149,13 +167,60 @@ void DenseQpSolver::buildWorkingSet(const DenseQp& qp) {
   }
 }
 
+QpPrepareStatus DenseQpSolver::prepare(const DenseQp& qp) {
+  prepared_ = false;
+  if (!sizesMatch(qp) || !checkMatrices(qp) || !factorize(qp.H))
+    return QpPrepareStatus::InvalidInput;
+  // The start set's factor depends on the bounds only through role_ (which rows enter);
+  // their values enter bAct_, which solve() fills from its own qp.
+  const int warmCount = info_.warmStartCount;  // info_ belongs to the last solve
+  addStartSet(qp);
+  prepWarmCount_ = info_.warmStartCount;
+  info_.warmStartCount = warmCount;
+  prepQ_ = q_;
+  for (int j = 0; j < q_; ++j)
+    if (actIdx_[j] >= n_) Aw_.col(j) = qp.A.row(actIdx_[j] - n_).transpose();
+  prepQp_ = &qp;
+  prepared_ = true;
+  return QpPrepareStatus::Ready;
+}
+
+bool DenseQpSolver::preparedFor(const DenseQp& qp) const {
+  // O(n^2 / 2) for H (it stops at the first difference), O(q n) for the rows of A in the
+  // prepared set and O(n + nc) for the roles: small against the factor they stand for.
+  if (!prepared_ || &qp != prepQp_ || !sameHessian(qp.H)) return false;
+  for (int j = 0; j < prepQ_; ++j)
+    if (actIdx_[j] >= n_ && qp.A.row(actIdx_[j] - n_).transpose() != Aw_.col(j)) return false;
+  for (int k = 0; k < n_ + nc_; ++k)
+    if (startRole(qp, k) != role_[k]) return false;
+  return true;
+}
+
 QpStatus DenseQpSolver::run(const DenseQp& qp) {
   q_ = 0;
   haveIterate_ = false;
   x_.setZero();
-  if (const QpStatus st = checkInput(qp); st != QpStatus::Optimal) return st;
-  if (!factorize(qp.H)) return QpStatus::InvalidInput;
-  buildWorkingSet(qp);
+  // A preparation is used once: the steps below change J_ and R_ in place.
+  const bool usePrepared = preparedFor(qp);
+  prepared_ = false;
+  if (!sizesMatch(qp)) return QpStatus::InvalidInput;
+  if (!usePrepared && !checkMatrices(qp)) return QpStatus::InvalidInput;
+  if (const QpStatus st = checkVectors(qp); st != QpStatus::Optimal) return st;
+  if (usePrepared) {
+    // The prepared slots with this qp's bounds, as addStartSet() would have set them.
+    q_ = prepQ_;
+    info_.warmStartCount = prepWarmCount_;
+    info_.prepared = true;
+    for (int j = 0; j < q_; ++j) {
+      const int k = actIdx_[j];
+      bAct_(j) = actSign_[j] > 0 ? lower(qp, k) : -upper(qp, k);
+      u_(j) = 0.0;
+    }
+  } else {
+    if (!factorize(qp.H)) return QpStatus::InvalidInput;
+    addStartSet(qp);
+  }
+  finishStartSet(qp);
   haveIterate_ = true;
 
   const int m = n_ + nc_;

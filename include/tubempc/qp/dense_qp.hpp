@@ -67,6 +67,14 @@ enum class QpStatus : std::uint8_t {
 
 const char* to_string(QpStatus s);
 
+/// Result of DenseQpSolver::prepare() (docs/qp.md, "Preparation and feedback").
+enum class QpPrepareStatus : std::uint8_t {
+  Ready,         ///< the next solve() of this qp starts from the prepared factor
+  InvalidInput,  ///< wrong sizes, NaN/inf in H or A, or H not positive definite
+};
+
+const char* to_string(QpPrepareStatus s);
+
 /// Which side of a constraint is in the final (or warm-start) active set.
 enum class ActiveSide : std::int8_t {
   Inactive = 0,
@@ -81,6 +89,7 @@ struct QpInfo {
   int iterations = 0;                        ///< dual active-set steps (constraint adds + drops)
   int activeCount = 0;                       ///< constraints in the final working set
   int warmStartCount = 0;      ///< inequalities taken from the warm-start set (0: cold)
+  bool prepared = false;       ///< started from the factor of DenseQpSolver::prepare()
   double stationarity = 0;     ///< |H x + g + yBound + A^T yConstr|
   double primalResidual = 0;   ///< largest bound / constraint violation
   double dualResidual = 0;     ///< largest multiplier of the wrong sign

@@ -1,8 +1,8 @@
 // Dense dual active-set QP solver (Goldfarb-Idnani) for real-time MPC. Problem, options and
 // sign conventions: dense_qp.hpp; algorithm and timings: docs/qp.md.
 //
-// Real-time contract: the constructor allocates every workspace; solve() allocates nothing,
-// throws nothing and prints nothing (tests/qp/qp_alloc_test.cpp proves it).
+// Real-time contract: the constructor allocates every workspace; prepare() and solve()
+// allocate nothing, throw nothing and print nothing (tests/qp/qp_alloc_test.cpp proves it).
 #pragma once
 #include <cstdint>
 #include <vector>
@@ -22,24 +22,47 @@ class DenseQpSolver {
   /// from the active set of the last Optimal solve or of setWarmStart(); otherwise (or when
   /// none is stored) starts from the unconstrained minimiser. Never allocates. Returns
   /// InvalidInput, leaving x, y and the sets untouched, if qp or sol has other sizes.
+  /// A solve() right after prepare(qp) reuses that preparation (see prepare()).
   QpStatus solve(const DenseQp& qp, QpSolution& sol);
+
+  /// Preparation phase (docs/qp.md, "Preparation and feedback"): does the part of the next
+  /// solve(qp) that depends on H and A only: their checks, the factorisation and the factor
+  /// of the warm-start working set (equalities and stored active set). The next solve() of
+  /// the same object qp then only runs the active-set steps from there, with the result it
+  /// would have had without prepare(), bit for bit. Between the two only g and the bounds
+  /// may change: solve() checks H (bitwise), the rows of A in the prepared working set and
+  /// which bounds are finite or equalities, and prepares afresh if any differ; the other rows
+  /// of A must be unchanged (their norms scale the violations). One solve() consumes it.
+  QpPrepareStatus prepare(const DenseQp& qp);
+  /// True while a preparation waits for its solve().
+  bool isPrepared() const { return prepared_; }
 
   /// Uses sol's boundSet / constrSet as the next warm start (e.g. after shifting a horizon).
   /// Ignored if sol has other sizes. Rows whose side no longer exists are skipped.
   void setWarmStart(const QpSolution& sol);
   /// Forgets the stored active set: the next solve starts cold.
-  void clearWarmStart() { haveWarm_ = false; }
+  void clearWarmStart() {
+    haveWarm_ = false;
+    prepared_ = false;
+  }
   bool hasWarmStart() const { return haveWarm_; }
 
   const QpInfo& info() const { return info_; }
   const QpOptions& options() const { return opt_; }
-  void setOptions(const QpOptions& o) { opt_ = o; }
+  void setOptions(const QpOptions& o) {
+    opt_ = o;
+    prepared_ = false;
+  }
   int nv() const { return n_; }
   int nc() const { return nc_; }
 
  private:
   QpStatus run(const DenseQp& qp);
-  QpStatus checkInput(const DenseQp& qp);  // also sets rowNorm_
+  bool sizesMatch(const DenseQp& qp) const;
+  bool checkMatrices(const DenseQp& qp);  // H and A finite; sets rowNorm_
+  QpStatus checkVectors(const DenseQp& qp) const;
+  bool preparedFor(const DenseQp& qp) const;
+  std::uint8_t startRole(const DenseQp& qp, int k) const;
   bool factorize(const MatXX& H);
   bool sameHessian(const MatXX& H) const;
   void findCoupled(const MatXX& H);
@@ -52,7 +75,8 @@ class DenseQpSolver {
   void addActive(int k, int sign, bool equality, double u, double b);
   void dropActive(int j);
   void solveEqp(const VecX& gv, const VecX& bv, VecX& xo, VecX& uo);
-  void buildWorkingSet(const DenseQp& qp);
+  void addStartSet(const DenseQp& qp);
+  void finishStartSet(const DenseQp& qp);
   void refine(const DenseQp& qp);
   bool computeResiduals(const DenseQp& qp);
   void computeStationarity(const DenseQp& qp);
@@ -90,6 +114,16 @@ class DenseQpSolver {
   std::vector<ActiveSide> warm_;      // warm-start guess per constraint id
   bool haveWarm_ = false;
   bool haveIterate_ = false;  // x_ is a solver iterate (not a rejected input)
+
+  // Preparation (prepare()): J_, R_ and the slots hold the start set's factor for prepQp_.
+  // role_ records per constraint id what addStartSet() made of it (startRole()), so that
+  // solve() can tell whether the new bounds would have built the same set; Aw_ keeps the
+  // rows of A in that set (column j: slot j's row, if general).
+  bool prepared_ = false;
+  const DenseQp* prepQp_ = nullptr;
+  int prepQ_ = 0, prepWarmCount_ = 0;
+  std::vector<std::uint8_t> role_;
+  MatXX Aw_;
 };
 
 }  // namespace tubempc

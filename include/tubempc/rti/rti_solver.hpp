@@ -245,6 +245,10 @@ class RtiSolver {
       if constexpr (requires(VecX & v) { p_.limitStep(0, u_[0], v, v); })
         p_.limitStep(k, u_[k], qp_.lb.segment(k * nu, nu), qp_.ub.segment(k * nu, nu));
     }
+    // H and A are final: the QP factorises them and its warm-start working set now, so that
+    // feedback() only runs the active-set steps (docs/qp.md, "Preparation and feedback").
+    // A failure here shows again, as the QP's status, in feedback().
+    qpSolver_.prepare(qp_);
     info_.cost = cost;
     info_.tCondense = sw.us();
     info_.tPrepare = total.us();
