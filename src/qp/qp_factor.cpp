@@ -216,10 +216,14 @@ void DenseQpSolver::dropActive(int j) {
 }
 
 void DenseQpSolver::backSolveR(VecX& y) const {
+  // Column-oriented back substitution in plain loops (the same operations as Eigen's axpy,
+  // without its set-up per column, which dominated at q ~ 10).
+  double* yp = y.data();
   for (int i = q_ - 1; i >= 0; --i) {
-    const double yi = y(i) / R_(i, i);
-    y(i) = yi;
-    y.head(i) -= yi * R_.col(i).head(i);
+    const double* ri = R_.col(i).data();
+    const double yi = yp[i] / ri[i];
+    yp[i] = yi;
+    for (int k = 0; k < i; ++k) yp[k] -= yi * ri[k];
   }
 }
 
@@ -228,7 +232,13 @@ void DenseQpSolver::solveEqp(const VecX& gv, const VecX& bv, VecX& xo, VecX& uo)
   //   x = J1 R^-T bv - J2 J2^T gv,   u = R^-1 (R^-T bv + J1^T gv).
   const int n = n_, q = q_;
   w_.noalias() = J_.transpose() * gv;
-  for (int i = 0; i < q; ++i) v_(i) = (bv(i) - R_.col(i).head(i).dot(v_.head(i))) / R_(i, i);
+  double* v = v_.data();
+  for (int i = 0; i < q; ++i) {
+    const double* ri = R_.col(i).data();
+    double acc = 0;
+    for (int k = 0; k < i; ++k) acc += ri[k] * v[k];
+    v[i] = (bv(i) - acc) / ri[i];
+  }
   tmp_.head(q) = v_.head(q);
   tmp_.tail(n - q) = -w_.tail(n - q);
   xo.noalias() = J_ * tmp_;

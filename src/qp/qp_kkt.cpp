@@ -10,26 +10,37 @@ namespace tubempc {
 void DenseQpSolver::hessianTimesX(const MatXX& H) {
   // H x from the upper triangle (the only part the solver reads). Dense H column by column;
   // otherwise the diagonal plus the coupled block found by factorize() for this H.
+  // Plain loops: at the CE size (n = 18) Eigen's per-column segment set-up cost more than
+  // the arithmetic (docs/qp.md, "Preparation and feedback").
   if (nb_ == n_) {
-    hx_.setZero();
+    const double* x = x_.data();
+    double* hx = hx_.data();
     for (int j = 0; j < n_; ++j) {
-      const auto hj = H.col(j).head(j);
-      hx_.head(j) += x_(j) * hj;
-      hx_(j) += hj.dot(x_.head(j)) + H(j, j) * x_(j);
+      const double* hj = H.col(j).data();
+      const double xj = x[j];
+      double acc = 0;
+      for (int i = 0; i < j; ++i) {
+        hx[i] += hj[i] * xj;
+        acc += hj[i] * x[i];
+      }
+      hx[j] = acc + hj[j] * xj;  // the later columns add to it
     }
     return;
   }
   hx_ = H.diagonal().cwiseProduct(x_);
+  const double* x = x_.data();
+  double* hx = hx_.data();
   for (int jj = 1; jj < nb_; ++jj) {
     const int j = blk_[jj];
     const double* hj = H.col(j).data();
+    const double xj = x[j];
     double acc = 0;
     for (int ii = 0; ii < jj; ++ii) {
       const int i = blk_[ii];
-      hx_(i) += hj[i] * x_(j);
-      acc += hj[i] * x_(i);
+      hx[i] += hj[i] * xj;
+      acc += hj[i] * x[i];
     }
-    hx_(j) += acc;
+    hx[j] += acc;
   }
 }
 

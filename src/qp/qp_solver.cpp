@@ -201,9 +201,12 @@ QpStatus DenseQpSolver::run(const DenseQp& qp) {
   haveIterate_ = false;
   x_.setZero();
   // A preparation is used once: the steps below change J_ and R_ in place.
+  if (!sizesMatch(qp)) {
+    prepared_ = false;
+    return QpStatus::InvalidInput;
+  }
   const bool usePrepared = preparedFor(qp);
   prepared_ = false;
-  if (!sizesMatch(qp)) return QpStatus::InvalidInput;
   if (!usePrepared && !checkMatrices(qp)) return QpStatus::InvalidInput;
   if (const QpStatus st = checkVectors(qp); st != QpStatus::Optimal) return st;
   if (usePrepared) {

@@ -199,6 +199,11 @@ TEST(DenseQpPrepare, InvalidInputIsReported) {
   DenseQp qp = P.qp;
   EXPECT_EQ(solver.prepare(qp), QpPrepareStatus::Ready);
   EXPECT_EQ(solver.solve(qp, sol), QpStatus::Optimal);
+  // Resized after prepare(): caught before anything reads it.
+  EXPECT_EQ(solver.prepare(qp), QpPrepareStatus::Ready);
+  qp.H = MatXX::Identity(5, 5);
+  EXPECT_EQ(solver.solve(qp, sol), QpStatus::InvalidInput);
+  EXPECT_FALSE(solver.isPrepared());
   EXPECT_STREQ(to_string(QpPrepareStatus::Ready), "Ready");
   EXPECT_STREQ(to_string(QpPrepareStatus::InvalidInput), "InvalidInput");
 }
