@@ -36,7 +36,29 @@ TUBEMPC_CLONES void sparseRowProduct(int n, int ne, const double* vals, const in
                                      const double* X, int ld, double* d) {
   int j = sparseRowBlocks<32>(n, ne, vals, cols, X, ld, d, 0);
   j = sparseRowBlocks<8>(n, ne, vals, cols, X, ld, d, j);
+  j = sparseRowBlocks<4>(n, ne, vals, cols, X, ld, d, j);
+  j = sparseRowBlocks<2>(n, ne, vals, cols, X, ld, d, j);
   sparseRowBlocks<1>(n, ne, vals, cols, X, ld, d, j);
+}
+
+TUBEMPC_CLONES void rk4Stage(int stage, long n, const double* __restrict d, double* __restrict a,
+                             double* __restrict X, double ch, double h6, double* __restrict next) {
+  if (stage == 0) {
+    for (long i = 0; i < n; ++i) {
+      a[i] = d[i];
+      next[i] = X[i] + ch * d[i];
+    }
+  } else if (stage < 3) {
+    for (long i = 0; i < n; ++i) {
+      a[i] += 2.0 * d[i];
+      next[i] = X[i] + ch * d[i];
+    }
+  } else {
+    for (long i = 0; i < n; ++i) {
+      a[i] += d[i];
+      X[i] += h6 * a[i];
+    }
+  }
 }
 
 const char* isa() {

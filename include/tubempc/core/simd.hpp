@@ -16,6 +16,45 @@ namespace tubempc::simd {
 void sparseRowProduct(int n, int ne, const double* vals, const int* cols, const double* X, int ld,
                       double* d);
 
+/// sparseRowProduct() with rows of one or two entries summed inline (a call into the
+/// multi-versioned kernel costs more than such a row on the small matrices of certainty-
+/// equivalent MPC), bitwise the same sums: from zero, in entry order, not fused.
+inline void sparseRowProductFew(int n, int ne, const double* vals, const int* cols, const double* X,
+                                int ld, double* d) {
+#ifdef __clang__
+#pragma clang fp contract(off)
+#endif
+  if (ne > 2) {
+    sparseRowProduct(n, ne, vals, cols, X, ld, d);
+  } else if (ne == 2) {
+    const double v0 = vals[0], v1 = vals[1];
+    const double* x0 = X + static_cast<long>(cols[0]) * ld;
+    const double* x1 = X + static_cast<long>(cols[1]) * ld;
+    for (int j = 0; j < n; ++j) {
+      double s = 0.0;
+      s += v0 * x0[j];
+      s += v1 * x1[j];
+      d[j] = s;
+    }
+  } else if (ne == 1) {
+    const double v0 = vals[0];
+    const double* x0 = X + static_cast<long>(cols[0]) * ld;
+    for (int j = 0; j < n; ++j) {
+      double s = 0.0;
+      s += v0 * x0[j];
+      d[j] = s;
+    }
+  } else {
+    for (int j = 0; j < n; ++j) d[j] = 0.0;
+  }
+}
+
+/// One stage of the RK4 sensitivities' sums over n entries (integrator/rk4_sensitivity.hpp), d
+/// the stage derivative: stage 0: a = d, next = X + ch d; stages 1, 2: a += 2 d, next = X + ch d;
+/// stage 3: a += d, X += h6 a (next unused). No array may overlap another.
+void rk4Stage(int stage, long n, const double* d, double* a, double* X, double ch, double h6,
+              double* next);
+
 /// The instruction set the kernels run with here: "avx2" or "sse2" (or "scalar"
 /// where the build has no multi-versioning).
 const char* isa();

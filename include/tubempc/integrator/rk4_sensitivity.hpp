@@ -39,11 +39,13 @@ class Rk4Sensitivity {
         rowStart_(static_cast<std::size_t>(nx) + 1),
         rowCount_(static_cast<std::size_t>(nx)),
         cols_(static_cast<std::size_t>(nx) * nx),
-        vals_(static_cast<std::size_t>(nx) * nx) {}
+        vals_(static_cast<std::size_t>(nx) * nx),
+        uStart_(static_cast<std::size_t>(nx) + 1),
+        uCols_(static_cast<std::size_t>(nx) * nu) {}
 
   /// Fixes where F_x may be nonzero: pattern is nx x (nx + nu) (the state block is read),
   /// != 0 wherever [F_x F_u] may be nonzero at any point. A superset is exact; an entry of
-  /// F_x outside it would be dropped, so verifyNext() checks one stage against it.
+  /// [F_x F_u] outside it would be dropped, so verifyNext() checks one stage against it.
   void setPattern(const MatXX& pattern) {
     const int n = nx_;
     fixed_ = true;
@@ -55,10 +57,18 @@ class Rk4Sensitivity {
         if (pattern(r, c) != 0) cols_[at++] = c;
     }
     rowStart_[n] = static_cast<int>(at);
+    // The entries of F_u, read straight from J at every stage.
+    at = 0;
+    for (int r = 0; r < n; ++r) {
+      uStart_[r] = static_cast<int>(at);
+      for (int j = 0; j < nu_; ++j)
+        if (pattern(r, n + j) != 0) uCols_[at++] = n + j;
+    }
+    uStart_[n] = static_cast<int>(at);
   }
   /// Whether a fixed pattern is in use (false before setPattern() or after a violation).
   bool fixedPattern() const { return fixed_; }
-  /// The next step's first stage scans F_x and, if it has a nonzero outside the pattern,
+  /// The next step's first stage scans [F_x F_u] and, if it has a nonzero outside the pattern,
   /// drops the pattern for good (scanning from then on) and sets patternViolated().
   void verifyNext() { verify_ = fixed_; }
   bool patternViolated() const { return violated_; }
@@ -93,12 +103,9 @@ class Rk4Sensitivity {
   }
 
  private:
-  using RowVec = Eigen::Map<Eigen::RowVectorXd>;
-
   template <class Dyn>
   bool stepRowMajor(const Dyn& dyn, VecX& x, RowMat& X, const VecX& u, double h) {
     static constexpr double c[4] = {0.0, 0.5, 0.5, 1.0};
-    static constexpr double w[4] = {1.0, 2.0, 2.0, 1.0};
     const int n = nx_, nz = nx_ + nu_;
     const double* Xs = X.data();  // stage 0: Xs = X
     RowMat* next = &Xa_;
@@ -119,24 +126,15 @@ class Rk4Sensitivity {
         gatherValues();
       else
         scanValues();
-      // Row r: dk = sum_e v_e Xs.row(c_e) + [0 F_u], then acc += w dk and the next stage's
-      // Xs = X + c h dk (into the buffer not being read).
+      // dk = F_x Xs + [0 F_u] row by row, then acc += w dk and the next stage's Xs = X + c h dk
+      // (into the buffer not being read) in one pass over the whole matrices (core/simd.hpp):
+      // element-wise, so the same sums as row by row, without a loop per row.
+      for (int r = 0; r < n; ++r)
+        rowProduct(Xs, rowStart_[r], rowEnd(r), dk_.data() + static_cast<Eigen::Index>(r) * nz);
+      addInputJacobian();
       const double ch = i < 3 ? c[i + 1] * h : 0.0;
-      for (int r = 0; r < n; ++r) {
-        RowVec d(dk_.data() + static_cast<Eigen::Index>(r) * nz, nz);
-        rowProduct(Xs, rowStart_[r], rowEnd(r), d.data());
-        d.tail(nu_) += J_.row(r).tail(nu_);
-        RowVec a(acc_.data() + static_cast<Eigen::Index>(r) * nz, nz);
-        if (i == 0) {
-          a = d;
-        } else if (i < 3) {
-          a += w[i] * d;
-        } else {
-          a += d;  // w[3] = 1; X is no longer read (stage 3 reads Xs)
-          X.row(r) += (h / 6.0) * a;
-        }
-        if (i < 3) next->row(r) = X.row(r) + ch * d;
-      }
+      simd::rk4Stage(i, static_cast<long>(n) * nz, dk_.data(), acc_.data(), X.data(), ch, h / 6.0,
+                     next->data());
       if (i < 3) {
         Xs = next->data();
         next = next == &Xa_ ? &Xb_ : &Xa_;
@@ -151,7 +149,21 @@ class Rk4Sensitivity {
   // bit), by the multi-versioned kernel of core/simd.hpp (the CPU's widest vector unit).
   void rowProduct(const double* Xs, int e0, int e1, double* d) const {
     const int nz = nx_ + nu_;
-    simd::sparseRowProduct(nz, e1 - e0, vals_.data() + e0, cols_.data() + e0, Xs, nz, d);
+    simd::sparseRowProductFew(nz, e1 - e0, vals_.data() + e0, cols_.data() + e0, Xs, nz, d);
+  }
+
+  // dk += [0 F_u]: the pattern's entries, or all of F_u (the skipped ones add zeros).
+  void addInputJacobian() {
+    const int n = nx_, nz = nx_ + nu_;
+    const double* J = J_.data();
+    const Eigen::Index ldJ = J_.outerStride();
+    for (int r = 0; r < n; ++r) {
+      double* d = dk_.data() + static_cast<Eigen::Index>(r) * nz;
+      if (fixed_)
+        for (int e = uStart_[r]; e < uStart_[r + 1]; ++e) d[uCols_[e]] += J[uCols_[e] * ldJ + r];
+      else
+        for (int c = n; c < nz; ++c) d[c] += J[c * ldJ + r];
+    }
   }
 
   // End of row r's entries: the fixed pattern keeps the start of row r + 1, the scan counts.
@@ -180,7 +192,7 @@ class Rk4Sensitivity {
         }
       }
   }
-  // Whether every nonzero of F_x is in the fixed pattern (rows listed in column order).
+  // Whether every nonzero of [F_x F_u] is in the fixed pattern (rows listed in column order).
   bool patternHolds() const {
     const int n = nx_;
     for (int r = 0; r < n; ++r) {
@@ -188,6 +200,13 @@ class Rk4Sensitivity {
       for (int col = 0; col < n; ++col) {
         const bool listed = e < rowStart_[r + 1] && cols_[e] == col;
         if (listed)
+          ++e;
+        else if (J_(r, col) != 0)
+          return false;
+      }
+      e = uStart_[r];
+      for (int col = n; col < n + nu_; ++col) {
+        if (e < uStart_[r + 1] && uCols_[e] == col)
           ++e;
         else if (J_(r, col) != 0)
           return false;
@@ -201,11 +220,12 @@ class Rk4Sensitivity {
   VecX xs_;
   std::vector<VecX> k_;
   MatXX J_;
-  RowMat dk_, acc_, Xa_, Xb_, Xr_;  ///< stage derivative, weighted sum, Xs buffers, X copy
-  std::vector<int> rowStart_;       ///< per row of F_x: where its entries start in cols_
-  std::vector<int> rowCount_;       ///< scan: entries of each row
-  std::vector<int> cols_;           ///< the entries' columns ...
-  std::vector<double> vals_;        ///< ... and values at this stage
+  RowMat dk_, acc_, Xa_, Xb_, Xr_;   ///< stage derivative, weighted sum, Xs buffers, X copy
+  std::vector<int> rowStart_;        ///< per row of F_x: where its entries start in cols_
+  std::vector<int> rowCount_;        ///< scan: entries of each row
+  std::vector<int> cols_;            ///< the entries' columns ...
+  std::vector<double> vals_;         ///< ... and values at this stage
+  std::vector<int> uStart_, uCols_;  ///< the pattern's entries of F_u (columns of J) per row
 };
 
 }  // namespace tubempc

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "tubempc/core/product.hpp"
+#include "tubempc/core/simd.hpp"
 #include "tubempc/core/timer.hpp"
 #include "tubempc/integrator/rk4_sensitivity.hpp"
 #include "tubempc/ocp/ocp.hpp"
@@ -53,8 +54,9 @@ class RtiSolver {
     u_.assign(d_.N, VecX::Zero(nu));
     xn_.assign(d_.N * (S + 1), VecX::Zero(nx));
     Sn_.assign(d_.N * (S + 1), RowMat::Zero(nx, nx + nu));
-    Mx_.assign(d_.N + 1, MatXX::Zero(nx, nx));
-    Mu_.assign(d_.N + 1, MatXX::Zero(nx, nU_));
+    // [Mx_k Mu_k]: T_0 = [I 0] for good; the columns of later controls stay zero.
+    T_.assign(d_.N + 1, RowMat::Zero(nx, nx + nU_));
+    T_[0].leftCols(nx).setIdentity();
     e_.assign(d_.N + 1, VecX::Zero(nx));
     gap_.assign(d_.N, VecX::Zero(nx));
     node_ = NodeEval(nx, nu, d_.nr, d_.nh);
@@ -65,17 +67,13 @@ class RtiSolver {
     b0lo_ = VecX::Zero(nc_);
     b0hi_ = VecX::Zero(nc_);
     const int rows = std::max({d_.nr, d_.nh, d_.nrT, d_.nhT, 1});
-    pulledState_ = MatXX::Zero(rows, nx);
-    pulledU_ = MatXX::Zero(rows, nU_);
-    pulledX0_ = MatXX::Zero(rows, nx);
+    pulled_ = RowMat::Zero(rows, nx + nU_);
     pulledOffset_ = VecX::Zero(rows);
-    stateRowIdx_ = Eigen::ArrayXi::Zero(rows);
-    stateColIdx_ = Eigen::ArrayXi::Zero(nx);
-    compactJ_ = MatXX::Zero(rows, nx);
-    compactS_ = MatXX::Zero(nx, nx + nu);
-    compactU_ = MatXX::Zero(rows, nU_);
-    compactX0_ = MatXX::Zero(rows, nx);
-    compactOffset_ = VecX::Zero(rows);
+    cols_.assign(2 * nx, 0);  // two rows' entries: pullBack compares a row with the previous
+    vals_.assign(2 * nx, 0.0);
+    pCols_.assign(nx, 0);
+    pVals_.assign(nx, 0.0);
+    jxS_ = VecX::Zero(nx + nu);
     smoothU_ = MatXX::Zero(nx + nu, nU_);
     smoothX0_ = MatXX::Zero(nx + nu, nx);
     smoothOffset_ = VecX::Zero(nx + nu);
@@ -98,8 +96,6 @@ class RtiSolver {
     uOld_.assign(d_.N, VecX::Zero(nu));
     xOld_.assign(d_.N + 1, VecX::Zero(nx));
     lsRows_ = Eigen::ArrayXi::Zero(rows);
-    mirror_ = Eigen::ArrayXi::Zero(rows);
-    lsRowsUT_ = MatXX::Zero(nU_, rows);
     // Optional fixed pattern of [F_x F_u] (ocp/ocp.hpp): no scan of F_x at every RK4 stage.
     if constexpr (requires { problem.dynamicsSparsity(); }) {
       const MatXX& pattern = problem.dynamicsSparsity();
@@ -159,21 +155,25 @@ class RtiSolver {
 
     // 2. Condensing of the state sensitivities: dx_k = Mx_k dx_0 + Mu_k dU + e_k.
     sw.restart();
-    Mx_[0].setIdentity();
-    Mu_[0].setZero();
+    // Row r of T_k+1 = [A Mx_k, A Mu_k + B at interval k] sums the rows of T_k that A's row
+    // r has nonzeros for, over the columns of x_0 and the earlier controls (docs/solver.md,
+    // "Condensing"); the products' sums in the dense products' order, zero terms skipped.
     e_[0].setZero();
     for (int k = 0; k < N; ++k) {
-      const auto A = Sn_[k * (S + 1) + S].leftCols(nx);
-      const auto B = Sn_[k * (S + 1) + S].rightCols(nu);
-      if (k == 0)
-        Mx_[1] = A;  // A Mx_0 with Mx_0 = I
-      else
-        assignProduct(Mx_[k + 1], A, Mx_[k]);
-      // Only the columns of earlier controls are nonzero in Mu_k.
-      Mu_[k + 1].setZero();
-      if (k > 0) assignProduct(Mu_[k + 1].leftCols(k * nu), A, Mu_[k].leftCols(k * nu));
-      Mu_[k + 1].middleCols(k * nu, nu) = B;
-      e_[k + 1].noalias() = A * e_[k];
+      const RowMat& Sk = Sn_[k * (S + 1) + S];
+      const int len = nx + k * nu;
+      for (int r = 0; r < nx; ++r) {
+        double* out = T_[k + 1].data() + static_cast<Eigen::Index>(r) * ldT();
+        const double* a = Sk.data() + static_cast<Eigen::Index>(r) * Sk.cols();
+        if (k == 0) {
+          std::copy(a, a + nx, out);  // A Mx_0 with Mx_0 = I
+        } else {
+          const int ne = nonzeros(a, nx, 1, cols_.data(), vals_.data());
+          simd::sparseRowProductFew(len, ne, vals_.data(), cols_.data(), T_[k].data(), ldT(), out);
+        }
+        std::copy(a + nx, a + nx + nu, out + len);  // B
+      }
+      e_[k + 1].noalias() = Sk.leftCols(nx) * e_[k];
       e_[k + 1] += gap_[k];
     }
 
@@ -199,7 +199,7 @@ class RtiSolver {
         if (d_.nh > 0) {
           info_.violation += violation(node_, d_.nh);
           pullBack(k, n, node_.Jh, d_.nh);
-          storeConstraints(node_, d_.nh, row);
+          storeConstraints(node_, d_.nh, row, (k + 1) * nu);
           row += d_.nh;
         }
       }
@@ -223,7 +223,7 @@ class RtiSolver {
     if (d_.nhT > 0) {
       info_.violation += violation(term_, d_.nhT);
       pullBackTerminal(term_.Jh, d_.nhT);
-      storeConstraints(term_, d_.nhT, row);
+      storeConstraints(term_, d_.nhT, row, nU_);
       row += d_.nhT;
     }
     // Levenberg-Marquardt (only the upper part of H is read by the QP).
@@ -355,80 +355,91 @@ class RtiSolver {
     return s;
   }
 
+  // [Mx_k Mu_k] (row-major, nx x (nx + nU)), and its two parts.
+  Eigen::Index ldT() const { return d_.nx + nU_; }
+  auto Mx(int k) const { return T_[k].leftCols(d_.nx); }
+  auto Mu(int k) const { return T_[k].rightCols(nU_); }
+
+  // The nonzeros of a[0], a[inc], ..., a[(n - 1) inc] (columns, values); their count.
+  static int nonzeros(const double* a, int n, Eigen::Index inc, int* cols, double* vals) {
+    int ne = 0;
+    for (int c = 0; c < n; ++c)
+      if (a[c * inc] != 0) {
+        cols[ne] = c;
+        vals[ne++] = a[c * inc];
+      }
+    return ne;
+  }
+
   // Jacobian rows J (rows x (nx + nu)) of a node quantity at node n of interval k, pulled
-  // back: pulledU_ = d/dU, pulledX0_ = d/dx_0, pulledOffset_ = the offset from e_k (to add to the
-  // value). Only the m rows of J with a nonzero state part and the q state columns they touch enter
-  // the products (residual rows of zero weight, constraints on a few states); the other rows
-  // pull back to zero apart from their control part. A row whose state part is the negative
-  // of the previous such row's (the two sides of a tightened input bound, method (7)) pulls
-  // back to the negative: its products are not formed (negation commutes with rounding).
-  // Exact: the skipped terms are zeros. Also lists the nonzero rows for the least squares.
+  // back onto (dx_0, dU): row r of pulled_ = [d/dx_0, d/dU] over the columns of x_0 and of
+  // controls 0..k (the later ones do not reach the node: never read), pulledOffset_(r) = the
+  // offset from e_k (to add to the value). With p = J_x S_n (the sum of the rows of S_n that
+  // J_x has nonzeros for) a row is p_x [Mx_k Mu_k] + [0, p_u + J_u at interval k], the sum
+  // over p_x's nonzeros only (residual rows of zero weight, constraints on a few states are
+  // mostly zeros). A row whose state part is the negative of the previous such row's (the two
+  // sides of a tightened input bound, method (7)) pulls back to the negative: its products
+  // are not formed (negation commutes with rounding). Exact: the skipped terms are zeros, and
+  // every sum runs in the order of the dense products. Also lists the nonzero rows for the
+  // least squares.
   void pullBack(int k, int n, const MatXX& J, int rows) {
-    const int nx = d_.nx, nu = d_.nu;
-    int m = 0, q = 0, t = 0;
+    const int nx = d_.nx, nu = d_.nu, len = nx + k * nu;
+    int t = 0, prev = -1, prevQ = 0, half = 0;
+    double sign = 1;  // of jxS_ (the last row computed) in the previous state row
     for (int r = 0; r < rows; ++r) {
-      const bool state = (J.row(r).head(nx).array() != 0).any();
-      if (state) stateRowIdx_(m++) = r;
-      if (state || (J.row(r).tail(nu).array() != 0).any()) lsRows_(t++) = r;
+      double* out = pulled_.data() + static_cast<Eigen::Index>(r) * pulled_.cols();
+      // This row's state entries, in the half of cols_/vals_ the previous state row's are not.
+      int* cols = cols_.data() + half * nx;
+      double* vals = vals_.data() + half * nx;
+      const int q = nonzeros(J.data() + r, nx, J.outerStride(), cols, vals);
+      const bool ctrl = (J.row(r).tail(nu).array() != 0).any();
+      if (q > 0 || ctrl) lsRows_(t++) = r;
+      if (q == 0) {
+        std::fill(out, out + len, 0.0);
+        for (int i = 0; i < nu; ++i) out[len + i] = J(r, nx + i);
+        pulledOffset_(r) = 0;
+        continue;
+      }
+      bool negated = prev >= 0 && q == prevQ;
+      const int* pc = cols_.data() + (1 - half) * nx;
+      const double* pv = vals_.data() + (1 - half) * nx;
+      for (int e = 0; e < q && negated; ++e) negated = cols[e] == pc[e] && vals[e] == -pv[e];
+      if (negated) {
+        const double* po = pulled_.data() + static_cast<Eigen::Index>(prev) * pulled_.cols();
+        for (int i = 0; i < len; ++i) out[i] = -po[i];
+        sign = -sign;
+        for (int i = 0; i < nu; ++i) out[len + i] = J(r, nx + i) + sign * jxS_(nx + i);
+        pulledOffset_(r) = -pulledOffset_(prev);
+      } else {
+        // p = J_x S_n, then its state part times [Mx_k Mu_k] and e_k.
+        simd::sparseRowProductFew(nx + nu, q, vals, cols, Sn_[n].data(), nx + nu, jxS_.data());
+        const int m = nonzeros(jxS_.data(), nx, 1, pCols_.data(), pVals_.data());
+        simd::sparseRowProductFew(len, m, pVals_.data(), pCols_.data(), T_[k].data(), ldT(), out);
+        double off = 0;
+        if (k > 0)
+          for (int e = 0; e < m; ++e) off += pVals_[e] * e_[k](pCols_[e]);
+        pulledOffset_(r) = off;
+        sign = 1;
+        for (int i = 0; i < nu; ++i) out[len + i] = J(r, nx + i) + jxS_(nx + i);
+      }
+      prev = r;
+      prevQ = q;
+      half = 1 - half;
     }
     nLs_ = t;
-    for (int c = 0; c < nx; ++c)
-      if ((J.col(c).head(rows).array() != 0).any()) stateColIdx_(q++) = c;
-    auto JU = pulledU_.topRows(rows);
-    JU.setZero();
-    JU.middleCols(k * nu, nu) = J.topRows(rows).rightCols(nu);
-    pulledX0_.topRows(rows).setZero();
-    pulledOffset_.head(rows).setZero();
-    if (m == 0) return;
-    const auto ci = stateColIdx_.head(q);
-    // Distinct state parts (up to sign): mirror_(i) = +-(1 + the distinct row of row i).
-    int nd = 0;
-    for (int i = 0; i < m; ++i) {
-      const int r = stateRowIdx_(i);
-      if (i > 0) {
-        const int rp = stateRowIdx_(i - 1);
-        bool negated = true;
-        for (int j = 0; j < q && negated; ++j) negated = J(r, ci(j)) == -J(rp, ci(j));
-        if (negated) {
-          mirror_(i) = -mirror_(i - 1);
-          continue;
-        }
-      }
-      compactJ_.row(nd).head(q) = J(r, ci);
-      mirror_(i) = ++nd;
-    }
-    auto Jc = compactJ_.topLeftCorner(nd, q);
-    auto Sc = compactS_.topRows(q);
-    Sc = Sn_[n](ci, Eigen::all);
-    auto Pk = pulledState_.topRows(nd);
-    assignProduct(Pk, Jc, Sc.leftCols(nx));
-    auto JUc = compactU_.topRows(nd);
-    if (k > 0) assignProduct(JUc.leftCols(k * nu), Pk, Mu_[k].leftCols(k * nu));
-    assignProduct(JUc.middleCols(k * nu, nu), Jc, Sc.rightCols(nu));
-    if (k == 0) {
-      compactX0_.topRows(nd) = Pk;  // Mx_0 = I, e_0 = 0
-      compactOffset_.head(nd).setZero();
-    } else {
-      assignProduct(compactX0_.topRows(nd), Pk, Mx_[k]);
-      compactOffset_.head(nd).noalias() = Pk * e_[k];
-    }
-    for (int i = 0; i < m; ++i) {
-      const int r = stateRowIdx_(i), j = std::abs(mirror_(i)) - 1;
-      const double sign = mirror_(i) > 0 ? 1.0 : -1.0;
-      if (k > 0) JU.row(r).head(k * nu) = sign * JUc.row(j).head(k * nu);
-      JU.row(r).segment(k * nu, nu) += sign * JUc.row(j).segment(k * nu, nu);
-      pulledX0_.row(r) = sign * compactX0_.row(j);
-      pulledOffset_(r) = sign * compactOffset_(j);
-    }
   }
   void pullBackTerminal(const MatXX& J, int rows) {
-    const int nx = d_.nx;
-    assignProduct(pulledU_.topRows(rows), J.leftCols(nx), Mu_[d_.N]);
-    assignProduct(pulledX0_.topRows(rows), J.leftCols(nx), Mx_[d_.N]);
-    pulledOffset_.head(rows).noalias() = J.leftCols(nx) * e_[d_.N];
     nLs_ = 0;
-    for (int r = 0; r < rows; ++r)
-      if ((J.row(r).head(nx).array() != 0).any()) lsRows_(nLs_++) = r;
+    for (int r = 0; r < rows; ++r) {
+      double* out = pulled_.data() + static_cast<Eigen::Index>(r) * pulled_.cols();
+      const int q = nonzeros(J.data() + r, d_.nx, J.outerStride(), cols_.data(), vals_.data());
+      simd::sparseRowProductFew(d_.nx + nU_, q, vals_.data(), cols_.data(), T_[d_.N].data(), ldT(),
+                                out);
+      double off = 0;
+      for (int e = 0; e < q; ++e) off += vals_[e] * e_[d_.N](cols_[e]);
+      pulledOffset_(r) = off;
+      if (q > 0) lsRows_(nLs_++) = r;
+    }
   }
   // 1/2 w |r + cst + JU dU + Jx0 dx0|^2 over the rows pullBack listed (the others have zero
   // Jacobians) and the first c columns of dU (the later controls do not reach the node).
@@ -437,20 +448,30 @@ class RtiSolver {
   void accumulateLeastSquares(const VecX& r, int rows, double w, int c) {
     pulledOffset_.head(rows) += r.head(rows);
     const int t = nLs_, nx = d_.nx;
-    for (int i = 0; i < t; ++i)
-      lsRowsUT_.col(i).head(c) = pulledU_.row(lsRows_(i)).head(c).transpose();
-    for (int b = 0; b < c; ++b)
+    const Eigen::Index ld = pulled_.cols();
+    double* H = qp_.H.data();
+    const Eigen::Index ldH = qp_.H.outerStride(), ldG = Gx_.outerStride();
+    for (int b = 0; b < c; ++b) {
+      double* Hb = H + b * ldH;
       for (int i = 0; i < t; ++i) {
-        const double s = w * lsRowsUT_(b, i);
-        if (s != 0) qp_.H.col(b).head(b + 1) += s * lsRowsUT_.col(i).head(b + 1);
+        const double* U = pulled_.data() + lsRows_(i) * ld + nx;
+        const double s = w * U[b];
+        if (s != 0)
+          for (int a = 0; a <= b; ++a) Hb[a] += s * U[a];
       }
+    }
     for (int i = 0; i < t; ++i) {
       const int row = lsRows_(i);
+      const double* X0 = pulled_.data() + row * ld;
+      const double* U = X0 + nx;
       const double s = w * pulledOffset_(row);
-      if (s != 0) g0_.head(c) += s * lsRowsUT_.col(i).head(c);
+      if (s != 0)
+        for (int a = 0; a < c; ++a) g0_(a) += s * U[a];
       for (int j = 0; j < nx; ++j) {
-        const double sj = w * pulledX0_(row, j);
-        if (sj != 0) Gx_.col(j).head(c) += sj * lsRowsUT_.col(i).head(c);
+        const double sj = w * X0[j];
+        if (sj == 0) continue;
+        double* G = Gx_.data() + j * ldG;
+        for (int a = 0; a < c; ++a) G[a] += sj * U[a];
       }
     }
   }
@@ -464,7 +485,7 @@ class RtiSolver {
       smoothGrad_.noalias() = Sn_[n].transpose() * e.g.head(nx);
       if (k > 0)
         g0_.head(k * nu).noalias() +=
-            w * (Mu_[k].leftCols(k * nu).transpose() * smoothGrad_.head(nx));
+            w * (Mu(k).leftCols(k * nu).transpose() * smoothGrad_.head(nx));
       g0_.segment(k * nu, nu) += w * (smoothGrad_.tail(nu) + e.g.tail(nu));
       return;
     }
@@ -472,11 +493,11 @@ class RtiSolver {
     smoothU_.topRows(nx).setZero();
     if (k > 0)
       assignProduct(smoothU_.topRows(nx).leftCols(k * nu), Sn_[n].leftCols(nx),
-                    Mu_[k].leftCols(k * nu));
+                    Mu(k).leftCols(k * nu));
     smoothU_.topRows(nx).middleCols(k * nu, nu) = Sn_[n].rightCols(nu);
     smoothU_.bottomRows(nu).setZero();
     smoothU_.bottomRows(nu).middleCols(k * nu, nu).setIdentity();
-    assignProduct(smoothX0_.topRows(nx), Sn_[n].leftCols(nx), Mx_[k]);
+    assignProduct(smoothX0_.topRows(nx), Sn_[n].leftCols(nx), Mx(k));
     smoothX0_.bottomRows(nu).setZero();
     smoothOffset_.head(nx).noalias() = Sn_[n].leftCols(nx) * e_[k];
     smoothOffset_.tail(nu).setZero();
@@ -495,14 +516,19 @@ class RtiSolver {
   void accumulateSmoothTerminal(const NodeEval& e) {
     const int nx = d_.nx;
     if (e.g.head(nx).cwiseAbs().maxCoeff() == 0.0) return;
-    g0_.noalias() += Mu_[d_.N].transpose() * e.g.head(nx);
+    g0_.noalias() += Mu(d_.N).transpose() * e.g.head(nx);
   }
-  void storeConstraints(const NodeEval& e, int rows, int row) {
-    qp_.A.middleRows(row, rows) = pulledU_.topRows(rows);
-    Cx_.middleRows(row, rows) = pulledX0_.topRows(rows);
-    // lo <= h + cst + J dU + Jx0 dx0 <= hi
-    b0lo_.segment(row, rows) = e.hlo.head(rows) - e.h.head(rows) - pulledOffset_.head(rows);
-    b0hi_.segment(row, rows) = e.hhi.head(rows) - e.h.head(rows) - pulledOffset_.head(rows);
+  // The rows' first c columns of dU (the others stay the zeros of DenseQp's construction).
+  void storeConstraints(const NodeEval& e, int rows, int row, int c) {
+    const int nx = d_.nx;
+    for (int r = 0; r < rows; ++r) {
+      const double* src = pulled_.data() + static_cast<Eigen::Index>(r) * pulled_.cols();
+      for (int j = 0; j < nx; ++j) Cx_(row + r, j) = src[j];
+      for (int j = 0; j < c; ++j) qp_.A(row + r, j) = src[nx + j];
+      // lo <= h + cst + J dU + Jx0 dx0 <= hi
+      b0lo_(row + r) = e.hlo(r) - e.h(r) - pulledOffset_(r);
+      b0hi_(row + r) = e.hhi(r) - e.h(r) - pulledOffset_(r);
+    }
   }
 
   // Applies the QP step. Multiple-shooting mode: linearised node update. Rollout mode:
@@ -513,8 +539,16 @@ class RtiSolver {
     if (!opt_.rolloutNodes) {
       for (int k = 0; k <= N; ++k) {
         x_[k] += e_[k];
-        x_[k].noalias() += Mx_[k] * dx0_;
-        x_[k].noalias() += Mu_[k] * dU;
+        // x_k += Mx_k dx_0, then += Mu_k dU, each row's sum in column order (as the
+        // column-major product did).
+        for (int i = 0; i < d_.nx; ++i) {
+          const double* t = T_[k].data() + static_cast<Eigen::Index>(i) * ldT();
+          double sx = 0, su = 0;
+          for (int j = 0; j < d_.nx; ++j) sx += t[j] * dx0_(j);
+          x_[k](i) += sx;
+          for (int j = 0; j < nU_; ++j) su += t[d_.nx + j] * dU(j);
+          x_[k](i) += su;
+        }
       }
       for (int k = 0; k < N; ++k) u_[k] += dU.segment(k * nu, nu);
       info_.stepLength = 1.0;
@@ -635,27 +669,27 @@ class RtiSolver {
   std::vector<VecX> x_, u_, xn_, e_, gap_, uOld_, xOld_;
   using RowMat = Rk4Sensitivity::RowMat;
   std::vector<RowMat> Sn_;  ///< row-major like the integrator's stages (no copy per step)
-  // Condensing: dx_k = Mx_k dx_0 + Mu_k dU + e_k.
-  std::vector<MatXX> Mx_, Mu_;
+  // Condensing: dx_k = Mx_k dx_0 + Mu_k dU + e_k, T_k = [Mx_k Mu_k] row-major (its rows are
+  // what the pull-backs sum).
+  std::vector<RowMat> T_;
   NodeEval node_, term_;
   // The QP's dx_0 terms: g = g0_ + Gx_ dx_0, bounds b0lo_/b0hi_ - Cx_ dx_0.
   MatXX Gx_, Cx_;
   VecX g0_, b0lo_, b0hi_;
-  // One node's rows pulled back onto (dx_0, dU): pulledU_ = d/dU, pulledX0_ = d/dx_0,
-  // pulledOffset_ = the part from e_k; pulledState_ = J_x S_x (the rows through x_k).
-  MatXX pulledState_, pulledU_, pulledX0_;
-  VecX pulledOffset_;
+  // One node's rows pulled back onto (dx_0, dU): pulled_ = [d/dx_0, d/dU] (row-major),
+  // pulledOffset_ = the part from e_k; jxS_ = one row's J_x S_n.
+  RowMat pulled_;
+  VecX pulledOffset_, jxS_;
   // A smooth cost term's rows dz = (dx, du) of a node in (dx_0, dU), and H times them.
   MatXX smoothU_, smoothX0_, smoothHU_, smoothHX0_;
   VecX smoothOffset_, smoothHOffset_, smoothGrad_;
   VecX ru_, dx0_, x0new_, xr_;
-  // pullBack's compaction: nonzero rows and state columns of J, and the compact products;
-  // the rows of distinct state parts (mirror_), and the nonzero rows for the least squares.
-  Eigen::ArrayXi stateRowIdx_, stateColIdx_, mirror_, lsRows_;
+  // The nonzeros of a row of J (or of A) and of p_'s state part; the rows with a nonzero
+  // Jacobian for the least squares.
+  std::vector<int> cols_, pCols_;
+  std::vector<double> vals_, pVals_;
+  Eigen::ArrayXi lsRows_;
   int nLs_ = 0;
-  MatXX lsRowsUT_;  ///< the least squares' rows of JU, transposed
-  MatXX compactJ_, compactS_, compactU_, compactX0_;
-  VecX compactOffset_;
   MatXX Jru_;
 };
 
