@@ -71,6 +71,23 @@ struct BackupTail {
   HeuristicOptions bounds;
 };
 
+namespace certify_detail {
+/// C^T Q C over the nonzeros of C (a state constraint's row is mostly zeros): Eigen's Q * C
+/// runs its general matrix-vector kernel at these sizes.
+template <int N>
+double quadForm(const Mat<N, N>& Q, const Vec<N>& C) {
+  double s = 0.0;
+  for (int i = 0; i < N; ++i) {
+    if (C(i) == 0.0) continue;
+    double qi = 0.0;
+    for (int j = 0; j < N; ++j)
+      if (C(j) != 0.0) qi += Q(i, j) * C(j);
+    s += C(i) * qi;
+  }
+  return s;
+}
+}  // namespace certify_detail
+
 /// Re-integrates the tube from z0 with `controls` (N entries, each nv) and then the backup
 /// tail on the grid of `out` (out.perInterval(k) RK4 steps per interval of length dt: the
 /// tail's grid is coarser, its controls being constant), checks it and fills `out` (t0, id). `tol`
@@ -94,7 +111,6 @@ CertifyReport certifyTube(const Dyn& dyn, const Vec<Dyn::nz>& z0, const Controls
   if (!out.reset(t0, dt, N, tail.intervals, id)) return fail(CertifyStatus::Capacity, -1, -1);
   const auto& sys = dyn.model().system();
   Vec<nz> z = z0, zn;
-  Mat<nx, nx> Q;
   Mat<nu, nx> K;
   Vec<nv> v;
   for (int k = 0; k < N + tail.intervals; ++k) {
@@ -105,6 +121,7 @@ CertifyReport certifyTube(const Dyn& dyn, const Vec<Dyn::nz>& z0, const Controls
       Mat<nx, nx> A, Om;
       Mat<nx, Dyn::nw> B;
       const Vec<nx> q = z.template head<nx>();
+      Mat<nx, nx> Q;
       unpackSym<nx>(z.template tail<Dyn::nQ>(), Q);
       linearize(dyn.model(), q, sys.W.q, A, B);
       if (!dyn.bounder().template omega<double>(q, Q, Om))
@@ -125,12 +142,12 @@ CertifyReport certifyTube(const Dyn& dyn, const Vec<Dyn::nz>& z0, const Controls
         z = zn;
       }
       if (!z.allFinite()) return fail(CertifyStatus::IntegrationFailed, k, j);
+      Mat<nx, nx>& Q = out.shape(k, j);  // unpacked in place
       unpackSym<nx>(z.template tail<Dyn::nQ>(), Q);
       const Vec<nx> q = z.template head<nx>();
       auto& smp = out.sample(k, j);
       if (!prepareFeedback<nx, nu>(q, Q, ux, K, sys.G, smp))
         return fail(CertifyStatus::NotPositiveDefinite, k, j);
-      out.shape(k, j) = Q;
       // (7): M = K Q K^T is prepared; its diagonal is K_i Q K_i^T.
       for (int i = 0; i < nu; ++i) {
         const double s = std::sqrt(std::max(smp.M(i, i), 0.0));
@@ -145,7 +162,8 @@ CertifyReport certifyTube(const Dyn& dyn, const Vec<Dyn::nz>& z0, const Controls
         for (int r = 0; r < sys.X.count(); ++r) {
           const Vec<nx> C = sys.X.C.col(r);
           const double lin = std::max(C.dot(a.q), C.dot(q));
-          const double quad = std::max(C.dot(Qa * C), C.dot(Q * C));
+          const double quad =
+              std::max(certify_detail::quadForm(Qa, C), certify_detail::quadForm(Q, C));
           const double ex = lin + std::sqrt(std::max(quad, 0.0)) - sys.X.c(r);
           rep.worstState = std::max(rep.worstState, ex);
           if (!(ex <= tol)) return fail(CertifyStatus::StateConstraint, k, j);

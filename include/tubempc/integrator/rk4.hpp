@@ -7,14 +7,24 @@
 namespace tubempc {
 
 /// One RK4 step of length h from x into xnext (may alias x). F(x, xdot) -> bool.
+/// xnext = x + h/6 (k1 + 2 k2 + 2 k3 + k4), the stage sum accumulated in that order as the
+/// stages come (one stage derivative and one stage state live at a time).
 template <int N, class F>
 bool rk4Step(const F& rhs, const Vec<N>& x, double h, Vec<N>& xnext) {
-  Vec<N> k1, k2, k3, k4;
-  if (!rhs(x, k1)) return false;
-  if (!rhs((x + 0.5 * h * k1).eval(), k2)) return false;
-  if (!rhs((x + 0.5 * h * k2).eval(), k3)) return false;
-  if (!rhs((x + h * k3).eval(), k4)) return false;
-  xnext = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+  Vec<N> k, sum, xs;
+  const double h2 = 0.5 * h;
+  if (!rhs(x, k)) return false;
+  sum = k;
+  xs = x + h2 * k;
+  if (!rhs(xs, k)) return false;
+  sum += 2.0 * k;
+  xs = x + h2 * k;
+  if (!rhs(xs, k)) return false;
+  sum += 2.0 * k;
+  xs = x + h * k;
+  if (!rhs(xs, k)) return false;
+  sum += k;
+  xnext = x + (h / 6.0) * sum;
   return true;
 }
 

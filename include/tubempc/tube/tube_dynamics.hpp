@@ -9,6 +9,7 @@
 // "method" = docs/method.md, the project's method page.
 #pragma once
 #include <array>
+#include <cstring>
 #include <type_traits>
 
 #include "tubempc/model/derivatives.hpp"
@@ -54,17 +55,6 @@ struct TubeLayout {
   }
 };
 
-namespace tube_detail {
-// An exact zero of a double contributes nothing to a product and is skipped; any other scalar
-// (a dual, an interval) may carry a derivative or an enclosure through a zero value, so
-// nothing is skipped for it. Skipping changes at most the sign of a zero result.
-template <class T>
-bool isZero(const T&) {
-  return false;
-}
-inline bool isZero(double x) { return x == 0.0; }
-}  // namespace tube_detail
-
 /// The parts of Phi that its Jacobian (tube_jacobian.hpp) reuses.
 template <int NX, int NW, class T>
 struct ShapeTerms {
@@ -88,6 +78,7 @@ class TubeDynamics {
     for (int l = 0; l < nu; ++l)
       for (int r = 0; r < nx; ++r)
         if (G(r, l) != 0.0) gRows_[l][gNnz_[l]++] = r;
+    buildStructure();
   }
 
   const M& model() const { return model_; }
@@ -141,8 +132,13 @@ class TubeDynamics {
     Mat<nx, nw, T> B;
     Vec<nx, T> fx;
     linearizeAt<T>(q, A, B, &fx);
-    Terms<T> t;
-    rate<T>(fx, A, B, Om, Q, v, zdot, t);
+    if constexpr (std::is_same_v<T, double>) {
+      centreRate<T>(fx, v.data() + Layout::kUx, zdot.data());
+      shapeRateD<false>(A, B, Om, Q, v, zdot.data() + nx, nullptr);  // no terms to keep
+    } else {
+      Terms<T> t;
+      rate<T>(fx, A, B, Om, Q, v, zdot, t);
+    }
     return true;
   }
 
@@ -170,62 +166,197 @@ class TubeDynamics {
       }
   }
 
-  // vech Phi into out[0..nQ): Phi is symmetric, so only its upper triangle is formed, and
-  // products with exact zeros (of G always, of A - G K and B's rows at T = double: the
-  // quadrotor's A - G K has 39 of 100 entries nonzero, B 3 of 10 rows) are skipped. Fixed-size
-  // loops: Eigen routes fixed 10 x 10 products through its blocked GEMM, which costs several times
-  // the multiply-adds at these sizes.
+  // vech Phi into out[0..nQ): Phi is symmetric, so only its upper triangle is formed. At
+  // T = double (shapeRateD) the products skip the structural zeros of A - G K and B, and a
+  // constant B gives constant W and vech(B Q_w B^T); other scalars (duals, intervals) may carry
+  // a derivative or an enclosure through a zero value, so nothing is skipped for them.
   template <class T>
   void shapeRate(const Mat<nx, nx, T>& A, const Mat<nx, nw, T>& B, const Mat<nx, nx, T>& Om,
                  const Mat<nx, nx, T>& Q, const Vec<nv, T>& v, T* out, Terms<T>& t) const {
-    using tube_detail::isZero;
-    const auto& sys = model_.system();
-    const auto& G = sys.G;
-    const auto& Qw = sys.W.Q;
-    const T lambda = v(Layout::kLambda), kappa = v(Layout::kKappa);
-    // Acl = A - G K, row l of K being v's entries kIndex(l, 0..nx).
-    t.Acl = A;
+    if constexpr (std::is_same_v<T, double>) {
+      shapeRateD<true>(A, B, Om, Q, v, out, &t);
+    } else {
+      const auto& sys = model_.system();
+      const T lambda = v(Layout::kLambda), kappa = v(Layout::kKappa);
+      aclInto<T>(A, v, t.Acl);
+      for (int j = 0; j < nx; ++j)
+        for (int a = 0; a < nw; ++a) {
+          T s(0);
+          for (int b = 0; b < nw; ++b) s += sys.W.Q(a, b) * B(j, b);
+          t.W(a, j) = s;
+        }
+      Mat<nx, nx, T> P;  // (Acl Q)^T: P.col(r) = sum_j Acl(r, j) Q.col(j) (Q symmetric)
+      for (int r = 0; r < nx; ++r) {
+        Vec<nx, T> acc = Vec<nx, T>::Zero();
+        for (int j = 0; j < nx; ++j) acc += t.Acl(r, j) * Q.col(j);
+        P.col(r) = acc;
+      }
+      const T c = T(1) / lambda + T(1) / kappa;
+      for (int r = 0, k = 0; r < nx; ++r)
+        for (int s = r; s < nx; ++s, ++k) {
+          T bwb(0);
+          for (int a = 0; a < nw; ++a) bwb += B(r, a) * t.W(a, s);
+          t.BWB(k) = bwb;
+          T q = P(s, r) + P(r, s);  // (Acl Q + Q Acl^T)(r, s)
+          q += c * Q(r, s);
+          q += lambda * bwb;
+          q += kappa * Om(r, s);
+          out[k] = q;
+        }
+    }
+  }
+
+  // Acl = A - G K over G's nonzeros, row l of K being v's entries kIndex(l, 0..nx).
+  template <class T>
+  void aclInto(const Mat<nx, nx, T>& A, const Vec<nv, T>& v, Mat<nx, nx, T>& Acl) const {
+    const auto& G = model_.system().G;
+    Acl = A;
     for (int l = 0; l < nu; ++l)
       for (int k = 0; k < gNnz_[l]; ++k) {
         const int r = gRows_[l][k];
-        for (int j = 0; j < nx; ++j) t.Acl(r, j) -= G(r, l) * v(Layout::kIndex(l, j));
+        for (int j = 0; j < nx; ++j) Acl(r, j) -= G(r, l) * v(Layout::kIndex(l, j));
       }
+  }
+
+  // The value kernel at T = double, on the structure of buildStructure(): the quadrotor's
+  // A - G K has 39 of 100 entries that may be nonzero, B 3 of 10 rows, and B is constant.
+  // The arithmetic is the generic kernel's less products with structural zeros (which change
+  // at most the sign of a zero result); vech Phi is formed along the columns of the lower
+  // triangle (Q and Omega are symmetric), so that its operands are contiguous and the loops
+  // vectorise. With kTerms, the terms the Jacobian reuses are stored in *t (rhs needs none).
+  // Fixed-size loops: Eigen routes fixed 10 x 10 products through its blocked GEMM, which
+  // costs several times the multiply-adds at these sizes.
+  template <bool kTerms>
+  void shapeRateD(const Mat<nx, nx>& A, const Mat<nx, nw>& B, const Mat<nx, nx>& Om,
+                  const Mat<nx, nx>& Q, const Vec<nv>& v, double* out, Terms<double>* t) const {
+    const double lambda = v(Layout::kLambda), kappa = v(Layout::kKappa);
+    // Rows of A - G K: G's rows from acl, the others A's (in full in t->Acl with kTerms).
+    Mat<nx, nx> gk;
+    const Mat<nx, nx>* acl = &gk;
+    const double* bwb = BWB0_.data();
+    Vec<nQ> bwbLocal;
+    if constexpr (kTerms) {
+      aclInto<double>(A, v, t->Acl);
+      acl = &t->Acl;
+      if (bConst_) {
+        t->W = W0_;
+        t->BWB = BWB0_;
+      } else {
+        wbwb(B, t->W, t->BWB);
+      }
+      bwb = t->BWB.data();
+    } else {
+      const auto& G = model_.system().G;
+      for (int n = 0; n < nGRows_; ++n)
+        for (int j = 0; j < nx; ++j) gk(gRowList_[n], j) = A(gRowList_[n], j);
+      for (int l = 0; l < nu; ++l)
+        for (int k = 0; k < gNnz_[l]; ++k) {
+          const int r = gRows_[l][k];
+          for (int j = 0; j < nx; ++j) gk(r, j) -= G(r, l) * v(Layout::kIndex(l, j));
+        }
+      if (!bConst_) {
+        Mat<nw, nx> W;
+        wbwb(B, W, bwbLocal);
+        bwb = bwbLocal.data();
+      }
+    }
+    // P = (Acl Q)^T column by column: P.col(r) = sum_j Acl(r, j) Q.col(j) (Q symmetric).
+    Mat<nx, nx> P, Pt;  // and its transpose
+    for (int r = 0; r < nx; ++r) {
+      const Mat<nx, nx>& src = kTerms || gRow_[r] ? *acl : A;
+      Vec<nx> acc = Vec<nx>::Zero();
+      for (int n = 0; n < aclNnz_[r]; ++n) {
+        const int j = aclCols_[r][n];
+        acc += src(r, j) * Q.col(j);
+      }
+      P.col(r) = acc;
 #pragma GCC unroll 16
-    // W = Q_w B^T. Loops are unrolled (their sizes are fixed): the packed loop's bounds
-    // depend on r, which otherwise leaves a loop test per multiply-add.
+      for (int s = 0; s < nx; ++s) Pt(r, s) = acc(s);
+    }
+    const double c = 1.0 / lambda + 1.0 / kappa;
+    // Entry (r, s), s >= r: (Acl Q + Q Acl^T)(r, s) = P(s, r) + P(r, s), then + c Q(r, s)
+    // + lambda vech(B Q_w B^T) + kappa Omega(r, s) in the generic kernel's order, two entries
+    // at a time in GCC/Clang vector types (the same arithmetic per entry; the compiler kept the
+    // plain loop scalar).
+    using V2 = double __attribute__((vector_size(16)));
+    const auto ld = [](const double* a) {
+      V2 x;
+      std::memcpy(&x, a, sizeof x);
+      return x;
+    };
+    const V2 c2 = {c, c}, l2 = {lambda, lambda}, k2 = {kappa, kappa};
+    for (int r = 0, k = 0; r < nx; k += nx - r, ++r) {
+      const double *p = &P(0, r), *pt = &Pt(0, r), *qc = &Q(0, r), *om = &Om(0, r);
+      const double* b = bwb + k - r;
+      double* o = out + k - r;
+      int s = r;
+      for (; s + 1 < nx; s += 2) {
+        V2 e = ld(p + s) + ld(pt + s);
+        e += c2 * ld(qc + s);
+        e += l2 * ld(b + s);
+        e += k2 * ld(om + s);
+        std::memcpy(o + s, &e, sizeof e);
+      }
+      if (s < nx) {
+        double e = p[s] + pt[s];
+        e += c * qc[s];
+        e += lambda * b[s];
+        e += kappa * om[s];
+        o[s] = e;
+      }
+    }
+  }
+
+  // W = Q_w B^T and vech(B W) over B's rows that may be nonzero (a zero row gives a zero row
+  // of B W, formed as the generic kernel's sum of zero products would: +0).
+  void wbwb(const Mat<nx, nw>& B, Mat<nw, nx>& W, Vec<nQ>& BWB) const {
+    const auto& Qw = model_.system().W.Q;
     for (int j = 0; j < nx; ++j)
       for (int a = 0; a < nw; ++a) {
-        T s(0);
+        double s = 0.0;
         for (int b = 0; b < nw; ++b) s += Qw(a, b) * B(j, b);
-        t.W(a, j) = s;
+        W(a, j) = s;
       }
-    // P = (Acl Q)^T column by column: P.col(r) = sum_j Acl(r, j) Q.col(j) (Q symmetric).
-    Mat<nx, nx, T> P;
-    for (int r = 0; r < nx; ++r) {
-      Vec<nx, T> acc = Vec<nx, T>::Zero();
-#pragma GCC unroll 16
-      for (int j = 0; j < nx; ++j)
-        if (!isZero(t.Acl(r, j))) acc += t.Acl(r, j) * Q.col(j);
-      P.col(r) = acc;
-    }
-    const T c = T(1) / lambda + T(1) / kappa;
-#pragma GCC unroll 16
-    for (int r = 0, k = 0; r < nx; ++r) {
-      bool bRow = false;  // row r of B has a nonzero: vech(B W) has one in row r
-      for (int a = 0; a < nw; ++a) bRow = bRow || !isZero(B(r, a));
-#pragma GCC unroll 16
+    for (int r = 0, k = 0; r < nx; ++r)
       for (int s = r; s < nx; ++s, ++k) {
-        T bwb(0);
-        if (bRow)
-          for (int a = 0; a < nw; ++a) bwb += B(r, a) * t.W(a, s);
-        t.BWB(k) = bwb;
-        T q = P(s, r) + P(r, s);  // (Acl Q + Q Acl^T)(r, s)
-        q += c * Q(r, s);
-        q += lambda * bwb;
-        q += kappa * Om(r, s);
-        out[k] = q;
+        double bwb = 0.0;
+        if (bRow_[r])
+          for (int a = 0; a < nw; ++a) bwb += B(r, a) * W(a, s);
+        BWB(k) = bwb;
       }
+  }
+
+  // The structural nonzeros of A = df/dx and B = df/dw (f_i's dependence on x_j, w_a, by the
+  // tracer of model/pair_trace.hpp; all entries for a model it does not trace), hence of
+  // A - G K (G's rows in full); B is constant when the structured linearisation finds no
+  // nonlinear disturbance direction, and then W, vech(B Q_w B^T) are formed here once.
+  void buildStructure() {
+    std::array<std::array<bool, nx + nw>, nx> dep;
+    for (auto& row : dep) row.fill(true);
+    if constexpr (PairTraceable<M>) {
+      using P = trace_detail::PairTrace<nx + nw>;
+      Vec<nx, P> xt, f;
+      Vec<nw, P> wt;
+      for (int i = 0; i < nx; ++i) xt(i) = P::variable(0.0, i);
+      for (int i = 0; i < nw; ++i) wt(i) = P::variable(0.0, nx + i);
+      model_.template f<P>(xt, wt, f);
+      for (int i = 0; i < nx; ++i)
+        for (int j = 0; j < nx + nw; ++j) dep[i][j] = f(i).d.test(j);
     }
+    std::array<bool, nx> gRow{};
+    for (int l = 0; l < nu; ++l)
+      for (int k = 0; k < gNnz_[l]; ++k) gRow[gRows_[l][k]] = true;
+    for (int r = 0; r < nx; ++r) {
+      gRow_[r] = gRow[r];
+      if (gRow[r]) gRowList_[nGRows_++] = r;
+      for (int j = 0; j < nx; ++j)
+        if (gRow[r] || dep[r][j]) aclCols_[r][aclNnz_[r]++] = j;
+      for (int a = 0; a < nw; ++a) bRow_[r] = bRow_[r] || dep[r][nx + a];
+    }
+    bConst_ = lin_.structured() && lin_.nonlinearDirections() < nx + nw;
+    for (int k = 0; bConst_ && k < lin_.nonlinearDirections(); ++k)
+      bConst_ = lin_.direction(k) < nx;
+    if (bConst_) wbwb(lin_.constantB(), W0_, BWB0_);
   }
 
   M model_;
@@ -233,6 +364,15 @@ class TubeDynamics {
   StructuredLinearization<M> lin_;
   std::array<std::array<int, nx>, nu> gRows_{};  ///< nonzero rows of each column of G
   std::array<int, nu> gNnz_{};
+  std::array<std::array<int, nx>, nx> aclCols_{};  ///< per row of A - G K: its nonzero columns
+  std::array<int, nx> aclNnz_{};
+  std::array<bool, nx> gRow_{};  ///< rows of G with a nonzero
+  std::array<int, nx> gRowList_{};
+  int nGRows_ = 0;
+  std::array<bool, nx> bRow_{};  ///< rows of B that may be nonzero
+  bool bConst_ = false;          ///< B = lin_.constantB() everywhere: W0_, BWB0_ hold its terms
+  Mat<nw, nx> W0_ = Mat<nw, nx>::Zero();
+  Vec<nQ> BWB0_ = Vec<nQ>::Zero();
 };
 
 }  // namespace tubempc
