@@ -21,8 +21,14 @@ namespace {
 
 bool sameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
+// Nonzeros of A where the pattern P has a zero.
+template <int N>
+int outsidePattern(const Mat<N, N>& P, const Mat<N, N>& A) {
+  return static_cast<int>((A.array() != 0.0 && P.array() == 0.0).count());
+}
+
 // Entries of [A B] that differ from linearize()'s at (x, w), plus a failure if fx or a
-// nonlinear column is not bitwise the full dual's.
+// nonlinear column is not bitwise the full dual's or a nonzero of A lies outside the pattern.
 template <class M>
 int mismatches(const StructuredLinearization<M>& lin, const M& m, const Vec<M::nx>& x,
                const Vec<M::nw>& w) {
@@ -38,6 +44,8 @@ int mismatches(const StructuredLinearization<M>& lin, const M& m, const Vec<M::n
     for (int j = 0; j < nx; ++j) bad += !(A(i, j) == Aref(i, j));
     for (int j = 0; j < nw; ++j) bad += !(B(i, j) == Bref(i, j));
   }
+  // The traced pattern (the CE integrator's dynamicsSparsity()) covers every nonzero.
+  bad += outsidePattern<nx>(lin.statePattern(), Aref);
   for (int k = 0; k < lin.nonlinearDirections(); ++k) {
     const int j = lin.direction(k);
     for (int i = 0; i < nx; ++i)
@@ -90,11 +98,21 @@ TEST(StructuredLinearization, QuadrotorStructure) {
   EXPECT_EQ(lin.nonlinearStateDirections(), 2);
   EXPECT_EQ(lin.constantA()(6, 6), -m.params().d1);
   EXPECT_EQ(lin.constantB()(0, 0), 1.0);
+  // The pattern is tight: at a generic point A has a nonzero at each of its entries.
+  Mat<10, 10> A;
+  Mat<10, 3> B;
+  linearize(m, Vec<10>(Vec<10>::Constant(0.3)), m.system().W.q, A, B);
+  const Mat<10, 10>& P = lin.statePattern();
+  EXPECT_EQ(P.sum(), (A.array() != 0.0).count());
+  EXPECT_EQ(P(0, 3), 1.0);  // p_x' = v_x
+  EXPECT_EQ(P(0, 0), 0.0);
+  // The check counts a nonzero outside the pattern: the pattern without p_x' = v_x.
+  Mat<10, 10> missing = P;
+  missing(0, 3) = 0.0;
+  EXPECT_EQ(outsidePattern<10>(missing, A), 1);
+  EXPECT_EQ(outsidePattern<10>(P, A), 0);
 }
 
-// The comparison catches a wrong or missing constant: constants traced from a pendulum with
-// another damping (or none: a zero where the entry is not) differ in A(2, 2) (1-based) only,
-// in [A B] and in the state-only call.
 TEST(StructuredLinearization, WrongOrMissingConstantsAreCaught) {
   const Pendulum m;
   const Vec<2> x(0.3, -0.2);
@@ -131,6 +149,7 @@ TEST(StructuredLinearization, FallsBackToTheFullDual) {
   const AbsModel m;
   const StructuredLinearization<AbsModel> lin(m);
   EXPECT_FALSE(lin.structured());
+  EXPECT_EQ(lin.statePattern(), (Mat<2, 2>::Ones()));  // untraced: every entry may be nonzero
   for (const double x0 : {-0.7, 0.4})
     EXPECT_EQ(mismatches(lin, m, Vec<2>(x0, 1.0), Vec<1>(0.2)), 0);
 }

@@ -76,6 +76,9 @@ class StructuredLinearization {
   int direction(int k) const { return dirs_[k]; }
   /// The stored [A B] (constant entries; the nonlinear columns hold the construction point's).
   const Mat<nx, nx>& constantA() const { return A0_; }
+  /// 1 where A(i, j) may be nonzero at some point (the traced dependencies of f_i on x_j),
+  /// 0 where it is zero everywhere; all ones when the model could not be traced.
+  const Mat<nx, nx>& statePattern() const { return patternA_; }
   const Mat<nx, nw>& constantB() const { return B0_; }
 
  private:
@@ -100,6 +103,8 @@ class StructuredLinearization {
     for (int i = 0; i < nx; ++i) xt(i) = P::variable(0.0, i);
     for (int i = 0; i < nw; ++i) wt(i) = P::variable(0.0, nx + i);
     m.template f<P>(xt, wt, out);
+    for (int i = 0; i < nx; ++i)
+      for (int j = 0; j < nx; ++j) patternA_(i, j) = out(i).d.test(j) ? 1.0 : 0.0;
     for (int j = 0; j < nz; ++j) {
       bool nonlinear = false;
       for (int i = 0; i < nx && !nonlinear; ++i)
@@ -155,6 +160,7 @@ class StructuredLinearization {
   std::array<int, nz> dirs_{};
   Mat<nx, nx> A0_ = Mat<nx, nx>::Zero();
   Mat<nx, nw> B0_ = Mat<nx, nw>::Zero();
+  Mat<nx, nx> patternA_ = Mat<nx, nx>::Ones();
 };
 
 /// nominalDynamics() (model/derivatives.hpp) with A from a structured linearisation of m.
@@ -165,6 +171,18 @@ bool nominalDynamics(const StructuredLinearization<M>& lin, const M& m, const Ve
                              [&](const Vec<M::nx>& xx, Mat<M::nx, M::nx>& A, Vec<M::nx>& fx) {
                                lin.stateJacobian(m, xx, m.system().W.q, A, fx);
                              });
+}
+
+/// The pattern of [A G 0] (nx x cols, cols >= nx + nu) that nominalDynamics() fills: the
+/// traced A, the nonzeros of G, zero columns for the rest (an OCP's slacks). It is an OCP's
+/// dynamicsSparsity() (ocp/ocp.hpp): the integrator lists F_x's nonzeros once.
+template <InputAffineModel M>
+MatXX nominalDynamicsSparsity(const StructuredLinearization<M>& lin, const M& m, int cols) {
+  constexpr int nx = M::nx, nu = M::nu;
+  MatXX pattern = MatXX::Zero(nx, cols);
+  pattern.leftCols(nx) = lin.statePattern();
+  pattern.middleCols(nx, nu) = (m.system().G.array() != 0.0).template cast<double>();
+  return pattern;
 }
 
 }  // namespace tubempc

@@ -67,6 +67,7 @@ class CeOcp {
     ns_ = s.softWeight > 0 && std::isfinite(s.softWeight) ? nX : 0;
     d_.nx = nx;
     d_.nu = nu + ns_;
+    sparsity_ = nominalDynamicsSparsity(lin_, m_, nx + d_.nu);
     d_.N = s.N;
     d_.steps = s.steps;
     d_.dt = s.dt;
@@ -106,6 +107,8 @@ class CeOcp {
   int slacks() const { return ns_; }
   /// The start control of every interval: u_ref, slacks zero.
   const VecX& startControl() const { return u0_; }
+  /// Where [F_x F_u] may be nonzero: the traced A, G, zero slack columns (ocp/ocp.hpp).
+  const MatXX& dynamicsSparsity() const { return sparsity_; }
 
   bool dynamics(const VecX& x, const VecX& u, VecX& xdot, MatXX* J) const {
     if (J) J->rightCols(ns_).setZero();  // the slacks do not enter the dynamics
@@ -177,6 +180,7 @@ class CeOcp {
   int ns_ = 0;
   VecX sqrtP_, sqrtRs_, sqrtPTxref_, ulo_, uhi_, u0_;
   MatXX sqrtPT_;
+  MatXX sparsity_;
 };
 
 }  // namespace tubempc

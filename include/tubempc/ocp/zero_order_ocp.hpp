@@ -53,6 +53,7 @@ class ZeroOrderOcp {
     nX_ = sys.X.count();
     d_.nx = nx;
     d_.nu = nu;
+    sparsity_ = nominalDynamicsSparsity(dyn_.linearization(), dyn_.model(), nx + nu);
     d_.N = s_.N;
     d_.steps = s_.steps;
     d_.dt = s_.dt;
@@ -113,6 +114,9 @@ class ZeroOrderOcp {
   const VecX& uhi(int k) const { return uhi_[k]; }
   /// The back-off of path row r at node s of interval k (for tests and reports).
   double pathBackoff(int k, int s, int r) const { return pathBackoff_(r, k * (d_.steps + 1) + s); }
+
+  /// Where [F_x F_u] may be nonzero: the traced A and G (ocp/ocp.hpp).
+  const MatXX& dynamicsSparsity() const { return sparsity_; }
 
   bool dynamics(const VecX& x, const VecX& u, VecX& xdot, MatXX* J) const {
     return nominalDynamics(dyn_.linearization(), dyn_.model(), x, u, xdot, J);
@@ -189,7 +193,7 @@ class ZeroOrderOcp {
   int nX_ = 0;
   OcpDims d_;
   VecX sqrtP_, sqrtR_;
-  MatXX sqrtPT_;
+  MatXX sqrtPT_, sparsity_;
   MatXX pathBackoff_;  ///< path rows x nodes (N (steps + 1))
   VecX tailBackoff_;
   std::vector<VecX> ulo_, uhi_;
