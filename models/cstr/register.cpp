@@ -108,7 +108,7 @@ ScenarioConfig cstrDefaults() {
     l->Rdiag = VecX::Constant(1, 1e-3);
   }
   c.ce.softWeight = 1e5;     // above the multipliers: CE crosses only by the disturbance
-  c.tube.loop.delay = 0.02;  // min; the real-time latency here is up to 12 ms (docs/realtime.md)
+  c.tube.loop.delay = 0.02;  // min; 0.01 let the plant leave a tube in real time (docs/realtime.md)
   c.tube.bounder = "auto";
   c.tube.eps = 1e-6;
   c.tube.Kmax = 20.0;  // K of coolant per K and per mol/L; 200 made the RK4 of Q unstable

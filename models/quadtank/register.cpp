@@ -95,7 +95,9 @@ ScenarioConfig quadtankDefaults() {
     l->period = 5.0;
     l->Rdiag = VecX::Constant(2, 1e-2);
   }
-  c.tube.loop.delay = 1.0;
+  // 5 fine periods: the real-time latency is under 10 ms, but the fast loop swaps tubes up to
+  // one 50 ms fine period late, and 0.05 let the plant leave its tube there (docs/realtime.md).
+  c.tube.loop.delay = 0.25;
   c.tube.bounder = "auto";
   c.tube.eps = 1e-4;
   c.tube.lambdaMax = 1e4;  // time constants of minutes (docs/models.md)

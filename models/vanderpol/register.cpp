@@ -64,9 +64,9 @@ ScenarioConfig vanderpolDefaults() {
   // Above the multipliers: the nominal CE plan keeps |x2| <= v_max (the default 10 cut 0.035
   // into it), so CE crosses only by the disturbance.
   c.ce.softWeight = 1e4;
-  // The hand-over delay is also `tubempc realtime`'s latency bound: 0.01 (the pendulum's) let
-  // no tube through there (latency median 19 ms on 2 busy cores); 0.05 published 49 of 50.
-  c.tube.loop.delay = 0.05;
+  // The hand-over delay is also `tubempc realtime`'s latency bound: up to 8 ms on a quiet
+  // machine (docs/realtime.md); 0.01 let no tube through on 2 busy cores (19 ms then).
+  c.tube.loop.delay = 0.02;
   // (10) between RK4 nodes at the x2 limit: 0.005 left 20 of 1200 samples falling back with
   // the 0.05 delay (68 under adversarial ones with a 0.01 delay); 0.02 none.
   c.tube.stateBackoff = 0.02;

@@ -177,7 +177,7 @@ std::vector<Table> makeDefinitions() {
             .doc = "computation delay: a tube is planned for, and handed over at, this long "
                    "after the measurement, from an initial set that holds the state there "
                    "(`docs/handover.md`); in `tubempc realtime` the latency bound (must be > 0 "
-                   "there). 0.05 is the latency measured on this machine, rounded up "
+                   "there). 0.02 is 2.5 times the largest latency measured on this machine "
                    "(`docs/realtime.md`)",
             .also = "< `tube.period`; an integer multiple of `sim.fine_period`"},
            {.name = "iterations",

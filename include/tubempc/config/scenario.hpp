@@ -69,8 +69,8 @@ struct BrakingConfig {
 
 struct TubeConfig {
   bool enabled = true;
-  /// delay 0.05 s: the latency `tubempc realtime` measures here, rounded up (docs/realtime.md).
-  LoopConfig loop{3, 6, 0.2, VecX::Constant(3, 1e-2), 0.2, 0.05, 2, true};
+  /// delay 0.02 s: 2.5x the largest latency `tubempc realtime` measures here (docs/realtime.md).
+  LoopConfig loop{3, 6, 0.2, VecX::Constant(3, 1e-2), 0.2, 0.02, 2, true};
   std::string bounder = "trace";  ///< trace | volume | printed
   double eps = 1e-4;              ///< Q(0) = eps I
   double wLambdaKappa = 1e-4, wK = 1e-4;

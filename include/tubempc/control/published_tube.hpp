@@ -138,8 +138,8 @@ class PublishedTube {
     Vec<NX> q;
     Mat<NX, NX> Q;
     tubeAt(t, q, Q);
-    // The fixed-size factor of the feedback law: the low level calls this at every fine step
-    // of a simulated loop, where Eigen's LLT cost 8 k instructions a call (docs/performance.md).
+    // The feedback law's fixed-size factor: a simulated loop calls this at every fine step,
+    // where Eigen's LLT made the step's checks cost three times as much (docs/performance.md).
     Mat<NX, NX> L;
     if (!feedback_detail::cholesky<NX>(Q, L)) {
       g.setZero();
