@@ -76,9 +76,11 @@ class StructuredLinearization {
   int direction(int k) const { return dirs_[k]; }
   /// The stored [A B] (constant entries; the nonlinear columns hold the construction point's).
   const Mat<nx, nx>& constantA() const { return A0_; }
-  /// 1 where A(i, j) may be nonzero at some point (the traced dependencies of f_i on x_j),
-  /// 0 where it is zero everywhere; all ones when the model could not be traced.
-  const Mat<nx, nx>& statePattern() const { return patternA_; }
+  /// 1 where [A B](i, j) may be nonzero at some point (the traced dependence of f_i on x_j,
+  /// w_(j-nx)), 0 where it is zero everywhere; all ones when the model could not be traced.
+  const Mat<nx, nz>& pattern() const { return pattern_; }
+  /// The state columns of pattern(): where A may be nonzero.
+  Mat<nx, nx> statePattern() const { return pattern_.template leftCols<nx>(); }
   const Mat<nx, nw>& constantB() const { return B0_; }
 
  private:
@@ -104,7 +106,7 @@ class StructuredLinearization {
     for (int i = 0; i < nw; ++i) wt(i) = P::variable(0.0, nx + i);
     m.template f<P>(xt, wt, out);
     for (int i = 0; i < nx; ++i)
-      for (int j = 0; j < nx; ++j) patternA_(i, j) = out(i).d.test(j) ? 1.0 : 0.0;
+      for (int j = 0; j < nz; ++j) pattern_(i, j) = out(i).d.test(j) ? 1.0 : 0.0;
     for (int j = 0; j < nz; ++j) {
       bool nonlinear = false;
       for (int i = 0; i < nx && !nonlinear; ++i)
@@ -160,7 +162,7 @@ class StructuredLinearization {
   std::array<int, nz> dirs_{};
   Mat<nx, nx> A0_ = Mat<nx, nx>::Zero();
   Mat<nx, nw> B0_ = Mat<nx, nw>::Zero();
-  Mat<nx, nx> patternA_ = Mat<nx, nx>::Ones();
+  Mat<nx, nz> pattern_ = Mat<nx, nz>::Ones();
 };
 
 /// nominalDynamics() (model/derivatives.hpp) with A from a structured linearisation of m.

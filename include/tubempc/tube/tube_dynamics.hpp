@@ -326,23 +326,14 @@ class TubeDynamics {
       }
   }
 
-  // The structural nonzeros of A = df/dx and B = df/dw (f_i's dependence on x_j, w_a, by the
-  // tracer of model/pair_trace.hpp; all entries for a model it does not trace), hence of
+  // The structural nonzeros of A = df/dx and B = df/dw (f_i's dependence on x_j, w_a, traced
+  // by the structured linearisation; all entries for a model it does not trace), hence of
   // A - G K (G's rows in full); B is constant when the structured linearisation finds no
   // nonlinear disturbance direction, and then W, vech(B Q_w B^T) are formed here once.
   void buildStructure() {
     std::array<std::array<bool, nx + nw>, nx> dep;
-    for (auto& row : dep) row.fill(true);
-    if constexpr (PairTraceable<M>) {
-      using P = trace_detail::PairTrace<nx + nw>;
-      Vec<nx, P> xt, f;
-      Vec<nw, P> wt;
-      for (int i = 0; i < nx; ++i) xt(i) = P::variable(0.0, i);
-      for (int i = 0; i < nw; ++i) wt(i) = P::variable(0.0, nx + i);
-      model_.template f<P>(xt, wt, f);
-      for (int i = 0; i < nx; ++i)
-        for (int j = 0; j < nx + nw; ++j) dep[i][j] = f(i).d.test(j);
-    }
+    for (int i = 0; i < nx; ++i)
+      for (int j = 0; j < nx + nw; ++j) dep[i][j] = lin_.pattern()(i, j) != 0.0;
     std::array<bool, nx> gRow{};
     for (int l = 0; l < nu; ++l)
       for (int k = 0; k < gNnz_[l]; ++k) gRow[gRows_[l][k]] = true;
