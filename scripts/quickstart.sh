@@ -10,4 +10,4 @@ cmake --build build -j"$(nproc)"
 echo
 echo "== main job: the paper's quadrotor experiment, 50 disturbed runs per controller (docs/run.md) =="
 ./build/tubempc run --runs 50 --jobs "$(nproc)"
-echo "== the full experiment (200 runs, about 2 minutes on 2 cores): ./build/tubempc run =="
+echo "== the full experiment (200 runs, about 30 s on 2 cores): ./build/tubempc run =="
