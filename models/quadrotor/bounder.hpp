@@ -24,6 +24,9 @@ class QuadrotorBounder {
  public:
   enum class Form { Volume, Trace, Printed };
   static constexpr double kTinyVariance = 1e-30;  ///< keeps d sqrt(Q_jj) finite at 0
+  /// Omega's dependence on (q, Q) is the same wherever it is valid (the branches change values
+  /// only): the tube Jacobian traces it once (tube/tube_jacobian.hpp).
+  static constexpr bool kFixedDependence = true;
 
   explicit QuadrotorBounder(const Quadrotor& m, Form form = Form::Trace)
       : g_(m.params().g), form_(form) {}

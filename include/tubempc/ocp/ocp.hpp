@@ -67,6 +67,10 @@ struct NodeEval {
   VecX h;         ///< constraint values
   MatXX Jh;       ///< dh/d(x, u)
   VecX hlo, hhi;  ///< constraint bounds
+  /// Set by a problem whose derivatives have a fixed zero pattern: the tag of the pattern the
+  /// matrices hold (written whole once, later only its structural entries). nullptr: none; a
+  /// caller that writes into the matrices itself must reset it.
+  const void* pattern = nullptr;
 };
 
 /// The interface the RTI solver needs (all calls real-time safe: no allocation, no throw;
@@ -77,10 +81,12 @@ concept OcpProblem = requires(const P& p, const VecX& x, const VecX& u, VecX& xd
   { p.dims() } -> std::convertible_to<OcpDims>;
   /// xdot = F(x, u); with J != nullptr also J = [dF/dx dF/du] (nx x (nx + nu)).
   { p.dynamics(x, u, xdot, &J) } -> std::same_as<bool>;
-  /// Cost terms and constraints at node s (0..steps) of interval k with control u.
+  /// Cost terms and constraints at node s (0..steps) of interval k with control u. The last
+  /// argument says whether the derivatives (Jr, g, H, Jh) are needed; without it a problem may
+  /// leave them as they were (the solver's merit reads r, c, h and the bounds only).
   { p.node(0, 0, x, u, e, true) } -> std::same_as<bool>;
   /// Terminal cost terms and constraints at x_N (columns of u in e are zero; the smooth
-  /// term must be linear in x_N).
+  /// term must be linear in x_N); the last argument as for node().
   { p.terminal(x, e, true) } -> std::same_as<bool>;
   /// Control residuals of interval k.
   { p.controlResidual(0, u, ru, Jru) } -> std::same_as<bool>;

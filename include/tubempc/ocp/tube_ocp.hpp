@@ -151,9 +151,12 @@ class TubeOcp {
     d_.nhT = tl.count() + (setHard_ ? 1 : 0);
     d_.nxm = mx;
     sqrtP_ = (2.0 * s.Pdiag).cwiseSqrt();
-    // The Jacobian's pattern, traced at the reference with the initial shape eps I.
-    sparsity_ = jac_.sparsity(
-        Layout::packState(Vec<mx>(s.xref), Mat<mx, mx>(s.eps * Mat<mx, mx>::Identity())));
+    // The Jacobian's pattern, traced at the reference with the initial shape eps I (where a
+    // bounder of fixed dependence is traced once, if no other point was valid).
+    const Vec<nz> zref =
+        Layout::packState(Vec<mx>(s.xref), Mat<mx, mx>(s.eps * Mat<mx, mx>::Identity()));
+    jac_.fixBounderPattern(zref);
+    sparsity_ = jac_.sparsity(zref);
     // Control residual weights: sqrt(2 w) so that 1/2 r^2 = w (.)^2.
     wu_ = VecX::Zero(nv);
     wu_(Layout::kLambda) = std::sqrt(2.0 * s.wLambdaKappa);
@@ -252,32 +255,44 @@ class TubeOcp {
     return zdot.allFinite() && (J->array() * 0.0).sum() == 0.0;
   }
 
-  bool node(int, int, const VecX& z, const VecX& v, NodeEval& e, bool) const {
+  /// Without derivatives (the merit of a line search) only r, c, h and the bounds are
+  /// written. The derivatives' zero pattern is fixed: it is written once per NodeEval
+  /// (NodeEval::pattern), later calls write the structural entries only.
+  bool node(int, int, const VecX& z, const VecX& v, NodeEval& e, bool derivatives) const {
     const auto& sys = dyn_.model().system();
+    const Mat<mx, mx> Q = shape(z);
+    const bool fresh = derivatives && e.pattern != &nodeTag_;
+    if (fresh) {
+      // The constant parts: Jr = [diag(sqrtP) 0], g = (0, gTrace, 0), and the zeros of Jh
+      // (-0 on the lower rows of (7), the negated upper rows, as a negation of the row gives).
+      e.Jr.setZero();
+      e.Jr.leftCols(mx).diagonal() = sqrtP_;
+      e.g.setZero();
+      e.g.segment(mx, nQ) = gTrace_;
+      e.Jh.setZero();
+      for (int i = 0; i < mu; ++i) e.Jh.row(2 * i + 1).setConstant(-0.0);
+      e.pattern = &nodeTag_;
+    }
     e.r = sqrtP_.cwiseProduct(z.head(mx) - s_.xref);
-    e.Jr.setZero();
-    e.Jr.leftCols(mx).diagonal() = sqrtP_;
     e.c = gTrace_.dot(z.segment(mx, nQ));
-    e.g.setZero();
-    e.g.segment(mx, nQ) = gTrace_;
-    e.Jh.setZero();
     int row = 0;
     // (7): u_x,i +- sqrt(K_i Q K_i^T).
     for (int i = 0; i < mu; ++i) {
-      Vec<mx> Ki;
+      Vec<mx> Ki, QK;
       for (int j = 0; j < mx; ++j) Ki(j) = v(Layout::kIndex(i, j));
       const double ux = v(Layout::kUx + i);
-      const double s = quadSqrt(z, Ki, e, row, true);
-      e.Jh.row(row + 1) = -e.Jh.row(row);
-      // derivative of s w.r.t. K_i: (Q K_i)^T / s
-      Vec<mx> QK;
-      quadTimes(z, Ki, QK);
-      for (int j = 0; j < mx; ++j) {
-        e.Jh(row, nz + Layout::kIndex(i, j)) = QK(j) / s;
-        e.Jh(row + 1, nz + Layout::kIndex(i, j)) = -QK(j) / s;
+      const double s = quadSqrt(Q, Ki, QK);
+      if (derivatives) {
+        // ds/dvech(Q) (negated on the lower row), ds/dK_i = (Q K_i)^T / s, and u_x,i.
+        quadSqrtGradient(Ki, s, e, row);
+        for (int c = mx; c < mx + nQ; ++c) e.Jh(row + 1, c) = -e.Jh(row, c);
+        for (int j = 0; j < mx; ++j) {
+          e.Jh(row, nz + Layout::kIndex(i, j)) = QK(j) / s;
+          e.Jh(row + 1, nz + Layout::kIndex(i, j)) = -QK(j) / s;
+        }
+        e.Jh(row, nz + Layout::kUx + i) = 1.0;
+        e.Jh(row + 1, nz + Layout::kUx + i) = 1.0;
       }
-      e.Jh(row, nz + Layout::kUx + i) = 1.0;
-      e.Jh(row + 1, nz + Layout::kUx + i) = 1.0;
       e.h(row) = ux + s;
       e.hlo(row) = -INFINITY;
       e.hhi(row) = sys.U.hi(i) - bu_(i);
@@ -289,8 +304,12 @@ class TubeOcp {
     // (10): C_i^T q + sqrt(C_i^T Q C_i) <= c_i.
     for (int i = 0; i < sys.X.count(); ++i) {
       const Vec<mx> Ci = sys.X.C.col(i);
-      const double s = quadSqrt(z, Ci, e, row, true);
-      e.Jh.row(row).head(mx) = Ci.transpose();
+      Vec<mx> QC;
+      const double s = quadSqrt(Q, Ci, QC);
+      if (derivatives) {
+        quadSqrtGradient(Ci, s, e, row);
+        e.Jh.row(row).head(mx) = Ci.transpose();
+      }
       e.h(row) = Ci.dot(z.head(mx)) + s;
       e.hlo(row) = -INFINITY;
       e.hhi(row) = sys.X.c(i) - s_.stateBackoff;
@@ -302,31 +321,42 @@ class TubeOcp {
       const double D = std::sqrt(std::max(z(p), 0.0) + s_.sqrtFloor * s_.sqrtFloor);
       for (int sign : {1, -1}) {
         e.h(row) = sign * z(j) + D;
-        e.Jh(row, j) = sign;
-        e.Jh(row, p) = 0.5 / D;
+        if (derivatives) {
+          e.Jh(row, j) = sign;
+          e.Jh(row, p) = 0.5 / D;
+        }
         e.hlo(row) = -INFINITY;
         e.hhi(row) = lim;
         ++row;
       }
     }
-    return e.h.allFinite() && e.Jh.allFinite();
+    return e.h.allFinite() && (!derivatives || e.Jh.allFinite());
   }
 
-  bool terminal(const VecX& z, NodeEval& e, bool) const {
+  /// As node(): without derivatives only r, c, h and the bounds; the derivatives' fixed zero
+  /// pattern is written once per NodeEval.
+  bool terminal(const VecX& z, NodeEval& e, bool derivatives) const {
     e.c = 0;
-    e.g.setZero();
-    if (d_.nrT) e.Jr.setZero();
+    if (derivatives && e.pattern != &terminalTag_) {
+      e.g.setZero();
+      if (d_.nrT) e.Jr.setZero();
+      if (s_.PT.size()) e.Jr.topLeftCorner(mx, mx) = sqrtPT_;
+      if (d_.nhT) e.Jh.setZero();
+      for (int r = 0; r < s_.tail.count(); ++r) e.Jh.row(r).head(mx) = s_.tail.A.col(r).transpose();
+      e.pattern = &terminalTag_;
+    }
     if (s_.PT.size()) {
       const Vec<mx> dq = z.head(mx) - s_.xref;  // fixed size: no heap temporary for GEMV
       e.r.head(mx).noalias() = sqrtPT_ * dq;
-      e.Jr.topLeftCorner(mx, mx) = sqrtPT_;
     }
+    const Mat<mx, mx> Q = shape(z);
     if (d_.nhT) {
-      e.Jh.setZero();
       const auto& tl = s_.tail;
       for (int r = 0; r < tl.count(); ++r) {
-        const double hw = quadSqrt(z, Vec<mx>(tl.C.col(r)), e, r, true);
-        e.Jh.row(r).head(mx) = tl.A.col(r).transpose();
+        const Vec<mx> Cr = tl.C.col(r);
+        Vec<mx> QC;
+        const double hw = quadSqrt(Q, Cr, QC);
+        if (derivatives) quadSqrtGradient(Cr, hw, e, r);
         e.h(r) = tl.A.col(r).dot(z.head(mx)) + hw;
         e.hlo(r) = -INFINITY;
         e.hhi(r) = tl.b(r);
@@ -341,7 +371,7 @@ class TubeOcp {
       const double g1 = std::sqrt(std::max(d.dot(Rd), 0.0) + fl);
       double tr = 0;
       for (int a = 0; a < mx; ++a)
-        for (int b = 0; b < mx; ++b) tr += setInv_(a, b) * z(mx + symIndex(mx, a, b));
+        for (int b = 0; b < mx; ++b) tr += setInv_(a, b) * Q(a, b);
       const double g2 = std::sqrt(std::max(tr, 0.0) + fl);
       const double g = g1 + g2;
       auto grad = [&](auto&& J, double scale) {
@@ -352,14 +382,19 @@ class TubeOcp {
                 scale * (a == b ? setInv_(a, a) : 2.0 * setInv_(a, b)) / (2.0 * g2);
       };
       if (setHard_) {
-        grad(e.Jh.row(row), 1.0);
+        if (derivatives) grad(e.Jh.row(row), 1.0);
         e.h(row) = g;
         e.hlo(row) = -INFINITY;
         e.hhi(row) = 1.0;
       } else {
         const double w = std::sqrt(2.0 * s_.terminalSet.weight);
         e.r(row) = w * std::max(g - 1.0, 0.0);
-        if (g > 1.0) grad(e.Jr.row(row), w);
+        if (derivatives) {
+          if (g > 1.0)
+            grad(e.Jr.row(row), w);
+          else
+            e.Jr.row(row).head(nz).setZero();  // the gradient's entries of an earlier call
+        }
       }
     }
     return e.h.allFinite() && e.r.allFinite();
@@ -395,23 +430,17 @@ class TubeOcp {
   }
 
  private:
-  // y = Q a for the packed Q of z.
-  static void quadTimes(const VecX& z, const Vec<mx>& a, Vec<mx>& y) {
-    for (int i = 0; i < mx; ++i) {
-      double acc = 0;
-      for (int j = 0; j < mx; ++j) acc += z(mx + symIndex(mx, i, j)) * a(j);
-      y(i) = acc;
-    }
+  // s = sqrt(a^T Q a + floor^2), and Qa = Q a (the sums in the order of j).
+  double quadSqrt(const Mat<mx, mx>& Q, const Vec<mx>& a, Vec<mx>& Qa) const {
+    Qa.setZero();
+    for (int j = 0; j < mx; ++j) Qa += Q.col(j) * a(j);  // Q symmetric: row i = column i
+    return std::sqrt(std::max(a.dot(Qa), 0.0) + s_.sqrtFloor * s_.sqrtFloor);
   }
-  // s = sqrt(a^T Q a + floor^2); writes ds/dvech(Q) into row `row` of e.Jh.
-  double quadSqrt(const VecX& z, const Vec<mx>& a, NodeEval& e, int row, bool) const {
-    Vec<mx> Qa;
-    quadTimes(z, a, Qa);
-    const double s = std::sqrt(std::max(a.dot(Qa), 0.0) + s_.sqrtFloor * s_.sqrtFloor);
-    for (int i = 0; i < mx; ++i)
-      for (int j = i; j < mx; ++j)
-        e.Jh(row, mx + symIndex(mx, i, j)) = (i == j ? 1.0 : 2.0) * a(i) * a(j) / (2.0 * s);
-    return s;
+  // ds/dvech(Q) = a_i a_j (2 off the diagonal) / (2 s) into row `row` of e.Jh.
+  static void quadSqrtGradient(const Vec<mx>& a, double s, NodeEval& e, int row) {
+    for (int i = 0, k = mx; i < mx; ++i)
+      for (int j = i; j < mx; ++j, ++k)
+        e.Jh(row, k) = (i == j ? 1.0 : 2.0) * a(i) * a(j) / (2.0 * s);
   }
 
   Dyn dyn_;
@@ -428,6 +457,8 @@ class TubeOcp {
   Mat<mx, mx> Q0_;
   std::vector<VecX> vref_, flo_, fhi_;
   bool frozen_ = false;
+  // Tags of the derivatives' zero patterns that node() and terminal() write (NodeEval::pattern).
+  char nodeTag_ = 0, terminalTag_ = 0;
 };
 
 }  // namespace tubempc

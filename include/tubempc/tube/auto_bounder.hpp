@@ -379,6 +379,12 @@ class AutoBounder {
   static constexpr int kMaxPieces = 16;
   static constexpr int kMaxPairs = nz * (nz + 1) / 2;
   static constexpr double kTinyVariance = 1e-30;  ///< keeps d sqrt(Q_jj) finite at 0
+  /// Omega depends on q_j, Q_jj of the nonlinear state directions j wherever it is valid (as
+  /// omega<tracer> reports): the tube Jacobian traces it once (tube/tube_jacobian.hpp).
+  static constexpr bool kFixedDependence = true;
+  /// omega<Dual<double, C>>'s value part is omega<double>'s bit for bit (see the file comment,
+  /// "The scalar type"): the tube Jacobian takes Omega from its dual pass.
+  static constexpr bool kDualValues = true;
 
   /// A nonlinear pair (j <= k, indices of z = (x, w)) and the rows i with d^2 f_i/dz_j dz_k != 0.
   struct Pair {

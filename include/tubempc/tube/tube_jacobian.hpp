@@ -10,13 +10,17 @@
 //   dQ'/dK_ij   = -(G e_i)(Q e_j)^T - (Q e_j)(G e_i)^T
 // The derivatives of A, B (second derivatives of f) and of Omega are computed at every call
 // with small dual numbers seeded only along the directions that can contribute. Those
-// directions are found exactly, at the same point, by one evaluation with a dependency-
-// tracing scalar (value + bit masks; branches see the same values as the duals do):
+// directions are found exactly by an evaluation with a dependency-tracing scalar (value + bit
+// masks; branches see the same values as the duals do):
 //   d: the inputs a quantity depends on (first order),
 //   n: the inputs involved in any nonzero second derivative (only nonlinear operations add).
 // Inputs outside these masks have exactly zero derivatives, so nothing is sampled or
-// guessed. For the quadrotor, f is nonlinear in 2 states only and Omega depends on
-// 4 of the 65 tube states. No heap allocation in eval(); workspaces are fixed-size.
+// guessed. The trace runs at every call only where the dependence may change with the point:
+// f's directions are the structured linearisation's (model/linearization.hpp) when it traced
+// f, and a bounder that declares a fixed dependence (FixedDependenceBounder: the shipped
+// ones) is traced once at construction. For the quadrotor, f is nonlinear in 2 states only
+// and Omega depends on 4 of the 65 tube states. No heap allocation in eval(); workspaces are
+// fixed-size.
 #pragma once
 #include <algorithm>
 #include <array>
@@ -240,6 +244,21 @@ struct NumTraits<tubempc::jacobian_detail::Trace<N>> : NumTraits<double> {
 
 namespace tubempc {
 
+/// A bounder whose Omega depends on the same entries of (q, Q) wherever it is valid (no branch
+/// changes the dependence, only values) declares `static constexpr bool kFixedDependence =
+/// true;`. TubeJacobian then traces it once, not at every evaluation.
+template <class B>
+concept FixedDependenceBounder = requires {
+  requires B::kFixedDependence;
+};
+
+/// A bounder whose omega<Dual<double, C>> has omega<double>'s values as its value part, bit for
+/// bit, declares `static constexpr bool kDualValues = true;`: one dual pass then gives both.
+template <class B>
+concept DualValuedBounder = requires {
+  requires B::kDualValues;
+};
+
 template <class Dyn>
 class TubeJacobian {
  public:
@@ -258,6 +277,40 @@ class TubeJacobian {
       gNnz_[i] = 0;
       for (int r = 0; r < nx; ++r)
         if (G(r, i) != 0.0) gRows_[i][gNnz_[i]++] = r;
+    }
+    // The inputs in nonzero second derivatives of f: the structured linearisation's nonlinear
+    // directions. Its structural tracer (pair_trace.hpp) and the Trace above add the same
+    // inputs operation by operation, and a traceable f has no branches: the set is the one
+    // traceModel() finds at every point.
+    const auto& lin = dyn_.linearization();
+    if (lin.structured()) {
+      nfd_ = lin.nonlinearDirections();
+      nfx_ = lin.nonlinearStateDirections();
+      for (int k = 0; k < nfd_; ++k) fdirs_[k] = lin.direction(k);
+      fFixed_ = true;
+    }
+    // A bounder of fixed dependence: traced once, at the first of a few points where it is
+    // valid (TubeOcp also offers its reference point, fixBounderPattern()).
+    for (const double c : {1.0, 0.5, 0.1, 0.0, 2.0, -0.5, -1.0})
+      if (fixBounderPattern(Layout::packState(Vec<nx>(Vec<nx>::Constant(c)),
+                                              Mat<nx, nx>(1e-4 * Mat<nx, nx>::Identity()))))
+        break;
+  }
+
+  /// For a FixedDependenceBounder: traces Omega's dependence at z, if the bounder is valid there
+  /// and it is not known yet, and uses it at every eval() from then on (set-up only). Returns
+  /// whether the dependence is fixed.
+  bool fixBounderPattern(const Vec<nz>& z) {
+    if constexpr (FixedDependenceBounder<Bounder>) {
+      if (bFixed_) return true;
+      const Vec<nx> q = z.template head<nx>();
+      Mat<nx, nx> Q, Om;
+      unpackSym<nx>(z.template tail<nQ>(), Q);
+      bFixed_ = traceBounder(q, Q, Om, bdirs_, nbd_);
+      return bFixed_;
+    } else {
+      (void)z;
+      return false;
     }
   }
 
@@ -345,27 +398,47 @@ class TubeJacobian {
     const double lam = v(Layout::kLambda), kap = v(Layout::kKappa);
     const Vec<nw> qw = sys.W.q;
 
-    // Omega and the inputs it depends on.
+    // Omega and the inputs it depends on: the fixed ones found at construction, or traced here.
     Mat<nx, nx> Om;
-    std::array<int, nb> bdirs;
-    int nbd = 0;
-    if (!traceBounder(q, Q, Om, bdirs, nbd)) return false;
+    std::array<int, nb> bdirsLocal;
+    const int* bdirs = bdirs_.data();
+    int nbd = nbd_;
+    // dOm: one dual pass's derivatives. A bounder whose dual values are its double values
+    // (DualValuedBounder) gives Omega from the first pass, whose derivatives are kept for the end.
+    std::array<double, nQ * kChunk> dOm;
+    bool haveFirst = false;
+    if (bFixed_) {
+      if constexpr (DualValuedBounder<Bounder>) haveFirst = nbd > 0;
+      if (haveFirst) {
+        if (!bounderDuals(q, Q, bdirs, nbd, &Om, dOm.data())) return false;
+      } else if (!dyn_.bounder().template omega<double>(q, Q, Om)) {
+        return false;
+      }
+    } else {
+      if (!traceBounder(q, Q, Om, bdirsLocal, nbd)) return false;
+      bdirs = bdirsLocal.data();
+    }
 
-    // f, A, B, and the inputs in nonzero second derivatives of f.
+    // f, A, B (the structured linearisation rhs() uses), and the inputs in nonzero second
+    // derivatives of f (the structured linearisation's nonlinear directions, or traced here).
     Mat<nx, nx> A;
     Mat<nx, nw> B;
     Vec<nx> fx;
-    linearize(m, q, qw, A, B, &fx);
-    std::array<int, nxw> fdirs;
-    int nfd = 0, nfx = 0;
-    traceModel(q, qw, fdirs, nfd, nfx);
+    dyn_.template linearizeAt<double>(q, A, B, &fx);
+    std::array<int, nxw> fdirsLocal;
+    const int* fdirs = fdirs_.data();
+    int nfd = nfd_, nfx = nfx_;
+    if (!fFixed_) {
+      traceModel(q, qw, fdirsLocal, nfd, nfx);
+      fdirs = fdirsLocal.data();
+    }
 
     // Every column is written whole: zeros by column (contiguous, unlike Ref's setZero, which
     // runs entry by entry), then the structural entries.
     for (int col = 0; col < nz + nv; ++col) std::fill_n(J.col(col).data(), nz, 0.0);
-    // Values: TubeDynamics' own kernel on the same inputs (the trace and linearize() values are
-    // the plain double arithmetic), so that zdot is bitwise rhs<double>'s: integrators see one
-    // function with or without J.
+    // Values: TubeDynamics' own kernel on the same inputs (omega<double>'s values, by the
+    // tracer, omega<double> itself or an equal dual value part, and rhs()'s linearisation), so
+    // that zdot is bitwise rhs<double>'s: integrators see one function with or without J.
     typename Dyn::template Terms<double> terms;
     dyn_.template rate<double>(fx, A, B, Om, Q, v, zdot, terms);
     const Mat<nx, nx>& Acl = terms.Acl;
@@ -412,33 +485,25 @@ class TubeJacobian {
     // d/dq_j through A(q) and B(q): second derivatives of f along the traced directions.
     if (nfx > 0) {
       if (nfd <= 2)
-        modelPass<2, 2>(q, qw, Q, W, lam, fdirs.data(), nfx, fdirs.data(), nfd, J);
+        modelPass<2, 2>(q, qw, Q, W, lam, fdirs, nfx, fdirs, nfd, J);
       else if (nfd <= 4)
-        modelPass<4, 4>(q, qw, Q, W, lam, fdirs.data(), nfx, fdirs.data(), nfd, J);
+        modelPass<4, 4>(q, qw, Q, W, lam, fdirs, nfx, fdirs, nfd, J);
       else if (nfd <= kChunk)
-        modelPass<kChunk, kChunk>(q, qw, Q, W, lam, fdirs.data(), nfx, fdirs.data(), nfd, J);
+        modelPass<kChunk, kChunk>(q, qw, Q, W, lam, fdirs, nfx, fdirs, nfd, J);
       else
         for (int off = 0; off < nfx; off += kChunk)
-          modelPass<kChunk, nxw>(q, qw, Q, W, lam, fdirs.data() + off, std::min(kChunk, nfx - off),
-                                 fdirs.data(), nfd, J);
+          modelPass<kChunk, nxw>(q, qw, Q, W, lam, fdirs + off, std::min(kChunk, nfx - off), fdirs,
+                                 nfd, J);
     }
 
-    // kappa dOmega/dz along the traced directions.
+    // kappa dOmega/dz along the traced directions, last (the sums' order of the full dual).
     for (int off = 0; off < nbd;) {
-      const int rem = nbd - off;
-      bool ok;
-      if (rem <= 2) {
-        ok = bounderPass<2>(q, Q, kap, bdirs.data() + off, rem, J);
-        off += rem;
-      } else if (rem <= 4) {
-        ok = bounderPass<4>(q, Q, kap, bdirs.data() + off, rem, J);
-        off += rem;
-      } else {
-        const int cnt = std::min(rem, kChunk);
-        ok = bounderPass<kChunk>(q, Q, kap, bdirs.data() + off, cnt, J);
-        off += cnt;
+      const int cnt = chunkCount(nbd - off);
+      if (off > 0 || !haveFirst) {
+        if (!bounderDuals(q, Q, bdirs + off, nbd - off, nullptr, dOm.data())) return false;
       }
-      if (!ok) return false;
+      addBounder(dOm.data(), bdirs + off, cnt, kap, J);
+      off += cnt;
     }
     return true;
   }
@@ -535,10 +600,15 @@ class TubeJacobian {
     }
   }
 
-  // kappa dOmega/dz_d for the directions d in dirs[0..nd) (z = (q, vech Q): column d).
+  // The dual pass size for the first of rem remaining directions, and how many it takes.
+  static int chunkSize(int rem) { return rem <= 2 ? 2 : rem <= 4 ? 4 : kChunk; }
+  static int chunkCount(int rem) { return rem <= 4 ? rem : std::min(rem, kChunk); }
+
+  // dOmega/dz_d for the directions d in dirs[0..nd) (z = (q, vech Q)) into dOm (packed
+  // entry k of vech Omega, direction t: dOm[k * kChunk + t]); Omega's values into *Om if given.
   template <int C>
-  bool bounderPass(const Vec<nx>& q, const Mat<nx, nx>& Q, double kap, const int* dirs, int nd,
-                   Eigen::Ref<Eigen::MatrixXd>& J) const {
+  bool bounderDuals(const Vec<nx>& q, const Mat<nx, nx>& Q, const int* dirs, int nd,
+                    Mat<nx, nx>* Om, double* dOm) const {
     using D = Dual<double, C>;
     Vec<nx, D> qd;
     Mat<nx, nx, D> Qd, Omd;
@@ -556,19 +626,43 @@ class TubeJacobian {
       }
     }
     if (!dyn_.bounder().template omega<D>(qd, Qd, Omd)) return false;
-    for (int r = 0; r < nx; ++r)
-      for (int s = r; s < nx; ++s) {
-        const D& o = Omd(r, s);
-        const int row = nx + kSym.at(r, s);
-        for (int t = 0; t < nd; ++t)
-          if (o.d[t] != 0.0) J(row, dirs[t]) += kap * o.d[t];
-      }
+    for (int r = 0, k = 0; r < nx; ++r)
+      for (int s = r; s < nx; ++s, ++k)
+        for (int t = 0; t < nd; ++t) dOm[k * kChunk + t] = Omd(r, s).d[t];
+    if (Om)
+      for (int j = 0; j < nx; ++j)
+        for (int i = 0; i < nx; ++i) (*Om)(i, j) = Omd(i, j).v;
     return true;
+  }
+  bool bounderDuals(const Vec<nx>& q, const Mat<nx, nx>& Q, const int* dirs, int nd,
+                    Mat<nx, nx>* Om, double* dOm) const {
+    switch (chunkSize(nd)) {
+      case 2:
+        return bounderDuals<2>(q, Q, dirs, nd, Om, dOm);
+      case 4:
+        return bounderDuals<4>(q, Q, dirs, nd, Om, dOm);
+      default:
+        return bounderDuals<kChunk>(q, Q, dirs, chunkCount(nd), Om, dOm);
+    }
+  }
+  // J(., d) += kappa dOmega/dz_d over the nonzero derivatives of one pass.
+  static void addBounder(const double* dOm, const int* dirs, int nd, double kap,
+                         Eigen::Ref<Eigen::MatrixXd>& J) {
+    for (int k = 0; k < nQ; ++k)
+      for (int t = 0; t < nd; ++t)
+        if (const double o = dOm[k * kChunk + t]; o != 0.0) J(nx + k, dirs[t]) += kap * o;
   }
 
   Dyn dyn_;
   std::array<std::array<int, nx>, nu> gRows_{};  ///< nonzero rows of each column of G
   std::array<int, nu> gNnz_{};
+  // The fixed second-order directions of f (fFixed_) and first-order ones of Omega (bFixed_);
+  // traced at every eval() where not fixed.
+  bool fFixed_ = false, bFixed_ = false;
+  std::array<int, nxw> fdirs_{};
+  int nfd_ = 0, nfx_ = 0;
+  std::array<int, nb> bdirs_{};
+  int nbd_ = 0;
 };
 
 }  // namespace tubempc
