@@ -1,10 +1,14 @@
 #include <gtest/gtest.h>
 
+#include <cstring>
+#include <random>
+
 #include "alloc_counter.hpp"
 #include "quadrotor/bounder.hpp"
 #include "quadrotor/instances.hpp"  // the shared instances
 #include "quadrotor/settings.hpp"
 #include "quadrotor/task.hpp"
+#include "test_util.hpp"
 #include "tubempc/control/tube_init.hpp"
 
 using namespace tubempc;
@@ -108,4 +112,56 @@ TEST(TubeRti, PrepareAndFeedbackAllocateNothing) {
     rti.shift();
   }
   EXPECT_EQ(scope.heapCalls(), 0u);
+}
+
+namespace {
+// Every entry of a and b the same, bit for bit (the sign of a zero too).
+bool sameBits(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  return a.rows() == b.rows() && a.cols() == b.cols() &&
+         std::memcmp(a.data(), b.data(), sizeof(double) * a.size()) == 0;
+}
+void expectSameEval(const NodeEval& a, const NodeEval& b, bool derivatives) {
+  EXPECT_TRUE(sameBits(a.r, b.r));
+  EXPECT_EQ(a.c, b.c);
+  EXPECT_TRUE(sameBits(a.h, b.h));
+  EXPECT_TRUE(sameBits(a.hlo, b.hlo));
+  EXPECT_TRUE(sameBits(a.hhi, b.hhi));
+  if (!derivatives) return;
+  EXPECT_TRUE(sameBits(a.Jr, b.Jr));
+  EXPECT_TRUE(sameBits(a.g, b.g));
+  EXPECT_TRUE(sameBits(a.Jh, b.Jh));
+}
+}  // namespace
+
+// node() and terminal() write their derivatives' fixed zero pattern once per NodeEval and then
+// only the structural entries, and skip the derivatives where they are not needed: a reused
+// NodeEval holds, after every call, what a fresh one gets, bit for bit.
+TEST(TubeRti, ReusedNodeEvalsHoldWhatFreshOnesGet) {
+  TubeFixture fx;
+  const OcpDims& d = fx.ocp.dims();
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  NodeEval node(d.nx, d.nu, d.nr, d.nh), term(d.nx, d.nu, d.nrT, d.nhT);
+  for (int trial = 0; trial < 8; ++trial) {
+    Vec<10> q = fx.task.x0;
+    for (int i = 0; i < 10; ++i) q(i) += 0.3 * u(rng);
+    const Mat<10, 10> Q = tubempc::testing::randomSpd<10>(rng, 1e-5, 1e-2);
+    Mat<3, 10> K;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 10; ++j) K(i, j) = u(rng);
+    const VecX z = Dyn::Layout::packState(q, Q);
+    const VecX v = Dyn::Layout::packControls(
+        1.0 + 0.5 * u(rng), 2.0 + u(rng),
+        Vec<3>(fx.m.system().U.lo + 0.5 * (fx.m.system().U.hi - fx.m.system().U.lo)), K);
+    for (const bool derivatives : {trial % 3 != 1, true}) {
+      SCOPED_TRACE("trial " + std::to_string(trial) + (derivatives ? "" : ", values only"));
+      NodeEval fresh(d.nx, d.nu, d.nr, d.nh), freshT(d.nx, d.nu, d.nrT, d.nhT);
+      ASSERT_TRUE(fx.ocp.node(0, 1, z, v, fresh, true));
+      ASSERT_TRUE(fx.ocp.node(0, 1, z, v, node, derivatives));
+      expectSameEval(node, fresh, derivatives);
+      ASSERT_TRUE(fx.ocp.terminal(z, freshT, true));
+      ASSERT_TRUE(fx.ocp.terminal(z, term, derivatives));
+      expectSameEval(term, freshT, derivatives);
+    }
+  }
 }

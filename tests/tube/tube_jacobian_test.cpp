@@ -14,6 +14,7 @@
 #include "quadrotor/instances.hpp"  // the shared instances
 #include "quadrotor/settings.hpp"
 #include "test_util.hpp"
+#include "tubempc/tube/auto_bounder.hpp"
 
 using namespace tubempc;
 
@@ -402,4 +403,65 @@ TEST(TubeJacobian, EvalDoesNotAllocate) {
   }
   EXPECT_EQ(scope.heapCalls(), 0u);
   EXPECT_TRUE(ok);
+}
+
+// A bounder of fixed dependence is traced once (FixedDependenceBounder), the automatic bounder's
+// Omega comes from its dual pass (DualValuedBounder): the same bounder behind a wrapper that
+// declares neither is traced at every call, with Omega from the tracer. Both must give the same
+// zdot and J, bit for bit, at every point: the fixed directions are the traced ones.
+namespace {
+template <class B>
+struct TracedEveryCall {
+  B b;
+  const char* name() const { return b.name(); }
+  template <class T>
+  bool omega(const Vec<10, T>& q, const Mat<10, 10, T>& Q, Mat<10, 10, T>& Om) const {
+    return b.template omega<T>(q, Q, Om);
+  }
+};
+
+template <class Fixed, class Traced>
+void expectSameJacobian(const Fixed& fixedDyn, const Traced& tracedDyn, QuadPoints& pts,
+                        int trials) {
+  static_assert(FixedDependenceBounder<std::decay_t<decltype(fixedDyn.bounder())>>);
+  static_assert(!FixedDependenceBounder<std::decay_t<decltype(tracedDyn.bounder())>>);
+  TubeJacobian<Fixed> fj(fixedDyn);
+  TubeJacobian<Traced> tj(tracedDyn);
+  constexpr int nz = Fixed::nz, nv = Fixed::nv;
+  int evaluated = 0;
+  for (int trial = 0; trial < trials; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    Vec<nz> z, zf, zt;
+    Vec<nv> v;
+    pts.random(z, v, trial % 3 == 0 ? 0.0 : 0.8);  // level angles: the kink of |q_j|
+    Eigen::MatrixXd Jf(nz, nz + nv), Jt(nz, nz + nv);
+    const bool okf = fj.eval(z, v, zf, Jf), okt = tj.eval(z, v, zt, Jt);
+    ASSERT_EQ(okf, okt);
+    if (!okf) continue;
+    ++evaluated;
+    EXPECT_EQ(zf, zt);
+    EXPECT_EQ(Jf, Jt);
+  }
+  EXPECT_GE(2 * evaluated, trials);  // most points inside the bounders' domain
+}
+}  // namespace
+
+TEST(TubeJacobian, FixedBounderPatternsGiveTheTracedJacobianBitForBit) {
+  QuadPoints pts;
+  for (auto form : {QuadrotorBounder::Form::Trace, QuadrotorBounder::Form::Volume,
+                    QuadrotorBounder::Form::Printed}) {
+    SCOPED_TRACE(QuadrotorBounder::formName(form));
+    QuadrotorBounder b(pts.m, form);
+    TubeDynamics<Quadrotor, QuadrotorBounder> fixedDyn(pts.m, b);
+    TubeDynamics<Quadrotor, TracedEveryCall<QuadrotorBounder>> tracedDyn(
+        pts.m, TracedEveryCall<QuadrotorBounder>{QuadrotorBounder(pts.m, form)});
+    expectSameJacobian(fixedDyn, tracedDyn, pts, 12);
+  }
+  AutoBounderOptions opt;
+  opt.domainLimits = {{6, 1.3}, {7, 1.3}};
+  TubeDynamics<Quadrotor, AutoBounder<Quadrotor>> fixedDyn(pts.m,
+                                                           AutoBounder<Quadrotor>(pts.m, opt));
+  TubeDynamics<Quadrotor, TracedEveryCall<AutoBounder<Quadrotor>>> tracedDyn(
+      pts.m, TracedEveryCall<AutoBounder<Quadrotor>>{AutoBounder<Quadrotor>(pts.m, opt)});
+  expectSameJacobian(fixedDyn, tracedDyn, pts, 6);
 }
