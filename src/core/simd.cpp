@@ -16,9 +16,11 @@ namespace tubempc::simd {
 
 namespace {
 // Columns j..j+B of the sparse row product, the B sums held in registers over all entries.
+// Always inlined: a call would run the default (SSE2) code from inside the AVX2 clone.
 template <int B>
-inline int sparseRowBlocks(int n, int ne, const double* vals, const int* cols, const double* X,
-                           int ld, double* d, int j) {
+__attribute__((always_inline)) inline int sparseRowBlocks(int n, int ne, const double* vals,
+                                                          const int* cols, const double* X, int ld,
+                                                          double* d, int j) {
   for (; j + B <= n; j += B) {
     double s[B] = {};
     for (int e = 0; e < ne; ++e) {
@@ -58,6 +60,90 @@ TUBEMPC_CLONES void rk4Stage(int stage, long n, const double* __restrict d, doub
       a[i] += d[i];
       X[i] += h6 * a[i];
     }
+  }
+}
+
+namespace {
+// The loops of rk4SensitivityStage(), with restrict parameters so that they vectorise without
+// run-time overlap checks, and one vector per iteration: the rows are short (the compiler's
+// four-fold unroll would leave a row of 14 to the scalar remainder loop).
+#define TUBEMPC_INLINE __attribute__((always_inline)) inline
+#ifdef __clang__
+#define TUBEMPC_SHORT_LOOP _Pragma("clang loop interleave_count(1)")
+#else
+#define TUBEMPC_SHORT_LOOP
+#endif
+TUBEMPC_INLINE void row1(int n, double v0, const double* __restrict x0, double* __restrict d) {
+  TUBEMPC_SHORT_LOOP
+  for (int i = 0; i < n; ++i) d[i] = 0.0 + v0 * x0[i];
+}
+TUBEMPC_INLINE void row2(int n, double v0, const double* __restrict x0, double v1,
+                         const double* __restrict x1, double* __restrict d) {
+  TUBEMPC_SHORT_LOOP
+  for (int i = 0; i < n; ++i) d[i] = (0.0 + v0 * x0[i]) + v1 * x1[i];
+}
+TUBEMPC_INLINE void stageFirst(int n, const double* __restrict d, double* __restrict a,
+                               const double* __restrict X, double ch, double* __restrict next) {
+  TUBEMPC_SHORT_LOOP
+  for (int i = 0; i < n; ++i) {
+    a[i] = d[i];
+    next[i] = X[i] + ch * d[i];
+  }
+}
+TUBEMPC_INLINE void stageMiddle(int n, const double* __restrict d, double* __restrict a,
+                                const double* __restrict X, double ch, double* __restrict next) {
+  TUBEMPC_SHORT_LOOP
+  for (int i = 0; i < n; ++i) {
+    a[i] += 2.0 * d[i];
+    next[i] = X[i] + ch * d[i];
+  }
+}
+TUBEMPC_INLINE void stageLast(int n, const double* __restrict d, double* __restrict a,
+                              double* __restrict X, double h6) {
+  TUBEMPC_SHORT_LOOP
+  for (int i = 0; i < n; ++i) {
+    a[i] += d[i];
+    X[i] += h6 * a[i];
+  }
+}
+#undef TUBEMPC_INLINE
+#undef TUBEMPC_SHORT_LOOP
+}  // namespace
+
+TUBEMPC_CLONES void rk4SensitivityStage(const Rk4StageArgs& s) {
+  const int nz = s.nz, stage = s.stage;
+  const double *Xs = s.Xs, *J = s.J;
+  const long ldJ = s.ldJ;
+  for (int r = 0; r < s.n; ++r) {
+    const long o = static_cast<long>(r) * nz;
+    double* d = s.dk + o;
+    const int e0 = s.rowBegin[r], ne = s.rowEnd[r] - e0;
+    const double* vals = s.vals + e0;
+    const int* cols = s.cols + e0;
+    // The row product as sparseRowProduct(): sums from zero in entry order (rows of one or
+    // two entries, most rows of small models' F_x, in one plain loop each).
+    if (ne == 1) {
+      row1(nz, vals[0], Xs + static_cast<long>(cols[0]) * nz, d);
+    } else if (ne == 2) {
+      row2(nz, vals[0], Xs + static_cast<long>(cols[0]) * nz, vals[1],
+           Xs + static_cast<long>(cols[1]) * nz, d);
+    } else {
+      int j = sparseRowBlocks<32>(nz, ne, vals, cols, Xs, nz, d, 0);
+      j = sparseRowBlocks<8>(nz, ne, vals, cols, Xs, nz, d, j);
+      j = sparseRowBlocks<4>(nz, ne, vals, cols, Xs, nz, d, j);
+      j = sparseRowBlocks<2>(nz, ne, vals, cols, Xs, nz, d, j);
+      sparseRowBlocks<1>(nz, ne, vals, cols, Xs, nz, d, j);
+    }
+    for (int e = s.uBegin[r]; e < s.uBegin[r + 1]; ++e) {
+      const int c = s.uCols[e];
+      d[c] += J[c * ldJ + r];
+    }
+    if (stage == 0)
+      stageFirst(nz, d, s.a + o, s.X + o, s.ch, s.next + o);
+    else if (stage < 3)
+      stageMiddle(nz, d, s.a + o, s.X + o, s.ch, s.next + o);
+    else
+      stageLast(nz, d, s.a + o, s.X + o, s.h6);
   }
 }
 

@@ -55,6 +55,25 @@ inline void sparseRowProductFew(int n, int ne, const double* vals, const int* co
 void rk4Stage(int stage, long n, const double* d, double* a, double* X, double ch, double h6,
               double* next);
 
+/// One RK4 stage of the sensitivities (integrator/rk4_sensitivity.hpp) in one call: for each of
+/// the n rows, dk's row = the sparse row product of F_x's entries rowBegin[r]..rowEnd[r] (cols,
+/// vals) with the rows of Xs (n x nz, row-major), plus F_u's entries uBegin[r]..uBegin[r + 1]
+/// (columns uCols of the column-major J, leading dimension ldJ), then that row's rk4Stage()
+/// update. The same operations per element as sparseRowProduct(), the additions and rk4Stage()
+/// (bitwise), without a call per row: on small matrices the calls cost more than the sums.
+struct Rk4StageArgs {
+  int stage, n, nz;
+  const int *rowBegin, *rowEnd, *cols;
+  const double* vals;
+  const int *uBegin, *uCols;
+  const double* J;
+  long ldJ;
+  const double* Xs;
+  double *dk, *a, *X, *next;
+  double ch, h6;
+};
+void rk4SensitivityStage(const Rk4StageArgs& s);
+
 /// The instruction set the kernels run with here: "avx2" or "sse2" (or "scalar"
 /// where the build has no multi-versioning).
 const char* isa();

@@ -37,11 +37,18 @@ class Rk4Sensitivity {
         Xb_(nx, nx + nu),
         Xr_(nx, nx + nu),
         rowStart_(static_cast<std::size_t>(nx) + 1),
-        rowCount_(static_cast<std::size_t>(nx)),
+        rowEnd_(static_cast<std::size_t>(nx)),
         cols_(static_cast<std::size_t>(nx) * nx),
         vals_(static_cast<std::size_t>(nx) * nx),
         uStart_(static_cast<std::size_t>(nx) + 1),
-        uCols_(static_cast<std::size_t>(nx) * nu) {}
+        uCols_(static_cast<std::size_t>(nx) * nu),
+        uStartAll_(static_cast<std::size_t>(nx) + 1),
+        uColsAll_(static_cast<std::size_t>(nx) * nu) {
+    // Without a pattern every entry of F_u is added (the zeros add nothing).
+    for (int r = 0; r <= nx; ++r) uStartAll_[r] = r * nu;
+    for (int r = 0; r < nx; ++r)
+      for (int j = 0; j < nu; ++j) uColsAll_[static_cast<std::size_t>(r) * nu + j] = nx + j;
+  }
 
   /// Fixes where F_x may be nonzero: pattern is nx x (nx + nu) (the state block is read),
   /// != 0 wherever [F_x F_u] may be nonzero at any point. A superset is exact; an entry of
@@ -57,6 +64,7 @@ class Rk4Sensitivity {
         if (pattern(r, c) != 0) cols_[at++] = c;
     }
     rowStart_[n] = static_cast<int>(at);
+    for (int r = 0; r < n; ++r) rowEnd_[r] = rowStart_[r + 1];
     // The entries of F_u, read straight from J at every stage.
     at = 0;
     for (int r = 0; r < n; ++r) {
@@ -126,15 +134,28 @@ class Rk4Sensitivity {
         gatherValues();
       else
         scanValues();
-      // dk = F_x Xs + [0 F_u] row by row, then acc += w dk and the next stage's Xs = X + c h dk
-      // (into the buffer not being read) in one pass over the whole matrices (core/simd.hpp):
-      // element-wise, so the same sums as row by row, without a loop per row.
-      for (int r = 0; r < n; ++r)
-        rowProduct(Xs, rowStart_[r], rowEnd(r), dk_.data() + static_cast<Eigen::Index>(r) * nz);
-      addInputJacobian();
-      const double ch = i < 3 ? c[i + 1] * h : 0.0;
-      simd::rk4Stage(i, static_cast<long>(n) * nz, dk_.data(), acc_.data(), X.data(), ch, h / 6.0,
-                     next->data());
+      // Row by row, dk = F_x Xs + [0 F_u], then acc += w dk and the next stage's Xs = X + c h dk
+      // (into the buffer not being read), in one call of the kernel of core/simd.hpp.
+      simd::Rk4StageArgs a;
+      a.stage = i;
+      a.n = n;
+      a.nz = nz;
+      a.rowBegin = rowStart_.data();
+      a.rowEnd = rowEnd_.data();
+      a.cols = cols_.data();
+      a.vals = vals_.data();
+      a.uBegin = fixed_ ? uStart_.data() : uStartAll_.data();
+      a.uCols = fixed_ ? uCols_.data() : uColsAll_.data();
+      a.J = J_.data();
+      a.ldJ = J_.outerStride();
+      a.Xs = Xs;
+      a.dk = dk_.data();
+      a.a = acc_.data();
+      a.X = X.data();
+      a.next = next->data();
+      a.ch = i < 3 ? c[i + 1] * h : 0.0;
+      a.h6 = h / 6.0;
+      simd::rk4SensitivityStage(a);
       if (i < 3) {
         Xs = next->data();
         next = next == &Xa_ ? &Xb_ : &Xa_;
@@ -143,31 +164,6 @@ class Rk4Sensitivity {
     x += (h / 6.0) * (k_[0] + 2.0 * k_[1] + 2.0 * k_[2] + k_[3]);
     return true;
   }
-
-  // d = sum over entries e0..e1 of vals_[e] Xs.row(cols_[e]): each column's terms added in
-  // entry order from zero, as one axpy per entry would (the same sums as the scan's, bit for
-  // bit), by the multi-versioned kernel of core/simd.hpp (the CPU's widest vector unit).
-  void rowProduct(const double* Xs, int e0, int e1, double* d) const {
-    const int nz = nx_ + nu_;
-    simd::sparseRowProductFew(nz, e1 - e0, vals_.data() + e0, cols_.data() + e0, Xs, nz, d);
-  }
-
-  // dk += [0 F_u]: the pattern's entries, or all of F_u (the skipped ones add zeros).
-  void addInputJacobian() {
-    const int n = nx_, nz = nx_ + nu_;
-    const double* J = J_.data();
-    const Eigen::Index ldJ = J_.outerStride();
-    for (int r = 0; r < n; ++r) {
-      double* d = dk_.data() + static_cast<Eigen::Index>(r) * nz;
-      if (fixed_)
-        for (int e = uStart_[r]; e < uStart_[r + 1]; ++e) d[uCols_[e]] += J[uCols_[e] * ldJ + r];
-      else
-        for (int c = n; c < nz; ++c) d[c] += J[c * ldJ + r];
-    }
-  }
-
-  // End of row r's entries: the fixed pattern keeps the start of row r + 1, the scan counts.
-  int rowEnd(int r) const { return fixed_ ? rowStart_[r + 1] : rowStart_[r] + rowCount_[r]; }
 
   // The fixed pattern's values, read from F_x.
   void gatherValues() {
@@ -178,15 +174,12 @@ class Rk4Sensitivity {
   // The nonzeros of F_x, listed per row in column order (row r from r nx on).
   void scanValues() {
     const int n = nx_;
-    for (int r = 0; r < n; ++r) {
-      rowStart_[r] = r * n;
-      rowCount_[r] = 0;
-    }
+    for (int r = 0; r < n; ++r) rowStart_[r] = rowEnd_[r] = r * n;
     for (int col = 0; col < n; ++col)
       for (int r = 0; r < n; ++r) {
         const double v = J_(r, col);
         if (v != 0) {
-          const std::size_t at = static_cast<std::size_t>(r) * n + rowCount_[r]++;
+          const std::size_t at = static_cast<std::size_t>(rowEnd_[r]++);
           cols_[at] = col;
           vals_[at] = v;
         }
@@ -220,12 +213,13 @@ class Rk4Sensitivity {
   VecX xs_;
   std::vector<VecX> k_;
   MatXX J_;
-  RowMat dk_, acc_, Xa_, Xb_, Xr_;   ///< stage derivative, weighted sum, Xs buffers, X copy
-  std::vector<int> rowStart_;        ///< per row of F_x: where its entries start in cols_
-  std::vector<int> rowCount_;        ///< scan: entries of each row
-  std::vector<int> cols_;            ///< the entries' columns ...
-  std::vector<double> vals_;         ///< ... and values at this stage
-  std::vector<int> uStart_, uCols_;  ///< the pattern's entries of F_u (columns of J) per row
+  RowMat dk_, acc_, Xa_, Xb_, Xr_;         ///< stage derivative, weighted sum, Xs buffers, X copy
+  std::vector<int> rowStart_;              ///< per row of F_x: where its entries start in cols_
+  std::vector<int> rowEnd_;                ///< ... and end (the scan's rows start at r nx)
+  std::vector<int> cols_;                  ///< the entries' columns ...
+  std::vector<double> vals_;               ///< ... and values at this stage
+  std::vector<int> uStart_, uCols_;        ///< the pattern's entries of F_u (columns of J) per row
+  std::vector<int> uStartAll_, uColsAll_;  ///< all entries of F_u (the scan's)
 };
 
 }  // namespace tubempc

@@ -81,7 +81,8 @@ void evalRhs(const M& m, const Vec<M::nx>& x, const Vec<M::nu>& u, const Vec<M::
   xdot.noalias() += m.system().G * u;
 }
 
-/// nominalDynamics() with the state Jacobian from jac(x, A, fx) (A = df/dx, fx = f at (x, q_w)).
+/// nominalDynamics() with the state Jacobian from jac(x, A, fx) (A = df/dx, fx = f at (x, q_w);
+/// A an Eigen::Map<Mat<nx, nx>>). J must have nx rows.
 template <InputAffineModel M, class Jac>
 bool nominalDynamicsWith(const M& m, const VecX& x, const VecX& u, VecX& xdot, MatXX* J,
                          const Jac& jac) {
@@ -90,16 +91,18 @@ bool nominalDynamicsWith(const M& m, const VecX& x, const VecX& u, VecX& xdot, M
   const Vec<nx> xx = x;
   Vec<nx> fx;
   if (J) {
-    Mat<nx, nx> A;
+    // A straight into J's first nx columns (contiguous: J has nx rows), without a copy.
+    Eigen::Map<Mat<nx, nx>> A(J->data());
     jac(xx, A, fx);
-    J->leftCols(nx) = A;
     J->middleCols(nx, nu) = sys.G;
   } else {
     m.template f<double>(xx, sys.W.q, fx);
   }
-  xdot = fx;
-  xdot.noalias() += sys.G * u.head(nu);
-  return xdot.allFinite();
+  // Fixed-size G u (a run-time-sized product is a call into Eigen's general kernel).
+  Vec<nx> xd = fx;
+  xd.noalias() += sys.G * u.template head<nu>();
+  xdot = xd;
+  return xd.allFinite();
 }
 
 /// The nominal dynamics xdot = f(x, q_w) + G u (u: its first nu entries) of an OCP over the
@@ -107,10 +110,11 @@ bool nominalDynamicsWith(const M& m, const VecX& x, const VecX& u, VecX& xdot, M
 /// xdot is not finite.
 template <InputAffineModel M>
 bool nominalDynamics(const M& m, const VecX& x, const VecX& u, VecX& xdot, MatXX* J) {
-  return nominalDynamicsWith(m, x, u, xdot, J,
-                             [&](const Vec<M::nx>& xx, Mat<M::nx, M::nx>& A, Vec<M::nx>& fx) {
-                               jacobianX(m, xx, m.system().W.q, A, fx);
-                             });
+  return nominalDynamicsWith(m, x, u, xdot, J, [&](const Vec<M::nx>& xx, auto& A, Vec<M::nx>& fx) {
+    Mat<M::nx, M::nx> Ax;
+    jacobianX(m, xx, m.system().W.q, Ax, fx);
+    A = Ax;
+  });
 }
 
 }  // namespace tubempc

@@ -59,10 +59,15 @@ class StructuredLinearization {
     evalDirs(m, x, w, nDirs_, A, &B, fx);
   }
 
-  /// As jacobianX(m, x, w, A, fx): the state directions only.
-  void stateJacobian(const M& m, const Vec<nx>& x, const Vec<nw>& w, Mat<nx, nx>& A,
-                     Vec<nx>& fx) const {
-    if (!structured_ || nDirsX_ == nx) return jacobianX(m, x, w, A, fx);
+  /// As jacobianX(m, x, w, A, fx): the state directions only. A: Mat<nx, nx> or a Map of one.
+  template <class AMat>
+  void stateJacobian(const M& m, const Vec<nx>& x, const Vec<nw>& w, AMat& A, Vec<nx>& fx) const {
+    if (!structured_ || nDirsX_ == nx) {
+      Mat<nx, nx> Ax;
+      jacobianX(m, x, w, Ax, fx);
+      A = Ax;
+      return;
+    }
     std::copy_n(A0_.data(), nx * nx, A.data());
     evalDirs(m, x, w, nDirsX_, A, nullptr, &fx);
   }
@@ -121,8 +126,9 @@ class StructuredLinearization {
 
   // Seed dirs_[0..n) in groups of 4, 2, 1 and write their columns; fx from the first
   // evaluation (the value part is the same in every group), by a derivative-free dual if n = 0.
-  void evalDirs(const M& m, const Vec<nx>& x, const Vec<nw>& w, int n, Mat<nx, nx>& A,
-                Mat<nx, nw>* B, Vec<nx>* fx) const {
+  template <class AMat>
+  void evalDirs(const M& m, const Vec<nx>& x, const Vec<nw>& w, int n, AMat& A, Mat<nx, nw>* B,
+                Vec<nx>* fx) const {
     int k = 0;
     for (; n - k >= 4; k += 4) group<4>(m, x, w, k, A, B, k == 0 ? fx : nullptr);
     if (n - k >= 2) {
@@ -133,8 +139,8 @@ class StructuredLinearization {
     if (n == 0 && fx) group<0>(m, x, w, 0, A, B, fx);
   }
 
-  template <int G>
-  void group(const M& m, const Vec<nx>& x, const Vec<nw>& w, int k0, Mat<nx, nx>& A, Mat<nx, nw>* B,
+  template <int G, class AMat>
+  void group(const M& m, const Vec<nx>& x, const Vec<nw>& w, int k0, AMat& A, Mat<nx, nw>* B,
              Vec<nx>* fx) const {
     using D = Dual<double, G>;
     Vec<nx, D> xd, out;
@@ -169,10 +175,9 @@ class StructuredLinearization {
 template <InputAffineModel M>
 bool nominalDynamics(const StructuredLinearization<M>& lin, const M& m, const VecX& x,
                      const VecX& u, VecX& xdot, MatXX* J) {
-  return nominalDynamicsWith(m, x, u, xdot, J,
-                             [&](const Vec<M::nx>& xx, Mat<M::nx, M::nx>& A, Vec<M::nx>& fx) {
-                               lin.stateJacobian(m, xx, m.system().W.q, A, fx);
-                             });
+  return nominalDynamicsWith(m, x, u, xdot, J, [&](const Vec<M::nx>& xx, auto& A, Vec<M::nx>& fx) {
+    lin.stateJacobian(m, xx, m.system().W.q, A, fx);
+  });
 }
 
 /// The pattern of [A G 0] (nx x cols, cols >= nx + nu) that nominalDynamics() fills: the
