@@ -43,26 +43,6 @@ TUBEMPC_CLONES void sparseRowProduct(int n, int ne, const double* vals, const in
   sparseRowBlocks<1>(n, ne, vals, cols, X, ld, d, j);
 }
 
-TUBEMPC_CLONES void rk4Stage(int stage, long n, const double* __restrict d, double* __restrict a,
-                             double* __restrict X, double ch, double h6, double* __restrict next) {
-  if (stage == 0) {
-    for (long i = 0; i < n; ++i) {
-      a[i] = d[i];
-      next[i] = X[i] + ch * d[i];
-    }
-  } else if (stage < 3) {
-    for (long i = 0; i < n; ++i) {
-      a[i] += 2.0 * d[i];
-      next[i] = X[i] + ch * d[i];
-    }
-  } else {
-    for (long i = 0; i < n; ++i) {
-      a[i] += d[i];
-      X[i] += h6 * a[i];
-    }
-  }
-}
-
 namespace {
 // The loops of rk4SensitivityStage(), with restrict parameters so that they vectorise without
 // run-time overlap checks, and one vector per iteration: the rows are short (the compiler's

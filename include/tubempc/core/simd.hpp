@@ -16,51 +16,58 @@ namespace tubempc::simd {
 void sparseRowProduct(int n, int ne, const double* vals, const int* cols, const double* X, int ld,
                       double* d);
 
+namespace detail {
+// The rows of one and two entries, with restrict parameters: they vectorise without run-time
+// overlap checks; never fused (the kernels' rounding).
+inline void sparseRow1(int n, double v0, const double* __restrict x0, double* __restrict d) {
+#ifdef __clang__
+#pragma clang fp contract(off)
+#endif
+  for (int j = 0; j < n; ++j) d[j] = 0.0 + v0 * x0[j];
+}
+inline void sparseRow2(int n, double v0, const double* __restrict x0, double v1,
+                       const double* __restrict x1, double* __restrict d) {
+#ifdef __clang__
+#pragma clang fp contract(off)
+#endif
+  for (int j = 0; j < n; ++j) d[j] = (0.0 + v0 * x0[j]) + v1 * x1[j];
+}
+}  // namespace detail
+
+/// y[j] += s x[j] for j < n, not fused; x and y must not overlap (restrict: the short loops of
+/// the condensing vectorise without run-time overlap checks).
+inline void axpy(int n, double s, const double* __restrict x, double* __restrict y) {
+#ifdef __clang__
+#pragma clang fp contract(off)
+#endif
+  for (int j = 0; j < n; ++j) y[j] += s * x[j];
+}
+
 /// sparseRowProduct() with rows of one or two entries summed inline (a call into the
 /// multi-versioned kernel costs more than such a row on the small matrices of certainty-
 /// equivalent MPC), bitwise the same sums: from zero, in entry order, not fused.
 inline void sparseRowProductFew(int n, int ne, const double* vals, const int* cols, const double* X,
                                 int ld, double* d) {
-#ifdef __clang__
-#pragma clang fp contract(off)
-#endif
   if (ne > 2) {
     sparseRowProduct(n, ne, vals, cols, X, ld, d);
   } else if (ne == 2) {
-    const double v0 = vals[0], v1 = vals[1];
-    const double* x0 = X + static_cast<long>(cols[0]) * ld;
-    const double* x1 = X + static_cast<long>(cols[1]) * ld;
-    for (int j = 0; j < n; ++j) {
-      double s = 0.0;
-      s += v0 * x0[j];
-      s += v1 * x1[j];
-      d[j] = s;
-    }
+    detail::sparseRow2(n, vals[0], X + static_cast<long>(cols[0]) * ld, vals[1],
+                       X + static_cast<long>(cols[1]) * ld, d);
   } else if (ne == 1) {
-    const double v0 = vals[0];
-    const double* x0 = X + static_cast<long>(cols[0]) * ld;
-    for (int j = 0; j < n; ++j) {
-      double s = 0.0;
-      s += v0 * x0[j];
-      d[j] = s;
-    }
+    detail::sparseRow1(n, vals[0], X + static_cast<long>(cols[0]) * ld, d);
   } else {
     for (int j = 0; j < n; ++j) d[j] = 0.0;
   }
 }
 
-/// One stage of the RK4 sensitivities' sums over n entries (integrator/rk4_sensitivity.hpp), d
-/// the stage derivative: stage 0: a = d, next = X + ch d; stages 1, 2: a += 2 d, next = X + ch d;
-/// stage 3: a += d, X += h6 a (next unused). No array may overlap another.
-void rk4Stage(int stage, long n, const double* d, double* a, double* X, double ch, double h6,
-              double* next);
-
 /// One RK4 stage of the sensitivities (integrator/rk4_sensitivity.hpp) in one call: for each of
 /// the n rows, dk's row = the sparse row product of F_x's entries rowBegin[r]..rowEnd[r] (cols,
 /// vals) with the rows of Xs (n x nz, row-major), plus F_u's entries uBegin[r]..uBegin[r + 1]
-/// (columns uCols of the column-major J, leading dimension ldJ), then that row's rk4Stage()
-/// update. The same operations per element as sparseRowProduct(), the additions and rk4Stage()
-/// (bitwise), without a call per row: on small matrices the calls cost more than the sums.
+/// (columns uCols of the column-major J, leading dimension ldJ), then that row's stage update
+/// (d = the row of dk): stage 0: a = d, next = X + ch d; stages 1, 2: a += 2 d, next = X + ch d;
+/// stage 3: a += d, X += h6 a (next unused). The same operations per element as
+/// sparseRowProduct() and the additions, without a call per row: on small matrices the calls
+/// cost more than the sums. No array may overlap another.
 struct Rk4StageArgs {
   int stage, n, nz;
   const int *rowBegin, *rowEnd, *cols;

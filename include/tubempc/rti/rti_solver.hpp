@@ -460,8 +460,7 @@ class RtiSolver {
       for (int i = 0; i < t; ++i) {
         const double* U = pulled_.data() + lsRows_(i) * ld + nx;
         const double s = w * U[b];
-        if (s != 0)
-          for (int a = 0; a <= b; ++a) Hb[a] += s * U[a];
+        if (s != 0) simd::axpy(b + 1, s, U, Hb);
       }
     }
     for (int i = 0; i < t; ++i) {
@@ -469,13 +468,11 @@ class RtiSolver {
       const double* X0 = pulled_.data() + row * ld;
       const double* U = X0 + nx;
       const double s = w * pulledOffset_(row);
-      if (s != 0)
-        for (int a = 0; a < c; ++a) g0_(a) += s * U[a];
+      if (s != 0) simd::axpy(c, s, U, g0_.data());
       for (int j = 0; j < nx; ++j) {
         const double sj = w * X0[j];
         if (sj == 0) continue;
-        double* G = Gx_.data() + j * ldG;
-        for (int a = 0; a < c; ++a) G[a] += sj * U[a];
+        simd::axpy(c, sj, U, Gx_.data() + j * ldG);
       }
     }
   }
