@@ -45,8 +45,8 @@ TUBEMPC_CLONES void sparseRowProduct(int n, int ne, const double* vals, const in
 
 namespace {
 // The loops of rk4SensitivityStage(), with restrict parameters so that they vectorise without
-// run-time overlap checks, and one vector per iteration: the rows are short (the compiler's
-// four-fold unroll would leave a row of 14 to the scalar remainder loop).
+// run-time overlap checks; the rows of one or two entries with one vector per iteration: rows
+// are short (the compiler's four-fold unroll would leave a row of 14 to the remainder loop).
 #define TUBEMPC_INLINE __attribute__((always_inline)) inline
 #ifdef __clang__
 #define TUBEMPC_SHORT_LOOP _Pragma("clang loop interleave_count(1)")
@@ -62,29 +62,38 @@ TUBEMPC_INLINE void row2(int n, double v0, const double* __restrict x0, double v
   TUBEMPC_SHORT_LOOP
   for (int i = 0; i < n; ++i) d[i] = (0.0 + v0 * x0[i]) + v1 * x1[i];
 }
-TUBEMPC_INLINE void stageFirst(int n, const double* __restrict d, double* __restrict a,
+TUBEMPC_INLINE void stageFirst(long n, const double* __restrict d, double* __restrict a,
                                const double* __restrict X, double ch, double* __restrict next) {
   TUBEMPC_SHORT_LOOP
-  for (int i = 0; i < n; ++i) {
+  for (long i = 0; i < n; ++i) {
     a[i] = d[i];
     next[i] = X[i] + ch * d[i];
   }
 }
-TUBEMPC_INLINE void stageMiddle(int n, const double* __restrict d, double* __restrict a,
+TUBEMPC_INLINE void stageMiddle(long n, const double* __restrict d, double* __restrict a,
                                 const double* __restrict X, double ch, double* __restrict next) {
   TUBEMPC_SHORT_LOOP
-  for (int i = 0; i < n; ++i) {
+  for (long i = 0; i < n; ++i) {
     a[i] += 2.0 * d[i];
     next[i] = X[i] + ch * d[i];
   }
 }
-TUBEMPC_INLINE void stageLast(int n, const double* __restrict d, double* __restrict a,
+TUBEMPC_INLINE void stageLast(long n, const double* __restrict d, double* __restrict a,
                               double* __restrict X, double h6) {
   TUBEMPC_SHORT_LOOP
-  for (int i = 0; i < n; ++i) {
+  for (long i = 0; i < n; ++i) {
     a[i] += d[i];
     X[i] += h6 * a[i];
   }
+}
+TUBEMPC_INLINE void stageSums(int stage, long n, const double* d, double* a, double* X, double ch,
+                              double h6, double* next) {
+  if (stage == 0)
+    stageFirst(n, d, a, X, ch, next);
+  else if (stage < 3)
+    stageMiddle(n, d, a, X, ch, next);
+  else
+    stageLast(n, d, a, X, h6);
 }
 #undef TUBEMPC_INLINE
 #undef TUBEMPC_SHORT_LOOP
@@ -94,6 +103,10 @@ TUBEMPC_CLONES void rk4SensitivityStage(const Rk4StageArgs& s) {
   const int nz = s.nz, stage = s.stage;
   const double *Xs = s.Xs, *J = s.J;
   const long ldJ = s.ldJ;
+  // The stage sums: over the whole matrices at once for short rows (a loop per row would be
+  // mostly its remainder), row by row while the row of dk is fresh otherwise (measured: the
+  // tube RTI's rows of about 70 take 3 % fewer instructions so).
+  const bool shortRows = nz < 32;
   for (int r = 0; r < s.n; ++r) {
     const long o = static_cast<long>(r) * nz;
     double* d = s.dk + o;
@@ -118,13 +131,9 @@ TUBEMPC_CLONES void rk4SensitivityStage(const Rk4StageArgs& s) {
       const int c = s.uCols[e];
       d[c] += J[c * ldJ + r];
     }
-    if (stage == 0)
-      stageFirst(nz, d, s.a + o, s.X + o, s.ch, s.next + o);
-    else if (stage < 3)
-      stageMiddle(nz, d, s.a + o, s.X + o, s.ch, s.next + o);
-    else
-      stageLast(nz, d, s.a + o, s.X + o, s.h6);
+    if (!shortRows) stageSums(stage, nz, d, s.a + o, s.X + o, s.ch, s.h6, s.next + o);
   }
+  if (shortRows) stageSums(stage, static_cast<long>(s.n) * nz, s.dk, s.a, s.X, s.ch, s.h6, s.next);
 }
 
 const char* isa() {

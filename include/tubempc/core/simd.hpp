@@ -63,9 +63,9 @@ inline void sparseRowProductFew(int n, int ne, const double* vals, const int* co
 /// One RK4 stage of the sensitivities (integrator/rk4_sensitivity.hpp) in one call: for each of
 /// the n rows, dk's row = the sparse row product of F_x's entries rowBegin[r]..rowEnd[r] (cols,
 /// vals) with the rows of Xs (n x nz, row-major), plus F_u's entries uBegin[r]..uBegin[r + 1]
-/// (columns uCols of the column-major J, leading dimension ldJ), then that row's stage update
-/// (d = the row of dk): stage 0: a = d, next = X + ch d; stages 1, 2: a += 2 d, next = X + ch d;
-/// stage 3: a += d, X += h6 a (next unused). The same operations per element as
+/// (columns uCols of the column-major J, leading dimension ldJ); then the stage update over the
+/// whole matrices (d = dk): stage 0: a = d, next = X + ch d; stages 1, 2: a += 2 d, next = X + ch
+/// d; stage 3: a += d, X += h6 a (next unused). The same operations per element as
 /// sparseRowProduct() and the additions, without a call per row: on small matrices the calls
 /// cost more than the sums. No array may overlap another.
 struct Rk4StageArgs {
