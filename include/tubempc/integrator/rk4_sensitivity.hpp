@@ -40,6 +40,7 @@ class Rk4Sensitivity {
         rowEnd_(static_cast<std::size_t>(nx)),
         cols_(static_cast<std::size_t>(nx) * nx),
         vals_(static_cast<std::size_t>(nx) * nx),
+        at_(static_cast<std::size_t>(nx) * nx),
         uStart_(static_cast<std::size_t>(nx) + 1),
         uCols_(static_cast<std::size_t>(nx) * nu),
         uStartAll_(static_cast<std::size_t>(nx) + 1),
@@ -64,7 +65,10 @@ class Rk4Sensitivity {
         if (pattern(r, c) != 0) cols_[at++] = c;
     }
     rowStart_[n] = static_cast<int>(at);
-    for (int r = 0; r < n; ++r) rowEnd_[r] = rowStart_[r + 1];
+    for (int r = 0; r < n; ++r) {
+      rowEnd_[r] = rowStart_[r + 1];
+      for (int e = rowStart_[r]; e < rowEnd_[r]; ++e) at_[e] = cols_[e] * J_.outerStride() + r;
+    }
     // The entries of F_u, read straight from J at every stage.
     at = 0;
     for (int r = 0; r < n; ++r) {
@@ -167,9 +171,8 @@ class Rk4Sensitivity {
 
   // The fixed pattern's values, read from F_x.
   void gatherValues() {
-    const int n = nx_;
-    for (int r = 0; r < n; ++r)
-      for (int e = rowStart_[r]; e < rowStart_[r + 1]; ++e) vals_[e] = J_(r, cols_[e]);
+    const double* J = J_.data();
+    for (int e = 0, ne = rowStart_[nx_]; e < ne; ++e) vals_[e] = J[at_[e]];
   }
   // The nonzeros of F_x, listed per row in column order (row r from r nx on).
   void scanValues() {
@@ -218,6 +221,7 @@ class Rk4Sensitivity {
   std::vector<int> rowEnd_;                ///< ... and end (the scan's rows start at r nx)
   std::vector<int> cols_;                  ///< the entries' columns ...
   std::vector<double> vals_;               ///< ... and values at this stage
+  std::vector<Eigen::Index> at_;           ///< the pattern's entries' offsets in J
   std::vector<int> uStart_, uCols_;        ///< the pattern's entries of F_u (columns of J) per row
   std::vector<int> uStartAll_, uColsAll_;  ///< all entries of F_u (the scan's)
 };

@@ -396,7 +396,8 @@ class RtiSolver {
       int* cols = cols_.data() + half * nx;
       double* vals = vals_.data() + half * nx;
       const int q = nonzeros(J.data() + r, nx, J.outerStride(), cols, vals);
-      const bool ctrl = (J.row(r).tail(nu).array() != 0).any();
+      bool ctrl = false;
+      for (int i = 0; i < nu; ++i) ctrl = ctrl || J(r, nx + i) != 0;
       if (q > 0 || ctrl) lsRows_(t++) = r;
       if (q == 0) {
         std::fill(out, out + len, 0.0);
