@@ -90,6 +90,7 @@ file(GLOB TUBEMPC_CORE_SOURCES CONFIGURE_DEPENDS src/core/*.cpp src/qp/*.cpp src
 add_library(tubempc_core STATIC ${TUBEMPC_CORE_SOURCES})
 # The multi-versioned kernels must round alike in every clone (include/tubempc/core/simd.hpp).
 set_source_files_properties(src/core/simd.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+set_source_files_properties(src/tube/shape_kernel.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 add_library(tubempc::tubempc ALIAS tubempc_core)
 set_target_properties(tubempc_core PROPERTIES EXPORT_NAME tubempc OUTPUT_NAME tubempc)
 target_include_directories(tubempc_core PUBLIC

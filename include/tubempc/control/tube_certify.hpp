@@ -18,6 +18,7 @@
 // The certified samples are written straight into the PublishedTube. No allocation.
 #pragma once
 #include <Eigen/Cholesky>
+#include <array>
 #include <cmath>
 
 #include "tubempc/control/published_tube.hpp"
@@ -110,7 +111,12 @@ CertifyReport certifyTube(const Dyn& dyn, const Vec<Dyn::nz>& z0, const Controls
     return fail(CertifyStatus::Capacity, -1, -1);
   if (!out.reset(t0, dt, N, tail.intervals, id)) return fail(CertifyStatus::Capacity, -1, -1);
   const auto& sys = dyn.model().system();
-  Vec<nz> z = z0, zn;
+  Vec<nz> z = z0;
+  // (10)'s terms C^T q, C^T Q C per constraint row at the last node, for the next segment
+  // (a node ends one segment and starts the next): the first kRows rows, the others recomputed.
+  constexpr int kRows = 32;
+  std::array<double, kRows> linPrev, quadPrev;
+  const int nc = sys.X.count();
   Mat<nu, nx> K;
   Vec<nv> v;
   for (int k = 0; k < N + tail.intervals; ++k) {
@@ -138,8 +144,7 @@ CertifyReport certifyTube(const Dyn& dyn, const Vec<Dyn::nz>& z0, const Controls
     };
     for (int j = 0; j <= m; ++j) {
       if (j > 0) {
-        if (!rk4Step<nz>(F, z, h, zn)) return fail(CertifyStatus::IntegrationFailed, k, j);
-        z = zn;
+        if (!rk4Step<nz>(F, z, h, z)) return fail(CertifyStatus::IntegrationFailed, k, j);
       }
       if (!z.allFinite()) return fail(CertifyStatus::IntegrationFailed, k, j);
       Mat<nx, nx>& Q = out.shape(k, j);  // unpacked in place
@@ -155,19 +160,28 @@ CertifyReport certifyTube(const Dyn& dyn, const Vec<Dyn::nz>& z0, const Controls
         rep.worstInput = std::max(rep.worstInput, ex);
         if (!(ex <= tol)) return fail(CertifyStatus::InputBound, k, j);
       }
-      // (10) on the segment ending here.
-      if (j > 0) {
-        const auto& a = out.sample(k, j - 1);
-        const auto& Qa = out.shape(k, j - 1);
-        for (int r = 0; r < sys.X.count(); ++r) {
-          const Vec<nx> C = sys.X.C.col(r);
-          const double lin = std::max(C.dot(a.q), C.dot(q));
-          const double quad =
-              std::max(certify_detail::quadForm(Qa, C), certify_detail::quadForm(Q, C));
-          const double ex = lin + std::sqrt(std::max(quad, 0.0)) - sys.X.c(r);
-          rep.worstState = std::max(rep.worstState, ex);
-          if (!(ex <= tol)) return fail(CertifyStatus::StateConstraint, k, j);
+      // (10) on the segment ending here (node j = 0 only starts one).
+      for (int r = 0; r < nc; ++r) {
+        const Vec<nx> C = sys.X.C.col(r);
+        const double linB = C.dot(q), quadB = certify_detail::quadForm(Q, C);
+        double linA = 0, quadA = 0;
+        if (j > 0 && r < kRows) {
+          linA = linPrev[r];
+          quadA = quadPrev[r];
+        } else if (j > 0) {
+          linA = C.dot(out.sample(k, j - 1).q);
+          quadA = certify_detail::quadForm(out.shape(k, j - 1), C);
         }
+        if (r < kRows) {
+          linPrev[r] = linB;
+          quadPrev[r] = quadB;
+        }
+        if (j == 0) continue;
+        const double lin = std::max(linA, linB);
+        const double quad = std::max(quadA, quadB);
+        const double ex = lin + std::sqrt(std::max(quad, 0.0)) - sys.X.c(r);
+        rep.worstState = std::max(rep.worstState, ex);
+        if (!(ex <= tol)) return fail(CertifyStatus::StateConstraint, k, j);
       }
     }
   }

@@ -9,12 +9,12 @@
 // "method" = docs/method.md, the project's method page.
 #pragma once
 #include <array>
-#include <cstring>
 #include <type_traits>
 
 #include "tubempc/model/derivatives.hpp"
 #include "tubempc/model/linearization.hpp"
 #include "tubempc/tube/bounder.hpp"
+#include "tubempc/tube/shape_kernel.hpp"
 #include "tubempc/tube/sym_pack.hpp"
 
 namespace tubempc {
@@ -131,11 +131,17 @@ class TubeDynamics {
     if (!bounder_.template omega<T>(q, Q, Om)) return false;
     Mat<nx, nw, T> B;
     Vec<nx, T> fx;
-    linearizeAt<T>(q, A, B, &fx);
     if constexpr (std::is_same_v<T, double>) {
+      // A constant B is not needed (W0_, BWB0_ hold its terms): the state directions alone
+      // give A and f as linearizeAt does (the same nonlinear directions, all of them states).
+      if (stateOnly_)
+        lin_.stateJacobian(model_, q, model_.system().W.q, A, fx);
+      else
+        linearizeAt<T>(q, A, B, &fx);
       centreRate<T>(fx, v.data() + Layout::kUx, zdot.data());
       shapeRateD<false>(A, B, Om, Q, v, zdot.data() + nx, nullptr);  // no terms to keep
     } else {
+      linearizeAt<T>(q, A, B, &fx);
       Terms<T> t;
       rate<T>(fx, A, B, Om, Q, v, zdot, t);
     }
@@ -223,21 +229,24 @@ class TubeDynamics {
   // The arithmetic is the generic kernel's less products with structural zeros (which change
   // at most the sign of a zero result); vech Phi is formed along the columns of the lower
   // triangle (Q and Omega are symmetric), so that its operands are contiguous and the loops
-  // vectorise. With kTerms, the terms the Jacobian reuses are stored in *t (rhs needs none).
-  // Fixed-size loops: Eigen routes fixed 10 x 10 products through its blocked GEMM, which
-  // costs several times the multiply-adds at these sizes.
+  // vectorise (in AVX2 where the CPU has it: tube/shape_kernel.hpp). With kTerms, the terms
+  // the Jacobian reuses are stored in *t (rhs needs none). Plain loops: Eigen routes fixed
+  // 10 x 10 products through its blocked GEMM, which costs several times the multiply-adds.
   template <bool kTerms>
   void shapeRateD(const Mat<nx, nx>& A, const Mat<nx, nw>& B, const Mat<nx, nx>& Om,
                   const Mat<nx, nx>& Q, const Vec<nv>& v, double* out, Terms<double>* t) const {
     const double lambda = v(Layout::kLambda), kappa = v(Layout::kKappa);
-    // Rows of A - G K: G's rows from acl, the others A's (in full in t->Acl with kTerms).
+    shape_kernel::ShapeArgs a;
+    a.n = nx;
+    a.rowStart = rowStart_.data();
+    a.off = off_.data();
+    a.gRow = gRow_.data();
+    // Rows of A - G K: G's rows from gk, the others A's (in full in t->Acl with kTerms).
     Mat<nx, nx> gk;
-    const Mat<nx, nx>* acl = &gk;
     const double* bwb = BWB0_.data();
     Vec<nQ> bwbLocal;
     if constexpr (kTerms) {
       aclInto<double>(A, v, t->Acl);
-      acl = &t->Acl;
       if (bConst_) {
         t->W = W0_;
         t->BWB = BWB0_;
@@ -245,6 +254,7 @@ class TubeDynamics {
         wbwb(B, t->W, t->BWB);
       }
       bwb = t->BWB.data();
+      a.aclA = a.aclG = t->Acl.data();
     } else {
       const auto& G = model_.system().G;
       for (int n = 0; n < nGRows_; ++n)
@@ -259,52 +269,21 @@ class TubeDynamics {
         wbwb(B, W, bwbLocal);
         bwb = bwbLocal.data();
       }
+      a.aclA = A.data();
+      a.aclG = gk.data();
     }
-    // P = (Acl Q)^T column by column: P.col(r) = sum_j Acl(r, j) Q.col(j) (Q symmetric).
-    Mat<nx, nx> P, Pt;  // and its transpose
-    for (int r = 0; r < nx; ++r) {
-      const Mat<nx, nx>& src = kTerms || gRow_[r] ? *acl : A;
-      Vec<nx> acc = Vec<nx>::Zero();
-      for (int n = 0; n < aclNnz_[r]; ++n) {
-        const int j = aclCols_[r][n];
-        acc += src(r, j) * Q.col(j);
-      }
-      P.col(r) = acc;
-#pragma GCC unroll 16
-      for (int s = 0; s < nx; ++s) Pt(r, s) = acc(s);
-    }
-    const double c = 1.0 / lambda + 1.0 / kappa;
-    // Entry (r, s), s >= r: (Acl Q + Q Acl^T)(r, s) = P(s, r) + P(r, s), then + c Q(r, s)
-    // + lambda vech(B Q_w B^T) + kappa Omega(r, s) in the generic kernel's order, two entries
-    // at a time in GCC/Clang vector types (the same arithmetic per entry; the compiler kept the
-    // plain loop scalar).
-    using V2 = double __attribute__((vector_size(16)));
-    const auto ld = [](const double* a) {
-      V2 x;
-      std::memcpy(&x, a, sizeof x);
-      return x;
-    };
-    const V2 c2 = {c, c}, l2 = {lambda, lambda}, k2 = {kappa, kappa};
-    for (int r = 0, k = 0; r < nx; k += nx - r, ++r) {
-      const double *p = &P(0, r), *pt = &Pt(0, r), *qc = &Q(0, r), *om = &Om(0, r);
-      const double* b = bwb + k - r;
-      double* o = out + k - r;
-      int s = r;
-      for (; s + 1 < nx; s += 2) {
-        V2 e = ld(p + s) + ld(pt + s);
-        e += c2 * ld(qc + s);
-        e += l2 * ld(b + s);
-        e += k2 * ld(om + s);
-        std::memcpy(o + s, &e, sizeof e);
-      }
-      if (s < nx) {
-        double e = p[s] + pt[s];
-        e += c * qc[s];
-        e += lambda * b[s];
-        e += kappa * om[s];
-        o[s] = e;
-      }
-    }
+    // P = (Acl Q)^T and vech Phi in the multi-versioned kernel (tube/shape_kernel.hpp): the
+    // generic kernel's sums in its order over the nonzeros of A - G K.
+    double work[2 * nx * nx];
+    a.Q = Q.data();
+    a.Om = Om.data();
+    a.bwb = bwb;
+    a.c = 1.0 / lambda + 1.0 / kappa;
+    a.lambda = lambda;
+    a.kappa = kappa;
+    a.work = work;
+    a.out = out;
+    shape_kernel::shapeRate(a);
   }
 
   // W = Q_w B^T and vech(B W) over B's rows that may be nonzero (a zero row gives a zero row
@@ -340,14 +319,17 @@ class TubeDynamics {
     for (int r = 0; r < nx; ++r) {
       gRow_[r] = gRow[r];
       if (gRow[r]) gRowList_[nGRows_++] = r;
+      rowStart_[r + 1] = rowStart_[r];
       for (int j = 0; j < nx; ++j)
-        if (gRow[r] || dep[r][j]) aclCols_[r][aclNnz_[r]++] = j;
+        if (gRow[r] || dep[r][j]) off_[rowStart_[r + 1]++] = j * nx;
       for (int a = 0; a < nw; ++a) bRow_[r] = bRow_[r] || dep[r][nx + a];
     }
     bConst_ = lin_.structured() && lin_.nonlinearDirections() < nx + nw;
     for (int k = 0; bConst_ && k < lin_.nonlinearDirections(); ++k)
       bConst_ = lin_.direction(k) < nx;
     if (bConst_) wbwb(lin_.constantB(), W0_, BWB0_);
+    // stateJacobian() takes the same path as lin_() only where neither falls back.
+    stateOnly_ = bConst_ && lin_.nonlinearStateDirections() < nx;
   }
 
   M model_;
@@ -355,13 +337,14 @@ class TubeDynamics {
   StructuredLinearization<M> lin_;
   std::array<std::array<int, nx>, nu> gRows_{};  ///< nonzero rows of each column of G
   std::array<int, nu> gNnz_{};
-  std::array<std::array<int, nx>, nx> aclCols_{};  ///< per row of A - G K: its nonzero columns
-  std::array<int, nx> aclNnz_{};
-  std::array<bool, nx> gRow_{};  ///< rows of G with a nonzero
+  std::array<int, nx + 1> rowStart_{};  ///< row r of A - G K: entries rowStart_[r] .. [r + 1]
+  std::array<int, nx * nx> off_{};      ///< per entry: its column times nx
+  std::array<bool, nx> gRow_{};         ///< rows of G with a nonzero
   std::array<int, nx> gRowList_{};
   int nGRows_ = 0;
   std::array<bool, nx> bRow_{};  ///< rows of B that may be nonzero
   bool bConst_ = false;          ///< B = lin_.constantB() everywhere: W0_, BWB0_ hold its terms
+  bool stateOnly_ = false;       ///< rhs<double> needs A and f only (lin_.stateJacobian)
   Mat<nw, nx> W0_ = Mat<nw, nx>::Zero();
   Vec<nQ> BWB0_ = Vec<nQ>::Zero();
 };

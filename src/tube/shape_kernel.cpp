@@ -1,0 +1,141 @@
+// The multi-versioned shape-rate kernel of tube/shape_kernel.hpp. Compiled with
+// -ffp-contract=off (CMakeLists.txt), as src/core/simd.cpp: a clone with FMA must not fuse
+// a * x + y. No AVX-512 clone (valgrind, which runs the instruction budgets, cannot execute it).
+// The clone is chosen by hand at the first call: with target_clones, Clang 14 made no AVX2
+// clone of this file's dispatcher.
+// Sizes up to kFixed get a body with the size fixed at compile time (the column sums then live
+// in registers over a row's entries); larger ones run the same loops with the size at run time.
+#include "tubempc/tube/shape_kernel.hpp"
+
+#include <cstring>
+
+#if defined(__x86_64__) && (defined(__clang__) || defined(__GNUC__))
+#define TUBEMPC_SHAPE_AVX2 1
+#else
+#define TUBEMPC_SHAPE_AVX2 0
+#endif
+
+namespace tubempc::shape_kernel {
+
+namespace {
+constexpr int kFixed = 12;
+
+using V4 = double __attribute__((vector_size(32)));
+using V2 = double __attribute__((vector_size(16)));
+// Entries s .. s + |V| of vech Phi's row r (see shapeRate()). Vectors only in locals (no
+// vector arguments or results: their ABI differs between the clones).
+template <class V>
+__attribute__((always_inline)) inline void combine(const double* p, const double* pt,
+                                                   const double* q, const double* b,
+                                                   const double* om, double c, double l, double k,
+                                                   double* o) {
+  V cv, lv, kv, e, x;
+  for (int i = 0; i < static_cast<int>(sizeof(V) / sizeof(double)); ++i) {
+    cv[i] = c;
+    lv[i] = l;
+    kv[i] = k;
+  }
+  std::memcpy(&e, p, sizeof e);
+  std::memcpy(&x, pt, sizeof x);
+  e += x;
+  std::memcpy(&x, q, sizeof x);
+  e += cv * x;
+  std::memcpy(&x, b, sizeof x);
+  e += lv * x;
+  std::memcpy(&x, om, sizeof x);
+  e += kv * x;
+  std::memcpy(o, &e, sizeof e);
+}
+
+// NC > 0: n = NC fixed; NC = 0: n at run time (a.n).
+template <int NC>
+__attribute__((always_inline)) inline void shapeImpl(const ShapeArgs& a) {
+  const int n = NC > 0 ? NC : a.n;
+  double* P = a.work;           // P.col(r) = (Acl Q).row(r)^T
+  double* Pt = a.work + n * n;  // its transpose
+  for (int r = 0; r < n; ++r) {
+    const double* src = (a.gRow[r] ? a.aclG : a.aclA) + r;
+    const int e1 = a.rowStart[r + 1];
+    if constexpr (NC > 0) {
+      double s[NC] = {};
+      for (int e = a.rowStart[r]; e < e1; ++e) {
+        const double v = src[a.off[e]];
+        const double* x = a.Q + a.off[e];
+        for (int t = 0; t < NC; ++t) s[t] += v * x[t];
+      }
+      std::memcpy(P + r * NC, s, sizeof s);
+      for (int t = 0; t < NC; ++t) Pt[t * NC + r] = s[t];
+    } else {
+      double* p = P + r * n;
+      for (int t = 0; t < n; ++t) p[t] = 0.0;
+      for (int e = a.rowStart[r]; e < e1; ++e) {
+        const double v = src[a.off[e]];
+        const double* x = a.Q + a.off[e];
+        for (int t = 0; t < n; ++t) p[t] += v * x[t];
+      }
+      for (int t = 0; t < n; ++t) Pt[t * n + r] = p[t];
+    }
+  }
+  // Entry (r, s), s >= r, of row r (stored contiguously: vech runs along the lower columns).
+  const double c = a.c, l = a.lambda, k = a.kappa;
+  // Unrolled at a fixed size: every row's vector blocks are then known at compile time.
+#pragma GCC unroll 16
+  for (int r = 0, q = 0; r < n; q += n - r, ++r) {
+    const double *p = P + r * n, *pt = Pt + r * n, *qc = a.Q + r * n, *om = a.Om + r * n;
+    const double* b = a.bwb + q - r;
+    double* o = a.out + q - r;
+    int s = r;
+    for (; s + 4 <= n; s += 4) combine<V4>(p + s, pt + s, qc + s, b + s, om + s, c, l, k, o + s);
+    if (s + 2 <= n) {
+      combine<V2>(p + s, pt + s, qc + s, b + s, om + s, c, l, k, o + s);
+      s += 2;
+    }
+    if (s < n) {
+      double e = p[s] + pt[s];
+      e += c * qc[s];
+      e += l * b[s];
+      e += k * om[s];
+      o[s] = e;
+    }
+  }
+}
+
+template <int N>
+__attribute__((always_inline)) inline bool dispatch(const ShapeArgs& a) {
+  if constexpr (N > kFixed) {
+    return false;
+  } else {
+    if (a.n == N) {
+      shapeImpl<N>(a);
+      return true;
+    }
+    return dispatch<N + 1>(a);
+  }
+}
+
+void shapeDefault(const ShapeArgs& a) {
+  if (!dispatch<1>(a)) shapeImpl<0>(a);
+}
+
+#if TUBEMPC_SHAPE_AVX2
+__attribute__((target("avx2"))) void shapeAvx2(const ShapeArgs& a) {
+  if (!dispatch<1>(a)) shapeImpl<0>(a);
+}
+#endif
+
+using Kernel = void (*)(const ShapeArgs&);
+Kernel pick() {
+#if TUBEMPC_SHAPE_AVX2
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx2")) return shapeAvx2;
+#endif
+  return shapeDefault;
+}
+}  // namespace
+
+void shapeRate(const ShapeArgs& a) {
+  static const Kernel kernel = pick();
+  kernel(a);
+}
+
+}  // namespace tubempc::shape_kernel
