@@ -47,6 +47,16 @@ __attribute__((always_inline)) inline void combine(const double* p, const double
   std::memcpy(o, &e, sizeof e);
 }
 
+// Row r of A - G K, a row of G: A(r, j) less G(r, l) K(l, j) over r's inputs in order.
+__attribute__((always_inline)) inline void gRowValues(const ShapeArgs& a, int n, int r, double* v) {
+  for (int j = 0; j < n; ++j) v[j] = a.aclA[j * n + r];
+  for (int t = a.gStart[r]; t < a.gStart[r + 1]; ++t) {
+    const double g = a.gValue[t];
+    const double* k = a.K + a.gInput[t] * n;
+    for (int j = 0; j < n; ++j) v[j] -= g * k[j];
+  }
+}
+
 // NC > 0: n = NC fixed; NC = 0: n at run time (a.n).
 template <int NC>
 __attribute__((always_inline)) inline void shapeImpl(const ShapeArgs& a) {
@@ -54,24 +64,36 @@ __attribute__((always_inline)) inline void shapeImpl(const ShapeArgs& a) {
   double* P = a.work;           // P.col(r) = (Acl Q).row(r)^T
   double* Pt = a.work + n * n;  // its transpose
   for (int r = 0; r < n; ++r) {
-    const double* src = (a.gRow[r] ? a.aclG : a.aclA) + r;
+    const double* src = (a.gRow[r] && !a.K ? a.aclG : a.aclA) + r;
     const int e1 = a.rowStart[r + 1];
+    const bool form = a.K && a.gRow[r];  // G's row from A and K: all n entries, in order
     if constexpr (NC > 0) {
       double s[NC] = {};
-      for (int e = a.rowStart[r]; e < e1; ++e) {
-        const double v = src[a.off[e]];
-        const double* x = a.Q + a.off[e];
-        for (int t = 0; t < NC; ++t) s[t] += v * x[t];
+      if (form) {
+        double v[NC];
+        gRowValues(a, NC, r, v);
+        for (int j = 0; j < NC; ++j) {
+          const double* x = a.Q + j * NC;
+          for (int t = 0; t < NC; ++t) s[t] += v[j] * x[t];
+        }
+      } else {
+        for (int e = a.rowStart[r]; e < e1; ++e) {
+          const double v = src[a.off[e]];
+          const double* x = a.Q + a.off[e];
+          for (int t = 0; t < NC; ++t) s[t] += v * x[t];
+        }
       }
       std::memcpy(P + r * NC, s, sizeof s);
       for (int t = 0; t < NC; ++t) Pt[t * NC + r] = s[t];
     } else {
       double* p = P + r * n;
+      double* v = Pt + n * n;  // the scratch's last n entries
+      if (form) gRowValues(a, n, r, v);
       for (int t = 0; t < n; ++t) p[t] = 0.0;
       for (int e = a.rowStart[r]; e < e1; ++e) {
-        const double v = src[a.off[e]];
+        const double ve = form ? v[e - a.rowStart[r]] : src[a.off[e]];
         const double* x = a.Q + a.off[e];
-        for (int t = 0; t < n; ++t) p[t] += v * x[t];
+        for (int t = 0; t < n; ++t) p[t] += ve * x[t];
       }
       for (int t = 0; t < n; ++t) Pt[t * n + r] = p[t];
     }

@@ -8,9 +8,9 @@
 using namespace tubempc;
 
 namespace {
-// The kernel against its contract's plain loops, bitwise, on a random sparse A - G K (G's rows
-// from Acl, the others from A), at sizes with a compile-time body (5, 10) and past them (the
-// run-time body: 13, 17).
+// The kernel against its contract's plain loops, bitwise, on a random sparse A - G K whose G
+// rows are formed from A and K (rhs) or read from a full Acl (the Jacobian's terms), at sizes
+// with a compile-time body (5, 10) and past them (the run-time body: 13, 17).
 void checkSize(int n, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -27,10 +27,17 @@ void checkSize(int n, std::uint64_t seed) {
   G[(n - 1) + 0 * n] = 0.7;  // rows n-1 (input 0) and n-2 (inputs 0 and 1)
   G[(n - 2) + 0 * n] = -0.3;
   G[(n - 2) + 1 * n] = 1.1;
-  std::vector<int> rowStart(n + 1, 0), off;
+  std::vector<int> rowStart(n + 1, 0), off, gStart(n + 1, 0), gInput;
+  std::vector<double> gValue;
   bool gRow[32] = {};
   for (int r = 0; r < n; ++r) {
-    for (int l = 0; l < nu; ++l) gRow[r] = gRow[r] || G[r + l * n] != 0.0;
+    for (int l = 0; l < nu; ++l)
+      if (G[r + l * n] != 0.0) {
+        gInput.push_back(l);
+        gValue.push_back(G[r + l * n]);
+        gRow[r] = true;
+      }
+    gStart[r + 1] = static_cast<int>(gInput.size());
     for (int j = 0; j < n; ++j) {
       const bool nz = gRow[r] || (r + j) % 3 != 1;
       A[j * n + r] = nz ? u(rng) : 0.0;
@@ -57,15 +64,22 @@ void checkSize(int n, std::uint64_t seed) {
       e += kappa * Om[r * n + s];
       ref[k] = e;
     }
-  {
-    std::vector<double> work(2 * n * n), out(n * (n + 1) / 2, -7.0);
+  for (int fromK = 0; fromK < 2; ++fromK) {
+    std::vector<double> work(2 * n * n + n), out(n * (n + 1) / 2, -7.0);
     shape_kernel::ShapeArgs a;
     a.n = n;
     a.rowStart = rowStart.data();
     a.off = off.data();
     a.gRow = gRow;
     a.aclA = A.data();  // rows outside G: A's
-    a.aclG = Acl.data();
+    if (fromK) {        // G's rows formed from A and K (rhs)
+      a.K = K.data();
+      a.gStart = gStart.data();
+      a.gInput = gInput.data();
+      a.gValue = gValue.data();
+    } else {  // read from Acl (the Jacobian's terms)
+      a.aclG = Acl.data();
+    }
     a.Q = Q.data();
     a.Om = Om.data();
     a.bwb = bwb.data();
@@ -75,7 +89,8 @@ void checkSize(int n, std::uint64_t seed) {
     a.work = work.data();
     a.out = out.data();
     shape_kernel::shapeRate(a);
-    for (int k = 0; k < n * (n + 1) / 2; ++k) EXPECT_EQ(out[k], ref[k]) << n << " " << k;
+    for (int k = 0; k < n * (n + 1) / 2; ++k)
+      EXPECT_EQ(out[k], ref[k]) << n << " " << k << " " << fromK;
   }
 }
 }  // namespace

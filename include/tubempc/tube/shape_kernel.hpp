@@ -13,14 +13,21 @@ struct ShapeArgs {
   int n = 0;
   const int* rowStart = nullptr;  ///< row r of A - G K has entries rowStart[r] .. rowStart[r+1]
   const int* off = nullptr;       ///< per entry: its column j times n
-  const bool* gRow = nullptr;     ///< row r is read from aclG (else from aclA)
+  const bool* gRow = nullptr;     ///< row r is a row of G with a nonzero (all n entries)
   const double* aclA = nullptr;   ///< rows of A - G K outside G's rows (A itself)
-  const double* aclG = nullptr;   ///< rows of A - G K in G's rows
-  const double* Q = nullptr;      ///< symmetric
-  const double* Om = nullptr;     ///< symmetric
-  const double* bwb = nullptr;    ///< vech(B Q_w B^T), n(n+1)/2 entries
+  /// G's rows of A - G K: read from aclG where K is null, else formed as A(r, j) - G(r, l)
+  /// K(l, j) from aclA and K (row-major, nu x n) for l = gInput[t], G(r, l) = gValue[t], t
+  /// from gStart[r] to gStart[r + 1] in that order.
+  const double* aclG = nullptr;
+  const double* K = nullptr;
+  const int* gStart = nullptr;
+  const int* gInput = nullptr;
+  const double* gValue = nullptr;
+  const double* Q = nullptr;    ///< symmetric
+  const double* Om = nullptr;   ///< symmetric
+  const double* bwb = nullptr;  ///< vech(B Q_w B^T), n(n+1)/2 entries
   double c = 0, lambda = 0, kappa = 0;
-  double* work = nullptr;  ///< 2 n n scratch
+  double* work = nullptr;  ///< 2 n n + n scratch
   double* out = nullptr;   ///< vech Phi, n(n+1)/2 entries (packed as tube/sym_pack.hpp)
 };
 

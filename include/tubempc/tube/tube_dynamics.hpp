@@ -241,8 +241,8 @@ class TubeDynamics {
     a.rowStart = rowStart_.data();
     a.off = off_.data();
     a.gRow = gRow_.data();
-    // Rows of A - G K: G's rows from gk, the others A's (in full in t->Acl with kTerms).
-    Mat<nx, nx> gk;
+    // Rows of A - G K: in full in t->Acl with kTerms; else A's rows, G's rows formed in the
+    // kernel from A and K (rhs keeps no Acl).
     const double* bwb = BWB0_.data();
     Vec<nQ> bwbLocal;
     if constexpr (kTerms) {
@@ -256,25 +256,20 @@ class TubeDynamics {
       bwb = t->BWB.data();
       a.aclA = a.aclG = t->Acl.data();
     } else {
-      const auto& G = model_.system().G;
-      for (int n = 0; n < nGRows_; ++n)
-        for (int j = 0; j < nx; ++j) gk(gRowList_[n], j) = A(gRowList_[n], j);
-      for (int l = 0; l < nu; ++l)
-        for (int k = 0; k < gNnz_[l]; ++k) {
-          const int r = gRows_[l][k];
-          for (int j = 0; j < nx; ++j) gk(r, j) -= G(r, l) * v(Layout::kIndex(l, j));
-        }
       if (!bConst_) {
         Mat<nw, nx> W;
         wbwb(B, W, bwbLocal);
         bwb = bwbLocal.data();
       }
       a.aclA = A.data();
-      a.aclG = gk.data();
+      a.K = v.data() + Layout::kK;
+      a.gStart = gStart_.data();
+      a.gInput = gInput_.data();
+      a.gValue = gValue_.data();
     }
     // P = (Acl Q)^T and vech Phi in the multi-versioned kernel (tube/shape_kernel.hpp): the
     // generic kernel's sums in its order over the nonzeros of A - G K.
-    double work[2 * nx * nx];
+    double work[2 * nx * nx + nx];
     a.Q = Q.data();
     a.Om = Om.data();
     a.bwb = bwb;
@@ -318,10 +313,16 @@ class TubeDynamics {
       for (int k = 0; k < gNnz_[l]; ++k) gRow[gRows_[l][k]] = true;
     for (int r = 0; r < nx; ++r) {
       gRow_[r] = gRow[r];
-      if (gRow[r]) gRowList_[nGRows_++] = r;
       rowStart_[r + 1] = rowStart_[r];
       for (int j = 0; j < nx; ++j)
         if (gRow[r] || dep[r][j]) off_[rowStart_[r + 1]++] = j * nx;
+      // G's nonzeros in row r by input, in aclInto's order.
+      gStart_[r + 1] = gStart_[r];
+      for (int l = 0; l < nu; ++l)
+        if (model_.system().G(r, l) != 0.0) {
+          gInput_[gStart_[r + 1]] = l;
+          gValue_[gStart_[r + 1]++] = model_.system().G(r, l);
+        }
       for (int a = 0; a < nw; ++a) bRow_[r] = bRow_[r] || dep[r][nx + a];
     }
     bConst_ = lin_.structured() && lin_.nonlinearDirections() < nx + nw;
@@ -340,8 +341,9 @@ class TubeDynamics {
   std::array<int, nx + 1> rowStart_{};  ///< row r of A - G K: entries rowStart_[r] .. [r + 1]
   std::array<int, nx * nx> off_{};      ///< per entry: its column times nx
   std::array<bool, nx> gRow_{};         ///< rows of G with a nonzero
-  std::array<int, nx> gRowList_{};
-  int nGRows_ = 0;
+  std::array<int, nx + 1> gStart_{};    ///< G's nonzeros of row r: gStart_[r] .. [r + 1]
+  std::array<int, nx * nu> gInput_{};   ///< their column (input)
+  std::array<double, nx * nu> gValue_{};
   std::array<bool, nx> bRow_{};  ///< rows of B that may be nonzero
   bool bConst_ = false;          ///< B = lin_.constantB() everywhere: W0_, BWB0_ hold its terms
   bool stateOnly_ = false;       ///< rhs<double> needs A and f only (lin_.stateJacobian)
