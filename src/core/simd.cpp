@@ -136,6 +136,11 @@ TUBEMPC_CLONES void rk4SensitivityStage(const Rk4StageArgs& s) {
   if (shortRows) stageSums(stage, static_cast<long>(s.n) * nz, s.dk, s.a, s.X, s.ch, s.h6, s.next);
 }
 
+TUBEMPC_CLONES void rk4Stage(int stage, long n, const double* d, double* a, double* X, double ch,
+                             double h6, double* next) {
+  stageSums(stage, n, d, a, X, ch, h6, next);
+}
+
 const char* isa() {
 #if TUBEMPC_HAVE_CLONES
   __builtin_cpu_init();

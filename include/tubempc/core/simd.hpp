@@ -81,6 +81,12 @@ struct Rk4StageArgs {
 };
 void rk4SensitivityStage(const Rk4StageArgs& s);
 
+/// The stage sums alone over n entries (integrator/rk4.hpp), d the stage derivative: stage 0:
+/// a = d, next = X + ch d; stages 1, 2: a += 2 d, next = X + ch d; stage 3: a += d, X += h6 a
+/// (next unused). No array may overlap another.
+void rk4Stage(int stage, long n, const double* d, double* a, double* X, double ch, double h6,
+              double* next);
+
 /// The instruction set the kernels run with here: "avx2" or "sse2" (or "scalar"
 /// where the build has no multi-versioning).
 const char* isa();
