@@ -465,3 +465,25 @@ TEST(TubeJacobian, FixedBounderPatternsGiveTheTracedJacobianBitForBit) {
       pts.m, TracedEveryCall<AutoBounder<Quadrotor>>{AutoBounder<Quadrotor>(pts.m, opt)});
   expectSameJacobian(fixedDyn, tracedDyn, pts, 6);
 }
+
+TEST(TubeJacobian, TubeOcpDynamicsAcceptsAFiniteJacobianWhoseSumOverflows) {
+  // dynamics() tests J by its sum first (finite sum: finite entries) and entry by entry only
+  // where the sum is not finite: huge but finite gains make the sum overflow, not the entries.
+  QuadPoints pts;
+  QuadDyn dyn(pts.m, QuadrotorBounder(pts.m));
+  const TubeOcp<QuadDyn> ocp(dyn, quadrotorTubeSettings(pts.m));
+  Vec<QuadDyn::nz> z;
+  Vec<QuadDyn::nv> v;
+  pts.random(z, v);
+  // K_l = s_l 1e306 with s_l the sign of G's column sum: Acl = A - G K of one sign, no cancelling.
+  const auto& G = pts.m.system().G;
+  for (int l = 0; l < QuadDyn::nu; ++l)
+    for (int j = 0; j < QuadDyn::nx; ++j)
+      v(QuadDyn::Layout::kIndex(l, j)) = (G.col(l).sum() >= 0 ? 1e306 : -1e306);
+  VecX zdot;
+  MatXX J;
+  const bool ok = ocp.dynamics(VecX(z), VecX(v), zdot, &J);
+  EXPECT_FALSE(std::isfinite(J.sum()));
+  EXPECT_EQ(ok, zdot.allFinite() && J.allFinite());
+  EXPECT_TRUE(J.allFinite());
+}

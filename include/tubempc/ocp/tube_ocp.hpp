@@ -250,9 +250,7 @@ class TubeOcp {
     Vec<nz> zd;
     if (!jac_.eval(Vec<nz>(z), Vec<nv>(v), zd, *J)) return false;
     zdot = zd;
-    // J finite: x * 0 is 0 for a finite x, NaN otherwise; the sum vectorises, while
-    // allFinite() tests entry by entry (about half the Jacobian's cost at nz = 65).
-    return zdot.allFinite() && (J->array() * 0.0).sum() == 0.0;
+    return zdot.allFinite() && finiteEntries(*J);
   }
 
   /// Without derivatives (the merit of a line search) only r, c, h and the bounds are
@@ -430,6 +428,28 @@ class TubeOcp {
   }
 
  private:
+  // J.allFinite(), cheaper: an inf or NaN never leaves a sum, so a finite sum (four running
+  // packet sums; allFinite() tests entry by entry) means finite entries, and only a sum that is
+  // not finite (a non-finite entry, or an overflow) needs the entry by entry test.
+  static bool finiteEntries(const MatXX& J) {
+    namespace ei = Eigen::internal;
+    using P = ei::packet_traits<double>::type;
+    constexpr int w = ei::unpacket_traits<P>::size;
+    const double* p = J.data();
+    const Eigen::Index n = J.size();
+    P a0 = ei::pset1<P>(0.0), a1 = a0, a2 = a0, a3 = a0;
+    Eigen::Index i = 0;
+    for (; i + 4 * w <= n; i += 4 * w) {
+      a0 = ei::padd(a0, ei::ploadu<P>(p + i));
+      a1 = ei::padd(a1, ei::ploadu<P>(p + i + w));
+      a2 = ei::padd(a2, ei::ploadu<P>(p + i + 2 * w));
+      a3 = ei::padd(a3, ei::ploadu<P>(p + i + 3 * w));
+    }
+    double sum = ei::predux(ei::padd(ei::padd(a0, a1), ei::padd(a2, a3)));
+    for (; i < n; ++i) sum += p[i];
+    return std::isfinite(sum) || J.allFinite();
+  }
+
   // s = sqrt(a^T Q a + floor^2), and Qa = Q a (the sums in the order of j).
   double quadSqrt(const Mat<mx, mx>& Q, const Vec<mx>& a, Vec<mx>& Qa) const {
     Qa.setZero();
