@@ -328,7 +328,7 @@ class TubeOcp {
         ++row;
       }
     }
-    return e.h.allFinite() && (!derivatives || e.Jh.allFinite());
+    return e.h.allFinite() && (!derivatives || finiteEntries(e.Jh));
   }
 
   /// As node(): without derivatives only r, c, h and the bounds; the derivatives' fixed zero
