@@ -17,6 +17,7 @@
 // "method" = docs/method.md, the project's method page.
 #pragma once
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <vector>
@@ -400,7 +401,9 @@ class TubeOcp {
 
   bool controlResidual(int k, const VecX& v, VecX& r, MatXX& J) const {
     r = wu_.cwiseProduct(v - vref_[k]);
-    J.setZero();
+    // Zeros column by column (short vector fills; one fill of the whole matrix is a string
+    // store, about an instruction per byte), then the diagonal.
+    for (Eigen::Index c = 0; c < J.cols(); ++c) std::fill_n(J.col(c).data(), J.rows(), 0.0);
     J.diagonal() = wu_;
     return true;
   }
