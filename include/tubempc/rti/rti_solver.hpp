@@ -662,6 +662,9 @@ class RtiSolver {
   int iterations_ = 0;
   double merit0_ = 0;
   double radius_ = 0;
+  // RtiOptions::hessian = Bfgs (updateBfgs()): the matrix B_ over dU, the last step sB_ and the
+  // change yB_ of the condensed Lagrangian's gradient (gLold_ -> gLnew_, with the QP's
+  // constraint multipliers yC_), Bs_ = B_ sB_; havePair_: a step since the last update.
   bool haveB_ = false, havePair_ = false;
   MatXX B_;
   VecX gLold_, gLnew_, sB_, yB_, Bs_, yC_;
