@@ -32,36 +32,34 @@ __attribute__((always_inline)) inline int sparseRowBlocks(int n, int ne, const d
   }
   return j;
 }
-}  // namespace
 
-TUBEMPC_CLONES void sparseRowProduct(int n, int ne, const double* vals, const int* cols,
-                                     const double* X, int ld, double* d) {
+// All n columns in blocks of 32, 8, 4, 2 and 1.
+__attribute__((always_inline)) inline void blockedRowProduct(int n, int ne, const double* vals,
+                                                             const int* cols, const double* X,
+                                                             int ld, double* d) {
   int j = sparseRowBlocks<32>(n, ne, vals, cols, X, ld, d, 0);
   j = sparseRowBlocks<8>(n, ne, vals, cols, X, ld, d, j);
   j = sparseRowBlocks<4>(n, ne, vals, cols, X, ld, d, j);
   j = sparseRowBlocks<2>(n, ne, vals, cols, X, ld, d, j);
   sparseRowBlocks<1>(n, ne, vals, cols, X, ld, d, j);
 }
+}  // namespace
+
+TUBEMPC_CLONES void sparseRowProduct(int n, int ne, const double* vals, const int* cols,
+                                     const double* X, int ld, double* d) {
+  blockedRowProduct(n, ne, vals, cols, X, ld, d);
+}
 
 namespace {
-// The loops of rk4SensitivityStage(), with restrict parameters so that they vectorise without
-// run-time overlap checks; the rows of one or two entries with one vector per iteration: rows
-// are short (the compiler's four-fold unroll would leave a row of 14 to the remainder loop).
+// The stage loops of rk4SensitivityStage(), with restrict parameters so that they vectorise
+// without run-time overlap checks, one vector per iteration (rows are short: the compiler's
+// four-fold unroll would leave a row of 14 to the remainder loop).
 #define TUBEMPC_INLINE __attribute__((always_inline)) inline
 #ifdef __clang__
 #define TUBEMPC_SHORT_LOOP _Pragma("clang loop interleave_count(1)")
 #else
 #define TUBEMPC_SHORT_LOOP
 #endif
-TUBEMPC_INLINE void row1(int n, double v0, const double* __restrict x0, double* __restrict d) {
-  TUBEMPC_SHORT_LOOP
-  for (int i = 0; i < n; ++i) d[i] = 0.0 + v0 * x0[i];
-}
-TUBEMPC_INLINE void row2(int n, double v0, const double* __restrict x0, double v1,
-                         const double* __restrict x1, double* __restrict d) {
-  TUBEMPC_SHORT_LOOP
-  for (int i = 0; i < n; ++i) d[i] = (0.0 + v0 * x0[i]) + v1 * x1[i];
-}
 TUBEMPC_INLINE void stageFirst(long n, const double* __restrict d, double* __restrict a,
                                const double* __restrict X, double ch, double* __restrict next) {
   TUBEMPC_SHORT_LOOP
@@ -115,18 +113,13 @@ TUBEMPC_CLONES void rk4SensitivityStage(const Rk4StageArgs& s) {
     const int* cols = s.cols + e0;
     // The row product as sparseRowProduct(): sums from zero in entry order (rows of one or
     // two entries, most rows of small models' F_x, in one plain loop each).
-    if (ne == 1) {
-      row1(nz, vals[0], Xs + static_cast<long>(cols[0]) * nz, d);
-    } else if (ne == 2) {
-      row2(nz, vals[0], Xs + static_cast<long>(cols[0]) * nz, vals[1],
-           Xs + static_cast<long>(cols[1]) * nz, d);
-    } else {
-      int j = sparseRowBlocks<32>(nz, ne, vals, cols, Xs, nz, d, 0);
-      j = sparseRowBlocks<8>(nz, ne, vals, cols, Xs, nz, d, j);
-      j = sparseRowBlocks<4>(nz, ne, vals, cols, Xs, nz, d, j);
-      j = sparseRowBlocks<2>(nz, ne, vals, cols, Xs, nz, d, j);
-      sparseRowBlocks<1>(nz, ne, vals, cols, Xs, nz, d, j);
-    }
+    if (ne == 1)
+      detail::sparseRow1(nz, vals[0], Xs + static_cast<long>(cols[0]) * nz, d);
+    else if (ne == 2)
+      detail::sparseRow2(nz, vals[0], Xs + static_cast<long>(cols[0]) * nz, vals[1],
+                         Xs + static_cast<long>(cols[1]) * nz, d);
+    else
+      blockedRowProduct(nz, ne, vals, cols, Xs, nz, d);
     for (int e = s.uBegin[r]; e < s.uBegin[r + 1]; ++e) {
       const int c = s.uCols[e];
       d[c] += J[c * ldJ + r];

@@ -18,20 +18,27 @@ void sparseRowProduct(int n, int ne, const double* vals, const int* cols, const 
 
 namespace detail {
 // The rows of one and two entries, with restrict parameters: they vectorise without run-time
-// overlap checks; never fused (the kernels' rounding).
-inline void sparseRow1(int n, double v0, const double* __restrict x0, double* __restrict d) {
+// overlap checks; never fused (the kernels' rounding); one vector per iteration, since rows are
+// short (a four-fold unroll would leave a row of 14 to the remainder loop). Always inlined, so
+// that inside a multi-versioned kernel (src/core/simd.cpp) they run at its width.
 #ifdef __clang__
-#pragma clang fp contract(off)
+#define TUBEMPC_SHORT_ROW \
+  _Pragma("clang fp contract(off)") _Pragma("clang loop interleave_count(1)")
+#else
+#define TUBEMPC_SHORT_ROW
 #endif
+__attribute__((always_inline)) inline void sparseRow1(int n, double v0, const double* __restrict x0,
+                                                      double* __restrict d) {
+  TUBEMPC_SHORT_ROW
   for (int j = 0; j < n; ++j) d[j] = 0.0 + v0 * x0[j];
 }
-inline void sparseRow2(int n, double v0, const double* __restrict x0, double v1,
-                       const double* __restrict x1, double* __restrict d) {
-#ifdef __clang__
-#pragma clang fp contract(off)
-#endif
+__attribute__((always_inline)) inline void sparseRow2(int n, double v0, const double* __restrict x0,
+                                                      double v1, const double* __restrict x1,
+                                                      double* __restrict d) {
+  TUBEMPC_SHORT_ROW
   for (int j = 0; j < n; ++j) d[j] = (0.0 + v0 * x0[j]) + v1 * x1[j];
 }
+#undef TUBEMPC_SHORT_ROW
 }  // namespace detail
 
 /// y[j] += s x[j] for j < n, not fused; x and y must not overlap (restrict: the short loops of
