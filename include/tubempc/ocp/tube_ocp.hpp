@@ -401,9 +401,7 @@ class TubeOcp {
 
   bool controlResidual(int k, const VecX& v, VecX& r, MatXX& J) const {
     r = wu_.cwiseProduct(v - vref_[k]);
-    // Zeros column by column (short vector fills; one fill of the whole matrix is a string
-    // store, about an instruction per byte), then the diagonal.
-    for (Eigen::Index c = 0; c < J.cols(); ++c) std::fill_n(J.col(c).data(), J.rows(), 0.0);
+    J.setZero();
     J.diagonal() = wu_;
     return true;
   }

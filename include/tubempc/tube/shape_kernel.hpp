@@ -1,6 +1,6 @@
 // The value kernel of the tube ODE's shape rate at T = double (tube/tube_dynamics.hpp,
-// shapeRateD), multi-versioned like core/simd.hpp: compiled for AVX2 and plain x86-64 (SSE2)
-// in src/tube/shape_kernel.cpp, the loader picking the clone for the CPU
+// shapeRateD), in two versions like core/simd.hpp: compiled for AVX2 and plain x86-64 (SSE2)
+// in src/tube/shape_kernel.cpp, the version for the CPU chosen at the first call
 // (docs/performance.md, "Vector units"). No fused multiply-add (the file is compiled with
 // -ffp-contract=off) and no re-association: every clone returns bitwise the sums of the plain
 // loops, in their order. Allocates nothing, throws nothing (real-time safe).
