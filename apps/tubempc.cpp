@@ -81,8 +81,28 @@ int main(int argc, char** argv) {
   auto* realtime =
       app.add_subcommand("realtime", "the two-rate controller on two threads in real time");
   realtime->add_option("config", rt.config, "scenario TOML (default: the embedded quadrotor)");
-  realtime->add_option("--duration", rt.duration, "wall-clock seconds")->capture_default_str();
+  realtime->add_option("--duration", rt.run.duration, "wall-clock seconds")->capture_default_str();
   realtime->add_flag("--json", rt.json, "print one JSON object");
+  // The threads' scheduling (docs/realtime.md, "Scheduling"); what is refused is reported.
+  tubempc::SchedulingRequest& sr = rt.run.scheduling;
+  bool normalScheduler = false, noMlock = false;
+  realtime->add_flag("--normal-scheduler", normalScheduler,
+                     "do not ask for SCHED_FIFO (both threads under the normal scheduler)");
+  realtime->add_option("--fast-priority", sr.fast.priority, "the fast loop's SCHED_FIFO priority")
+      ->check(CLI::Range(1, 99))
+      ->capture_default_str();
+  realtime->add_option("--mpc-priority", sr.mpc.priority, "the MPC thread's SCHED_FIFO priority")
+      ->check(CLI::Range(1, 99))
+      ->capture_default_str();
+  realtime->add_option("--fast-cpu", sr.fast.cpu, "the fast loop's core (-1: the last one)")
+      ->check(CLI::Range(-1, 4095))
+      ->capture_default_str();
+  realtime
+      ->add_option("--mpc-cpu", sr.mpc.cpu,
+                   "the MPC thread's core (-1: the first one, when it is not the fast loop's)")
+      ->check(CLI::Range(-1, 4095))
+      ->capture_default_str();
+  realtime->add_flag("--no-mlock", noMlock, "do not lock the process's memory");
   tubempc::app::InvariantArgs ia;
   auto* invariant = app.add_subcommand(
       "invariant", "the robust invariant terminal set at the target (an SDP, checked)");
@@ -114,7 +134,11 @@ int main(int argc, char** argv) {
     if (check->parsed()) return tubempc::app::runTubeCheck(tc, std::cout);
     if (bench->parsed()) return tubempc::app::runBench(ba, std::cout);
     if (validate->parsed()) return tubempc::app::runValidate(va, std::cout);
-    if (realtime->parsed()) return tubempc::app::runRealtimeCommand(rt, std::cout);
+    if (realtime->parsed()) {
+      sr.fast.realtime = sr.mpc.realtime = !normalScheduler;
+      sr.lockMemory = !noMlock;
+      return tubempc::app::runRealtimeCommand(rt, std::cout);
+    }
     if (invariant->parsed()) return tubempc::app::runInvariant(ia, std::cout);
     if (run->parsed()) {
       ra.figures = !noFigures;

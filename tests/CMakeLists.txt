@@ -66,7 +66,8 @@ set(TUBEMPC_SLOW_TESTS                                                    # Rele
     ShardMerge.MergedShardsEqualTheUnsplitRun                            # 3 s
     # Wall-clock runs of `tubempc realtime`: under the sanitizers the 20 us fast loop cannot
     # keep its period, and a starved fast loop really does let the plant leave its tube.
-    RealtimeCommand.TubeHoldsThePlantUnderUniformAndAdversarialDisturbances  # 6 s
+    RealtimeCommand.TubeHoldsThePlantUnderLoadWithUniformAndAdversarialDisturbances  # 41 s
+    RealtimeCommand.TheNormalSchedulerIsReportedWhenAskedFor            # 1 s
     RealtimeCommand.DisturbancesFarOutsideWAreCountedAndFailTheRun      # 2 s
     RealtimeCommand.EveryModelHoldsItsTubeInRealTime)                    # 16 s
 set(slow_labels ${CMAKE_CURRENT_BINARY_DIR}/slow_labels.cmake)

@@ -122,6 +122,7 @@ ScenarioConfig cstrDefaults() {
   c.tube.terminalSetRadiusScale = VecX::Ones(2);
   c.sim.duration = 4.0;
   c.sim.finePeriod = 1e-3;
+  c.sim.maxHold = 5e-3;
   c.sim.disturbanceHold = 0.05;
   return c;
 }

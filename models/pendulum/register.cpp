@@ -70,6 +70,7 @@ ScenarioConfig pendulumDefaults() {
   c.tube.terminalSetRadiusScale = VecX::Ones(2);
   c.sim.duration = 3.0;
   c.sim.finePeriod = 1e-4;
+  c.sim.maxHold = 2.5e-3;
   return c;
 }
 

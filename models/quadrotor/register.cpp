@@ -134,10 +134,10 @@ TubeCheckReport quadrotorTubeCheck(const ScenarioConfig& c, const LqrTubeCheck& 
   return tubeCheckAt(m, lemma1(m, c), c, s);
 }
 
-RealtimeOutcome quadrotorRealtime(const ScenarioConfig& c, double duration) {
+RealtimeOutcome quadrotorRealtime(const ScenarioConfig& c, const RealtimeRun& r) {
   const Quadrotor m(quadrotorParams(c.model));
-  if (c.tube.bounder == "auto") return quadrotorAutoRealtime(m, c, duration);
-  return runRealtimeWith(m, lemma1(m, c), c, duration);
+  if (c.tube.bounder == "auto") return quadrotorAutoRealtime(m, c, r);
+  return runRealtimeWith(m, lemma1(m, c), c, r);
 }
 
 // `tubempc bench`: the paper's settings first (models/quadrotor/settings.hpp: one RTI per

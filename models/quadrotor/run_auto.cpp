@@ -33,8 +33,8 @@ TubeCheckReport quadrotorAutoTubeCheck(const Quadrotor& m, const ScenarioConfig&
 }
 
 RealtimeOutcome quadrotorAutoRealtime(const Quadrotor& m, const ScenarioConfig& c,
-                                      double duration) {
-  return runRealtimeWith(m, autoBounder(m), c, duration);
+                                      const RealtimeRun& r) {
+  return runRealtimeWith(m, autoBounder(m), c, r);
 }
 
 void quadrotorAutoValidate(const Quadrotor& m, const ScenarioConfig& c, const ValidationOptions& o,

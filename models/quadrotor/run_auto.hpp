@@ -19,7 +19,8 @@ InvariantReport quadrotorAutoInvariant(const Quadrotor& m, const ScenarioConfig&
                                        int starts);
 TubeCheckReport quadrotorAutoTubeCheck(const Quadrotor& m, const ScenarioConfig& c,
                                        const LqrTubeCheck& s);
-RealtimeOutcome quadrotorAutoRealtime(const Quadrotor& m, const ScenarioConfig& c, double duration);
+RealtimeOutcome quadrotorAutoRealtime(const Quadrotor& m, const ScenarioConfig& c,
+                                      const RealtimeRun& r);
 void quadrotorAutoValidate(const Quadrotor& m, const ScenarioConfig& c, const ValidationOptions& o,
                            ValidationReport& out);
 std::unique_ptr<ScenarioController> quadrotorAutoController(const Quadrotor& m,

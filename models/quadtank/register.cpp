@@ -116,6 +116,7 @@ ScenarioConfig quadtankDefaults() {
   c.tube.terminalSetRadiusScale = xref;
   c.sim.duration = 400.0;
   c.sim.finePeriod = 0.05;
+  c.sim.maxHold = 0.25;
   c.sim.disturbanceHold = 50.0;  // a slowly drifting unmeasured flow
   return c;
 }

@@ -77,6 +77,7 @@ ScenarioConfig vanderpolDefaults() {
   c.tube.terminalSetRadiusScale = VecX::Ones(2);
   c.sim.duration = 6.0;
   c.sim.finePeriod = 1e-3;
+  c.sim.maxHold = 5e-3;
   return c;
 }
 

@@ -1,6 +1,7 @@
 // `tubempc realtime`: the hierarchical controller of any registered model on two threads in
 // real time (sim/realtime_runner.hpp, docs/realtime.md), reported as text or JSON; exits 1 when
-// the tube guarantee was broken (a tube exit, a constraint or input-bound violation).
+// the tube guarantee was broken (a tube exit, a constraint or input-bound violation) or its
+// assumption on the low level's rate was (a hold fault).
 #include <iomanip>
 #include <nlohmann/json.hpp>
 
@@ -12,12 +13,41 @@
 
 namespace tubempc::app {
 
+namespace {
+
+nlohmann::json threadJson(const ThreadRequest& asked, const ThreadGrant& got) {
+  return {{"asked",
+           {{"policy", asked.realtime ? "fifo" : "normal"},
+            {"priority", asked.realtime ? asked.priority : 0},
+            {"cpu", asked.cpu}}},
+          {"granted", {{"policy", got.policy}, {"priority", got.priority}, {"cpu", got.cpu}}},
+          {"refused", got.refused}};
+}
+
+nlohmann::json schedulingJson(const SchedulingReport& s) {
+  return {
+      {"fast_loop", threadJson(s.asked.fast, s.fast)},
+      {"mpc_thread", threadJson(s.asked.mpc, s.mpc)},
+      {"memory",
+       {{"asked", s.asked.lockMemory}, {"locked", s.memoryLocked}, {"refused", s.memoryRefused}}}};
+}
+
+std::string threadText(const char* name, const ThreadGrant& g) {
+  std::string t = std::string(name) + " " + g.policy;
+  if (g.policy == "fifo") t += " " + std::to_string(g.priority);
+  t += g.cpu >= 0 ? " on core " + std::to_string(g.cpu) : " unpinned";
+  if (!g.refused.empty()) t += " (refused: " + g.refused + ")";
+  return t;
+}
+
+}  // namespace
+
 int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
-  if (!(a.duration > 0 && a.duration <= 600))
+  if (!(a.run.duration > 0 && a.run.duration <= 600))
     throw InvalidInput("realtime: --duration must be in (0, 600] s (got " +
-                       std::to_string(a.duration) + ")");
+                       std::to_string(a.run.duration) + ")");
   const ScenarioConfig cfg = a.config.empty() ? defaultScenario() : loadScenario(a.config);
-  const RealtimeOutcome o = findModel(cfg.model.name).realtime(cfg, a.duration);
+  const RealtimeOutcome o = findModel(cfg.model.name).realtime(cfg, a.run);
   const RealtimeOptions& ro = o.options;
   const RealtimeReport& r = o.loop;
   const RunResult& res = o.plant;
@@ -42,6 +72,12 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
                          {"fast_loop_hz", r.fastRateHz},
                          {"fast_steps", r.fastSteps},
                          {"fast_overruns", r.overruns},
+                         {"max_hold_s", ro.maxHold},
+                         {"longest_hold_us", r.longestHoldUs},
+                         {"hold_faults", r.holdFaults},
+                         {"fast_page_faults", r.fastPageFaults},
+                         {"mpc_page_faults", r.mpcPageFaults},
+                         {"scheduling", schedulingJson(r.scheduling)},
                          {"jitter_us", percentileJson(r.periodJitterUs)},
                          {"mpc_updates", r.mpcUpdates},
                          {"mpc_latency_ms", ms(r.mpcLatencyUs)},
@@ -63,20 +99,30 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
   if (a.json) {
     out << j.dump() << "\n";
   } else {
-    out << std::setprecision(4) << "fast loop: " << r.fastRateHz << " Hz (target "
-        << 1.0 / ro.finePeriod << "), period jitter median " << r.periodJitterUs.median
-        << " us, p99 " << r.periodJitterUs.p99 << ", max " << r.periodJitterUs.max << ", "
-        << r.overruns << " overruns\nMPC: " << r.mpcUpdates << " samples, latency median "
-        << r.mpcLatencyUs.median * 1e-3 << " ms, p99 " << r.mpcLatencyUs.p99 * 1e-3 << ", max "
-        << r.mpcLatencyUs.max * 1e-3 << " (bound " << ro.latencyBound * 1e3 << " ms); "
-        << r.published << " published, " << notPublished << " not published, " << r.deadlineMisses
-        << " deadline misses, " << r.handoverRejects << " hand-over rejects\nplant ("
-        << cfg.sim.disturbance << " disturbance): " << res.tubeExits
-        << " tube exits (max (x-q)^T Q^-1 (x-q) " << res.maxTubeRatio << "), max constraint value "
-        << res.maxExcess << ", " << res.inputViolations << " input-bound violations, "
-        << res.tailSteps << " steps on a backup tail, " << res.terminalSteps
+    out << std::setprecision(4) << "scheduling: " << threadText("fast loop", r.scheduling.fast)
+        << "; " << threadText("MPC thread", r.scheduling.mpc) << "; memory "
+        << (r.scheduling.memoryLocked       ? std::string("locked")
+            : r.scheduling.asked.lockMemory ? "not locked (" + r.scheduling.memoryRefused + ")"
+                                            : std::string("not locked (not asked)"))
+        << "\nfast loop: " << r.fastRateHz << " Hz (target " << 1.0 / ro.finePeriod
+        << "), period jitter median " << r.periodJitterUs.median << " us, p99 "
+        << r.periodJitterUs.p99 << ", max " << r.periodJitterUs.max << ", " << r.overruns
+        << " overruns; longest hold " << r.longestHoldUs << " us of " << ro.maxHold * 1e6
+        << " allowed, " << r.holdFaults << " hold faults\nMPC: " << r.mpcUpdates
+        << " samples, latency median " << r.mpcLatencyUs.median * 1e-3 << " ms, p99 "
+        << r.mpcLatencyUs.p99 * 1e-3 << ", max " << r.mpcLatencyUs.max * 1e-3 << " (bound "
+        << ro.latencyBound * 1e3 << " ms); " << r.published << " published, " << notPublished
+        << " not published, " << r.deadlineMisses << " deadline misses, " << r.handoverRejects
+        << " hand-over rejects\nplant (" << cfg.sim.disturbance
+        << " disturbance): " << res.tubeExits << " tube exits (max (x-q)^T Q^-1 (x-q) "
+        << res.maxTubeRatio << "), max constraint value " << res.maxExcess << ", "
+        << res.inputViolations << " input-bound violations, " << res.tailSteps
+        << " steps on a backup tail, " << res.terminalSteps
         << " in the invariant set after a tube, " << res.expiredSteps << " expired\n"
-        << (failed ? "FAILED: the tube guarantee was broken\n" : "ok\n");
+        << (!failed ? "ok\n"
+            : r.holdFaults > 0 && !res.violated() && res.tubeExits == 0 && res.inputViolations == 0
+                ? "FAILED: the low level held its input longer than sim.max_hold\n"
+                : "FAILED: the tube guarantee was broken\n");
   }
   return failed ? 1 : 0;
 }

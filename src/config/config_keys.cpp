@@ -409,6 +409,14 @@ std::vector<Table> makeDefinitions() {
             .field = at<&S::sim, &SimConfig::seed>,
             .doc = "random seed. Disturbed run `r` (from 0) uses `seed + r + 1`, the same for "
                    "both controllers."},
+           {.name = "max_hold",
+            .field = at<&S::sim, &SimConfig::maxHold>,
+            .range = gt(0),
+            .unit = "s",
+            .doc = "the longest interval between two evaluations of `mu` that the tube's "
+                   "guarantee is taken to cover ([realtime.md](realtime.md#the-low-levels-rate)); "
+                   "`tubempc realtime` counts every longer fast period as a hold fault",
+            .also = ">= `sim.fine_period`"},
            {.name = "exit_tol",
             .field = at<&S::sim, &SimConfig::exitTol>,
             .range = ge(0),

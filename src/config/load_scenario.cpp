@@ -156,6 +156,9 @@ void validateScenario(const ScenarioConfig& c, const std::string& source) {
     if (!(s.duration >= period))
       k.fail("sim.duration", "must be >= " + std::string(key) + " = " + fmt(period) + " (got " +
                                  fmt(s.duration) + ")");
+  if (!(s.maxHold >= s.finePeriod))
+    k.fail("sim.max_hold",
+           "must be >= sim.fine_period = " + fmt(s.finePeriod) + " (got " + fmt(s.maxHold) + ")");
   // A new disturbance at most every fine step (the plant holds w over each fine step).
   if (!(s.disturbanceHold >= s.finePeriod))
     k.fail("sim.disturbance_hold", "must be >= sim.fine_period = " + fmt(s.finePeriod) + " (got " +

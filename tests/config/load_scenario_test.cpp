@@ -90,6 +90,7 @@ std::vector<std::string> differences(const ScenarioConfig& a, const ScenarioConf
   cmp("sim.runs", a.sim.runs, b.sim.runs);
   cmp("sim.seed", a.sim.seed, b.sim.seed);
   cmp("sim.exit_tol", a.sim.exitTol, b.sim.exitTol);
+  cmp("sim.max_hold", a.sim.maxHold, b.sim.maxHold);
   return d;
 }
 
@@ -375,6 +376,10 @@ TEST(LoadScenarioErrors, UpperLimitsOfTheSizingKeys) {
   EXPECT_ERROR("[sim]\ndisturbance_hold = 1e-20\n",
                "config.toml: sim.disturbance_hold: must be >= sim.fine_period = 2e-05");
   EXPECT_EQ(errorOf("[sim]\ndisturbance_hold = 2e-5\n"), "");
+  // The longest hold the guarantee covers cannot be shorter than the low level's period.
+  EXPECT_ERROR("[sim]\nmax_hold = 1e-5\n",
+               "config.toml: sim.max_hold: must be >= sim.fine_period = 2e-05");
+  EXPECT_EQ(errorOf("[sim]\nmax_hold = 2e-5\n"), "");
 }
 
 TEST(LoadScenarioErrors, TubeHorizonNeedsEnoughCertaintyEquivalentControls) {

@@ -259,6 +259,66 @@ TEST(Realtime, LatencyBoundHandsOverOnTimeDropsOverrunsAndAsksTheGuard) {
   EXPECT_EQ(guardCalls, r.published + r.handoverRejects);
 }
 
+// The low level's rate as the guarantee sees it: a low() that stalls once for 5 ms makes one
+// interval longer than a 1 ms bound (a hold fault, and the longest hold is that stall); the
+// same run without a bound counts none. The stall is the thing the counter must catch.
+TEST(Realtime, AStalledFastStepIsAHoldFault) {
+  RealtimeOptions opt;
+  opt.finePeriod = 100e-6;
+  opt.mpcPeriod = 0.05;
+  opt.duration = 0.2;
+  auto high = [](double, Toy&) { return false; };
+  for (const double bound : {1e-3, 0.0}) {
+    opt.maxHold = bound;
+    int calls = 0;
+    auto low = [&](double, const Toy&, bool) {
+      if (++calls == 100) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    };
+    const RealtimeReport r = runRealtime(opt, Toy{}, high, low);
+    EXPECT_GE(r.longestHoldUs, 5000.0);
+    if (bound > 0) {
+      EXPECT_GE(r.holdFaults, 1);
+      EXPECT_LE(r.holdFaults, 3);  // the stall, and at most a scheduling hiccup or two
+    } else {
+      EXPECT_EQ(r.holdFaults, 0);
+    }
+  }
+}
+
+// Each thread reports what it asked for and what it got; a refusal carries its reason, and
+// a run that asked for nothing gets the normal scheduler with no refusal.
+TEST(Realtime, ReportsTheSchedulingEachThreadGot) {
+  RealtimeOptions opt;
+  opt.finePeriod = 100e-6;
+  opt.mpcPeriod = 0.05;
+  opt.duration = 0.1;
+  auto high = [](double, Toy&) { return false; };
+  auto low = [](double, const Toy&, bool) {};
+  const RealtimeReport asked = runRealtime(opt, Toy{}, high, low);
+  for (const ThreadGrant* g : {&asked.scheduling.fast, &asked.scheduling.mpc}) {
+    if (g->policy == "fifo") {
+      EXPECT_GE(g->priority, 1);
+    } else {
+      EXPECT_FALSE(g->refused.empty());
+    }
+  }
+  if (asked.scheduling.fast.policy == "fifo" && asked.scheduling.mpc.policy == "fifo")
+    EXPECT_GT(asked.scheduling.fast.priority, asked.scheduling.mpc.priority);
+  EXPECT_GE(asked.scheduling.asked.fast.cpu, 0);  // the default picks a core
+  EXPECT_TRUE(asked.scheduling.memoryLocked || !asked.scheduling.memoryRefused.empty());
+
+  opt.scheduling.fast.realtime = opt.scheduling.mpc.realtime = false;
+  opt.scheduling.fast.cpu = opt.scheduling.mpc.cpu = -1;
+  opt.scheduling.lockMemory = false;
+  const SchedulingRequest none = withDefaultCpus(opt.scheduling);
+  const RealtimeReport normal = runRealtime(opt, Toy{}, high, low);
+  EXPECT_EQ(normal.scheduling.fast.policy, "normal");
+  EXPECT_EQ(normal.scheduling.mpc.policy, "normal");
+  EXPECT_EQ(normal.scheduling.fast.cpu, none.fast.cpu);  // pinned where a core was chosen
+  EXPECT_FALSE(normal.scheduling.memoryLocked);
+  EXPECT_TRUE(normal.scheduling.memoryRefused.empty());
+}
+
 TEST(Realtime, RejectsBadOptions) {
   auto high = [](double, Toy&) { return false; };
   auto low = [](double, const Toy&, bool) {};
@@ -267,6 +327,12 @@ TEST(Realtime, RejectsBadOptions) {
         RealtimeOptions{0.5, 0.2, 1}, RealtimeOptions{std::nan(""), 0.2, 1},
         RealtimeOptions{1e-4, 0.2, 1, 0.2}, RealtimeOptions{1e-4, 0.2, 1, -0.01}})
     EXPECT_THROW(runRealtime(o, Toy{}, high, low), InvalidInput);
+  RealtimeOptions shortHold{1e-4, 0.2, 1};
+  shortHold.maxHold = 5e-5;  // shorter than the fine period: no step could keep it
+  EXPECT_THROW(runRealtime(shortHold, Toy{}, high, low), InvalidInput);
+  RealtimeOptions badPriority{1e-4, 0.2, 1};
+  badPriority.scheduling.fast.priority = 100;
+  EXPECT_THROW(runRealtime(badPriority, Toy{}, high, low), InvalidInput);
 }
 
 }  // namespace

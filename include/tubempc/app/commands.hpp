@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "tubempc/sim/lqr_tube_check.hpp"
+#include "tubempc/sim/realtime_run.hpp"
 
 namespace tubempc {
 struct InvariantReport;
@@ -90,8 +91,8 @@ struct MergeArgs {
 int runMerge(const MergeArgs& a, std::ostream& out);
 
 struct RealtimeArgs {
-  std::string config;     ///< TOML file; empty: the embedded default scenario
-  double duration = 2.0;  ///< wall-clock seconds
+  std::string config;  ///< TOML file; empty: the embedded default scenario
+  RealtimeRun run;     ///< duration and the threads' scheduling
   bool json = false;
 };
 

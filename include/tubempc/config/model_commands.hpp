@@ -38,9 +38,9 @@ struct AutoCommands {
     const M m(modelParams<P>(c.model));
     return tubeCheckAt(m, AutoBounder<M>(m), c, s);
   }
-  static RealtimeOutcome realtime(const ScenarioConfig& c, double duration) {
+  static RealtimeOutcome realtime(const ScenarioConfig& c, const RealtimeRun& r) {
     const M m(modelParams<P>(c.model));
-    return runRealtimeWith(m, AutoBounder<M>(m), c, duration);
+    return runRealtimeWith(m, AutoBounder<M>(m), c, r);
   }
   static RtiBenchReport bench(const ScenarioConfig& c, int ceRtis, int tubeRtis,
                               std::uint64_t seed) {

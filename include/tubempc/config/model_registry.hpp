@@ -24,6 +24,7 @@ struct InvariantReport;
 struct LqrTubeCheck;
 struct TubeCheckReport;
 struct RealtimeOutcome;
+struct RealtimeRun;
 struct RtiBenchReport;
 struct ValidationOptions;
 struct ValidationReport;
@@ -73,9 +74,9 @@ struct ModelEntry {
   /// `tubempc tube-check`: the heuristic tube along a clipped LQR path from task.x0 to
   /// task.xref with tube.bounder, checked by Monte Carlo (sim/lqr_tube_check.hpp).
   TubeCheckReport (*tubeCheck)(const ScenarioConfig&, const LqrTubeCheck&);
-  /// `tubempc realtime`: both levels on two threads for `duration` wall-clock seconds with a
-  /// simulated plant (sim/realtime_runner.hpp).
-  RealtimeOutcome (*realtime)(const ScenarioConfig&, double duration);
+  /// `tubempc realtime`: both levels on two threads for `run.duration` wall-clock seconds with
+  /// a simulated plant (sim/realtime_runner.hpp).
+  RealtimeOutcome (*realtime)(const ScenarioConfig&, const RealtimeRun& run);
   /// `tubempc bench`: the closed-loop RTI timings of the configured controllers, `ceRtis` and
   /// `tubeRtis` RTIs (sim/rti_bench.hpp); a model may add rows (the quadrotor: the paper's).
   RtiBenchReport (*bench)(const ScenarioConfig&, int ceRtis, int tubeRtis, std::uint64_t seed);

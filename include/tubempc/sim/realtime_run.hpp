@@ -9,6 +9,12 @@
 
 namespace tubempc {
 
+/// What `tubempc realtime` asks for besides the scenario.
+struct RealtimeRun {
+  double duration = 2.0;         ///< wall-clock seconds
+  SchedulingRequest scheduling;  ///< the threads' scheduling (core/rt_scheduling.hpp)
+};
+
 struct RealtimeOutcome {
   RealtimeOptions options;         ///< periods, duration and latency bound used
   RealtimeReport loop;             ///< the two loops' timing and hand-over counts
@@ -17,9 +23,11 @@ struct RealtimeOutcome {
   int withoutActive = 0;           ///< samples whose hand-over set knew only the input box
   std::array<int, 5> byOutcome{};  ///< updates by TubeUpdate
   std::array<int, 6> byCause{};    ///< certification failures by CertifyStatus
-  /// A tube exit, a constraint violation or an input outside the box happened.
+  /// A tube exit, a constraint violation or an input outside the box happened, or the low
+  /// level held an input longer than the guarantee covers (a hold fault).
   bool failed() const {
-    return plant.tubeExits > 0 || plant.violated() || plant.inputViolations > 0;
+    return plant.tubeExits > 0 || plant.violated() || plant.inputViolations > 0 ||
+           loop.holdFaults > 0;
   }
 };
 

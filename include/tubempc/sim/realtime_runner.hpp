@@ -23,7 +23,7 @@ namespace tubempc {
 /// Throws InvalidInput for tube.delay <= 0 (the real-time mode needs a latency bound).
 template <InputAffineModel M, class Bounder>
 RealtimeOutcome runRealtimeWith(const M& m, const Bounder& bounder, const ScenarioConfig& cfg,
-                                double duration) {
+                                const RealtimeRun& run) {
   using Dyn = TubeDynamics<M, Bounder>;
   constexpr int nx = M::nx, nu = M::nu, nw = M::nw;
   using Tube = PublishedTube<nx, nu>;
@@ -42,8 +42,10 @@ RealtimeOutcome runRealtimeWith(const M& m, const Bounder& bounder, const Scenar
   RealtimeOptions& ro = res.options;
   ro.finePeriod = cfg.sim.finePeriod;
   ro.mpcPeriod = cfg.tube.loop.period;
-  ro.duration = duration;
+  ro.duration = run.duration;
   ro.latencyBound = cfg.tube.loop.delay;
+  ro.maxHold = cfg.sim.maxHold;
+  ro.scheduling = run.scheduling;
   // What the fast loop hands the MPC thread: the plant state at plant time t and the id of the
   // tube it runs (copied bytewise by the seqlock).
   struct State {
@@ -66,15 +68,16 @@ RealtimeOutcome runRealtimeWith(const M& m, const Bounder& bounder, const Scenar
   // reports that it runs the shadow, the hand-over set may use it (its input envelope, its
   // cross-section); otherwise only the input box U is known.
   Tube shadow = initial, candidate = initial;
+  VecX measured(nx);  // sized here: the MPC thread allocates nothing after the start
   auto high = [&](double t, Tube& back) {
     const State s = state.load();
+    measured = Eigen::Map<const Vec<nx>>(s.x.data());
     const Tube* active = s.tube == shadow.id() ? &shadow : nullptr;
     if (!active) ++res.withoutActive;
     // The state was measured at s.t <= t (the fast loop's last step): the plant runs the active
     // tube from s.t to the hand-over instant t + bound, and the initial set must cover all of it.
     const double delay = t + ro.latencyBound - s.t;
-    const TubeUpdate up =
-        ctrl.update(s.t, VecX(Eigen::Map<const Vec<nx>>(s.x.data())), {delay, active}, back);
+    const TubeUpdate up = ctrl.update(s.t, measured, {delay, active}, back);
     ++res.byOutcome[static_cast<std::size_t>(up)];
     if (up == TubeUpdate::CertificationFailed || up == TubeUpdate::RtiFailed)
       ++res.byCause[static_cast<std::size_t>(ctrl.certification().status)];
@@ -119,6 +122,8 @@ RealtimeOutcome runRealtimeWith(const M& m, const Bounder& bounder, const Scenar
     detail::checkTubeStep(m, front, t, x, u, cfg.sim.exitTol, g, res.plant);
     publishState(x, simT, front.id());
   };
+  // The checks' per-constraint maxima start at x0 (and are sized here, not in the fast loop).
+  detail::constraintExcess(m, x, res.plant);
   res.loop = runRealtime(ro, initial, high, low, guard);
   detail::constraintExcess(m, x, res.plant);
   return res;
