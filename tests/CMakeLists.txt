@@ -28,7 +28,7 @@ foreach(dir ${TEST_DIRS})
         TUBEMPC_APP_PATH="$<TARGET_FILE:tubempc_app>"
         TUBEMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
       add_dependencies(test_${dir} tubempc_app)
-      # The real-time tests spin a fast loop on one core: they run alone (RUN_SERIAL).
+      # The real-time tests run a fast loop on a core of its own: they run alone (RUN_SERIAL).
       set(serial FALSE)
       if(dir STREQUAL "realtime")
         set(serial TRUE)
