@@ -57,42 +57,54 @@ __attribute__((always_inline)) inline void gRowValues(const ShapeArgs& a, int n,
   }
 }
 
-// NC > 0: n = NC fixed; NC = 0: n at run time (a.n).
+// NC > 0: n = NC fixed; NC = 0: n at run time (a.n). The operands are read into locals once:
+// a store through a double* may alias the ShapeArgs for the compiler (memcpy's always), which
+// then reloaded every field at every row.
 template <int NC>
 __attribute__((always_inline)) inline void shapeImpl(const ShapeArgs& a) {
   const int n = NC > 0 ? NC : a.n;
-  double* P = a.work;           // P.col(r) = (Acl Q).row(r)^T
-  double* Pt = a.work + n * n;  // its transpose
+  const int* const rowStart = a.rowStart;
+  const int* const off = a.off;
+  const bool* const gRow = a.gRow;
+  const double* const aclA = a.aclA;
+  const double* const aclG = a.aclG;
+  const bool formG = a.K != nullptr;  // G's rows from A and K: all n entries, in order
+  const double* const Q = a.Q;
+  const double* const Om = a.Om;
+  const double* const bwb = a.bwb;
+  double* const out = a.out;
+  double* const P = a.work;      // P.col(r) = (Acl Q).row(r)^T
+  double* const Pt = P + n * n;  // its transpose
   for (int r = 0; r < n; ++r) {
-    const double* src = (a.gRow[r] && !a.K ? a.aclG : a.aclA) + r;
-    const int e1 = a.rowStart[r + 1];
-    const bool form = a.K && a.gRow[r];  // G's row from A and K: all n entries, in order
+    const double* src = (gRow[r] && !formG ? aclG : aclA) + r;
+    const int e0 = rowStart[r], e1 = rowStart[r + 1];
+    const bool form = formG && gRow[r];
     if constexpr (NC > 0) {
       double s[NC] = {};
       if (form) {
         double v[NC];
         gRowValues(a, NC, r, v);
         for (int j = 0; j < NC; ++j) {
-          const double* x = a.Q + j * NC;
+          const double* x = Q + j * NC;
           for (int t = 0; t < NC; ++t) s[t] += v[j] * x[t];
         }
       } else {
-        for (int e = a.rowStart[r]; e < e1; ++e) {
-          const double v = src[a.off[e]];
-          const double* x = a.Q + a.off[e];
+        for (int e = e0; e < e1; ++e) {
+          const double v = src[off[e]];
+          const double* x = Q + off[e];
           for (int t = 0; t < NC; ++t) s[t] += v * x[t];
         }
       }
-      std::memcpy(P + r * NC, s, sizeof s);
+      for (int t = 0; t < NC; ++t) P[r * NC + t] = s[t];
       for (int t = 0; t < NC; ++t) Pt[t * NC + r] = s[t];
     } else {
       double* p = P + r * n;
       double* v = Pt + n * n;  // the scratch's last n entries
       if (form) gRowValues(a, n, r, v);
       for (int t = 0; t < n; ++t) p[t] = 0.0;
-      for (int e = a.rowStart[r]; e < e1; ++e) {
-        const double ve = form ? v[e - a.rowStart[r]] : src[a.off[e]];
-        const double* x = a.Q + a.off[e];
+      for (int e = e0; e < e1; ++e) {
+        const double ve = form ? v[e - e0] : src[off[e]];
+        const double* x = Q + off[e];
         for (int t = 0; t < n; ++t) p[t] += ve * x[t];
       }
       for (int t = 0; t < n; ++t) Pt[t * n + r] = p[t];
@@ -103,9 +115,9 @@ __attribute__((always_inline)) inline void shapeImpl(const ShapeArgs& a) {
   // Unrolled at a fixed size: every row's vector blocks are then known at compile time.
 #pragma GCC unroll 16
   for (int r = 0, q = 0; r < n; q += n - r, ++r) {
-    const double *p = P + r * n, *pt = Pt + r * n, *qc = a.Q + r * n, *om = a.Om + r * n;
-    const double* b = a.bwb + q - r;
-    double* o = a.out + q - r;
+    const double *p = P + r * n, *pt = Pt + r * n, *qc = Q + r * n, *om = Om + r * n;
+    const double* b = bwb + q - r;
+    double* o = out + q - r;
     int s = r;
     for (; s + 4 <= n; s += 4) combine<V4>(p + s, pt + s, qc + s, b + s, om + s, c, l, k, o + s);
     if (s + 2 <= n) {

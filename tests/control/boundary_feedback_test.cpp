@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
+
 #include "alloc_counter.hpp"
 #include "quadrotor/quadrotor.hpp"
 #include "test_util.hpp"
@@ -112,6 +114,22 @@ TEST(BoundaryFeedback, NonFiniteStateGivesTheCentreInputNotNaN) {
   EXPECT_EQ((u - s.ux).norm(), 0.0);
   x(3) = INFINITY;
   EXPECT_EQ((mu<10, 3>(s.fs, x, u)), MuStatus::InvalidState);
+}
+
+TEST(BoundaryFeedback, FiniteCheckFindsEveryNonFiniteEntry) {
+  // The certification's and the law's finiteness test (feedback_detail::allFinite): every
+  // position, both infinities and NaN; the extreme finite values pass.
+  std::array<double, 65> x;
+  for (double v : {0.0, -0.0, 1e-310, -1e308, 1.7976931348623157e308}) {
+    x.fill(v);
+    EXPECT_TRUE(feedback_detail::allFinite<65>(x.data())) << v;
+  }
+  for (int i = 0; i < 65; ++i)
+    for (double bad : {double(NAN), double(INFINITY), -double(INFINITY)}) {
+      x.fill(0.5);
+      x[static_cast<std::size_t>(i)] = bad;
+      EXPECT_FALSE(feedback_detail::allFinite<65>(x.data())) << i << " " << bad;
+    }
 }
 
 TEST(BoundaryFeedback, RefusesAnIndefiniteShape) {

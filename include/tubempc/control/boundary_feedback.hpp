@@ -74,6 +74,15 @@ bool cholesky(const Mat<N, N>& Q, Mat<N, N>& L) {
   return true;
 }
 
+/// All N entries of x finite: x - x is 0 for a finite x, NaN otherwise. One pass without a
+/// branch per entry (Eigen's allFinite() tests and branches entry by entry).
+template <int N>
+bool allFinite(const double* x) {
+  bool ok = true;
+  for (int i = 0; i < N; ++i) ok &= x[i] - x[i] == 0.0;
+  return ok;
+}
+
 /// X = (L L^T)^-1 B in place (B holds X on return): forward then backward substitution,
 /// skipping the exact zeros of the right-hand side (G is sparse).
 template <int N, int K>
@@ -125,14 +134,15 @@ bool prepareFeedback(const Vec<NX>& q, const Mat<NX, NX>& Q, const Vec<NU>& ux,
   // trace(M G^T Q^-1 G) = sum_ij M_ij (G^T Q^-1 G)_ji.
   const Mat<NU, NU> S = G.transpose().lazyProduct(QinvG);
   s.zeroTol = relTol * s.M.cwiseProduct(S.transpose()).sum();
-  return s.M.allFinite() && s.GtQinv.allFinite();
+  return feedback_detail::allFinite<NU * NU>(s.M.data()) &&
+         feedback_detail::allFinite<NU * NX>(s.GtQinv.data());
 }
 
 /// Evaluates mu at state x into u.
 template <int NX, int NU>
 MuStatus mu(const FeedbackSample<NX, NU>& s, const Vec<NX>& x, Vec<NU>& u) {
   u = s.ux;
-  if (!x.allFinite()) return MuStatus::InvalidState;
+  if (!feedback_detail::allFinite<NX>(x.data())) return MuStatus::InvalidState;
   const Vec<NU> c = s.GtQinv * (x - s.q);
   const Vec<NU> Mc = s.M * c;
   const double cMc = c.dot(Mc);

@@ -146,7 +146,8 @@ CertifyReport certifyTube(const Dyn& dyn, const Vec<Dyn::nz>& z0, const Controls
       if (j > 0) {
         if (!rk4Step<nz>(F, z, h, z)) return fail(CertifyStatus::IntegrationFailed, k, j);
       }
-      if (!z.allFinite()) return fail(CertifyStatus::IntegrationFailed, k, j);
+      if (!feedback_detail::allFinite<nz>(z.data()))
+        return fail(CertifyStatus::IntegrationFailed, k, j);
       Mat<nx, nx>& Q = out.shape(k, j);  // unpacked in place
       unpackSym<nx>(z.template tail<Dyn::nQ>(), Q);
       const Vec<nx> q = z.template head<nx>();
