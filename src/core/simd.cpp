@@ -4,6 +4,8 @@
 // (tests/perf), cannot execute it, and the loader's choice follows the host's CPUID there too.
 #include "tubempc/core/simd.hpp"
 
+#include <utility>
+
 #if defined(__x86_64__) && defined(__ELF__) && (defined(__clang__) || defined(__GNUC__))
 #define TUBEMPC_CLONES __attribute__((target_clones("avx2", "default")))
 #define TUBEMPC_HAVE_CLONES 1
@@ -93,12 +95,57 @@ TUBEMPC_INLINE void stageSums(int stage, long n, const double* d, double* a, dou
   else
     stageLast(n, d, a, X, h6);
 }
+
+// One row of dk for rows of a compile-time length NZ: the entries' sums as sparseRowProduct()
+// forms them (from zero, in entry order), held in registers, then F_u's entries.
+template <int NZ>
+TUBEMPC_INLINE void fixedRow(int ne, const double* __restrict vals, const int* __restrict cols,
+                             const double* __restrict Xs, int u0, int u1, const int* uCols,
+                             const double* __restrict J, long ldJ, int r, double* __restrict d) {
+  double t[NZ];
+  for (int j = 0; j < NZ; ++j) t[j] = 0.0;
+  for (int e = 0; e < ne; ++e) {
+    const double v = vals[e];
+    const double* x = Xs + static_cast<long>(cols[e]) * NZ;
+    for (int j = 0; j < NZ; ++j) t[j] += v * x[j];
+  }
+  for (int j = 0; j < NZ; ++j) d[j] = t[j];
+  for (int e = u0; e < u1; ++e) {
+    const int c = uCols[e];
+    d[c] += J[c * ldJ + r];
+  }
+}
+// The stage for rows of compile-time length NZ: no loop remainders, no per-row set-up of the
+// run-time kernel (most of its cost on the rows of 3 to 16 entries of the small models).
+template <int NZ>
+TUBEMPC_INLINE void fixedStage(const Rk4StageArgs& s) {
+  const int n = s.n;
+  const int *rowBegin = s.rowBegin, *rowEnd = s.rowEnd, *cols = s.cols, *uBegin = s.uBegin,
+            *uCols = s.uCols;
+  const double *vals = s.vals, *Xs = s.Xs, *J = s.J;
+  const long ldJ = s.ldJ;
+  double* dk = s.dk;
+  for (int r = 0; r < n; ++r) {
+    const int e0 = rowBegin[r];
+    fixedRow<NZ>(rowEnd[r] - e0, vals + e0, cols + e0, Xs, uBegin[r], uBegin[r + 1], uCols, J, ldJ,
+                 r, dk + static_cast<long>(r) * NZ);
+  }
+  stageSums(s.stage, static_cast<long>(n) * NZ, dk, s.a, s.X, s.ch, s.h6, s.next);
+}
+// fixedStage<nz>() if nz is one of Z + 1 (true), else false.
+template <int... Z>
+TUBEMPC_INLINE bool fixedStageFor(int nz, const Rk4StageArgs& s, std::integer_sequence<int, Z...>) {
+  return ((nz == Z + 1 ? (fixedStage<Z + 1>(s), true) : false) || ...);
+}
+constexpr int kFixedRowsMax = 16;  // row lengths (nx + nu) with a compile-time kernel
 #undef TUBEMPC_INLINE
 #undef TUBEMPC_SHORT_LOOP
 }  // namespace
 
 TUBEMPC_CLONES void rk4SensitivityStage(const Rk4StageArgs& s) {
   const int nz = s.nz, stage = s.stage;
+  if (nz <= kFixedRowsMax && fixedStageFor(nz, s, std::make_integer_sequence<int, kFixedRowsMax>{}))
+    return;
   const double *Xs = s.Xs, *J = s.J;
   const long ldJ = s.ldJ;
   // The stage sums: over the whole matrices at once for short rows (a loop per row would be

@@ -2,7 +2,9 @@
 // A = df/dx, B = df/dw (method section 1) and the second derivatives. Works at any scalar
 // type T, so that A(q) itself can be differentiated (the tube ODE contains A(q) Q).
 #pragma once
+#include <algorithm>
 #include <array>
+#include <cmath>
 
 #include "tubempc/model/dual.hpp"
 #include "tubempc/model/system.hpp"
@@ -94,7 +96,8 @@ bool nominalDynamicsWith(const M& m, const VecX& x, const VecX& u, VecX& xdot, M
     // A straight into J's first nx columns (contiguous: J has nx rows), without a copy.
     Eigen::Map<Mat<nx, nx>> A(J->data());
     jac(xx, A, fx);
-    J->middleCols(nx, nu) = sys.G;
+    // G's columns follow A's, contiguous: one copy (the block assignment copies column-wise).
+    std::copy_n(sys.G.data(), nx * nu, J->data() + nx * nx);
   } else {
     m.template f<double>(xx, sys.W.q, fx);
   }
@@ -102,7 +105,10 @@ bool nominalDynamicsWith(const M& m, const VecX& x, const VecX& u, VecX& xdot, M
   Vec<nx> xd = fx;
   xd.noalias() += sys.G * u.template head<nu>();
   xdot = xd;
-  return xd.allFinite();
+  // Written out: Eigen's allFinite() is an out-of-line call here.
+  bool finite = true;
+  for (int i = 0; i < nx; ++i) finite = finite && std::isfinite(xd(i));
+  return finite;
 }
 
 /// The nominal dynamics xdot = f(x, q_w) + G u (u: its first nu entries) of an OCP over the

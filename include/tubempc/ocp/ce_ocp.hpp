@@ -13,9 +13,15 @@
 // is not, the QP stays feasible and trades the excess against tracking. rho only makes the QP
 // strictly convex in s (its gradient vanishes at s = 0: exactness is kept). The terminal row is
 // dropped: the end node of the last interval is x_N and carries it with slack s_N-1.
+//
+// The node residual has one row per state of positive weight only (a zero weight's row is a
+// zero Jacobian row the solver would scan and skip at every node: docs/performance.md), and
+// the derivatives and bounds of a node, which are constants, are written once per NodeEval
+// (NodeEval::pattern).
 #pragma once
 #include <Eigen/Cholesky>
 #include <cmath>
+#include <vector>
 
 #include "tubempc/core/error.hpp"
 #include "tubempc/model/derivatives.hpp"
@@ -71,7 +77,9 @@ class CeOcp {
     d_.N = s.N;
     d_.steps = s.steps;
     d_.dt = s.dt;
-    d_.nr = nx;
+    for (int i = 0; i < nx; ++i)
+      if (s.Pdiag(i) > 0) rows_.push_back(i);
+    d_.nr = static_cast<int>(rows_.size());
     d_.nh = nX;
     d_.nru = nu + ns_;
     d_.nrT = s.PT.size() ? nx : 0;
@@ -116,9 +124,16 @@ class CeOcp {
   }
 
   bool node(int, int s, const VecX& x, const VecX& u, NodeEval& e, bool) const {
-    e.r = sqrtP_.cwiseProduct(x - s_.xref);
-    e.Jr.setZero();
-    e.Jr.leftCols(nx).diagonal() = sqrtP_;
+    if (e.pattern != &nodeTag_) {
+      e.Jr.setZero();
+      for (int i = 0; i < d_.nr; ++i) e.Jr(i, rows_[i]) = sqrtP_(rows_[i]);
+      constantConstraintParts(true, e);
+      e.pattern = &nodeTag_;
+    }
+    for (int i = 0; i < d_.nr; ++i) {
+      const int j = rows_[i];
+      e.r(i) = sqrtP_(j) * (x(j) - s_.xref(j));
+    }
     e.c = 0;
     e.g.setZero();
     // The slack cost dt w s_k is constant over the interval: put it all on node 0 (weight
@@ -133,11 +148,17 @@ class CeOcp {
   }
 
   bool terminal(const VecX& x, NodeEval& e, bool) const {
+    if (e.pattern != &terminalTag_) {
+      if (d_.nrT) {
+        e.Jr.setZero();
+        e.Jr.leftCols(nx) = sqrtPT_;
+      }
+      if (d_.nhT) constantConstraintParts(false, e);
+      e.pattern = &terminalTag_;
+    }
     if (d_.nrT) {
       e.r.noalias() = sqrtPT_ * x;
       e.r -= sqrtPTxref_;
-      e.Jr.setZero();
-      e.Jr.leftCols(nx) = sqrtPT_;
     }
     e.c = 0;
     e.g.setZero();
@@ -163,12 +184,15 @@ class CeOcp {
     const auto& X = m_.system().X;
     if (X.count() == 0) return;
     e.h.noalias() = X.C.transpose() * x;
+    if (ns_ && u) e.h -= u->tail(ns_);
+  }
+  // The constraints' Jacobian [C^T (-I)] and bounds (-inf, c]: the same at every node.
+  void constantConstraintParts(bool slacks, NodeEval& e) const {
+    const auto& X = m_.system().X;
+    if (X.count() == 0) return;
     e.Jh.setZero();
     e.Jh.leftCols(nx) = X.C.transpose();
-    if (ns_ && u) {
-      e.h -= u->tail(ns_);
-      e.Jh.rightCols(ns_).diagonal().setConstant(-1.0);
-    }
+    if (ns_ && slacks) e.Jh.rightCols(ns_).diagonal().setConstant(-1.0);
     e.hhi = X.c;
     e.hlo.setConstant(-INFINITY);
   }
@@ -178,6 +202,9 @@ class CeOcp {
   CeOcpSettings s_;
   OcpDims d_;
   int ns_ = 0;
+  std::vector<int> rows_;  ///< the states of positive weight: the node residual's rows
+  // Tags of the constant parts a NodeEval holds (NodeEval::pattern): a node's, the terminal's.
+  char nodeTag_ = 0, terminalTag_ = 0;
   VecX sqrtP_, sqrtRs_, sqrtPTxref_, ulo_, uhi_, u0_;
   MatXX sqrtPT_;
   MatXX sparsity_;

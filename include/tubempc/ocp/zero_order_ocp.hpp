@@ -12,6 +12,8 @@
 // The back-offs come from setBackoffs() before each preparation (control/tube_controller.hpp);
 // the tube of the solution is certified afterwards, so the zero-order approximation (Q of the
 // previous centre path) costs optimality, never safety. No allocation after construction.
+// As in ocp/ce_ocp.hpp, the node residual has a row per state of positive weight only, and the
+// constant Jacobians are written once per NodeEval (NodeEval::pattern).
 // "method" = docs/method.md, the project's method page.
 #pragma once
 #include <algorithm>
@@ -57,7 +59,9 @@ class ZeroOrderOcp {
     d_.N = s_.N;
     d_.steps = s_.steps;
     d_.dt = s_.dt;
-    d_.nr = nx;
+    for (int i = 0; i < nx; ++i)
+      if (s_.Pdiag(i) > 0) rows_.push_back(i);
+    d_.nr = static_cast<int>(rows_.size());
     d_.nh = nX_ + 2 * static_cast<int>(domain_.size());
     d_.nru = nu;
     d_.nrT = s_.PT.size() ? nx : 0;
@@ -124,16 +128,25 @@ class ZeroOrderOcp {
 
   bool node(int k, int s, const VecX& x, const VecX&, NodeEval& e, bool) const {
     const auto& sys = dyn_.model().system();
-    e.r = sqrtP_.cwiseProduct(x - s_.xref);
-    e.Jr.setZero();
-    e.Jr.leftCols(nx).diagonal() = sqrtP_;
+    if (e.pattern != &nodeTag_) {
+      e.Jr.setZero();
+      for (int i = 0; i < d_.nr; ++i) e.Jr(i, rows_[i]) = sqrtP_(rows_[i]);
+      e.Jh.setZero();
+      for (int r = 0; r < nX_; ++r) e.Jh.row(r).head(nx) = sys.X.C.col(r).transpose();
+      int row = nX_;
+      for (const auto& [j, lim] : domain_)
+        for (int sign : {1, -1}) e.Jh(row++, j) = sign;
+      e.pattern = &nodeTag_;
+    }
+    for (int i = 0; i < d_.nr; ++i) {
+      const int j = rows_[i];
+      e.r(i) = sqrtP_(j) * (x(j) - s_.xref(j));
+    }
     e.c = 0;
     e.g.setZero();
-    e.Jh.setZero();
     const auto b = pathBackoff_.col(k * (d_.steps + 1) + s);
     for (int r = 0; r < nX_; ++r) {
       e.h(r) = sys.X.C.col(r).dot(x);
-      e.Jh.row(r).head(nx) = sys.X.C.col(r).transpose();
       e.hlo(r) = -INFINITY;
       e.hhi(r) = sys.X.c(r) - s_.stateBackoff - b(r);
     }
@@ -141,7 +154,6 @@ class ZeroOrderOcp {
     for (const auto& [j, lim] : domain_) {
       for (int sign : {1, -1}) {
         e.h(row) = sign * x(j);
-        e.Jh(row, j) = sign;
         e.hlo(row) = -INFINITY;
         e.hhi(row) = lim - b(row);
         ++row;
@@ -153,17 +165,24 @@ class ZeroOrderOcp {
   bool terminal(const VecX& x, NodeEval& e, bool) const {
     e.c = 0;
     e.g.setZero();
+    if (e.pattern != &terminalTag_) {
+      if (d_.nrT) {
+        e.Jr.setZero();
+        e.Jr.leftCols(nx) = sqrtPT_;
+      }
+      if (d_.nhT) {
+        e.Jh.setZero();
+        for (int r = 0; r < d_.nhT; ++r) e.Jh.row(r).head(nx) = s_.tail.A.col(r).transpose();
+      }
+      e.pattern = &terminalTag_;
+    }
     if (d_.nrT) {
       const Vec<nx> dq = x - s_.xref;
       e.r.head(nx).noalias() = sqrtPT_ * dq;
-      e.Jr.setZero();
-      e.Jr.leftCols(nx) = sqrtPT_;
     }
     if (d_.nhT) {
-      e.Jh.setZero();
       for (int r = 0; r < d_.nhT; ++r) {
         e.h(r) = s_.tail.A.col(r).dot(x);
-        e.Jh.row(r).head(nx) = s_.tail.A.col(r).transpose();
         e.hlo(r) = -INFINITY;
         e.hhi(r) = s_.tail.b(r) - tailBackoff_(r);
       }
@@ -191,6 +210,9 @@ class ZeroOrderOcp {
   std::vector<std::pair<int, double>> domain_;
   VecX bu_;
   int nX_ = 0;
+  std::vector<int> rows_;  ///< the states of positive weight: the node residual's rows
+  // Tags of the constant Jacobians a NodeEval holds (NodeEval::pattern).
+  char nodeTag_ = 0, terminalTag_ = 0;
   OcpDims d_;
   VecX sqrtP_, sqrtR_;
   MatXX sqrtPT_, sparsity_;

@@ -190,7 +190,7 @@ class RtiSolver {
         // Cost on s < S (rectangle rule per interval), constraints on every node.
         if (s < S) {
           if (d_.nr > 0) {
-            pullBack(k, n, node_.Jr, d_.nr);
+            pullBack(k, n, node_.Jr, d_.nr, false);
             accumulateLeastSquares(node_.r, d_.nr, h, (k + 1) * nu);
           }
           accumulateSmooth(k, n, node_, h);
@@ -198,7 +198,7 @@ class RtiSolver {
         }
         if (d_.nh > 0) {
           info_.violation += violation(node_, d_.nh);
-          pullBack(k, n, node_.Jh, d_.nh);
+          pullBack(k, n, node_.Jh, d_.nh, true);
           storeConstraints(node_, d_.nh, row, (k + 1) * nu);
           row += d_.nh;
         }
@@ -385,8 +385,9 @@ class RtiSolver {
   // sides of a tightened input bound, method (7)) pulls back to the negative: its products
   // are not formed (negation commutes with rounding). Exact: the skipped terms are zeros, and
   // every sum runs in the order of the dense products. Also lists the nonzero rows for the
-  // least squares.
-  void pullBack(int k, int n, const MatXX& J, int rows) {
+  // least squares; without zeroRows the rows of a zero J are left as they were (the least
+  // squares read the listed rows only; the constraints read every row).
+  void pullBack(int k, int n, const MatXX& J, int rows, bool zeroRows) {
     const int nx = d_.nx, nu = d_.nu, len = nx + k * nu;
     int t = 0, prev = -1, prevQ = 0, half = 0;
     double sign = 1;  // of jxS_ (the last row computed) in the previous state row
@@ -400,9 +401,10 @@ class RtiSolver {
       for (int i = 0; i < nu; ++i) ctrl = ctrl || J(r, nx + i) != 0;
       if (q > 0 || ctrl) lsRows_(t++) = r;
       if (q == 0) {
+        pulledOffset_(r) = 0;
+        if (!zeroRows && !ctrl) continue;
         std::fill(out, out + len, 0.0);
         for (int i = 0; i < nu; ++i) out[len + i] = J(r, nx + i);
-        pulledOffset_(r) = 0;
         continue;
       }
       bool negated = prev >= 0 && q == prevQ;
@@ -542,13 +544,14 @@ class RtiSolver {
       for (int k = 0; k <= N; ++k) {
         x_[k] += e_[k];
         // x_k += Mx_k dx_0, then += Mu_k dU, each row's sum in column order (as the
-        // column-major product did).
+        // column-major product did). Mu_k's columns of controls k.. are zeros: a sum from +0
+        // that skips zero terms is the same number (it is never -0, and s + 0 = s).
         for (int i = 0; i < d_.nx; ++i) {
           const double* t = T_[k].data() + static_cast<Eigen::Index>(i) * ldT();
           double sx = 0, su = 0;
           for (int j = 0; j < d_.nx; ++j) sx += t[j] * dx0_(j);
           x_[k](i) += sx;
-          for (int j = 0; j < nU_; ++j) su += t[d_.nx + j] * dU(j);
+          for (int j = 0, c = k * nu; j < c; ++j) su += t[d_.nx + j] * dU(j);
           x_[k](i) += su;
         }
       }
