@@ -186,7 +186,7 @@ void DenseQpSolver::addActive(int k, int sign, bool equality, double u, double b
   ++q_;
 }
 
-void DenseQpSolver::dropActive(int j) {
+void DenseQpSolver::dropActive(int j, double* w) {
   const int n = n_, q = q_;
   side_[actIdx_[j]] = ActiveSide::Inactive;
   // Delete column j of R; the Hessenberg part left behind is re-triangularised by rotations
@@ -211,6 +211,7 @@ void DenseQpSolver::dropActive(int j) {
       R_(c + 1, k) = cs * rb - sn * ra;
     }
     rotateColumns(J_.col(c).data(), J_.col(c + 1).data(), n, cs, sn);
+    if (w) rotateColumns(w + c, w + c + 1, 1, cs, sn);  // w = J^T g follows J's columns
   }
   --q_;
 }
@@ -225,6 +226,20 @@ void DenseQpSolver::backSolveR(VecX& y) const {
     yp[i] = yi;
     for (int k = 0; k < i; ++k) yp[k] -= yi * ri[k];
   }
+}
+
+void DenseQpSolver::eqpMultipliers() {
+  // v = R^-T b and u = R^-1 (v + w1) for w = J^T g (set by the caller).
+  const int q = q_;
+  double* v = v_.data();
+  for (int i = 0; i < q; ++i) {
+    const double* ri = R_.col(i).data();
+    double acc = 0;
+    for (int k = 0; k < i; ++k) acc += ri[k] * v[k];
+    v[i] = (bAct_(i) - acc) / ri[i];
+  }
+  u_.head(q) = v_.head(q) + w_.head(q);
+  backSolveR(u_);
 }
 
 void DenseQpSolver::solveEqp(const VecX& gv, const VecX& bv, VecX& xo, VecX& uo) {

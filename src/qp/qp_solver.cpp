@@ -146,10 +146,16 @@ void DenseQpSolver::addStartSet(const DenseQp& qp) {
 
 void DenseQpSolver::finishStartSet(const DenseQp& qp) {
   // x = minimiser on the working set. Negative inequality multipliers mean the guess is not
-  // dual feasible: drop the most negative one and re-solve until it is (then the pair is a
+  // dual feasible: drop the most negative one and recompute until it is (then the pair is a
   // valid Goldfarb-Idnani start). Cold start: x = -H^-1 g, q = equalities only.
+  // The multipliers u = R^-1 (R^-T b + J1^T g) need w = J^T g, and a drop rotates J's
+  // columns, so it rotates w the same way (dropActive): one J^T g and one J v per solve,
+  // O(q^2) per drop, instead of the two O(n^2) products of solveEqp() per drop
+  // (docs/qp.md, "Warm start").
+  const int n = n_;
+  w_.noalias() = J_.transpose() * qp.g;
   for (;;) {
-    solveEqp(qp.g, bAct_, x_, u_);
+    eqpMultipliers();
     // Multipliers within roundoff of zero (weakly active constraints) stay, clamped to 0,
     // so that an optimal warm set is reproduced exactly.
     const double uTiny = 1e-12 * std::max(1.0, q_ > 0 ? u_.head(q_).cwiseAbs().maxCoeff() : 0.0);
@@ -162,9 +168,13 @@ void DenseQpSolver::finishStartSet(const DenseQp& qp) {
         if (!actEq_[j] && u_(j) < 0) u_(j) = 0.0;
       break;
     }
-    dropActive(worst);
+    dropActive(worst, w_.data());
     ++info_.iterations;
   }
+  // x = J1 v - J2 w2 with v = R^-T b from eqpMultipliers().
+  tmp_.head(q_) = v_.head(q_);
+  tmp_.tail(n - q_) = -w_.tail(n - q_);
+  x_.noalias() = J_ * tmp_;
 }
 
 QpPrepareStatus DenseQpSolver::prepare(const DenseQp& qp) {

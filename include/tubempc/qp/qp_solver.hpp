@@ -73,7 +73,8 @@ class DenseQpSolver {
   void computeD(int k, int sign);
   bool dependent() const;
   void addActive(int k, int sign, bool equality, double u, double b);
-  void dropActive(int j);
+  void dropActive(int j, double* w = nullptr);  // w: n entries rotated with J's columns
+  void eqpMultipliers();
   void solveEqp(const VecX& gv, const VecX& bv, VecX& xo, VecX& uo);
   void addStartSet(const DenseQp& qp);
   void finishStartSet(const DenseQp& qp);
