@@ -65,29 +65,34 @@ void DenseQpSolver::computeStationarity(const DenseQp& qp) {
 void DenseQpSolver::refine(const DenseQp& qp) {
   // x and u come from many rank-one updates; one Newton step on the working-set KKT system
   // with the same factors removes the accumulated error (the factors are accurate to about
-  // cond(H) eps, so each sweep gains that factor).
-  for (int it = 0; it < opt_.refinementSteps; ++it) {
+  // cond(H) eps, so each sweep gains that factor). A sweep only runs while the residual is
+  // above round-off level: usually the first check already passes, and the stationarity
+  // residual of the final x is the one computeResiduals() reports (docs/qp.md, step 6).
+  for (int it = 0;; ++it) {
     computeStationarity(qp);
+    if (it >= opt_.refinementSteps) break;
     for (int j = 0; j < q_; ++j) {
       const int k = actIdx_[j];
-      const double val = k < n_ ? x_(k) : qp.A.row(k - n_).dot(x_);
+      const double val = k < n_ ? x_(k) : (sAtX_ ? s_(k - n_) : qp.A.row(k - n_).dot(x_));
       rp_(j) = bAct_(j) - actSign_[j] * val;
     }
-    // Later sweeps only while the residual is above roundoff level.
-    if (it > 0 && res_.lpNorm<Eigen::Infinity>() <= 1e-15 * statScale_ &&
+    if (res_.lpNorm<Eigen::Infinity>() <= 1e-15 * statScale_ &&
         (q_ == 0 || rp_.head(q_).lpNorm<Eigen::Infinity>() <=
                         1e-15 * (1.0 + bAct_.head(q_).lpNorm<Eigen::Infinity>())))
       break;
     solveEqp(res_, rp_, dx_, du_);
     x_ += dx_;
     u_.head(q_) += du_.head(q_);
+    sAtX_ = false;
   }
 }
 
 bool DenseQpSolver::computeResiduals(const DenseQp& qp) {
-  computeStationarity(qp);
+  // res_ and statScale_ belong to x_ (computeStationarity() just ran); s_ = A x is reused
+  // when x_ has not moved since the main loop's last scan.
   info_.stationarity = res_.lpNorm<Eigen::Infinity>();
-  if (nc_ > 0) s_.noalias() = qp.A * x_;
+  if (nc_ > 0 && !sAtX_) s_.noalias() = qp.A * x_;
+  sAtX_ = true;
   const double xNorm = x_.lpNorm<Eigen::Infinity>();
   double primal = 0, primalScaled = 0;
   for (int k = 0; k < n_ + nc_; ++k) {

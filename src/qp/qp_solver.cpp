@@ -56,8 +56,10 @@ QpStatus DenseQpSolver::solve(const DenseQp& qp, QpSolution& sol) {
   const QpStatus st = run(qp);
   info_.status = st;
   info_.activeCount = q_;
-  if ((st == QpStatus::Infeasible || st == QpStatus::IterationLimit) && haveIterate_)
-    computeResiduals(qp);  // diagnostics only
+  if ((st == QpStatus::Infeasible || st == QpStatus::IterationLimit) && haveIterate_) {
+    computeStationarity(qp);  // diagnostics only
+    computeResiduals(qp);
+  }
   if (st != QpStatus::InvalidInput) writeSolution(qp, sol);
   sol.info = info_;
   if (st == QpStatus::Optimal) {
@@ -209,6 +211,7 @@ bool DenseQpSolver::preparedFor(const DenseQp& qp) const {
 QpStatus DenseQpSolver::run(const DenseQp& qp) {
   q_ = 0;
   haveIterate_ = false;
+  sAtX_ = false;
   x_.setZero();
   // A preparation is used once: the steps below change J_ and R_ in place.
   if (!sizesMatch(qp)) {
@@ -241,6 +244,7 @@ QpStatus DenseQpSolver::run(const DenseQp& qp) {
   for (;;) {
     // Most violated constraint, measured as distance to its hyperplane.
     if (nc_ > 0) s_.noalias() = qp.A * x_;
+    sAtX_ = true;
     int p = -1, sign = 0;
     double best = 0.0;
     for (int k = 0; k < m; ++k) {
@@ -295,6 +299,7 @@ QpStatus DenseQpSolver::run(const DenseQp& qp) {
       const double t2 = std::max(0.0, (bp - valp) / d_.tail(n_ - q).squaredNorm());
       const double t = std::min(t1, t2);
       x_ += t * z_;
+      sAtX_ = false;
       u_.head(q) -= t * r_.head(q);
       up += t;
       if (t2 <= t1) {  // full step: p becomes active

@@ -79,7 +79,7 @@ class DenseQpSolver {
   void addStartSet(const DenseQp& qp);
   void finishStartSet(const DenseQp& qp);
   void refine(const DenseQp& qp);
-  bool computeResiduals(const DenseQp& qp);
+  bool computeResiduals(const DenseQp& qp);  // needs computeStationarity() at x_ first
   void computeStationarity(const DenseQp& qp);
   void backSolveR(VecX& y) const;
   void writeSolution(const DenseQp& qp, QpSolution& sol) const;
@@ -107,6 +107,7 @@ class DenseQpSolver {
   int q_ = 0;  // active (working-set) size
   VecX d_, z_, r_, np_, x_, u_, bAct_, w_, v_, tmp_, dx_, du_, res_, rp_, hx_, aty_;
   VecX s_, rowNorm_;         // A x and |A_k| per general row
+  bool sAtX_ = false;        // s_ = A x_ for the current x_ (reused by the final checks)
   double statScale_ = 1;     // max(1, |Hx|, |g|, |A^T y|) of the last computeStationarity()
   std::vector<int> actIdx_;  // constraint id per working-set slot
   std::vector<std::int8_t> actSign_;  // +1: lower side (a^T x >= l), -1: upper side
