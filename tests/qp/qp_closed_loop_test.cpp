@@ -144,7 +144,7 @@ TEST(QpClosedLoop, WarmStartedTubeQpsAgreeWithColdSolvesAndTheKktSystem) {
     ASSERT_EQ(prepared.solve(qp, sp), QpStatus::Optimal);
     EXPECT_TRUE(sp.info.prepared);
     EXPECT_TRUE(sp.x == sw.x && sp.yBound == sw.yBound && sp.yConstr == sw.yConstr) << i;
-    // The same QP from its own optimal set takes no step and reproduces the solution.
+    // Another active-set path: the cold start.
     ASSERT_EQ(cold.solve(qp, sc), QpStatus::Optimal);
     worstCold = std::max(worstCold, relInf(sw.x, sc.x));
     worstColdY =
@@ -155,7 +155,8 @@ TEST(QpClosedLoop, WarmStartedTubeQpsAgreeWithColdSolvesAndTheKktSystem) {
     worstKktY = std::max({worstKktY, relInf(sw.yBound, yB), relInf(sw.yConstr, yC)});
   }
   // Warm and cold paths end at the same point; both satisfy the KKT conditions of the active
-  // set to round-off (measured: docs/qp.md, "Warm start").
+  // set to round-off (measured: docs/qp.md, "Warm start"; the bound leaves room for the
+  // primal tolerance, 1e-9, should a weakly active row end in one set only).
   EXPECT_LE(worstCold, 1e-9);
   EXPECT_LE(worstColdY, 1e-9);
   EXPECT_LE(worstKkt, 1e-9);
