@@ -56,8 +56,10 @@ QpStatus DenseQpSolver::solve(const DenseQp& qp, QpSolution& sol) {
   const QpStatus st = run(qp);
   info_.status = st;
   info_.activeCount = q_;
-  if ((st == QpStatus::Infeasible || st == QpStatus::IterationLimit) && haveIterate_)
-    computeResiduals(qp);  // diagnostics only
+  if ((st == QpStatus::Infeasible || st == QpStatus::IterationLimit) && haveIterate_) {
+    computeStationarity(qp);  // diagnostics only
+    computeResiduals(qp);
+  }
   if (st != QpStatus::InvalidInput) writeSolution(qp, sol);
   sol.info = info_;
   if (st == QpStatus::Optimal) {
@@ -146,10 +148,16 @@ void DenseQpSolver::addStartSet(const DenseQp& qp) {
 
 void DenseQpSolver::finishStartSet(const DenseQp& qp) {
   // x = minimiser on the working set. Negative inequality multipliers mean the guess is not
-  // dual feasible: drop the most negative one and re-solve until it is (then the pair is a
+  // dual feasible: drop the most negative one and recompute until it is (then the pair is a
   // valid Goldfarb-Idnani start). Cold start: x = -H^-1 g, q = equalities only.
+  // The multipliers u = R^-1 (R^-T b + J1^T g) need w = J^T g, and a drop rotates J's
+  // columns, so it rotates w the same way (dropActive): one J^T g and one J v per solve,
+  // O(q^2) per drop, instead of the two O(n^2) products of solveEqp() per drop
+  // (docs/qp.md, "Warm start").
+  const int n = n_;
+  w_.noalias() = J_.transpose() * qp.g;
   for (;;) {
-    solveEqp(qp.g, bAct_, x_, u_);
+    eqpMultipliers();
     // Multipliers within roundoff of zero (weakly active constraints) stay, clamped to 0,
     // so that an optimal warm set is reproduced exactly.
     const double uTiny = 1e-12 * std::max(1.0, q_ > 0 ? u_.head(q_).cwiseAbs().maxCoeff() : 0.0);
@@ -162,9 +170,13 @@ void DenseQpSolver::finishStartSet(const DenseQp& qp) {
         if (!actEq_[j] && u_(j) < 0) u_(j) = 0.0;
       break;
     }
-    dropActive(worst);
+    dropActive(worst, w_.data());
     ++info_.iterations;
   }
+  // x = J1 v - J2 w2 with v = R^-T b from eqpMultipliers().
+  tmp_.head(q_) = v_.head(q_);
+  tmp_.tail(n - q_) = -w_.tail(n - q_);
+  x_.noalias() = J_ * tmp_;
 }
 
 QpPrepareStatus DenseQpSolver::prepare(const DenseQp& qp) {
@@ -199,6 +211,7 @@ bool DenseQpSolver::preparedFor(const DenseQp& qp) const {
 QpStatus DenseQpSolver::run(const DenseQp& qp) {
   q_ = 0;
   haveIterate_ = false;
+  sAtX_ = false;
   x_.setZero();
   // A preparation is used once: the steps below change J_ and R_ in place.
   if (!sizesMatch(qp)) {
@@ -231,6 +244,7 @@ QpStatus DenseQpSolver::run(const DenseQp& qp) {
   for (;;) {
     // Most violated constraint, measured as distance to its hyperplane.
     if (nc_ > 0) s_.noalias() = qp.A * x_;
+    sAtX_ = true;
     int p = -1, sign = 0;
     double best = 0.0;
     for (int k = 0; k < m; ++k) {
@@ -285,6 +299,7 @@ QpStatus DenseQpSolver::run(const DenseQp& qp) {
       const double t2 = std::max(0.0, (bp - valp) / d_.tail(n_ - q).squaredNorm());
       const double t = std::min(t1, t2);
       x_ += t * z_;
+      sAtX_ = false;
       u_.head(q) -= t * r_.head(q);
       up += t;
       if (t2 <= t1) {  // full step: p becomes active
