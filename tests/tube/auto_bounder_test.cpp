@@ -22,6 +22,7 @@
 
 #include "alloc_counter.hpp"
 #include "quadrotor/bounder.hpp"
+#include "quadtank/quadtank.hpp"
 #include "test_util.hpp"
 #include "tubempc/core/ellipsoid.hpp"
 #include "tubempc/model/derivatives.hpp"
@@ -987,5 +988,48 @@ TEST(IntervalJet, EnclosesDerivativesOverTheBox) {
         ASSERT_TRUE(inside(r.second(), d.d[0].d[1])) << "function " << fn;
       }
     }
+  }
+}
+
+// Per-group dual directions (AutoBounder::encloseGroup): an 8-direction pass over the quadruple
+// tank (each group of tanks sees 4 of the 8) equals 8 one-direction passes exactly.
+TEST(AutoBounder, GroupDualDirectionsMatchOneDirectionPasses) {
+  const QuadTank m;
+  const AutoBounder<QuadTank> b(m);
+  ASSERT_EQ(b.groupCount(), 2);
+  Vec<4> q(12.0, 13.0, 4.5, 5.0);
+  Mat<4, 4> Q = Mat<4, 4>::Identity() * 0.3;
+  Q(0, 1) = Q(1, 0) = 0.05;
+  using D8 = Dual<double, 8>;
+  using D1 = Dual<double, 1>;
+  auto seeded = [&](auto tag, int t0, int width, auto& qd, auto& Qd) {
+    using D = decltype(tag);
+    for (int i = 0; i < 4; ++i) {
+      qd(i) = D(q(i));
+      for (int j = 0; j < 4; ++j) Qd(i, j) = D(Q(i, j));
+    }
+    for (int t = t0; t < t0 + width; ++t) {
+      if (t < 4)
+        qd(t).d[t - t0] = 1.0;
+      else
+        Qd(t - 4, t - 4).d[t - t0] = 1.0;
+    }
+  };
+  Vec<4, D8> q8;
+  Mat<4, 4, D8> Q8, O8;
+  seeded(D8{}, 0, 8, q8, Q8);
+  ASSERT_TRUE(b.omega<D8>(q8, Q8, O8));
+  Mat<4, 4> Od;
+  ASSERT_TRUE(b.omega<double>(q, Q, Od));
+  for (int t = 0; t < 8; ++t) {
+    Vec<4, D1> q1;
+    Mat<4, 4, D1> Q1, O1;
+    seeded(D1{}, t, 1, q1, Q1);
+    ASSERT_TRUE(b.omega<D1>(q1, Q1, O1));
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j) {
+        EXPECT_EQ(O8(i, j).v, Od(i, j));
+        EXPECT_EQ(O8(i, j).d[t], O1(i, j).d[0]) << t << " " << i << " " << j;
+      }
   }
 }

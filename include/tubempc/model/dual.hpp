@@ -12,13 +12,16 @@ namespace tubempc {
 
 template <class T, int N>
 struct Dual {
-  T v{};                 ///< value
-  std::array<T, N> d{};  ///< derivatives along the N seeded directions
+  T v;                 ///< value
+  std::array<T, N> d;  ///< derivatives along the N seeded directions
 
+  // Default construction leaves a Dual uninitialised, like a double: Eigen matrices of duals
+  // (workspaces written whole before they are read) are then not zeroed first. Value
+  // initialisation (Dual{}, T()) still gives zero, every other constructor sets all parts.
   Dual() = default;
-  // Implicit from anything the value type accepts (double, int, inner duals).
+  // Implicit from anything the value type accepts (double, int, inner duals): derivatives 0.
   template <class S, class = std::enable_if_t<std::is_constructible_v<T, const S&>>>
-  Dual(const S& value) : v(value) {}  // NOLINT(google-explicit-constructor)
+  Dual(const S& value) : v(value), d{} {}  // NOLINT(google-explicit-constructor)
 
   /// The variable number i of N: value x, derivative e_i.
   static Dual variable(const T& x, int i) {
@@ -49,6 +52,8 @@ struct Dual {
     return *this;
   }
 };
+
+static_assert(std::is_trivially_default_constructible_v<Dual<Dual<double, 2>, 2>>);
 
 template <class T>
 struct IsDual : std::false_type {};

@@ -20,6 +20,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 #include "tubempc/core/error.hpp"
@@ -429,24 +430,26 @@ class TubeOcp {
   }
 
  private:
-  // J.allFinite(), cheaper: an inf or NaN never leaves a sum, so a finite sum (four running
-  // packet sums; allFinite() tests entry by entry) means finite entries, and only a sum that is
-  // not finite (a non-finite entry, or an overflow) needs the entry by entry test.
+  // J.allFinite(), cheaper: an inf or NaN never leaves a sum, so a finite sum means finite
+  // entries, and only a sum that is not finite (a non-finite entry, or an overflow) needs the
+  // entry by entry test (allFinite() tests entry by entry). Eight running packet sums of
+  // aligned loads: the additions' latency, not the loads, bounded four sums (J has 6500
+  // entries for the quadrotor, checked at every RK4 stage).
   static bool finiteEntries(const MatXX& J) {
     namespace ei = Eigen::internal;
     using P = ei::packet_traits<double>::type;
     constexpr int w = ei::unpacket_traits<P>::size;
     const double* p = J.data();
     const Eigen::Index n = J.size();
-    P a0 = ei::pset1<P>(0.0), a1 = a0, a2 = a0, a3 = a0;
+    double sum = 0.0;
     Eigen::Index i = 0;
-    for (; i + 4 * w <= n; i += 4 * w) {
-      a0 = ei::padd(a0, ei::ploadu<P>(p + i));
-      a1 = ei::padd(a1, ei::ploadu<P>(p + i + w));
-      a2 = ei::padd(a2, ei::ploadu<P>(p + i + 2 * w));
-      a3 = ei::padd(a3, ei::ploadu<P>(p + i + 3 * w));
-    }
-    double sum = ei::predux(ei::padd(ei::padd(a0, a1), ei::padd(a2, a3)));
+    for (; i < n && reinterpret_cast<std::uintptr_t>(p + i) % sizeof(P) != 0; ++i) sum += p[i];
+    P a[8];
+    for (P& x : a) x = ei::pset1<P>(0.0);
+    for (; i + 8 * w <= n; i += 8 * w)
+      for (int k = 0; k < 8; ++k) a[k] = ei::padd(a[k], ei::pload<P>(p + i + k * w));
+    for (int k = 1; k < 8; ++k) a[0] = ei::padd(a[0], a[k]);
+    sum += ei::predux(a[0]);
     for (; i < n; ++i) sum += p[i];
     return std::isfinite(sum) || J.allFinite();
   }

@@ -86,6 +86,7 @@
 
 #include "tubempc/core/error.hpp"
 #include "tubempc/core/interval.hpp"
+#include "tubempc/model/dual.hpp"
 #include "tubempc/model/pair_trace.hpp"
 #include "tubempc/model/system.hpp"
 
@@ -331,6 +332,12 @@ IntervalJet<T, D> pow(const IntervalJet<T, D>& x, double p) {
   return J::chain(x, P, ip * pow(x.v, p - 1.0), F2);
 }
 
+/// N for Dual<double, N>, else 0 (the automatic bounder's per-group dual directions).
+template <class T>
+inline constexpr int kDualWidth = 0;
+template <int N>
+inline constexpr int kDualWidth<Dual<double, N>> = N;
+
 /// A dependency-tracing scalar like the tube Jacobian's (tube/tube_jacobian.hpp): a plain
 /// value v and bit masks d (first-order dependence) and n (second-order).
 template <class T>
@@ -400,6 +407,11 @@ class AutoBounder {
     bool diag = true;
     std::bitset<nz> u, v;
     std::bitset<nx> rows;  ///< the members' rows (disjoint)
+    /// The directions the members' entries can depend on: l with d^2 f_i / dz_l dz_j and
+    /// d^2 f_i / dz_l dz_k not identically zero for a member (j, k) and row i (the entry depends
+    /// on z_l only if d_l of it, a third derivative, can be nonzero: the tracer's pairs (l, j),
+    /// (l, k) of that row then are).
+    std::bitset<nz> dep;
   };
 
   /// Throws InvalidInput for pieces outside 1..kMaxPieces or a malformed domain limit.
@@ -506,9 +518,7 @@ class AutoBounder {
     std::array<I, nx> Hc;
     for (int g = 0, a = 0; g < ngroups_; ++g) {
       const Group& gr = groups_[g];
-      const bool ok =
-          gr.diag ? enclose<T, true>(q, c, r, gr, Hc) : enclose<T, false>(q, c, r, gr, Hc);
-      if (!ok) return false;
+      if (!encloseGroup<T>(q, c, r, gr, Hc)) return false;
       for (; a < npairs_ && pairs_[order_[a]].group == g; ++a)
         combine<T>(pairs_[order_[a]], Hc, r, U, L);
     }
@@ -546,11 +556,67 @@ class AutoBounder {
     }
   }
 
+  // enclose() for group gr. For T = Dual<double, C> the group's entries depend on the centres
+  // and radii of its own directions only (Group::dep): the jets then carry just the dual
+  // directions seeded on those (2 or 4 of C, e.g. q_l and Q_ll of the quadruple tank's one
+  // tank), and the result's other directions are zero. Each dual direction is computed on its
+  // own, so the kept ones are bitwise the full pass's; the dropped ones are exactly zero there
+  // (up to the sign of a zero, which no caller sees: a zero derivative adds nothing).
+  template <class T, class QV>
+  bool encloseGroup(const QV& q, const std::array<T, nz>& c, const std::array<T, nz>& r,
+                    const Group& gr, std::array<BasicInterval<T>, nx>& Hc) const {
+    if constexpr (auto_bounder_detail::kDualWidth < T >> 2) {
+      constexpr int C = auto_bounder_detail::kDualWidth<T>;
+      std::array<int, C> keep;
+      int nk = 0;
+      for (int t = 0; t < C; ++t) {
+        bool seeded = false;
+        for (int s = 0; s < ndirs_ && !seeded; ++s)
+          if (const int m = dirs_[s]; gr.dep.test(m)) seeded = c[m].d[t] != 0.0 || r[m].d[t] != 0.0;
+        if (seeded) keep[nk++] = t;
+      }
+      if (nk <= 2) return encloseReduced<T, 2>(q, c, r, gr, keep.data(), nk, Hc);
+      if constexpr (C > 4)
+        if (nk <= 4) return encloseReduced<T, 4>(q, c, r, gr, keep.data(), nk, Hc);
+    }
+    return gr.diag ? enclose<T, true>(q, c, r, gr, Hc) : enclose<T, false>(q, c, r, gr, Hc);
+  }
+  // encloseGroup() with the K-direction duals of the nk kept directions keep[0..nk).
+  template <class T, int K, class QV>
+  bool encloseReduced(const QV& q, const std::array<T, nz>& c, const std::array<T, nz>& r,
+                      const Group& gr, const int* keep, int nk,
+                      std::array<BasicInterval<T>, nx>& Hc) const {
+    using D = Dual<double, K>;
+    std::array<D, nz> cr, rr;
+    for (int s = 0; s < ndirs_; ++s) {
+      const int m = dirs_[s];
+      cr[m] = D(c[m].v);
+      rr[m] = D(r[m].v);
+      if (gr.dep.test(m))
+        for (int k = 0; k < nk; ++k) {
+          cr[m].d[k] = c[m].d[keep[k]];
+          rr[m].d[k] = r[m].d[keep[k]];
+        }
+    }
+    std::array<BasicInterval<D>, nx> Hr;
+    const bool ok =
+        gr.diag ? enclose<D, true>(q, cr, rr, gr, Hr) : enclose<D, false>(q, cr, rr, gr, Hr);
+    if (!ok) return false;
+    auto widen = [&](const D& x) {
+      T y(x.v);
+      for (int k = 0; k < nk; ++k) y.d[keep[k]] = x.d[k];
+      return y;
+    };
+    for (int i = 0; i < nx; ++i)
+      if (gr.rows.test(i)) Hc[i] = BasicInterval<T>(widen(Hr[i].lo), widen(Hr[i].hi));
+    return true;
+  }
+
   // Hc_i = sum_p w_p [u^T H_i v over B(t_p)] for the rows of group gr: one jet evaluation of f
-  // per piece. False where an enclosure is not finite.
-  template <class T, bool Diag>
-  bool enclose(const Vec<nx, T>& q, const std::array<T, nz>& c, const std::array<T, nz>& r,
-               const Group& gr, std::array<BasicInterval<T>, nx>& Hc) const {
+  // per piece. False where an enclosure is not finite. q: only the values are read.
+  template <class T, bool Diag, class QV>
+  bool enclose(const QV& q, const std::array<T, nz>& c, const std::array<T, nz>& r, const Group& gr,
+               std::array<BasicInterval<T>, nx>& Hc) const {
     using I = BasicInterval<T>;
     using J = auto_bounder_detail::IntervalJet<T, Diag>;
     using interval_detail::nudge;
@@ -669,6 +735,13 @@ class AutoBounder {
     for (int g = 0; g < ngroups_; ++g)
       for (int a = 0; a < npairs_; ++a)
         if (pairs_[a].group == g) order_[n++] = a;
+    for (int a = 0; a < npairs_; ++a) {
+      const Pair& pr = pairs_[a];
+      for (int i = 0; i < nx; ++i)
+        if (pr.rows.test(i))
+          for (int l = 0; l < nz; ++l)
+            if (out(i).pair(l, pr.j) && out(i).pair(l, pr.k)) groups_[pr.group].dep.set(l);
+    }
   }
 
   M model_;
