@@ -113,7 +113,7 @@ struct SimConfig {
   double exitTol = 1e-3;  ///< a tube exit is (x-q)^T Q^-1 (x-q) > 1 + exitTol
   /// The longest hold of the low level's input the tube's guarantee is taken to cover [s]
   /// (docs/realtime.md, "The low level's rate"); a longer fast period is a hold fault.
-  double maxHold = 5e-3;
+  double maxHold = 1e-2;
   /// Fault injection: tube MPC's high level publishes nothing in [freezeFrom, freezeFrom +
   /// freezeFor) (a stalled MPC thread); 0: never.
   double freezeFrom = 0.0, freezeFor = 0.0;
