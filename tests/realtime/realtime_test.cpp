@@ -262,11 +262,17 @@ TEST(Realtime, LatencyBoundHandsOverOnTimeDropsOverrunsAndAsksTheGuard) {
 // The low level's rate as the guarantee sees it: a low() that stalls once for 5 ms makes one
 // interval longer than a 1 ms bound (a hold fault, and the longest hold is that stall); the
 // same run without a bound counts none. The stall is the thing the counter must catch.
-TEST(Realtime, AStalledFastStepIsAHoldFault) {
+// The toy runs' periods: 10 kHz low level, 20 Hz high level.
+RealtimeOptions toyOptions(double duration) {
   RealtimeOptions opt;
   opt.finePeriod = 100e-6;
   opt.mpcPeriod = 0.05;
-  opt.duration = 0.2;
+  opt.duration = duration;
+  return opt;
+}
+
+TEST(Realtime, AStalledFastStepIsAHoldFault) {
+  RealtimeOptions opt = toyOptions(0.2);
   auto high = [](double, Toy&) { return false; };
   for (const double bound : {1e-3, 0.0}) {
     opt.maxHold = bound;
@@ -288,10 +294,7 @@ TEST(Realtime, AStalledFastStepIsAHoldFault) {
 // Each thread reports what it asked for and what it got; a refusal carries its reason, and
 // a run that asked for nothing gets the normal scheduler with no refusal.
 TEST(Realtime, ReportsTheSchedulingEachThreadGot) {
-  RealtimeOptions opt;
-  opt.finePeriod = 100e-6;
-  opt.mpcPeriod = 0.05;
-  opt.duration = 0.1;
+  RealtimeOptions opt = toyOptions(0.1);
   auto high = [](double, Toy&) { return false; };
   auto low = [](double, const Toy&, bool) {};
   const RealtimeReport asked = runRealtime(opt, Toy{}, high, low);
