@@ -119,10 +119,9 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
         << res.inputViolations << " input-bound violations, " << res.tailSteps
         << " steps on a backup tail, " << res.terminalSteps
         << " in the invariant set after a tube, " << res.expiredSteps << " expired\n"
-        << (!failed ? "ok\n"
-            : r.holdFaults > 0 && !res.violated() && res.tubeExits == 0 && res.inputViolations == 0
-                ? "FAILED: the low level held its input longer than sim.max_hold\n"
-                : "FAILED: the tube guarantee was broken\n");
+        << (o.guaranteeBroken() ? "FAILED: the tube guarantee was broken\n"
+            : failed            ? "FAILED: the low level held its input longer than sim.max_hold\n"
+                                : "ok\n");
   }
   return failed ? 1 : 0;
 }

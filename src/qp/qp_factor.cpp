@@ -228,36 +228,38 @@ void DenseQpSolver::backSolveR(VecX& y) const {
   }
 }
 
-void DenseQpSolver::eqpMultipliers() {
-  // v = R^-T b and u = R^-1 (v + w1) for w = J^T g (set by the caller).
-  const int q = q_;
+void DenseQpSolver::forwardSolveRT(const VecX& b) {
+  // v = R^-T b, row by row.
   double* v = v_.data();
-  for (int i = 0; i < q; ++i) {
+  for (int i = 0; i < q_; ++i) {
     const double* ri = R_.col(i).data();
     double acc = 0;
     for (int k = 0; k < i; ++k) acc += ri[k] * v[k];
-    v[i] = (bAct_(i) - acc) / ri[i];
+    v[i] = (b(i) - acc) / ri[i];
   }
-  u_.head(q) = v_.head(q) + w_.head(q);
+}
+
+void DenseQpSolver::eqpPrimal(VecX& xo) {
+  // x = J1 v - J2 w2, with v = R^-T b (forwardSolveRT) and w = J^T g.
+  tmp_.head(q_) = v_.head(q_);
+  tmp_.tail(n_ - q_) = -w_.tail(n_ - q_);
+  xo.noalias() = J_ * tmp_;
+}
+
+void DenseQpSolver::eqpMultipliers() {
+  // v = R^-T b and u = R^-1 (v + w1) for w = J^T g (set by the caller).
+  forwardSolveRT(bAct_);
+  u_.head(q_) = v_.head(q_) + w_.head(q_);
   backSolveR(u_);
 }
 
 void DenseQpSolver::solveEqp(const VecX& gv, const VecX& bv, VecX& xo, VecX& uo) {
   // Minimiser of 1/2 x^T H x + gv^T x on N^T x = bv and its multipliers (H x + gv = N u):
   //   x = J1 R^-T bv - J2 J2^T gv,   u = R^-1 (R^-T bv + J1^T gv).
-  const int n = n_, q = q_;
   w_.noalias() = J_.transpose() * gv;
-  double* v = v_.data();
-  for (int i = 0; i < q; ++i) {
-    const double* ri = R_.col(i).data();
-    double acc = 0;
-    for (int k = 0; k < i; ++k) acc += ri[k] * v[k];
-    v[i] = (bv(i) - acc) / ri[i];
-  }
-  tmp_.head(q) = v_.head(q);
-  tmp_.tail(n - q) = -w_.tail(n - q);
-  xo.noalias() = J_ * tmp_;
-  uo.head(q) = v_.head(q) + w_.head(q);
+  forwardSolveRT(bv);
+  eqpPrimal(xo);
+  uo.head(q_) = v_.head(q_) + w_.head(q_);
   backSolveR(uo);
 }
 

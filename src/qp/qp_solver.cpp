@@ -154,7 +154,6 @@ void DenseQpSolver::finishStartSet(const DenseQp& qp) {
   // columns, so it rotates w the same way (dropActive): one J^T g and one J v per solve,
   // O(q^2) per drop, instead of the two O(n^2) products of solveEqp() per drop
   // (docs/qp.md, "Warm start").
-  const int n = n_;
   w_.noalias() = J_.transpose() * qp.g;
   for (;;) {
     eqpMultipliers();
@@ -173,10 +172,7 @@ void DenseQpSolver::finishStartSet(const DenseQp& qp) {
     dropActive(worst, w_.data());
     ++info_.iterations;
   }
-  // x = J1 v - J2 w2 with v = R^-T b from eqpMultipliers().
-  tmp_.head(q_) = v_.head(q_);
-  tmp_.tail(n - q_) = -w_.tail(n - q_);
-  x_.noalias() = J_ * tmp_;
+  eqpPrimal(x_);  // v = R^-T b from eqpMultipliers()
 }
 
 QpPrepareStatus DenseQpSolver::prepare(const DenseQp& qp) {

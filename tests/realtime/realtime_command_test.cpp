@@ -33,11 +33,16 @@ std::string writeConfig(const std::string& name, const std::string& body) {
   return p;
 }
 
+// The JSON report in a command's output (empty when there is none).
+nlohmann::json reportOf(const std::string& out) {
+  const auto nl = out.find('{');
+  return nl == std::string::npos ? nlohmann::json{} : nlohmann::json::parse(out.substr(nl));
+}
+
 nlohmann::json realtime(const std::string& args, int expectStatus) {
   const auto c = runApp("realtime " + args + " --json");
   EXPECT_EQ(c.status, expectStatus) << c.out;
-  const auto nl = c.out.find('{');
-  return nl == std::string::npos ? nlohmann::json{} : nlohmann::json::parse(c.out.substr(nl));
+  return reportOf(c.out);
 }
 
 // Processes that only burn CPU, one per core, beside the run: the load a deployed controller
@@ -115,10 +120,10 @@ TEST(RealtimeCommand, TubeHoldsThePlantUnderLoadWithUniformAndAdversarialDisturb
   ASSERT_EQ(hogs.count(), 2);
   for (const std::string& cfg : {std::string(), adv}) {
     SCOPED_TRACE(cfg.empty() ? "uniform" : "adversarial");
-    const auto c = runApp("realtime " + cfg + " --duration 20 --json");
-    const auto nl = c.out.find('{');
-    ASSERT_NE(nl, std::string::npos) << c.out;
-    const auto j = nlohmann::json::parse(c.out.substr(nl));
+    const auto c =
+        runApp("realtime " + cfg + " --duration " + std::to_string(duration) + " --json");
+    const auto j = reportOf(c.out);
+    ASSERT_FALSE(j.empty()) << c.out;
     expectCompleteReport(j);
     const auto& fast = j.at("scheduling").at("fast_loop");
     if (fast.at("granted").at("policy") != "fifo") {
@@ -161,9 +166,8 @@ TEST(RealtimeCommand, AHoldLongerThanTheBoundIsAFaultThatFailsTheRun) {
 TEST(RealtimeCommand, TheNormalSchedulerIsReportedWhenAskedFor) {
   const auto c = runApp("realtime --duration 0.5 --normal-scheduler --no-mlock --json");
   EXPECT_TRUE(c.status == 0 || c.status == 1) << c.out;
-  const auto nl = c.out.find('{');
-  ASSERT_NE(nl, std::string::npos) << c.out;
-  const auto j = nlohmann::json::parse(c.out.substr(nl));
+  const auto j = reportOf(c.out);
+  ASSERT_FALSE(j.empty()) << c.out;
   EXPECT_EQ(j.at("ok").get<bool>(), c.status == 0);
   expectCompleteReport(j);
   for (const char* t : {"fast_loop", "mpc_thread"}) {

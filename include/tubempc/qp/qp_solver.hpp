@@ -74,6 +74,8 @@ class DenseQpSolver {
   bool dependent() const;
   void addActive(int k, int sign, bool equality, double u, double b);
   void dropActive(int j, double* w = nullptr);  // w: n entries rotated with J's columns
+  void forwardSolveRT(const VecX& b);           // v_ = R^-T b
+  void eqpPrimal(VecX& xo);                     // x of the working-set QP from v_ and w_ = J^T g
   void eqpMultipliers();
   void solveEqp(const VecX& gv, const VecX& bv, VecX& xo, VecX& uo);
   void addStartSet(const DenseQp& qp);

@@ -23,12 +23,13 @@ struct RealtimeOutcome {
   int withoutActive = 0;           ///< samples whose hand-over set knew only the input box
   std::array<int, 5> byOutcome{};  ///< updates by TubeUpdate
   std::array<int, 6> byCause{};    ///< certification failures by CertifyStatus
-  /// A tube exit, a constraint violation or an input outside the box happened, or the low
-  /// level held an input longer than the guarantee covers (a hold fault).
-  bool failed() const {
-    return plant.tubeExits > 0 || plant.violated() || plant.inputViolations > 0 ||
-           loop.holdFaults > 0;
+  /// A tube exit, a constraint violation or an input outside the box happened.
+  bool guaranteeBroken() const {
+    return plant.tubeExits > 0 || plant.violated() || plant.inputViolations > 0;
   }
+  /// The guarantee was broken, or the low level held an input longer than it covers (a hold
+  /// fault).
+  bool failed() const { return guaranteeBroken() || loop.holdFaults > 0; }
 };
 
 }  // namespace tubempc
