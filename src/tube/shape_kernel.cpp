@@ -24,19 +24,26 @@ using V4 = double __attribute__((vector_size(32)));
 using V2 = double __attribute__((vector_size(16)));
 // Entries s .. s + |V| of vech Phi's row r (see shapeRate()). Vectors only in locals (no
 // vector arguments or results: their ABI differs between the clones).
-template <class V>
+// pt's entries are ptStride apart: 1 reads a stored transpose, NC a row of the column-major P
+// (gathered into the vector: cheaper than the scalar stores of the transpose).
+template <class V, int ptStride = 1>
 __attribute__((always_inline)) inline void combine(const double* p, const double* pt,
                                                    const double* q, const double* b,
                                                    const double* om, double c, double l, double k,
                                                    double* o) {
+  constexpr int w = static_cast<int>(sizeof(V) / sizeof(double));
   V cv, lv, kv, e, x;
-  for (int i = 0; i < static_cast<int>(sizeof(V) / sizeof(double)); ++i) {
+  for (int i = 0; i < w; ++i) {
     cv[i] = c;
     lv[i] = l;
     kv[i] = k;
   }
   std::memcpy(&e, p, sizeof e);
-  std::memcpy(&x, pt, sizeof x);
+  if constexpr (ptStride == 1) {
+    std::memcpy(&x, pt, sizeof x);
+  } else {
+    for (int i = 0; i < w; ++i) x[i] = pt[i * ptStride];
+  }
   e += x;
   std::memcpy(&x, q, sizeof x);
   e += cv * x;
@@ -96,7 +103,6 @@ __attribute__((always_inline)) inline void shapeImpl(const ShapeArgs& a) {
         }
       }
       for (int t = 0; t < NC; ++t) P[r * NC + t] = s[t];
-      for (int t = 0; t < NC; ++t) Pt[t * NC + r] = s[t];
     } else {
       double* p = P + r * n;
       double* v = Pt + n * n;  // the scratch's last n entries
@@ -111,21 +117,25 @@ __attribute__((always_inline)) inline void shapeImpl(const ShapeArgs& a) {
     }
   }
   // Entry (r, s), s >= r, of row r (stored contiguously: vech runs along the lower columns).
+  // P(r, s) from the transpose Pt at a run-time size, gathered from P's row r at a fixed one.
+  constexpr int ptStride = NC > 0 ? NC : 1;
   const double c = a.c, l = a.lambda, k = a.kappa;
   // Unrolled at a fixed size: every row's vector blocks are then known at compile time.
 #pragma GCC unroll 16
   for (int r = 0, q = 0; r < n; q += n - r, ++r) {
-    const double *p = P + r * n, *pt = Pt + r * n, *qc = Q + r * n, *om = Om + r * n;
+    const double *p = P + r * n, *qc = Q + r * n, *om = Om + r * n;
+    const double* pt = NC > 0 ? P + r : Pt + r * n;  // P(r, s) = pt[s * ptStride]
     const double* b = bwb + q - r;
     double* o = out + q - r;
     int s = r;
-    for (; s + 4 <= n; s += 4) combine<V4>(p + s, pt + s, qc + s, b + s, om + s, c, l, k, o + s);
+    for (; s + 4 <= n; s += 4)
+      combine<V4, ptStride>(p + s, pt + s * ptStride, qc + s, b + s, om + s, c, l, k, o + s);
     if (s + 2 <= n) {
-      combine<V2>(p + s, pt + s, qc + s, b + s, om + s, c, l, k, o + s);
+      combine<V2, ptStride>(p + s, pt + s * ptStride, qc + s, b + s, om + s, c, l, k, o + s);
       s += 2;
     }
     if (s < n) {
-      double e = p[s] + pt[s];
+      double e = p[s] + pt[s * ptStride];
       e += c * qc[s];
       e += l * b[s];
       e += k * om[s];

@@ -49,27 +49,32 @@ inline constexpr double kMuRelTol = 1e-20;
 
 namespace feedback_detail {
 /// The Cholesky factor of a symmetric positive definite N x N matrix into the lower triangle
-/// of L (its strict upper triangle keeps Q's), column by column in plain loops for
+/// of L (its strict upper triangle is left unwritten), column by column in plain loops for
 /// compile-time N: Eigen's LLT runs its blocked code at these sizes, several times the
-/// N^3 / 6 multiply-adds. False when Q is not (numerically) positive definite.
+/// N^3 / 6 multiply-adds. Left-looking: column j is accumulated in locals from Q's column and
+/// the finished columns k < j (the right-looking form loaded and stored every entry once per
+/// k), each entry's subtractions in the order k = 0, 1, ... as before. False when Q is not
+/// (numerically) positive definite.
 template <int N>
 bool cholesky(const Mat<N, N>& Q, Mat<N, N>& L) {
-  L = Q;
   // Unrolled (N is fixed): the loops' bounds depend on j, which otherwise keeps them scalar
   // with a loop test per multiply-add.
 #pragma GCC unroll 16
   for (int j = 0; j < N; ++j) {
+    double c[N];
+#pragma GCC unroll 16
+    for (int i = j; i < N; ++i) c[i] = Q(i, j);
 #pragma GCC unroll 16
     for (int k = 0; k < j; ++k) {
       const double ljk = L(j, k);
 #pragma GCC unroll 16
-      for (int i = j; i < N; ++i) L(i, j) -= ljk * L(i, k);
+      for (int i = j; i < N; ++i) c[i] -= ljk * L(i, k);
     }
-    if (!(L(j, j) > 0.0)) return false;
-    const double d = std::sqrt(L(j, j)), inv = 1.0 / d;
+    if (!(c[j] > 0.0)) return false;
+    const double d = std::sqrt(c[j]), inv = 1.0 / d;
     L(j, j) = d;
 #pragma GCC unroll 16
-    for (int i = j + 1; i < N; ++i) L(i, j) *= inv;
+    for (int i = j + 1; i < N; ++i) L(i, j) = c[i] * inv;
   }
   return true;
 }
@@ -96,13 +101,21 @@ void choleskySolve(const Mat<N, N>& L, Mat<N, K>& B) {
 #pragma GCC unroll 16
       for (int i = k + 1; i < N; ++i) B(i, c) -= y * L(i, k);
     }
+  }
+  // Backward over all K columns at once: their dependency chains (a sum and a division per
+  // entry) interleave, so the columns no longer wait for each other (prepareFeedback of the
+  // quadrotor about 0.4 -> 0.3 us, a few more instructions); each entry's sum in the order
+  // i = k + 1, ..., N - 1 as before.
 #pragma GCC unroll 16
-    for (int k = N - 1; k >= 0; --k) {
-      double s = B(k, c);
+  for (int k = N - 1; k >= 0; --k) {
+    double s[K];
+    for (int c = 0; c < K; ++c) s[c] = B(k, c);
 #pragma GCC unroll 16
-      for (int i = k + 1; i < N; ++i) s -= L(i, k) * B(i, c);
-      B(k, c) = s / L(k, k);
+    for (int i = k + 1; i < N; ++i) {
+      const double l = L(i, k);
+      for (int c = 0; c < K; ++c) s[c] -= l * B(i, c);
     }
+    for (int c = 0; c < K; ++c) B(k, c) = s[c] / L(k, k);
   }
 }
 }  // namespace feedback_detail
@@ -120,15 +133,18 @@ bool prepareFeedback(const Vec<NX>& q, const Mat<NX, NX>& Q, const Vec<NU>& ux,
   s.ux = ux;
   // M = K Q K^T = Y^T Y with Y = L^T K^T (triangular: half the multiply-adds of K Q, and M
   // exactly symmetric). Coefficient-based products: Eigen's GEMM costs more at these sizes.
+  // All NU columns of Y at once (their sums interleave, each in the order k = i, ..., NX - 1).
   Mat<NX, NU> Y;
-  for (int c = 0; c < NU; ++c)
 #pragma GCC unroll 16
-    for (int i = 0; i < NX; ++i) {
-      double y = 0.0;
+  for (int i = 0; i < NX; ++i) {
+    double y[NU] = {};
 #pragma GCC unroll 16
-      for (int k = i; k < NX; ++k) y += L(k, i) * K(c, k);
-      Y(i, c) = y;
+    for (int k = i; k < NX; ++k) {
+      const double l = L(k, i);
+      for (int c = 0; c < NU; ++c) y[c] += l * K(c, k);
     }
+    for (int c = 0; c < NU; ++c) Y(i, c) = y[c];
+  }
   s.M = Y.transpose().lazyProduct(Y);
   s.GtQinv = QinvG.transpose();
   // trace(M G^T Q^-1 G) = sum_ij M_ij (G^T Q^-1 G)_ji.
