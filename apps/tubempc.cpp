@@ -64,6 +64,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   run->add_option("--jobs,-j", ra.jobs, "worker threads (default: one per core)")
       ->check(CLI::Range(1, tubempc::limits::kMaxJobs));
+  run->add_option("--record-runs", ra.recordRuns,
+                  "disturbed runs 0..N-1 kept in full, trajectories included (default 50); every "
+                  "run is in the summary's counts and percentiles")
+      ->check(CLI::Range(0, 1000000));
   bool noFigures = false, quiet = false;
   run->add_flag("--no-figures", noFigures, "do not call python3/matplotlib");
   run->add_flag("--quiet,-q", quiet, "no progress on stderr");

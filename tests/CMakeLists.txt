@@ -64,6 +64,9 @@ set(TUBEMPC_SLOW_TESTS                                                    # Rele
     ZeroOrder.ClosedLoopWithDelayKeepsTheWallAndItsTubes                 # 5.6 s
     RunCommand.ZeroOrderModeWritesItsOwnBlock                            # 2.8 s
     ShardMerge.MergedShardsEqualTheUnsplitRun                            # 3 s
+    ShardMerge.AShardsFileDoesNotGrowWithItsRuns                         # 4 s
+    PendulumCampaign.CountsAreTheRunsSumsAndPercentilesWithinTheSketchError  # 3 s
+    PendulumCampaign.ShardsMergedAndOneWorkerGiveTheWholeDigest          # 3 s
     # Wall-clock runs of `tubempc realtime`: under the sanitizers the 20 us fast loop cannot
     # keep its period, and a starved fast loop really does let the plant leave its tube.
     RealtimeCommand.TubeHoldsThePlantUnderLoadWithUniformAndAdversarialDisturbances  # 41 s

@@ -46,14 +46,12 @@ py::dict resultsDict(const ScenarioConfig& cfg, const app::RunOutcome& o) {
     py::dict d;
     d["nominal"] = trajectoryDict(c.nominal, tube, nx, nu);
     py::list recorded;
-    const int n = std::min<int>(o.recordRuns, static_cast<int>(c.runs.size()));
-    for (int r = 0; r < n; ++r)
-      recorded.append(trajectoryDict(c.runs[static_cast<std::size_t>(r)], tube, nx, nu));
+    for (const RunResult& r : c.recorded) recorded.append(trajectoryDict(r, tube, nx, nu));
     d["runs"] = recorded;
-    // Per disturbed run (index = run), the figures the summary aggregates.
+    // Per recorded run (index = run), the figures the summary aggregates over every run.
     std::vector<double> excess, finalError, cost;
     std::vector<int> exits, fallbacks, samples;
-    for (const RunResult& r : c.runs) {
+    for (const RunResult& r : c.recorded) {
       excess.push_back(r.maxExcess);
       finalError.push_back(r.finalError);
       cost.push_back(r.trackingCost);

@@ -2,7 +2,10 @@
 #include "tubempc/app/partial_result.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
+#include <stdexcept>
 #include <utility>
 
 #include "tubempc/core/error.hpp"
@@ -13,7 +16,7 @@ using nlohmann::json;
 
 namespace {
 
-constexpr const char* kFormat = "tubempc-partial-1";
+constexpr const char* kFormat = "tubempc-partial-2";
 
 json num(double v) {
   if (std::isfinite(v)) return v;
@@ -38,25 +41,7 @@ std::vector<double> toNums(const json& j) {
   return v;
 }
 
-// The scalar fields of RunResult, by name (the samples and arrays are written apart).
-const std::pair<const char*, int RunResult::*> kInts[] = {
-    {"tube_exits", &RunResult::tubeExits},
-    {"input_violations", &RunResult::inputViolations},
-    {"samples", &RunResult::samples},
-    {"rti_failures", &RunResult::rtiFailures},
-    {"certification_failures", &RunResult::certificationFailures},
-    {"handover_rejects", &RunResult::handoverRejects},
-    {"fallbacks", &RunResult::fallbacks},
-    {"endless_tubes", &RunResult::endlessTubes},
-    {"handover_failures", &RunResult::handoverFailures},
-    {"invalid_measurements", &RunResult::invalidMeasurements},
-    {"certify_failure_in_tail", &RunResult::certifyFailureInTail},
-    {"frozen_samples", &RunResult::frozenSamples},
-    {"tail_steps", &RunResult::tailSteps},
-    {"terminal_steps", &RunResult::terminalSteps},
-    {"expired_steps", &RunResult::expiredSteps},
-    {"relaxed_qps", &RunResult::relaxedQps},
-    {"softened_samples", &RunResult::softenedSamples}};
+// The scalar fields of RunResult by name (its counters are sim/run_digest.hpp's kRunCounters).
 const std::pair<const char*, double RunResult::*> kDoubles[] = {
     {"max_excess", &RunResult::maxExcess},
     {"final_error", &RunResult::finalError},
@@ -100,7 +85,7 @@ TubeRow tubeRowFromJson(const json& w) {
 
 json runJson(const RunResult& r) {
   json j;
-  for (const auto& [k, f] : kInts) j[k] = r.*f;
+  for (const auto& [k, f] : kRunCounters) j[k] = r.*f;
   for (const auto& [k, f] : kDoubles) j[k] = num(r.*f);
   j["constraint_max"] = nums(r.constraintMax);
   j["handover_by_method"] = intArray(r.handoverByMethod);
@@ -118,7 +103,7 @@ json runJson(const RunResult& r) {
 }
 RunResult runFromJson(const json& j) {
   RunResult r;
-  for (const auto& [k, f] : kInts) r.*f = j.at(k).get<int>();
+  for (const auto& [k, f] : kRunCounters) r.*f = j.at(k).get<int>();
   for (const auto& [k, f] : kDoubles) r.*f = toNum(j.at(k));
   r.constraintMax = toNums(j.at("constraint_max"));
   readIntArray(j.at("handover_by_method"), r.handoverByMethod);
@@ -133,25 +118,121 @@ RunResult runFromJson(const json& j) {
   return r;
 }
 
+json sketchJson(const QuantileSketch& q) {
+  const QuantileSketch::State s = q.state();
+  const auto store = [](const QuantileSketch::Store& st) { return json{st.first, st.counts}; };
+  return {{"relative_error", s.relativeError},
+          {"counts", {s.count, s.nan, s.zero, s.posInf, s.negInf}},
+          {"min", num(s.min)},
+          {"max", num(s.max)},
+          {"sum", {num(s.sum), num(s.comp)}},
+          {"positive", store(s.pos)},
+          {"negative", store(s.neg)}};
+}
+QuantileSketch sketchFromJson(const json& j) {
+  QuantileSketch::State s;
+  s.relativeError = j.at("relative_error").get<double>();
+  const json& c = j.at("counts");
+  if (c.size() != 5) throw InvalidInput("a sketch's counts have the wrong length");
+  std::int64_t* n[] = {&s.count, &s.nan, &s.zero, &s.posInf, &s.negInf};
+  for (std::size_t k = 0; k < 5; ++k) *n[k] = c[k].get<std::int64_t>();
+  s.min = toNum(j.at("min"));
+  s.max = toNum(j.at("max"));
+  s.sum = toNum(j.at("sum").at(0));
+  s.comp = toNum(j.at("sum").at(1));
+  for (auto [to, key] : {std::pair{&s.pos, "positive"}, std::pair{&s.neg, "negative"}}) {
+    to->first = j.at(key).at(0).get<int>();
+    to->counts = j.at(key).at(1).get<std::vector<std::int64_t>>();
+  }
+  try {
+    return QuantileSketch::fromState(s);
+  } catch (const std::invalid_argument& e) {
+    throw InvalidInput(e.what());
+  }
+}
+
+template <std::size_t N>
+json int64Array(const std::array<std::int64_t, N>& a) {
+  return std::vector<std::int64_t>(a.begin(), a.end());
+}
+template <std::size_t N>
+void readInt64Array(const json& j, std::array<std::int64_t, N>& a) {
+  if (j.size() != N) throw InvalidInput("an array has the wrong length");
+  for (std::size_t i = 0; i < N; ++i) a[i] = j[i].get<std::int64_t>();
+}
+
+json digestJson(const RunDigest& d) {
+  json counters = json::object();
+  for (std::size_t k = 0; k < kRunCounterCount; ++k)
+    counters[kRunCounters[k].first] = d.counters[k];
+  json sketches = json::object(), worst = json::object();
+  for (const auto& [name, f] : RunDigest::kSketches) sketches[name] = sketchJson(d.*f);
+  for (const auto& [name, f] : RunDigest::kWorst) worst[name] = {(d.*f).run, num((d.*f).value)};
+  return {{"runs", d.runs},
+          {"violating_runs", d.violatingRuns},
+          {"counters", counters},
+          {"handover_by_method", int64Array(d.handoverByMethod)},
+          {"certify_failure_by_cause", int64Array(d.certifyFailureByCause)},
+          {"max", {num(d.maxViolation), num(d.maxTubeRatio), num(d.maxSlack)}},
+          {"constraint_max", nums(d.constraintMax)},
+          {"sketches", sketches},
+          {"failed_rtis", d.failedRtis},
+          {"rtis_by_status", int64Array(d.rtisByStatus)},
+          {"worst", worst}};
+}
+RunDigest digestFromJson(const json& j) {
+  RunDigest d;
+  d.runs = j.at("runs").get<std::int64_t>();
+  d.violatingRuns = j.at("violating_runs").get<std::int64_t>();
+  for (std::size_t k = 0; k < kRunCounterCount; ++k)
+    d.counters[k] = j.at("counters").at(kRunCounters[k].first).get<std::int64_t>();
+  readInt64Array(j.at("handover_by_method"), d.handoverByMethod);
+  readInt64Array(j.at("certify_failure_by_cause"), d.certifyFailureByCause);
+  const json& m = j.at("max");
+  d.maxViolation = toNum(m.at(0));
+  d.maxTubeRatio = toNum(m.at(1));
+  d.maxSlack = toNum(m.at(2));
+  d.constraintMax = toNums(j.at("constraint_max"));
+  for (const auto& [name, f] : RunDigest::kSketches)
+    d.*f = sketchFromJson(j.at("sketches").at(name));
+  d.failedRtis = j.at("failed_rtis").get<std::int64_t>();
+  readInt64Array(j.at("rtis_by_status"), d.rtisByStatus);
+  for (const auto& [name, f] : RunDigest::kWorst) {
+    const json& w = j.at("worst").at(name);
+    d.*f = {w.at(0).get<int>(), toNum(w.at(1))};
+  }
+  return d;
+}
+
+// A controller's part of a shard: its digest of runs [first, last), its recorded runs in that
+// range and, for shard 0, the nominal run.
 json controllerJson(const ControllerResult& c, int first, int last, bool nominal) {
   json j{{"ran", c.ran}};
   if (!c.ran) return j;
   if (nominal) j["nominal"] = runJson(c.nominal);
-  j["runs"] = json::array();
-  for (int r = first; r < last; ++r) j["runs"].push_back(runJson(c.runs[r]));
+  j["digest"] = digestJson(c.digest);
+  j["recorded"] = json::array();
+  for (int r = first; r < std::min<int>(last, static_cast<int>(c.recorded.size())); ++r)
+    j["recorded"].push_back(runJson(c.recorded[static_cast<std::size_t>(r)]));
   return j;
 }
-void readController(const json& j, int runs, int first, int last, bool nominal,
+void readController(const json& j, int recorded, int first, int last, bool nominal,
                     ControllerResult& c) {
   c.ran = j.at("ran").get<bool>();
   if (!c.ran) return;
-  c.runs.resize(static_cast<std::size_t>(runs));
   if (nominal) c.nominal = runFromJson(j.at("nominal"));
-  const json& rs = j.at("runs");
-  if (static_cast<int>(rs.size()) != last - first)
-    throw InvalidInput("the shard holds " + std::to_string(rs.size()) + " runs, not " +
+  c.digest = digestFromJson(j.at("digest"));
+  if (c.digest.runs != last - first)
+    throw InvalidInput("the shard holds " + std::to_string(c.digest.runs) + " runs, not " +
                        std::to_string(last - first));
-  for (int r = first; r < last; ++r) c.runs[r] = runFromJson(rs[r - first]);
+  c.recorded.resize(static_cast<std::size_t>(recorded));
+  const json& rs = j.at("recorded");
+  const int n = std::max(0, std::min(last, recorded) - first);
+  if (static_cast<int>(rs.size()) != n)
+    throw InvalidInput("the shard holds " + std::to_string(rs.size()) + " recorded runs, not " +
+                       std::to_string(n));
+  for (int r = first; r < first + n; ++r)
+    c.recorded[static_cast<std::size_t>(r)] = runFromJson(rs[static_cast<std::size_t>(r - first)]);
 }
 
 }  // namespace
@@ -207,8 +288,9 @@ RunOutcome partialFromJson(const json& j, const std::string& source) {
     if (j.at("first_run").get<int>() != first || j.at("last_run").get<int>() != last)
       throw InvalidInput("its run range is not shard " + std::to_string(o.shard) + "'s");
     const bool lead = o.shard == 0;
-    readController(j.at("ce"), runs, first, last, lead, o.result.ce);
-    readController(j.at("tube"), runs, first, last, lead, o.result.tube);
+    const int recorded = std::min(std::max(0, o.recordRuns), runs);
+    readController(j.at("ce"), recorded, first, last, lead, o.result.ce);
+    readController(j.at("tube"), recorded, first, last, lead, o.result.tube);
     if (lead) {
       for (const json& w : j.at("initial_tube")) o.result.initialTube.push_back(tubeRowFromJson(w));
       const json& p = j.at("mu_ns");
@@ -256,8 +338,12 @@ RunOutcome mergePartials(std::vector<RunOutcome> parts) {
     const auto [first, last] = shardRuns(m.runs, p.shard, n);
     for (auto [to, from] :
          {std::pair{&m.result.ce, &p.result.ce}, std::pair{&m.result.tube, &p.result.tube}})
-      if (to->ran)
-        for (int r = first; r < last; ++r) to->runs[r] = std::move(from->runs[r]);
+      if (to->ran) {
+        to->digest.merge(from->digest);
+        for (int r = first; r < std::min<int>(last, static_cast<int>(to->recorded.size())); ++r)
+          to->recorded[static_cast<std::size_t>(r)] =
+              std::move(from->recorded[static_cast<std::size_t>(r)]);
+      }
     m.jobs += p.jobs;
     m.elapsedS += p.elapsedS;
   }

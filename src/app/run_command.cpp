@@ -35,70 +35,42 @@ using nlohmann::json;
 
 namespace {
 
-// The outcome of one controller over its disturbed runs (the nominal run reported apart).
+// The outcome of one controller over its disturbed runs (the nominal run reported apart), from
+// its digest: counts and extremes exact, percentiles from the sketches (docs/run.md).
 json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
-  int violating = 0, exits = 0, inputViol = 0, fallbacks = 0, rtiFail = 0, certFail = 0,
-      rejects = 0, expired = 0, samples = 0, relaxed = 0, softened = 0;
-  double maxViol = 0, maxRatio = 0, maxSlack = 0;
-  std::vector<double> constraintMax;
-  int byMethod[3] = {0, 0, 0}, byCause[6] = {0, 0, 0, 0, 0, 0}, inTail = 0, hoFail = 0,
-      tailSteps = 0, terminalSteps = 0, endless = 0, invalid = 0;
-  std::vector<double> finalErr, trackCost, sampleUs, certifyUs;
-  RtiSamples rti;
+  const RunDigest& d = c.digest;
+  const auto sum = [&](int RunResult::*f) { return d.total(f); };
+  const auto pct = [&](QuantileSketch RunDigest::*f) { return (d.*f).percentiles(); };
+  json j =
+      rtiTableJson(pct(&RunDigest::rtiUs), pct(&RunDigest::feedbackUs),
+                   pct(&RunDigest::integrateUs), pct(&RunDigest::condenseUs), pct(&RunDigest::qpUs),
+                   pct(&RunDigest::otherUs), d.rtiUs.count(), d.failedRtis);
   json statuses = json::object();  // RTIs by status, as `tubempc bench` counts them
-  for (const RunResult& r : c.runs) {
-    violating += r.violated() ? 1 : 0;
-    maxViol = std::max(maxViol, std::max(0.0, r.maxExcess));
-    constraintMax.resize(r.constraintMax.size(), -INFINITY);
-    for (std::size_t k = 0; k < r.constraintMax.size(); ++k)
-      constraintMax[k] = std::max(constraintMax[k], r.constraintMax[k]);
-    exits += r.tubeExits;
-    maxRatio = std::max(maxRatio, r.maxTubeRatio);
-    inputViol += r.inputViolations;
-    fallbacks += r.fallbacks;
-    rtiFail += r.rtiFailures;
-    certFail += r.certificationFailures;
-    rejects += r.handoverRejects;
-    expired += r.expiredSteps;
-    samples += r.samples;
-    for (int i = 0; i < 3; ++i) byMethod[i] += r.handoverByMethod[i];
-    for (int i = 0; i < 6; ++i) byCause[i] += r.certifyFailureByCause[i];
-    inTail += r.certifyFailureInTail;
-    hoFail += r.handoverFailures;
-    tailSteps += r.tailSteps;
-    terminalSteps += r.terminalSteps;
-    endless += r.endlessTubes;
-    invalid += r.invalidMeasurements;
-    relaxed += r.relaxedQps;
-    softened += r.softenedSamples;
-    maxSlack = std::max(maxSlack, r.maxSlack);
-    finalErr.push_back(r.finalError);
-    trackCost.push_back(r.trackingCost);
-    for (const RtiInfo& i : r.rti) {
-      rti.add(i);
-      const std::string k = to_string(i.status);
-      statuses[k] = statuses.value(k, 0) + 1;
-    }
-    sampleUs.insert(sampleUs.end(), r.sampleUs.begin(), r.sampleUs.end());
-    certifyUs.insert(certifyUs.end(), r.certifyUs.begin(), r.certifyUs.end());
-  }
-  json j = rti.json();
+  for (std::size_t s = 0; s < d.rtisByStatus.size(); ++s)
+    if (d.rtisByStatus[s] > 0) statuses[to_string(static_cast<RtiStatus>(s))] = d.rtisByStatus[s];
   j["rti_status"] = statuses;
-  j["violating_runs"] = violating;
-  j["max_violation"] = maxViol;
-  j["constraint_max"] = constraintMax;
-  j["final_error"] = percentileJson(finalErr);
-  j["tracking_cost"] = percentileJson(trackCost);
-  j["tracking_cost"]["mean"] = trackCost.empty()
-                                   ? 0.0
-                                   : std::accumulate(trackCost.begin(), trackCost.end(), 0.0) /
-                                         static_cast<double>(trackCost.size());
-  j["tracking_cost_per_run"] = trackCost;  // run r under the same disturbance in every mode
-  j["input_bound_violations"] = inputViol;
-  j["fallbacks"] = fallbacks;
-  j["rti_failures"] = rtiFail;
-  j["samples"] = samples;
-  j["sample_us"] = percentileJson(sampleUs);
+  j["violating_runs"] = d.violatingRuns;
+  j["max_violation"] = d.maxViolation;
+  j["constraint_max"] = d.constraintMax;
+  j["final_error"] = percentileJson(d.finalError.percentiles());
+  j["tracking_cost"] = percentileJson(d.trackingCost.percentiles());
+  j["tracking_cost"]["mean"] = d.trackingCost.mean();
+  // Run r of the recorded sample, under the same disturbance in every mode.
+  std::vector<double> recordedCost;
+  for (const RunResult& r : c.recorded) recordedCost.push_back(r.trackingCost);
+  j["tracking_cost_per_run"] = recordedCost;
+  json worst = json::object();
+  for (const auto& [name, f] : RunDigest::kWorst) {
+    if (!tube && f == &RunDigest::worstTubeRatio) continue;
+    if ((d.*f).run >= 0) worst[name] = {{"run", (d.*f).run}, {"value", (d.*f).value}};
+  }
+  j["worst_runs"] = worst;
+  j["percentile_error"] = d.finalError.relativeError();
+  j["input_bound_violations"] = sum(&RunResult::inputViolations);
+  j["fallbacks"] = sum(&RunResult::fallbacks);
+  j["rti_failures"] = sum(&RunResult::rtiFailures);
+  j["samples"] = sum(&RunResult::samples);
+  j["sample_us"] = percentileJson(d.sampleUs.percentiles());
   const RunResult& n = c.nominal;
   j["nominal"] = {
       {"violated", n.violated()},          {"max_violation", std::max(0.0, n.maxExcess)},
@@ -107,34 +79,35 @@ json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
   if (!tube) {
     // Past the wall the hard CE QP is infeasible (relaxed) and the soft one cuts into it
     // (softened): neither is a plain "ok" sample.
-    j["relaxed_qps"] = relaxed;
-    j["softened_samples"] = softened;
-    j["max_slack"] = maxSlack;
+    j["relaxed_qps"] = sum(&RunResult::relaxedQps);
+    j["softened_samples"] = sum(&RunResult::softenedSamples);
+    j["max_slack"] = d.maxSlack;
     j["nominal"]["relaxed_qps"] = n.relaxedQps;
     j["nominal"]["softened_samples"] = n.softenedSamples;
     j["nominal"]["samples"] = n.samples;
   }
   if (tube) {
-    j["tube_exits"] = exits;
-    j["max_tube_ratio"] = maxRatio;
+    j["tube_exits"] = sum(&RunResult::tubeExits);
+    j["max_tube_ratio"] = d.maxTubeRatio;
     j["exit_tol"] = exitTol;
-    j["certification_failures"] = certFail;
-    j["handover_rejects"] = rejects;
-    j["expired_steps"] = expired;
-    j["certify_us"] = percentileJson(certifyUs);
+    j["certification_failures"] = sum(&RunResult::certificationFailures);
+    j["handover_rejects"] = sum(&RunResult::handoverRejects);
+    j["expired_steps"] = sum(&RunResult::expiredSteps);
+    j["certify_us"] = percentileJson(d.certifyUs.percentiles());
     json causes = json::object();
-    for (int i = 1; i < 6; ++i) causes[to_string(static_cast<CertifyStatus>(i))] = byCause[i];
+    for (int i = 1; i < 6; ++i)
+      causes[to_string(static_cast<CertifyStatus>(i))] = d.certifyFailureByCause[i];
     j["certification_failures_by_cause"] = causes;
-    j["certification_failures_in_tail"] = inTail;
-    j["handover"] = {{"enclose", byMethod[0]},
-                     {"inherit", byMethod[1]},
-                     {"fuse", byMethod[2]},
-                     {"no_set", hoFail},
-                     {"rejects", rejects}};
-    j["tail_steps"] = tailSteps;
-    j["terminal_set_steps"] = terminalSteps;
-    j["tubes_ending_in_terminal_set"] = endless;
-    j["invalid_measurements"] = invalid;
+    j["certification_failures_in_tail"] = sum(&RunResult::certifyFailureInTail);
+    j["handover"] = {{"enclose", d.handoverByMethod[0]},
+                     {"inherit", d.handoverByMethod[1]},
+                     {"fuse", d.handoverByMethod[2]},
+                     {"no_set", sum(&RunResult::handoverFailures)},
+                     {"rejects", sum(&RunResult::handoverRejects)}};
+    j["tail_steps"] = sum(&RunResult::tailSteps);
+    j["terminal_set_steps"] = sum(&RunResult::terminalSteps);
+    j["tubes_ending_in_terminal_set"] = sum(&RunResult::endlessTubes);
+    j["invalid_measurements"] = sum(&RunResult::invalidMeasurements);
     j["nominal"]["tube_exits"] = n.tubeExits;
     j["nominal"]["max_tube_ratio"] = n.maxTubeRatio;
   }
@@ -255,8 +228,8 @@ void writeTrajectories(const fs::path& p, const ControllerResult& c, int recordR
     }
   };
   put(-1, c.nominal);
-  for (int r = 0; r < std::min<int>(recordRuns, static_cast<int>(c.runs.size())); ++r)
-    put(r, c.runs[static_cast<std::size_t>(r)]);
+  for (int r = 0; r < std::min<int>(recordRuns, static_cast<int>(c.recorded.size())); ++r)
+    put(r, c.recorded[static_cast<std::size_t>(r)]);
   w.close();
 }
 
@@ -424,6 +397,7 @@ int runRun(const RunArgs& a, std::ostream& out, std::ostream& err) {
   ScenarioConfig cfg = resolveConfig(a);
   const std::string source = a.config.empty() ? "embedded default" : a.config;
   ScenarioRunOptions opt = campaignOptions(cfg, a.controller, a.jobs, source);
+  if (a.recordRuns >= 0) opt.recordRuns = a.recordRuns;
   const auto [shard, shards] = a.shard.empty() ? std::pair{0, 1} : parseShard(a.shard);
   fs::path dir = a.out.empty() ? fs::path("results") / cfg.scenario : fs::path(a.out);
   if (a.out.empty() && !a.shard.empty())

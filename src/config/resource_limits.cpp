@@ -108,13 +108,16 @@ std::vector<MemoryPart> estimateMemory(const ScenarioConfig& c, const MemoryShap
     // certification) times twice; vectors grow to at most twice their size.
     const double perSample =
         l.iterations * (sizeof(RtiInfo) + 6 * sizeof(double)) + (isTube ? 4 : 2) * sizeof(double);
-    parts.push_back(
-        {culprit({{"sim.runs", runs / d.sim.runs},
-                  {"sim.duration", s.duration / d.sim.duration},
-                  {p + ".period", dl.period / l.period},
-                  {p + ".iterations", double(l.iterations) / dl.iterations}}),
-         "the results of " + str(runs + 1) + " runs of " + str(samples) + " " + p + " MPC samples",
-         (runs + 1) * (sizeof(RunResult) + 2 * samples * perSample)});
+    // A run's full result lives until it is folded into the digest (sim/run_digest.hpp): the
+    // runs in flight and those waiting for an earlier one, about twice the workers, plus the
+    // recorded ones; the digest's sketches hold a few thousand buckets whatever the count.
+    const double held = std::min(runs + 1, 2 * workers + recorded);
+    parts.push_back({culprit({{"sim.duration", s.duration / d.sim.duration},
+                              {p + ".period", dl.period / l.period},
+                              {p + ".iterations", double(l.iterations) / dl.iterations}}),
+                     "the results of " + str(held) + " runs held at once, of " + str(samples) +
+                         " " + p + " MPC samples",
+                     held * (sizeof(RunResult) + 2 * samples * perSample) + 10 * 4096 * 8});
 
     const double rowHeap =
         isTube ? (2 * kNx + kNx + kNu) * 8 + 4 * kMalloc : (kNx + kNu) * 8 + 2 * kMalloc;

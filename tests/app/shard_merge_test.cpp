@@ -1,11 +1,15 @@
 // `tubempc run --shard I/N` and `tubempc merge` (docs/run.md, "Campaigns on many machines"):
 // a campaign run in shards and merged gives the unsplit run's results (every figure that is
-// not a wall-clock time equal, every CSV byte for byte), the merged timings are the
-// percentiles of the samples the shards stored, and merge refuses what is not one campaign.
+// not a wall-clock time equal, means to round-off, every CSV byte for byte), the merged timings
+// are the percentiles of the sketches the shards stored (recomputed here from the files), a
+// shard's file does not grow with its runs, and merge refuses what is not one campaign.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -32,6 +36,55 @@ std::string slurp(const fs::path& p) {
   std::stringstream s;
   s << in.rdbuf();
   return s.str();
+}
+
+// Equal JSON, but for means (sums folded shard by shard), equal to 1e-12 relative.
+void expectSameSummary(const json& a, const json& b, const std::string& at = "") {
+  if (a.is_object() && b.is_object()) {
+    for (auto& [k, v] : a.items()) {
+      ASSERT_TRUE(b.contains(k)) << at << "/" << k;
+      if (k == "mean" && v.is_number())
+        EXPECT_NEAR(v.get<double>(), b.at(k).get<double>(), 1e-12 * std::fabs(v.get<double>()))
+            << at << "/" << k;
+      else
+        expectSameSummary(v, b.at(k), at + "/" + k);
+    }
+    EXPECT_EQ(a.size(), b.size()) << at;
+  } else {
+    EXPECT_EQ(a, b) << at;
+  }
+}
+
+// The q-quantile of the sum of sketches as stored in partial.json (core/quantile_sketch.hpp:
+// bucket i stands for 2 gamma^i / (gamma + 1), clamped to the exact extremes), for positive
+// values, written apart from the sketch's own code.
+double storedQuantile(const std::vector<json>& sketches, double q) {
+  std::map<int, long long> buckets;
+  long long n = 0;
+  double lo = INFINITY, hi = -INFINITY, a = 0;
+  for (const json& s : sketches) {
+    a = s.at("relative_error").get<double>();
+    n += s.at("counts")[0].get<long long>();
+    EXPECT_EQ(s.at("counts")[2], 0);  // no zeros
+    EXPECT_TRUE(s.at("negative")[1].empty());
+    if (s.at("counts")[0] == 0) continue;
+    lo = std::min(lo, s.at("min").get<double>());
+    hi = std::max(hi, s.at("max").get<double>());
+    const int first = s.at("positive")[0].get<int>();
+    const auto& c = s.at("positive")[1];
+    for (std::size_t k = 0; k < c.size(); ++k)
+      buckets[first + static_cast<int>(k)] += c[k].get<long long>();
+  }
+  const long long rank = std::clamp<long long>(static_cast<long long>(std::ceil(q * n)), 1, n);
+  if (rank == n) return hi;
+  if (rank == 1) return lo;
+  const double gamma = (1 + a) / (1 - a);
+  long long seen = 0;
+  for (const auto& [i, c] : buckets) {
+    seen += c;
+    if (rank <= seen) return std::clamp(2 * std::pow(gamma, i) / (gamma + 1), lo, hi);
+  }
+  return NAN;
 }
 
 // The summary without what measures wall-clock time or how the work was split.
@@ -68,30 +121,53 @@ TEST(ShardMerge, MergedShardsEqualTheUnsplitRun) {
   const json a = json::parse(slurp(whole / "summary.json"));
   const json b = json::parse(slurp(merged / "summary.json"));
   EXPECT_EQ(b.at("merged_shards"), 3);
-  EXPECT_EQ(withoutTimings(a), withoutTimings(b));
+  expectSameSummary(withoutTimings(a), withoutTimings(b));
   EXPECT_EQ(a.at("tube").at("tracking_cost_per_run"), b.at("tube").at("tracking_cost_per_run"));
+  EXPECT_EQ(a.at("tube").at("tracking_cost_per_run").size(), 5u);
   for (const char* f : {"trajectories_ce.csv", "trajectories_tube.csv", "tubes.csv", "config.toml"})
     EXPECT_EQ(slurp(whole / f), slurp(merged / f)) << f;
 
-  // The merged RTI and sample timings are the percentiles of the shards' stored samples, read
-  // back here from the partial files (the merge is exact: nothing is re-measured or averaged).
+  // The merged RTI and sample timings are the percentiles of the sketches the shards stored,
+  // read back here from the partial files (the merge adds bucket counts: nothing re-measured).
   for (const char* c : {"ce", "tube"}) {
-    std::vector<double> rti, sample;
+    std::vector<json> rti, sample;
     for (const fs::path& s : shards) {
       const json p = json::parse(slurp(s / "partial.json"));
-      for (const json& r : p.at(c).at("runs")) {
-        for (const json& i : r.at("rti")) rti.push_back(i[7].get<double>() + i[9].get<double>());
-        for (const json& t : r.at("sample_us")) sample.push_back(t.get<double>());
-      }
+      rti.push_back(p.at(c).at("digest").at("sketches").at("rti_us"));
+      sample.push_back(p.at(c).at("digest").at("sketches").at("sample_us"));
     }
-    const auto pr = tubempc::percentiles(rti);
-    EXPECT_EQ(b.at(c).at("rti_us").at("median").get<double>(), pr.median) << c;
-    EXPECT_EQ(b.at(c).at("rti_us").at("p99").get<double>(), pr.p99) << c;
-    EXPECT_EQ(b.at(c).at("rti_us").at("max").get<double>(), pr.max) << c;
-    EXPECT_EQ(static_cast<std::size_t>(b.at(c).at("rtis").get<int>()), rti.size()) << c;
-    if (b.at(c).contains("sample_us"))
-      EXPECT_EQ(b.at(c).at("sample_us").at("p99").get<double>(), tubempc::percentiles(sample).p99);
+    long long rtis = 0;
+    for (const json& s : rti) rtis += s.at("counts")[0].get<long long>();
+    EXPECT_EQ(b.at(c).at("rtis").get<long long>(), rtis) << c;
+    EXPECT_GT(rtis, 0) << c;
+    for (const auto& [q, key] :
+         {std::pair{0.5, "median"}, std::pair{0.99, "p99"}, std::pair{1.0, "max"}})
+      EXPECT_DOUBLE_EQ(b.at(c).at("rti_us").at(key).get<double>(), storedQuantile(rti, q))
+          << c << key;
+    EXPECT_DOUBLE_EQ(b.at(c).at("sample_us").at("p99").get<double>(), storedQuantile(sample, 0.99))
+        << c;
   }
+}
+
+// A shard's file holds digests and the recorded runs only: ten times the runs, about the same
+// size (the sketches gain a few buckets).
+TEST(ShardMerge, AShardsFileDoesNotGrowWithItsRuns) {
+  std::uintmax_t bytes[2] = {0, 0};
+  const int runs[2] = {3, 30};  // shard 1 of 2 (no nominal run) of 6 and of 60 runs
+  for (int k = 0; k < 2; ++k) {
+    const fs::path d = scratch("size" + std::to_string(k));
+    const auto r =
+        runApp("run " + kPendulum + " --runs " + std::to_string(2 * runs[k]) +
+               " --controller tube --record-runs 2 --jobs 2 --shard 1/2 --no-figures -q --out " +
+               d.string());
+    ASSERT_EQ(r.status, 0) << r.out;
+    bytes[k] = fs::file_size(d / "partial.json");
+    const json p = json::parse(slurp(d / "partial.json"));
+    EXPECT_EQ(p.at("tube").at("digest").at("runs"), runs[k]);
+    EXPECT_EQ(p.at("tube").at("recorded").size(), 0u);  // runs 0 and 1 are shard 0's
+  }
+  EXPECT_LT(static_cast<double>(bytes[1]), 1.3 * static_cast<double>(bytes[0]))
+      << bytes[0] << " -> " << bytes[1] << " bytes";
 }
 
 TEST(ShardMerge, MergeRefusesWhatIsNotOneCampaign) {
@@ -130,11 +206,18 @@ TEST(ShardMerge, MergeRefusesWhatIsNotOneCampaign) {
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.out.find("not a shard's partial result"), std::string::npos) << r.out;
   json p = json::parse(slurp(fs::path(d[1]) / "partial.json"));
-  p["tube"]["runs"] = json::array();  // shard 1 of 2 runs in 3 holds run 0: now none
+  p["tube"]["digest"]["runs"] = 0;  // shard 1 of 2 runs in 3 holds run 0: now none
   std::ofstream(bad) << p.dump();
   r = runApp("merge " + d[0] + " " + bad.string() + " " + d[2] + out);
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.out.find("holds 0 runs, not 1"), std::string::npos) << r.out;
+  // A sketch whose bucket counts do not add up to its count.
+  p = json::parse(slurp(fs::path(d[1]) / "partial.json"));
+  p["tube"]["digest"]["sketches"]["rti_us"]["counts"][0] = 1;
+  std::ofstream(bad) << p.dump();
+  r = runApp("merge " + d[0] + " " + bad.string() + " " + d[2] + out);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.out.find("do not add up"), std::string::npos) << r.out;
   // What the merge of the three accepts.
   EXPECT_EQ(runApp("merge " + d[0] + " " + d[1] + " " + d[2] + out).status, 0);
 }

@@ -446,10 +446,14 @@ TEST(MemoryEstimate, ScalesWithItsKeysAndMatchesTheRunOptions) {
   const double base = total(c, shape);
   EXPECT_GT(base, 1e6);  // the default: some MB
   EXPECT_LT(base, 1e9);
-  // The results grow linearly with the runs (and their key is sim.runs).
+  // The results do not grow with the runs (they are folded into a digest as they finish),
+  // only with the recorded ones and the workers.
   const double r1 = part(c, shape, "tube MPC samples");
-  c.sim.runs = 2 * c.sim.runs + 1;
-  EXPECT_NEAR(part(c, shape, "tube MPC samples") / r1, 2.0, 1e-9);
+  c.sim.runs = 1000000;
+  EXPECT_EQ(part(c, shape, "tube MPC samples"), r1);
+  MemoryShape moreRecorded = shape;
+  moreRecorded.recordRuns = 2 * shape.recordRuns;
+  EXPECT_GT(part(c, moreRecorded, "tube MPC samples"), 1.5 * r1);
   // Each worker thread has its own publication buffers and solvers.
   c = ScenarioConfig{};
   MemoryShape four = shape;

@@ -65,6 +65,7 @@ struct RunArgs {
   long long seed = -1;              ///< >= 0 overrides sim.seed
   std::string controller = "both";  ///< ce | tube | tube-zo (zero-order tube mode) | both
   int jobs = 0;                     ///< worker threads; 0: one per core
+  int recordRuns = -1;              ///< >= 0: disturbed runs kept in full (default 50)
   bool figures = true;              ///< call scripts/figures.py (embedded) for the PNGs
   bool progress = true;             ///< progress on `err`
   /// "I/N": run shard I of N of the campaign and write DIR/partial.json only (docs/run.md,

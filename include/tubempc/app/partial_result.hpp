@@ -1,7 +1,8 @@
 // A shard's result (`tubempc run --shard I/N`) and the merge of all shards (`tubempc merge`),
-// docs/run.md "Campaigns on many machines". A shard stores every closed loop's RunResult with
-// its raw samples (every RTI's timings, every sample's and certification's time), so that the
-// merged summary, p99 figures included, is computed exactly as the unsplit run computes it.
+// docs/run.md "Campaigns on many machines". A shard stores each controller's digest of its runs
+// (sim/run_digest.hpp: exact counts and extremes, quantile sketches) and the full records of the
+// recorded runs in its range, so its file does not grow with the number of runs; the merge
+// folds the digests in shard order and has the unsplit run's counts and percentiles exactly.
 #pragma once
 #include <nlohmann/json.hpp>
 #include <string>
@@ -26,7 +27,8 @@ struct RunOutcome {
   ScenarioResult result;
 };
 
-/// The shard file (partial.json): format tag, settings, the shard's runs [first, last) and,
+/// The shard file (partial.json): format tag, settings, the digests of the shard's runs
+/// [first, last), its recorded runs and,
 /// for shard 0, the nominal runs, the Fig. 3 tube and the feedback-law timing. Non-finite
 /// numbers are written as the strings "inf", "-inf", "nan".
 nlohmann::json partialJson(const RunOutcome& o);

@@ -3,6 +3,7 @@
 // max of the whole RTI and of the feedback phase; medians and p99 of integration, condensing, QP
 // and the rest).
 #pragma once
+#include <cstdint>
 #include <nlohmann/json.hpp>
 #include <vector>
 
@@ -19,6 +20,28 @@ inline nlohmann::json percentileJson(const std::vector<double>& v) {
   return percentileJson(percentiles(v));
 }
 
+/// The RTI block of paper Table II from each column's percentiles: the whole RTI and the
+/// feedback phase (median / p99 / max), the phases' medians and p99.
+inline nlohmann::json rtiTableJson(const Percentiles& rti, const Percentiles& feedback,
+                                   const Percentiles& integrate, const Percentiles& condense,
+                                   const Percentiles& qp, const Percentiles& other,
+                                   std::int64_t rtis, std::int64_t failures) {
+  return {{"rti_us", percentileJson(rti)},
+          {"feedback_us", percentileJson(feedback)},
+          {"phases_us",
+           {{"integration", integrate.median},
+            {"condensing", condense.median},
+            {"qp", qp.median},
+            {"other", other.median}}},
+          {"phases_p99_us",
+           {{"integration", integrate.p99},
+            {"condensing", condense.p99},
+            {"qp", qp.p99},
+            {"other", other.p99}}},
+          {"rtis", rtis},
+          {"failed_rtis", failures}};
+}
+
 struct RtiSamples {
   std::vector<double> rti, feedback, integrate, condense, qp, other;
   int failures = 0;
@@ -33,22 +56,9 @@ struct RtiSamples {
     if (i.status != RtiStatus::Ok) ++failures;
   }
   nlohmann::json json() const {
-    auto med = [](const std::vector<double>& v) { return percentiles(v).median; };
-    auto p99 = [](const std::vector<double>& v) { return percentiles(v).p99; };
-    return {{"rti_us", percentileJson(rti)},
-            {"feedback_us", percentileJson(feedback)},
-            {"phases_us",
-             {{"integration", med(integrate)},
-              {"condensing", med(condense)},
-              {"qp", med(qp)},
-              {"other", med(other)}}},
-            {"phases_p99_us",
-             {{"integration", p99(integrate)},
-              {"condensing", p99(condense)},
-              {"qp", p99(qp)},
-              {"other", p99(other)}}},
-            {"rtis", rti.size()},
-            {"failed_rtis", failures}};
+    return rtiTableJson(percentiles(rti), percentiles(feedback), percentiles(integrate),
+                        percentiles(condense), percentiles(qp), percentiles(other),
+                        static_cast<std::int64_t>(rti.size()), failures);
   }
 };
 

@@ -10,13 +10,14 @@
 #include "tubempc/config/scenario.hpp"
 #include "tubempc/core/stats.hpp"
 #include "tubempc/sim/closed_loop.hpp"
+#include "tubempc/sim/run_digest.hpp"
 
 namespace tubempc {
 
 struct ScenarioRunOptions {
   int jobs = 1;
   bool ce = true, tube = true;  ///< which controllers (and-ed with the config's enabled)
-  int recordRuns = 50;          ///< disturbed runs whose trajectories are kept
+  int recordRuns = 50;          ///< disturbed runs whose full records are kept
   double recordEvery = 0.01;    ///< [s]
   /// A campaign split over machines (`tubempc run --shard I/N`, docs/run.md): this process runs
   /// shard `shard` of `shards`, the disturbed runs shardRuns() gives (same seeds as unsplit),
@@ -26,10 +27,16 @@ struct ScenarioRunOptions {
   std::function<void(int, int)> progress;
 };
 
+/// One controller's campaign, in memory independent of the number of runs (docs/run.md,
+/// "Campaigns in bounded memory").
 struct ControllerResult {
   bool ran = false;
-  RunResult nominal;            ///< disturbance "none"
-  std::vector<RunResult> runs;  ///< disturbed runs 0..runs-1
+  RunResult nominal;  ///< disturbance "none"
+  /// The recorded runs, full records with trajectories: runs 0..min(recordRuns, runs)-1 (of a
+  /// shard: those in its range; the others stay default). Runs are independent draws (seed +
+  /// r + 1), so these are a sample of the campaign seeded by sim.seed.
+  std::vector<RunResult> recorded;
+  RunDigest digest;  ///< every disturbed run (of a shard: its range), folded in run order
 };
 
 struct ScenarioResult {

@@ -4,6 +4,7 @@
 #pragma once
 #include <algorithm>
 #include <atomic>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <random>
@@ -126,8 +127,29 @@ ScenarioResult runScenarioWith(const M& m, const Bounder& bounder, const Scenari
   }
   res.ce.ran = doCe;
   res.tube.ran = doTube;
-  res.ce.runs.resize(doCe ? cfg.sim.runs : 0);
-  res.tube.runs.resize(doTube ? cfg.sim.runs : 0);
+  // Finished runs wait here until every earlier run of their controller is folded into its
+  // digest: the digest is then the same for any number of workers (its sums are ordered).
+  const int recorded = std::min(std::max(0, opt.recordRuns), cfg.sim.runs);
+  struct Fold {
+    int next;
+    std::map<int, RunResult> waiting;
+  } folds[2] = {{first, {}}, {first, {}}};
+  std::mutex foldMutex;
+  for (ControllerResult* cr : {&res.ce, &res.tube})
+    if (cr->ran) cr->recorded.resize(static_cast<std::size_t>(recorded));
+  auto fold = [&](int controller, int run, RunResult&& rr) {
+    std::lock_guard<std::mutex> g(foldMutex);
+    Fold& f = folds[controller];
+    ControllerResult& cr = controller == 0 ? res.ce : res.tube;
+    f.waiting.emplace(run, std::move(rr));
+    while (!f.waiting.empty() && f.waiting.begin()->first == f.next) {
+      auto node = f.waiting.extract(f.waiting.begin());
+      cr.digest.add(node.key(), node.mapped());
+      if (node.key() < recorded)
+        cr.recorded[static_cast<std::size_t>(node.key())] = std::move(node.mapped());
+      ++f.next;
+    }
+  };
   std::atomic<int> next{0}, done{0};
   std::mutex errMutex;
   std::string error;
@@ -153,11 +175,10 @@ ScenarioResult runScenarioWith(const M& m, const Bounder& bounder, const Scenari
           rr = runTubeLoop(c, initialTube, x0, xref, {cfg.tube.loop.period, cfg.tube.loop.delay},
                            lo);
         }
-        ControllerResult& cr = tk.controller == 0 ? res.ce : res.tube;
         if (nominal)
-          cr.nominal = std::move(rr);
+          (tk.controller == 0 ? res.ce : res.tube).nominal = std::move(rr);
         else
-          cr.runs[static_cast<std::size_t>(tk.run)] = std::move(rr);
+          fold(tk.controller, tk.run, std::move(rr));
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> g(errMutex);
         if (error.empty()) error = e.what();
