@@ -23,6 +23,11 @@ inline void rotateColumns(double* __restrict a, double* __restrict b, int len, d
   }
 }
 
+// y(0:len) -= a x(0:len); restrict-qualified, so it vectorises without an alias check.
+inline void subtractScaled(double* __restrict y, const double* __restrict x, int len, double a) {
+  for (int i = 0; i < len; ++i) y[i] -= a * x[i];
+}
+
 // c, s of the rotation zeroing b against a; returns h = |(a, b)|. The operands are entries
 // of J^T n or R, far from overflow, so the plain formula beats std::hypot.
 inline double givens(double a, double b, double& c, double& s) {
@@ -44,17 +49,21 @@ bool DenseQpSolver::sameHessian(const MatXX& H) const {
 
 void DenseQpSolver::findCoupled(const MatXX& H) {
   // Index j is coupled if column j of the upper triangle has a nonzero above the diagonal or
-  // row j does (NaN counts as nonzero). The scans stop at the first nonzero, so a dense H
-  // costs O(n) here; rows are only scanned for indices whose column was all zero.
-  nb_ = 0;
-  for (int j = 0; j < n_; ++j) {
-    bool c = !opt_.exploitStructure;
+  // row j does (NaN counts as nonzero). One pass down the columns (contiguous), four entries
+  // per test; only a column with a nonzero is walked entry by entry to mark its rows.
+  std::fill(coupled_.begin(), coupled_.end(), static_cast<std::uint8_t>(!opt_.exploitStructure));
+  for (int j = 1; j < n_ && opt_.exploitStructure; ++j) {
     const double* hj = H.col(j).data();
-    for (int i = 0; i < j && !c; ++i) c = hj[i] != 0.0;
-    for (int k = j + 1; k < n_ && !c; ++k) c = H(j, k) != 0.0;
-    coupled_[j] = c;
-    if (c) blk_[nb_++] = j;
+    int i = 0;
+    while (i + 4 <= j &&
+           (hj[i] == 0.0) & (hj[i + 1] == 0.0) & (hj[i + 2] == 0.0) & (hj[i + 3] == 0.0))
+      i += 4;
+    for (; i < j; ++i)
+      if (!(hj[i] == 0.0)) coupled_[i] = coupled_[j] = 1;
   }
+  nb_ = 0;
+  for (int j = 0; j < n_; ++j)
+    if (coupled_[j]) blk_[nb_++] = j;
 }
 
 bool DenseQpSolver::factorBlock(const MatXX& H, double pivotMin) {
@@ -224,7 +233,7 @@ void DenseQpSolver::backSolveR(VecX& y) const {
     const double* ri = R_.col(i).data();
     const double yi = yp[i] / ri[i];
     yp[i] = yi;
-    for (int k = 0; k < i; ++k) yp[k] -= yi * ri[k];
+    subtractScaled(yp, ri, i, yi);
   }
 }
 

@@ -9,6 +9,71 @@
 namespace tubempc {
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// y += a0 c0 + a1 c1 + a2 c2 + a3 c3 (length len): y is loaded and stored once per four
+// columns; restrict-qualified, so it vectorises without alias checks.
+inline void axpy4(double* __restrict y, const double* __restrict c0, const double* __restrict c1,
+                  const double* __restrict c2, const double* __restrict c3, const double* a,
+                  int len) {
+  const double a0 = a[0], a1 = a[1], a2 = a[2], a3 = a[3];
+  for (int i = 0; i < len; ++i) y[i] += a0 * c0[i] + a1 * c1[i] + a2 * c2[i] + a3 * c3[i];
+}
+inline void axpy1(double* __restrict y, const double* __restrict c, double a, int len) {
+  for (int i = 0; i < len; ++i) y[i] += a * c[i];
+}
+
+// s += A dx over the nonzero entries of dx, four columns at a time (docs/qp.md, "Row
+// values").
+void addColumns(const MatXX& A, const VecX& dx, VecX& s) {
+  const int n = static_cast<int>(A.cols()), nc = static_cast<int>(A.rows());
+  const double* cols[4];
+  double a[4];
+  int cnt = 0;
+  for (int k = 0; k < n; ++k) {
+    if (dx(k) == 0.0) continue;
+    cols[cnt] = A.col(k).data();
+    a[cnt] = dx(k);
+    if (++cnt == 4) {
+      axpy4(s.data(), cols[0], cols[1], cols[2], cols[3], a, nc);
+      cnt = 0;
+    }
+  }
+  for (int j = 0; j < cnt; ++j) axpy1(s.data(), cols[j], a[j], nc);
+}
+
+// The inactive constraint (bounds first, then rows of A) farthest past its bound, measured
+// as distance to its hyperplane, among those violated by more than primalTol (|a_k| +
+// |bound|); the first of equal scores wins. -1 if none. Bounds and rows in separate loops:
+// a bound's value is x_k and its norm 1.
+int mostViolated(const DenseQp& qp, const ActiveSide* side, const VecX& x, const VecX& s,
+                 const VecX& rowNorm, double tol, int& sign) {
+  const int n = qp.nv(), nc = qp.nc();
+  int p = -1;
+  double best = 0.0;
+  for (int k = 0; k < n; ++k) {
+    if (side[k] != ActiveSide::Inactive) continue;
+    const double lo = qp.lb(k), hi = qp.ub(k);
+    const double vLo = lo - x(k), vHi = x(k) - hi;  // -inf / NaN-free: bounds are not NaN
+    if (vLo > tol * (1.0 + std::abs(lo))) {
+      if (vLo > best) best = vLo, p = k, sign = 1;
+    } else if (vHi > tol * (1.0 + std::abs(hi))) {
+      if (vHi > best) best = vHi, p = k, sign = -1;
+    }
+  }
+  for (int r = 0; r < nc; ++r) {
+    if (side[n + r] != ActiveSide::Inactive) continue;
+    const double nrm = rowNorm(r), lo = qp.lbA(r), hi = qp.ubA(r);
+    const double vLo = lo - s(r), vHi = s(r) - hi;
+    if (vLo > tol * (nrm + std::abs(lo))) {
+      const double score = nrm > 0 ? vLo / nrm : kInf;
+      if (score > best) best = score, p = n + r, sign = 1;
+    } else if (vHi > tol * (nrm + std::abs(hi))) {
+      const double score = nrm > 0 ? vHi / nrm : kInf;
+      if (score > best) best = score, p = n + r, sign = -1;
+    }
+  }
+  return p;
+}
 }  // namespace
 
 DenseQpSolver::DenseQpSolver(int nv, int nc, QpOptions options) : n_(nv), nc_(nc), opt_(options) {
@@ -235,29 +300,28 @@ QpStatus DenseQpSolver::run(const DenseQp& qp) {
   finishStartSet(qp);
   haveIterate_ = true;
 
-  const int m = n_ + nc_;
   const double tol = opt_.primalTol;
+  // Row values s = A x: one product here, then s += A dx before each scan, dx the steps
+  // since the last scan on the free variables only (docs/qp.md, "Row values").
+  if (nc_ > 0) s_.noalias() = qp.A * x_;
+  sAtX_ = true;
+  dx_.setZero();
+  bool pending = false;  // dx_ holds steps not yet in s_
   for (;;) {
-    // Most violated constraint, measured as distance to its hyperplane.
-    if (nc_ > 0) s_.noalias() = qp.A * x_;
-    sAtX_ = true;
-    int p = -1, sign = 0;
-    double best = 0.0;
-    for (int k = 0; k < m; ++k) {
-      if (side_[k] != ActiveSide::Inactive) continue;
-      const double val = k < n_ ? x_(k) : s_(k - n_);
-      const double nrm = k < n_ ? 1.0 : rowNorm_(k - n_);
-      const double lo = lower(qp, k), hi = upper(qp, k);
-      const double vLo = lo - val, vHi = val - hi;  // -inf / NaN-free: bounds are not NaN
-      if (vLo > tol * (nrm + std::abs(lo))) {
-        const double score = nrm > 0 ? vLo / nrm : kInf;
-        if (score > best) best = score, p = k, sign = 1;
-      } else if (vHi > tol * (nrm + std::abs(hi))) {
-        const double score = nrm > 0 ? vHi / nrm : kInf;
-        if (score > best) best = score, p = k, sign = -1;
-      }
+    if (pending) {
+      addColumns(qp.A, dx_, s_);
+      dx_.setZero();
+      pending = false;
     }
-    if (p < 0) break;
+    // Most violated constraint, measured as distance to its hyperplane.
+    int sign = 0;
+    const int p = mostViolated(qp, side_.data(), x_, s_, rowNorm_, tol, sign);
+    if (p < 0) {
+      // The final checks reuse A x: exact again (the updates drift by ulps), as before.
+      if (nc_ > 0 && !sAtX_) s_.noalias() = qp.A * x_;
+      sAtX_ = true;
+      break;
+    }
 
     const double lo = lower(qp, p), hi = upper(qp, p);
     const bool eq = lo == hi;
@@ -295,7 +359,14 @@ QpStatus DenseQpSolver::run(const DenseQp& qp) {
       const double t2 = std::max(0.0, (bp - valp) / d_.tail(n_ - q).squaredNorm());
       const double t = std::min(t1, t2);
       x_ += t * z_;
-      sAtX_ = false;
+      if (t != 0.0 && nc_ > 0) {
+        // z = J2 J2^T n_p is zero, to round-off, at every active bound: only the free
+        // variables move the rows.
+        for (int k = 0; k < n_; ++k)
+          if (side_[k] == ActiveSide::Inactive) dx_(k) += t * z_(k);
+        pending = true;
+        sAtX_ = false;
+      }
       u_.head(q) -= t * r_.head(q);
       up += t;
       if (t2 <= t1) {  // full step: p becomes active
