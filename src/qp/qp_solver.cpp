@@ -359,7 +359,7 @@ QpStatus DenseQpSolver::run(const DenseQp& qp) {
       const double t2 = std::max(0.0, (bp - valp) / d_.tail(n_ - q).squaredNorm());
       const double t = std::min(t1, t2);
       x_ += t * z_;
-      if (t != 0.0 && nc_ > 0) {
+      if (t != 0.0) {
         // z = J2 J2^T n_p is zero, to round-off, at every active bound: only the free
         // variables move the rows.
         for (int k = 0; k < n_; ++k)
