@@ -450,36 +450,51 @@ class TubeJacobian {
 
     // d/dlambda, d/dkappa.
     const double il2 = 1.0 / (lam * lam), ik2 = 1.0 / (kap * kap);
+    double* const jl = J.col(nz + Layout::kLambda).data() + nx;
+    double* const jk = J.col(nz + Layout::kKappa).data() + nx;
     for (int r = 0, k = 0; r < nx; ++r)
       for (int s = r; s < nx; ++s, ++k) {
-        J(nx + k, nz + Layout::kLambda) = terms.BWB(k) - il2 * Q(r, s);
-        J(nx + k, nz + Layout::kKappa) = Om(r, s) - ik2 * Q(r, s);
+        jl[k] = terms.BWB(k) - il2 * Q(r, s);
+        jk[k] = Om(r, s) - ik2 * Q(r, s);
       }
 
-    // d/dK_ij: T1 = -(G e_i)(Q e_j)^T, dQ' = T1 + T1^T; G's nonzeros are fixed.
+    // The sums below add into zeros, each entry once but the ones noted, so a T1 entry
+    // T1(i, i) counted twice in T1 + T1^T is added twice: (0 + t) + t = 0 + 2 t exactly.
+    // d/dK_ij: T1 = -(G e_i)(Q e_j)^T, dQ' = T1 + T1^T; G's nonzeros are fixed. The entries
+    // (r, r') of two rows of G take both rows' terms, in the order of the rows.
     for (int i = 0; i < nu; ++i)
       for (int j = 0; j < nx; ++j) {
-        const int col = nz + Layout::kIndex(i, j);
+        double* const jc = J.col(nz + Layout::kIndex(i, j)).data() + nx;
+        const double* const qj = Q.col(j).data();
         for (int t = 0; t < gNnz_[i]; ++t) {
           const int r = gRows_[i][t];
+          const int* const row = symRow(r);
           const double g = -sys.G(r, i);
-          for (int s = 0; s < nx; ++s) addSym(J, r, s, col, g * Q(s, j));
+          for (int s = 0; s < nx; ++s) jc[row[s]] += g * qj[s];
+          jc[row[r]] += g * qj[r];
         }
       }
 
-    // d/dQ_ab: T1 = Acl E_ab, dQ' = T1 + T1^T + c E_ab (+ bounder terms below).
-    for (int a = 0; a < nx; ++a)
-      for (int b = a; b < nx; ++b) {
-        const int col = nx + kSym.at(a, b);
+    // d/dQ_ab: T1 = Acl E_ab, dQ' = T1 + T1^T + c E_ab (+ bounder terms below): the terms of
+    // column a of Acl along row b of dQ', of column b along row a. Only entry (a, b) takes
+    // two, Acl(a, a) then Acl(b, b), as the sums by i took them.
+    for (int a = 0, col = nx; a < nx; ++a)
+      for (int b = a; b < nx; ++b, ++col) {
+        double* const jc = J.col(col).data() + nx;
+        const double* const aa = Acl.col(a).data();
+        const int* const ra = symRow(a);
         if (a == b) {
-          for (int i = 0; i < nx; ++i) addSym(J, i, a, col, Acl(i, a));
+          for (int i = 0; i < nx; ++i) jc[ra[i]] += aa[i];
+          jc[ra[a]] += aa[a];
         } else {
-          for (int i = 0; i < nx; ++i) {
-            addSym(J, i, b, col, Acl(i, a));
-            addSym(J, i, a, col, Acl(i, b));
-          }
+          const double* const ab = Acl.col(b).data();
+          const int* const rb = symRow(b);
+          for (int i = 0; i < nx; ++i) jc[rb[i]] += aa[i];
+          jc[rb[b]] += aa[b];
+          for (int i = 0; i < nx; ++i) jc[ra[i]] += ab[i];
+          jc[ra[a]] += ab[a];
         }
-        J(nx + kSym.at(a, b), col) += c;
+        jc[col - nx] += c;
       }
 
     // d/dq_j through A(q) and B(q): second derivatives of f along the traced directions.
@@ -511,10 +526,8 @@ class TubeJacobian {
  private:
   static constexpr jacobian_detail::SymTables<nx> kSym{};
 
-  // Adds the entry T1(i, j) = val of a matrix T1 to the packed column of T1 + T1^T.
-  static void addSym(Eigen::Ref<Eigen::MatrixXd>& J, int i, int j, int col, double val) {
-    J(nx + kSym.at(i, j), col) += (i == j) ? 2.0 * val : val;
-  }
+  // The packed indices of row r of a symmetric matrix: entry (r, s) at symRow(r)[s].
+  static const int* symRow(int r) { return kSym.idx.data() + r * nx; }
 
   bool traceBounder(const Vec<nx>& q, const Mat<nx, nx>& Q, Mat<nx, nx>& Om,
                     std::array<int, nb>& dirs, int& nd) const {
@@ -594,9 +607,9 @@ class TubeJacobian {
         }
       }
       if (!any) continue;
-      const int col = outer[p];
-      for (int r = 0; r < nx; ++r)
-        for (int s = r; s < nx; ++s) J(nx + kSym.at(r, s), col) += Mj(r, s) + Mj(s, r);
+      double* const jc = J.col(outer[p]).data() + nx;
+      for (int r = 0, k = 0; r < nx; ++r)
+        for (int s = r; s < nx; ++s, ++k) jc[k] += Mj(r, s) + Mj(s, r);
     }
   }
 
@@ -648,9 +661,11 @@ class TubeJacobian {
   // J(., d) += kappa dOmega/dz_d over the nonzero derivatives of one pass.
   static void addBounder(const double* dOm, const int* dirs, int nd, double kap,
                          Eigen::Ref<Eigen::MatrixXd>& J) {
+    std::array<double*, kChunk> jc;
+    for (int t = 0; t < nd; ++t) jc[t] = J.col(dirs[t]).data() + nx;
     for (int k = 0; k < nQ; ++k)
       for (int t = 0; t < nd; ++t)
-        if (const double o = dOm[k * kChunk + t]; o != 0.0) J(nx + k, dirs[t]) += kap * o;
+        if (const double o = dOm[k * kChunk + t]; o != 0.0) jc[t][k] += kap * o;
   }
 
   Dyn dyn_;
