@@ -86,14 +86,25 @@ TUBEMPC_INLINE void stageLast(long n, const double* __restrict d, double* __rest
     X[i] += h6 * a[i];
   }
 }
+// stageLast() into another matrix: the step from X to out (no copy of X before the step).
+TUBEMPC_INLINE void stageLastTo(long n, const double* __restrict d, double* __restrict a,
+                                const double* __restrict X, double h6, double* __restrict out) {
+  TUBEMPC_SHORT_LOOP
+  for (long i = 0; i < n; ++i) {
+    a[i] += d[i];
+    out[i] = X[i] + h6 * a[i];
+  }
+}
 TUBEMPC_INLINE void stageSums(int stage, long n, const double* d, double* a, double* X, double ch,
-                              double h6, double* next) {
+                              double h6, double* next, double* out) {
   if (stage == 0)
     stageFirst(n, d, a, X, ch, next);
   else if (stage < 3)
     stageMiddle(n, d, a, X, ch, next);
-  else
+  else if (out == nullptr || out == X)
     stageLast(n, d, a, X, h6);
+  else
+    stageLastTo(n, d, a, X, h6, out);
 }
 
 // One row of dk for rows of a compile-time length NZ: the entries' sums as sparseRowProduct()
@@ -130,7 +141,7 @@ TUBEMPC_INLINE void fixedStage(const Rk4StageArgs& s) {
     fixedRow<NZ>(rowEnd[r] - e0, vals + e0, cols + e0, Xs, uBegin[r], uBegin[r + 1], uCols, J, ldJ,
                  r, dk + static_cast<long>(r) * NZ);
   }
-  stageSums(s.stage, static_cast<long>(n) * NZ, dk, s.a, s.X, s.ch, s.h6, s.next);
+  stageSums(s.stage, static_cast<long>(n) * NZ, dk, s.a, s.X, s.ch, s.h6, s.next, s.out);
 }
 // fixedStage<nz>() if nz is one of Z + 1 (true), else false.
 template <int... Z>
@@ -171,14 +182,17 @@ TUBEMPC_CLONES void rk4SensitivityStage(const Rk4StageArgs& s) {
       const int c = s.uCols[e];
       d[c] += J[c * ldJ + r];
     }
-    if (!shortRows) stageSums(stage, nz, d, s.a + o, s.X + o, s.ch, s.h6, s.next + o);
+    if (!shortRows)
+      stageSums(stage, nz, d, s.a + o, s.X + o, s.ch, s.h6, s.next + o,
+                s.out ? s.out + o : nullptr);
   }
-  if (shortRows) stageSums(stage, static_cast<long>(s.n) * nz, s.dk, s.a, s.X, s.ch, s.h6, s.next);
+  if (shortRows)
+    stageSums(stage, static_cast<long>(s.n) * nz, s.dk, s.a, s.X, s.ch, s.h6, s.next, s.out);
 }
 
 TUBEMPC_CLONES void rk4Stage(int stage, long n, const double* d, double* a, double* X, double ch,
                              double h6, double* next) {
-  stageSums(stage, n, d, a, X, ch, h6, next);
+  stageSums(stage, n, d, a, X, ch, h6, next, X);
 }
 
 const char* isa() {

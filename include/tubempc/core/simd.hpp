@@ -38,6 +38,35 @@ __attribute__((always_inline)) inline void sparseRow2(int n, double v0, const do
   TUBEMPC_SHORT_ROW
   for (int j = 0; j < n; ++j) d[j] = (0.0 + v0 * x0[j]) + v1 * x1[j];
 }
+// d[j] += v0 x0[j], then + v1 x1[j], ...: the sums of one axpy per row, in one pass over d.
+__attribute__((always_inline)) inline void addRows1(int n, const double* v,
+                                                    const double* __restrict x0,
+                                                    double* __restrict d) {
+  TUBEMPC_SHORT_ROW
+  for (int j = 0; j < n; ++j) d[j] = d[j] + v[0] * x0[j];
+}
+__attribute__((always_inline)) inline void addRows2(int n, const double* v,
+                                                    const double* __restrict x0,
+                                                    const double* __restrict x1,
+                                                    double* __restrict d) {
+  TUBEMPC_SHORT_ROW
+  for (int j = 0; j < n; ++j) d[j] = (d[j] + v[0] * x0[j]) + v[1] * x1[j];
+}
+__attribute__((always_inline)) inline void addRows3(int n, const double* v,
+                                                    const double* __restrict x0,
+                                                    const double* __restrict x1,
+                                                    const double* __restrict x2,
+                                                    double* __restrict d) {
+  TUBEMPC_SHORT_ROW
+  for (int j = 0; j < n; ++j) d[j] = ((d[j] + v[0] * x0[j]) + v[1] * x1[j]) + v[2] * x2[j];
+}
+__attribute__((always_inline)) inline void addRows4(
+    int n, const double* v, const double* __restrict x0, const double* __restrict x1,
+    const double* __restrict x2, const double* __restrict x3, double* __restrict d) {
+  TUBEMPC_SHORT_ROW
+  for (int j = 0; j < n; ++j)
+    d[j] = (((d[j] + v[0] * x0[j]) + v[1] * x1[j]) + v[2] * x2[j]) + v[3] * x3[j];
+}
 #undef TUBEMPC_SHORT_ROW
 }  // namespace detail
 
@@ -48,6 +77,20 @@ inline void axpy(int n, double s, const double* __restrict x, double* __restrict
 #pragma clang fp contract(off)
 #endif
   for (int j = 0; j < n; ++j) y[j] += s * x[j];
+}
+
+/// d[j] += sum_e vals[e] x[e][j] for j < n, e < ne, added into d[j] in entry order and not
+/// fused: bitwise one axpy() per entry, in a pass over d per four entries (d stays in
+/// registers; docs/performance.md). d must not overlap a row.
+inline void addRows(int n, int ne, const double* vals, const double* const* x, double* d) {
+  int e = 0;
+  for (; e + 4 <= ne; e += 4) detail::addRows4(n, vals + e, x[e], x[e + 1], x[e + 2], x[e + 3], d);
+  if (ne - e == 3)
+    detail::addRows3(n, vals + e, x[e], x[e + 1], x[e + 2], d);
+  else if (ne - e == 2)
+    detail::addRows2(n, vals + e, x[e], x[e + 1], d);
+  else if (ne - e == 1)
+    detail::addRows1(n, vals + e, x[e], d);
 }
 
 /// sparseRowProduct() with rows of one or two entries summed inline (a call into the
@@ -72,9 +115,9 @@ inline void sparseRowProductFew(int n, int ne, const double* vals, const int* co
 /// vals) with the rows of Xs (n x nz, row-major), plus F_u's entries uBegin[r]..uBegin[r + 1]
 /// (columns uCols of the column-major J, leading dimension ldJ); then the stage update over the
 /// whole matrices (d = dk): stage 0: a = d, next = X + ch d; stages 1, 2: a += 2 d, next = X + ch
-/// d; stage 3: a += d, X += h6 a (next unused). The same operations per element as
-/// sparseRowProduct() and the additions, without a call per row: on small matrices the calls
-/// cost more than the sums. No array may overlap another.
+/// d; stage 3: a += d, out = X + h6 a (next unused; out nullptr or X: X += h6 a). The same
+/// operations per element as sparseRowProduct() and the additions, without a call per row: on small
+/// matrices the calls cost more than the sums. No array may overlap another (but out X).
 struct Rk4StageArgs {
   int stage, n, nz;
   const int *rowBegin, *rowEnd, *cols;
@@ -85,6 +128,7 @@ struct Rk4StageArgs {
   const double* Xs;
   double *dk, *a, *X, *next;
   double ch, h6;
+  double* out = nullptr;  ///< stage 3's result (nullptr or X: into X)
 };
 void rk4SensitivityStage(const Rk4StageArgs& s);
 

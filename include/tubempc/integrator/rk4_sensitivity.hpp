@@ -90,13 +90,20 @@ class Rk4Sensitivity {
   template <class Dyn, class XMat>
   bool step(const Dyn& dyn, VecX& x, XMat& X, const VecX& u, double h) {
     if constexpr (XMat::IsRowMajor) {
-      return stepRowMajor(dyn, x, X, u, h);
+      return stepRowMajor(dyn, x, X.data(), x, X.data(), u, h);
     } else {
       Xr_ = X;
-      if (!stepRowMajor(dyn, x, Xr_, u, h)) return false;
+      if (!stepRowMajor(dyn, x, Xr_.data(), x, Xr_.data(), u, h)) return false;
       X = Xr_;
       return true;
     }
+  }
+  /// One step from (x0, X0) to (x1, X1), row-major, bitwise the in-place step: no copy of X0
+  /// (the RTI keeps every node's sensitivity). x1 must not alias x0, nor X1 X0.
+  template <class Dyn>
+  bool step(const Dyn& dyn, const VecX& x0, const RowMat& X0, VecX& x1, RowMat& X1, const VecX& u,
+            double h) {
+    return stepRowMajor(dyn, x0, X0.data(), x1, X1.data(), u, h);
   }
 
   /// One step without sensitivities.
@@ -115,11 +122,13 @@ class Rk4Sensitivity {
   }
 
  private:
+  // From (x, X) to (xOut, XOut), which may be (x, X) itself.
   template <class Dyn>
-  bool stepRowMajor(const Dyn& dyn, VecX& x, RowMat& X, const VecX& u, double h) {
+  bool stepRowMajor(const Dyn& dyn, const VecX& x, const double* X, VecX& xOut, double* XOut,
+                    const VecX& u, double h) {
     static constexpr double c[4] = {0.0, 0.5, 0.5, 1.0};
     const int n = nx_, nz = nx_ + nu_;
-    const double* Xs = X.data();  // stage 0: Xs = X
+    const double* Xs = X;  // stage 0: Xs = X
     RowMat* next = &Xa_;
     for (int i = 0; i < 4; ++i) {
       if (i == 0)
@@ -155,17 +164,18 @@ class Rk4Sensitivity {
       a.Xs = Xs;
       a.dk = dk_.data();
       a.a = acc_.data();
-      a.X = X.data();
+      a.X = const_cast<double*>(X);  // written only at stage 3, where XOut is X in place
       a.next = next->data();
       a.ch = i < 3 ? c[i + 1] * h : 0.0;
       a.h6 = h / 6.0;
+      a.out = XOut;
       simd::rk4SensitivityStage(a);
       if (i < 3) {
         Xs = next->data();
         next = next == &Xa_ ? &Xb_ : &Xa_;
       }
     }
-    x += (h / 6.0) * (k_[0] + 2.0 * k_[1] + 2.0 * k_[2] + k_[3]);
+    xOut = x + (h / 6.0) * (k_[0] + 2.0 * k_[1] + 2.0 * k_[2] + k_[3]);  // x's += per entry
     return true;
   }
 

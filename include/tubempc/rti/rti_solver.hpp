@@ -54,6 +54,8 @@ class RtiSolver {
     u_.assign(d_.N, VecX::Zero(nu));
     xn_.assign(d_.N * (S + 1), VecX::Zero(nx));
     Sn_.assign(d_.N * (S + 1), RowMat::Zero(nx, nx + nu));
+    // Each interval's first sensitivity is [I 0] (the RK4 steps write the later ones only).
+    for (int k = 0; k < d_.N; ++k) Sn_[k * (S + 1)].leftCols(nx).setIdentity();
     // [Mx_k Mu_k]: T_0 = [I 0] for good; the columns of later controls stay zero.
     T_.assign(d_.N + 1, RowMat::Zero(nx, nx + nU_));
     T_[0].leftCols(nx).setIdentity();
@@ -96,6 +98,9 @@ class RtiSolver {
     uOld_.assign(d_.N, VecX::Zero(nu));
     xOld_.assign(d_.N + 1, VecX::Zero(nx));
     lsRows_ = Eigen::ArrayXi::Zero(rows);
+    lsU_.assign(rows, nullptr);
+    lsUn_.assign(rows, nullptr);
+    lsS_.assign(rows, 0.0);
     // Optional fixed pattern of [F_x F_u] (ocp/ocp.hpp): no scan of F_x at every RK4 stage.
     if constexpr (requires { problem.dynamicsSparsity(); }) {
       const MatXX& pattern = problem.dynamicsSparsity();
@@ -140,15 +145,10 @@ class RtiSolver {
     rk_.verifyNext();  // one stage per preparation checks a fixed pattern of F_x
     for (int k = 0; k < N; ++k) {
       const int b = k * (S + 1);
-      xn_[b] = x_[k];
-      Sn_[b].setZero();
-      Sn_[b].leftCols(nx).setIdentity();
-      for (int s = 0; s < S; ++s) {
-        xn_[b + s + 1] = xn_[b + s];
-        Sn_[b + s + 1] = Sn_[b + s];
-        if (!rk_.step(dyn, xn_[b + s + 1], Sn_[b + s + 1], u_[k], h))
+      xn_[b] = x_[k];  // Sn_[b] = [I 0] for good (the constructor's)
+      for (int s = 0; s < S; ++s)
+        if (!rk_.step(dyn, xn_[b + s], Sn_[b + s], xn_[b + s + 1], Sn_[b + s + 1], u_[k], h))
           return fail(RtiStatus::IntegrationFailed);
-      }
       gap_[k] = xn_[b + S] - x_[k + 1];
     }
     info_.tIntegrate = sw.us();
@@ -451,39 +451,46 @@ class RtiSolver {
   // 1/2 w |r + cst + JU dU + Jx0 dx0|^2 over the rows pullBack listed (the others have zero
   // Jacobians) and the first c columns of dU (the later controls do not reach the node).
   // The rank-t update is written out: Eigen's blocked one costs more than the sums on these
-  // small blocks, and a zero entry of JU skips its column.
+  // small blocks, and a zero entry of JU skips its row. Each column of H, g0 and Gx gets its
+  // rows' terms in one simd::addRows() (the rows in list order: the sums of one axpy per row).
   void accumulateLeastSquares(const VecX& r, int rows, double w, int c) {
     pulledOffset_.head(rows) += r.head(rows);
     const int t = nLs_, nx = d_.nx;
     const Eigen::Index ld = pulled_.cols();
     double* H = qp_.H.data();
     const Eigen::Index ldH = qp_.H.outerStride(), ldG = Gx_.outerStride();
-    for (int b = 0; b < c; ++b) {
-      double* Hb = H + b * ldH;
+    const double** U = lsU_.data();
+    double* s = lsS_.data();
+    for (int i = 0; i < t; ++i) U[i] = pulled_.data() + lsRows_(i) * ld + nx;
+    // The rows' nonzero weights s_i and their U_i: column b of H += sum_i s_i U_i (first b + 1).
+    auto add = [&](int n, double* d, auto weight) {
+      int m = 0;
       for (int i = 0; i < t; ++i) {
-        const double* U = pulled_.data() + lsRows_(i) * ld + nx;
-        const double s = w * U[b];
-        if (s != 0) simd::axpy(b + 1, s, U, Hb);
+        const double si = w * weight(i);
+        if (si == 0) continue;
+        s[m] = si;
+        lsUn_[m++] = U[i];
       }
-    }
-    for (int i = 0; i < t; ++i) {
-      const int row = lsRows_(i);
-      const double* X0 = pulled_.data() + row * ld;
-      const double* U = X0 + nx;
-      const double s = w * pulledOffset_(row);
-      if (s != 0) simd::axpy(c, s, U, g0_.data());
-      for (int j = 0; j < nx; ++j) {
-        const double sj = w * X0[j];
-        if (sj == 0) continue;
-        simd::axpy(c, sj, U, Gx_.data() + j * ldG);
-      }
-    }
+      simd::addRows(n, m, s, lsUn_.data(), d);
+    };
+    for (int b = 0; b < c; ++b) add(b + 1, H + b * ldH, [&](int i) { return U[i][b]; });
+    add(c, g0_.data(), [&](int i) { return pulledOffset_(lsRows_(i)); });
+    for (int j = 0; j < nx; ++j) add(c, Gx_.data() + j * ldG, [&](int i) { return U[i][j - nx]; });
   }
   // w (g^T dz + 1/2 dz^T H dz) with dz = d(x_ks, u_k) expressed in (dx0, dU).
   void accumulateSmooth(int k, int n, const NodeEval& e, double w) {
     const int nx = d_.nx, nu = d_.nu;
-    if (e.g.cwiseAbs().maxCoeff() == 0.0 && !e.hasHessian) return;
     if (!e.hasHessian) {
+      bool stateZero = true, controlZero = true;
+      for (int i = 0; i < nx; ++i) stateZero = stateZero && e.g(i) == 0.0;
+      for (int i = 0; i < nu; ++i) controlZero = controlZero && e.g(nx + i) == 0.0;
+      if (stateZero && controlZero) return;
+      if (stateZero) {
+        // A gradient of the controls alone (the CE's slack cost): S_n^T g_x and its pull-back
+        // are zeros, which add nothing (up to the sign of a zero sum).
+        g0_.segment(k * nu, nu) += w * e.g.tail(nu);
+        return;
+      }
       // A gradient alone: g0 += w JUz^T g through S_n^T g_x, two matrix-vector products
       // instead of the products that form JUz and Jx0z (docs/performance.md).
       smoothGrad_.noalias() = Sn_[n].transpose() * e.g.head(nx);
@@ -698,6 +705,10 @@ class RtiSolver {
   std::vector<double> vals_, pVals_;
   Eigen::ArrayXi lsRows_;
   int nLs_ = 0;
+  // accumulateLeastSquares(): the listed rows' dU parts, those of one column's nonzero weights
+  // and the weights.
+  std::vector<const double*> lsU_, lsUn_;
+  std::vector<double> lsS_;
   MatXX Jru_;
 };
 
