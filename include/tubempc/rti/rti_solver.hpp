@@ -54,6 +54,8 @@ class RtiSolver {
     u_.assign(d_.N, VecX::Zero(nu));
     xn_.assign(d_.N * (S + 1), VecX::Zero(nx));
     Sn_.assign(d_.N * (S + 1), RowMat::Zero(nx, nx + nu));
+    // Each interval's first sensitivity is [I 0] (the RK4 steps write the later ones only).
+    for (int k = 0; k < d_.N; ++k) Sn_[k * (S + 1)].leftCols(nx).setIdentity();
     // [Mx_k Mu_k]: T_0 = [I 0] for good; the columns of later controls stay zero.
     T_.assign(d_.N + 1, RowMat::Zero(nx, nx + nU_));
     T_[0].leftCols(nx).setIdentity();
@@ -140,15 +142,10 @@ class RtiSolver {
     rk_.verifyNext();  // one stage per preparation checks a fixed pattern of F_x
     for (int k = 0; k < N; ++k) {
       const int b = k * (S + 1);
-      xn_[b] = x_[k];
-      Sn_[b].setZero();
-      Sn_[b].leftCols(nx).setIdentity();
-      for (int s = 0; s < S; ++s) {
-        xn_[b + s + 1] = xn_[b + s];
-        Sn_[b + s + 1] = Sn_[b + s];
-        if (!rk_.step(dyn, xn_[b + s + 1], Sn_[b + s + 1], u_[k], h))
+      xn_[b] = x_[k];  // Sn_[b] = [I 0] for good (the constructor's)
+      for (int s = 0; s < S; ++s)
+        if (!rk_.step(dyn, xn_[b + s], Sn_[b + s], xn_[b + s + 1], Sn_[b + s + 1], u_[k], h))
           return fail(RtiStatus::IntegrationFailed);
-      }
       gap_[k] = xn_[b + S] - x_[k + 1];
     }
     info_.tIntegrate = sw.us();
@@ -482,8 +479,17 @@ class RtiSolver {
   // w (g^T dz + 1/2 dz^T H dz) with dz = d(x_ks, u_k) expressed in (dx0, dU).
   void accumulateSmooth(int k, int n, const NodeEval& e, double w) {
     const int nx = d_.nx, nu = d_.nu;
-    if (e.g.cwiseAbs().maxCoeff() == 0.0 && !e.hasHessian) return;
     if (!e.hasHessian) {
+      bool stateZero = true, controlZero = true;
+      for (int i = 0; i < nx; ++i) stateZero = stateZero && e.g(i) == 0.0;
+      for (int i = 0; i < nu; ++i) controlZero = controlZero && e.g(nx + i) == 0.0;
+      if (stateZero && controlZero) return;
+      if (stateZero) {
+        // A gradient of the controls alone (the CE's slack cost): S_n^T g_x and its pull-back
+        // are zeros, which add nothing (up to the sign of a zero sum).
+        g0_.segment(k * nu, nu) += w * e.g.tail(nu);
+        return;
+      }
       // A gradient alone: g0 += w JUz^T g through S_n^T g_x, two matrix-vector products
       // instead of the products that form JUz and Jx0z (docs/performance.md).
       smoothGrad_.noalias() = Sn_[n].transpose() * e.g.head(nx);
