@@ -417,8 +417,9 @@ TEST(LoadScenarioErrors, ModelAndStartMustBeInsideTheModelsDomain) {
 // The memory estimate: refused above the limit with the key that drives it, before anything
 // is allocated.
 TEST(MemoryEstimate, RefusesRunsThatWouldNotFitAndNamesTheKey) {
-  EXPECT_ERROR("[sim]\nruns = 1000000\n", "config.toml: sim.runs: the run would need about");
-  EXPECT_ERROR("[sim]\nruns = 1000000\n", "GB of memory (limit 4 GB)");
+  // A million runs fit: each is folded into the campaign's digest when it ends.
+  EXPECT_EQ(errorOf("[sim]\nruns = 1000000\n"), "");
+  EXPECT_ERROR("[tube]\ncertify_step = 2e-7\n", "GB of memory (limit 4 GB)");
   EXPECT_ERROR("[tube]\ncertify_step = 2e-7\n",
                "config.toml: tube.certify_step: the run would need about");
   EXPECT_ERROR("[ce]\nN = 150\n[tube]\nN = 150\n", "config.toml: tube.N: the run would need");
