@@ -193,8 +193,8 @@ TEST(HostileInput, EveryCommandExitsWithStatus2NamingTheKey) {
       {"run " + config("hold.toml", "[sim]\ndisturbance_hold = 1e-20\n") + out,
        "sim.disturbance_hold: must be >= sim.fine_period"},
       {"run " + config("n.toml", "[tube]\nN = 8\n") + out, "tube.N: must be <= ce.N = 6"},
-      {"run " + config("runs.toml", "[sim]\nruns = 1000000\n") + out,
-       "sim.runs: the run would need about"},
+      {"run " + config("step.toml", "[tube]\ncertify_step = 2e-7\n") + out,
+       "tube.certify_step: the run would need about"},
       {"run " + config("nan.toml", "[tube]\neps = nan\n") + out, "tube.eps: must be a finite"},
       {"run " + config("vec.toml", "[task]\nP = [1, 2]\n") + out, "task.P: expected an array"},
       // Fits with one worker, not with 256: the run checks again with its worker count.
