@@ -15,15 +15,10 @@ namespace tubempc::app {
 
 namespace {
 nlohmann::json rowJson(const RtiBenchRow& r) {
-  RtiSamples s;
-  nlohmann::json statuses = nlohmann::json::object();  // RTIs by status: what failed, and how
-  for (const RtiInfo& i : r.infos) {
-    s.add(i);
-    const std::string k = to_string(i.status);
-    statuses[k] = statuses.value(k, 0) + 1;
-  }
-  nlohmann::json j = s.json();
-  j["rti_status"] = statuses;
+  RtiTimings<ExactSamples> s;
+  for (const RtiInfo& i : r.infos) s.add(i);
+  nlohmann::json j = rtiTableJson(s);
+  j["rti_status"] = rtiStatusJson(s);  // what failed, and how
   j["settings"] = {{"N", r.dims.N},
                    {"steps", r.dims.steps},
                    {"iterations", r.loop.iterations},

@@ -167,6 +167,8 @@ json digestJson(const RunDigest& d) {
     counters[kRunCounters[k].first] = d.counters[k];
   json sketches = json::object(), worst = json::object();
   for (const auto& [name, f] : RunDigest::kSketches) sketches[name] = sketchJson(d.*f);
+  for (const auto& [name, f] : RtiTimings<QuantileSketch>::kColumns)
+    sketches[name] = sketchJson(d.rti.*f);
   for (const auto& [name, f] : RunDigest::kWorst) worst[name] = {(d.*f).run, num((d.*f).value)};
   return {{"runs", d.runs},
           {"violating_runs", d.violatingRuns},
@@ -176,8 +178,8 @@ json digestJson(const RunDigest& d) {
           {"max", {num(d.maxViolation), num(d.maxTubeRatio), num(d.maxSlack)}},
           {"constraint_max", nums(d.constraintMax)},
           {"sketches", sketches},
-          {"failed_rtis", d.failedRtis},
-          {"rtis_by_status", int64Array(d.rtisByStatus)},
+          {"failed_rtis", d.rti.failed},
+          {"rtis_by_status", int64Array(d.rti.byStatus)},
           {"worst", worst}};
 }
 RunDigest digestFromJson(const json& j) {
@@ -195,8 +197,10 @@ RunDigest digestFromJson(const json& j) {
   d.constraintMax = toNums(j.at("constraint_max"));
   for (const auto& [name, f] : RunDigest::kSketches)
     d.*f = sketchFromJson(j.at("sketches").at(name));
-  d.failedRtis = j.at("failed_rtis").get<std::int64_t>();
-  readInt64Array(j.at("rtis_by_status"), d.rtisByStatus);
+  for (const auto& [name, f] : RtiTimings<QuantileSketch>::kColumns)
+    d.rti.*f = sketchFromJson(j.at("sketches").at(name));
+  d.rti.failed = j.at("failed_rtis").get<std::int64_t>();
+  readInt64Array(j.at("rtis_by_status"), d.rti.byStatus);
   for (const auto& [name, f] : RunDigest::kWorst) {
     const json& w = j.at("worst").at(name);
     d.*f = {w.at(0).get<int>(), toNum(w.at(1))};

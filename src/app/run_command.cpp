@@ -40,15 +40,8 @@ namespace {
 json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
   const RunDigest& d = c.digest;
   const auto sum = [&](int RunResult::*f) { return d.total(f); };
-  const auto pct = [&](QuantileSketch RunDigest::*f) { return (d.*f).percentiles(); };
-  json j =
-      rtiTableJson(pct(&RunDigest::rtiUs), pct(&RunDigest::feedbackUs),
-                   pct(&RunDigest::integrateUs), pct(&RunDigest::condenseUs), pct(&RunDigest::qpUs),
-                   pct(&RunDigest::otherUs), d.rtiUs.count(), d.failedRtis);
-  json statuses = json::object();  // RTIs by status, as `tubempc bench` counts them
-  for (std::size_t s = 0; s < d.rtisByStatus.size(); ++s)
-    if (d.rtisByStatus[s] > 0) statuses[to_string(static_cast<RtiStatus>(s))] = d.rtisByStatus[s];
-  j["rti_status"] = statuses;
+  json j = rtiTableJson(d.rti);
+  j["rti_status"] = rtiStatusJson(d.rti);
   j["violating_runs"] = d.violatingRuns;
   j["max_violation"] = d.maxViolation;
   j["constraint_max"] = d.constraintMax;

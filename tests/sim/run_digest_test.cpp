@@ -10,7 +10,8 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
-#include <string_view>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "tubempc/config/load_scenario.hpp"
@@ -48,12 +49,16 @@ void expectSameDigest(const RunDigest& a, const RunDigest& b, bool sameTimings =
   EXPECT_EQ(a.maxViolation, b.maxViolation);
   EXPECT_EQ(a.maxTubeRatio, b.maxTubeRatio);
   EXPECT_EQ(a.constraintMax, b.constraintMax);
-  EXPECT_EQ(a.failedRtis, b.failedRtis);
-  EXPECT_EQ(a.rtisByStatus, b.rtisByStatus);
-  for (const auto& [name, f] : RunDigest::kSketches) {
-    const QuantileSketch &x = a.*f, &y = b.*f;
+  EXPECT_EQ(a.rti.failed, b.rti.failed);
+  EXPECT_EQ(a.rti.byStatus, b.rti.byStatus);
+  std::vector<std::pair<std::string, std::pair<const QuantileSketch*, const QuantileSketch*>>> all;
+  for (const auto& [name, f] : RunDigest::kSketches) all.push_back({name, {&(a.*f), &(b.*f)}});
+  for (const auto& [name, f] : RtiTimings<QuantileSketch>::kColumns)
+    all.push_back({name, {&(a.rti.*f), &(b.rti.*f)}});
+  for (const auto& [name, xy] : all) {
+    const QuantileSketch &x = *xy.first, &y = *xy.second;
     EXPECT_EQ(x.count(), y.count()) << name;
-    if (!sameTimings && std::string_view(name).ends_with("_us")) continue;  // wall-clock times
+    if (!sameTimings && name.ends_with("_us")) continue;  // wall-clock times
     EXPECT_EQ(x.min(), y.min()) << name;
     EXPECT_EQ(x.max(), y.max()) << name;
     EXPECT_EQ(x.positives().first, y.positives().first) << name;
@@ -126,8 +131,8 @@ TEST_F(PendulumCampaign, CountsAreTheRunsSumsAndPercentilesWithinTheSketchError)
     expectSketchWithin(d.finalError, finalError, "final error");
     expectSketchWithin(d.trackingCost, cost, "tracking cost");
     expectSketchWithin(d.sampleUs, sample, "sample time");
-    expectSketchWithin(d.rtiUs, rti, "RTI time");
-    expectSketchWithin(d.qpUs, qp, "QP time");
+    expectSketchWithin(d.rti.total, rti, "RTI time");
+    expectSketchWithin(d.rti.qp, qp, "QP time");
   }
 }
 
@@ -172,19 +177,22 @@ RunResult syntheticRun(std::mt19937& rng) {
   return r;
 }
 
+std::size_t buckets(const RunDigest& d) {
+  std::size_t n = 0;
+  for (const auto& [name, f] : RunDigest::kSketches) n += (d.*f).buckets();
+  for (const auto& [name, f] : RtiTimings<QuantileSketch>::kColumns) n += (d.rti.*f).buckets();
+  return n;
+}
+
 TEST(RunDigest, MemoryDoesNotGrowWithTheRuns) {
   std::mt19937 rng(3);
   RunDigest d;
   std::size_t at1000 = 0;
   for (int r = 0; r < 10000; ++r) {
     d.add(r, syntheticRun(rng));
-    if (r == 999) {
-      at1000 = 0;
-      for (const auto& [name, f] : RunDigest::kSketches) at1000 += (d.*f).buckets();
-    }
+    if (r == 999) at1000 = buckets(d);
   }
-  std::size_t at10000 = 0;
-  for (const auto& [name, f] : RunDigest::kSketches) at10000 += (d.*f).buckets();
+  const std::size_t at10000 = buckets(d);
   EXPECT_EQ(d.runs, 10000);
   EXPECT_EQ(d.total(&RunResult::samples), 10000 * 30);
   // Buckets grow only with the range the values span (a few more extremes over 10x the runs).

@@ -1,14 +1,14 @@
-// Per-RTI timing samples and their summary in the shape of paper Table II, shared by
-// `tubempc bench` and `tubempc run` (and the percentile JSON every command prints) (median / p99 /
-// max of the whole RTI and of the feedback phase; medians and p99 of integration, condensing, QP
-// and the rest).
+// The JSON of RTI timings in the shape of paper Table II, shared by `tubempc bench` (exact
+// samples) and `tubempc run` (sketches), and the percentile JSON every command prints (median /
+// p99 / max of the whole RTI and of the feedback phase; medians and p99 of integration,
+// condensing, QP and the rest).
 #pragma once
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <vector>
 
 #include "tubempc/core/stats.hpp"
-#include "tubempc/rti/rti_options.hpp"
+#include "tubempc/sim/rti_timings.hpp"
 
 namespace tubempc::app {
 
@@ -20,46 +20,32 @@ inline nlohmann::json percentileJson(const std::vector<double>& v) {
   return percentileJson(percentiles(v));
 }
 
-/// The RTI block of paper Table II from each column's percentiles: the whole RTI and the
-/// feedback phase (median / p99 / max), the phases' medians and p99.
-inline nlohmann::json rtiTableJson(const Percentiles& rti, const Percentiles& feedback,
-                                   const Percentiles& integrate, const Percentiles& condense,
-                                   const Percentiles& qp, const Percentiles& other,
-                                   std::int64_t rtis, std::int64_t failures) {
-  return {{"rti_us", percentileJson(rti)},
-          {"feedback_us", percentileJson(feedback)},
+/// The RTI block of paper Table II: the whole RTI and the feedback phase (median / p99 / max),
+/// the phases' medians and p99, the counts.
+template <class C>
+nlohmann::json rtiTableJson(const RtiTimings<C>& t) {
+  const Percentiles in = t.integrate.percentiles(), co = t.condense.percentiles(),
+                    qp = t.qp.percentiles(), ot = t.other.percentiles();
+  return {{"rti_us", percentileJson(t.total.percentiles())},
+          {"feedback_us", percentileJson(t.feedback.percentiles())},
           {"phases_us",
-           {{"integration", integrate.median},
-            {"condensing", condense.median},
+           {{"integration", in.median},
+            {"condensing", co.median},
             {"qp", qp.median},
-            {"other", other.median}}},
+            {"other", ot.median}}},
           {"phases_p99_us",
-           {{"integration", integrate.p99},
-            {"condensing", condense.p99},
-            {"qp", qp.p99},
-            {"other", other.p99}}},
-          {"rtis", rtis},
-          {"failed_rtis", failures}};
+           {{"integration", in.p99}, {"condensing", co.p99}, {"qp", qp.p99}, {"other", ot.p99}}},
+          {"rtis", t.total.count()},
+          {"failed_rtis", t.failed}};
 }
 
-struct RtiSamples {
-  std::vector<double> rti, feedback, integrate, condense, qp, other;
-  int failures = 0;
-  void add(const RtiInfo& i) {
-    const double total = i.tPrepare + i.tFeedback;
-    rti.push_back(total);
-    feedback.push_back(i.tFeedback);
-    integrate.push_back(i.tIntegrate);
-    condense.push_back(i.tCondense);
-    qp.push_back(i.tQp);
-    other.push_back(total - i.tIntegrate - i.tCondense - i.tQp);
-    if (i.status != RtiStatus::Ok) ++failures;
-  }
-  nlohmann::json json() const {
-    return rtiTableJson(percentiles(rti), percentiles(feedback), percentiles(integrate),
-                        percentiles(condense), percentiles(qp), percentiles(other),
-                        static_cast<std::int64_t>(rti.size()), failures);
-  }
-};
+/// The RTIs by status, as `tubempc bench` and `tubempc run` count them.
+template <class C>
+nlohmann::json rtiStatusJson(const RtiTimings<C>& t) {
+  nlohmann::json j = nlohmann::json::object();
+  for (std::size_t s = 0; s < t.byStatus.size(); ++s)
+    if (t.byStatus[s] > 0) j[to_string(static_cast<RtiStatus>(s))] = t.byStatus[s];
+  return j;
+}
 
 }  // namespace tubempc::app

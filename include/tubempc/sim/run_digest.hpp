@@ -14,6 +14,7 @@
 
 #include "tubempc/core/quantile_sketch.hpp"
 #include "tubempc/sim/closed_loop.hpp"
+#include "tubempc/sim/rti_timings.hpp"
 
 namespace tubempc {
 
@@ -58,11 +59,7 @@ struct RunDigest {
   double maxViolation = 0, maxTubeRatio = 0, maxSlack = 0;
   std::vector<double> constraintMax;  ///< per row: max over runs and time
   QuantileSketch finalError, trackingCost, sampleUs, certifyUs;
-  /// The RTI timings, one sketch per column of paper Table II (the RTI's total = preparation
-  /// + feedback, "other" = total - integration - condensing - QP), and the RTIs by status.
-  QuantileSketch rtiUs, feedbackUs, integrateUs, condenseUs, qpUs, otherUs;
-  std::int64_t failedRtis = 0;
-  std::array<std::int64_t, 7> rtisByStatus{};  ///< by RtiStatus
+  RtiTimings<QuantileSketch> rti;  ///< every RTI's timings and status
   /// By the largest constraint excess, tube ratio, final error, tracking cost, fallbacks.
   Worst worstExcess, worstTubeRatio, worstFinalError, worstTrackingCost, mostFallbacks;
 
@@ -88,7 +85,7 @@ struct RunDigest {
     trackingCost.add(r.trackingCost);
     for (double t : r.sampleUs) sampleUs.add(t);
     for (double t : r.certifyUs) certifyUs.add(t);
-    for (const RtiInfo& i : r.rti) addRti(i);
+    for (const RtiInfo& i : r.rti) rti.add(i);
     worstExcess.offer(run, r.maxExcess);
     worstTubeRatio.offer(run, r.maxTubeRatio);
     worstFinalError.offer(run, r.finalError);
@@ -108,45 +105,26 @@ struct RunDigest {
     maxSlack = std::max(maxSlack, o.maxSlack);
     foldMax(constraintMax, o.constraintMax);
     for (const auto& [name, f] : kSketches) (this->*f).merge(o.*f);
-    failedRtis += o.failedRtis;
-    for (std::size_t s = 0; s < rtisByStatus.size(); ++s) rtisByStatus[s] += o.rtisByStatus[s];
+    rti.merge(o.rti);
     for (const auto& [name, f] : kWorst) (this->*f).offer((o.*f).run, (o.*f).value);
   }
 
   /// The sketches and the worst runs by their names in the shard files.
-  static const std::pair<const char*, QuantileSketch RunDigest::*> kSketches[10];
+  static const std::pair<const char*, QuantileSketch RunDigest::*> kSketches[4];
   static const std::pair<const char*, Worst RunDigest::*> kWorst[5];
 
  private:
-  void addRti(const RtiInfo& i) {
-    const double total = i.tPrepare + i.tFeedback;
-    rtiUs.add(total);
-    feedbackUs.add(i.tFeedback);
-    integrateUs.add(i.tIntegrate);
-    condenseUs.add(i.tCondense);
-    qpUs.add(i.tQp);
-    otherUs.add(total - i.tIntegrate - i.tCondense - i.tQp);
-    failedRtis += i.status != RtiStatus::Ok ? 1 : 0;
-    const auto s = static_cast<std::size_t>(i.status);
-    if (s < rtisByStatus.size()) ++rtisByStatus[s];
-  }
   static void foldMax(std::vector<double>& to, const std::vector<double>& from) {
     if (to.size() < from.size()) to.resize(from.size(), -INFINITY);
     for (std::size_t k = 0; k < from.size(); ++k) to[k] = std::max(to[k], from[k]);
   }
 };
 
-inline const std::pair<const char*, QuantileSketch RunDigest::*> RunDigest::kSketches[10] = {
+inline const std::pair<const char*, QuantileSketch RunDigest::*> RunDigest::kSketches[4] = {
     {"final_error", &RunDigest::finalError},
     {"tracking_cost", &RunDigest::trackingCost},
     {"sample_us", &RunDigest::sampleUs},
-    {"certify_us", &RunDigest::certifyUs},
-    {"rti_us", &RunDigest::rtiUs},
-    {"feedback_us", &RunDigest::feedbackUs},
-    {"integrate_us", &RunDigest::integrateUs},
-    {"condense_us", &RunDigest::condenseUs},
-    {"qp_us", &RunDigest::qpUs},
-    {"other_us", &RunDigest::otherUs}};
+    {"certify_us", &RunDigest::certifyUs}};
 inline const std::pair<const char*, RunDigest::Worst RunDigest::*> RunDigest::kWorst[5] = {
     {"max_excess", &RunDigest::worstExcess},
     {"max_tube_ratio", &RunDigest::worstTubeRatio},
