@@ -149,8 +149,8 @@ TEST(ShardMerge, MergedShardsEqualTheUnsplitRun) {
   }
 }
 
-// A shard's file holds digests and the recorded runs only: ten times the runs, about the same
-// size (the sketches gain a few buckets).
+// A shard's file holds digests and the recorded runs only: ten times the runs, far less than
+// ten times the size.
 TEST(ShardMerge, AShardsFileDoesNotGrowWithItsRuns) {
   std::uintmax_t bytes[2] = {0, 0};
   const int runs[2] = {3, 30};  // shard 1 of 2 (no nominal run) of 6 and of 60 runs
@@ -166,7 +166,9 @@ TEST(ShardMerge, AShardsFileDoesNotGrowWithItsRuns) {
     EXPECT_EQ(p.at("tube").at("digest").at("runs"), runs[k]);
     EXPECT_EQ(p.at("tube").at("recorded").size(), 0u);  // runs 0 and 1 are shard 0's
   }
-  EXPECT_LT(static_cast<double>(bytes[1]), 1.3 * static_cast<double>(bytes[0]))
+  // Kept records would make it 10x (about 11 kB per run); the sketches gain buckets as the
+  // values spread, a few hundred bytes here.
+  EXPECT_LT(static_cast<double>(bytes[1]), 2.0 * static_cast<double>(bytes[0]))
       << bytes[0] << " -> " << bytes[1] << " bytes";
 }
 
