@@ -292,7 +292,7 @@ RunOutcome partialFromJson(const json& j, const std::string& source) {
     if (j.at("first_run").get<int>() != first || j.at("last_run").get<int>() != last)
       throw InvalidInput("its run range is not shard " + std::to_string(o.shard) + "'s");
     const bool lead = o.shard == 0;
-    const int recorded = std::min(std::max(0, o.recordRuns), runs);
+    const int recorded = recordedRuns(runs, o.recordRuns);
     readController(j.at("ce"), recorded, first, last, lead, o.result.ce);
     readController(j.at("tube"), recorded, first, last, lead, o.result.tube);
     if (lead) {

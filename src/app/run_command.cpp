@@ -12,7 +12,6 @@
 #include <iostream>
 #include <mutex>
 #include <nlohmann/json.hpp>
-#include <numeric>
 #include <thread>
 #include <utility>
 
@@ -200,8 +199,7 @@ class CsvWriter {
   std::FILE* f_;
 };
 
-void writeTrajectories(const fs::path& p, const ControllerResult& c, int recordRuns, bool tube,
-                       int nx, int nu) {
+void writeTrajectories(const fs::path& p, const ControllerResult& c, bool tube, int nx, int nu) {
   CsvWriter w(p);
   if (tube)
     w.header("run,t", {{'x', nx}, {'u', nu}, {'q', nx}, {'Q', nx}});
@@ -221,8 +219,7 @@ void writeTrajectories(const fs::path& p, const ControllerResult& c, int recordR
     }
   };
   put(-1, c.nominal);
-  for (int r = 0; r < std::min<int>(recordRuns, static_cast<int>(c.recorded.size())); ++r)
-    put(r, c.recorded[static_cast<std::size_t>(r)]);
+  for (std::size_t r = 0; r < c.recorded.size(); ++r) put(static_cast<int>(r), c.recorded[r]);
   w.close();
 }
 
@@ -372,7 +369,7 @@ json runSummary(const ScenarioConfig& cfg, const RunOutcome& o) {
          {"seed", cfg.sim.seed},
          {"model", modelJson(cfg)},
          {"duration", cfg.sim.duration},
-         {"recorded_runs", std::min(o.recordRuns, cfg.sim.runs)},
+         {"recorded_runs", recordedRuns(cfg.sim.runs, o.recordRuns)},
          {"jobs", o.jobs},
          {"config", o.configName},
          {"settings", settingsJson(cfg)},
@@ -472,13 +469,11 @@ int writeCampaign(const ScenarioConfig& cfg, const RunOutcome& o, const std::str
     writeText(stage / "config.toml", toToml(cfg));
     writeText(stage / "figures.py", embedded::kFiguresPy);
     if (res.ce.ran) {
-      writeTrajectories(stage / "trajectories_ce.csv", res.ce, o.recordRuns, false, model.nx,
-                        model.nu);
+      writeTrajectories(stage / "trajectories_ce.csv", res.ce, false, model.nx, model.nu);
       files.emplace_back("trajectories_ce.csv");
     }
     if (res.tube.ran) {
-      writeTrajectories(stage / "trajectories_tube.csv", res.tube, o.recordRuns, true, model.nx,
-                        model.nu);
+      writeTrajectories(stage / "trajectories_tube.csv", res.tube, true, model.nx, model.nu);
       writeTubes(stage / "tubes.csv", res, model.nx);
       files.emplace_back("trajectories_tube.csv");
       files.emplace_back("tubes.csv");

@@ -259,9 +259,6 @@ TEST(Realtime, LatencyBoundHandsOverOnTimeDropsOverrunsAndAsksTheGuard) {
   EXPECT_EQ(guardCalls, r.published + r.handoverRejects);
 }
 
-// The low level's rate as the guarantee sees it: a low() that stalls once for 5 ms makes one
-// interval longer than a 1 ms bound (a hold fault, and the longest hold is that stall); the
-// same run without a bound counts none. The stall is the thing the counter must catch.
 // The toy runs' periods: 10 kHz low level, 20 Hz high level.
 RealtimeOptions toyOptions(double duration) {
   RealtimeOptions opt;
@@ -271,6 +268,9 @@ RealtimeOptions toyOptions(double duration) {
   return opt;
 }
 
+// The low level's rate as the guarantee sees it: a low() that stalls once for 5 ms makes one
+// interval longer than a 1 ms bound (a hold fault, and the longest hold is that stall); the
+// same run without a bound counts none. The stall is the thing the counter must catch.
 TEST(Realtime, AStalledFastStepIsAHoldFault) {
   RealtimeOptions opt = toyOptions(0.2);
   auto high = [](double, Toy&) { return false; };

@@ -2,6 +2,7 @@
 // (undisturbed) closed loop and `runs` disturbed ones per controller, on `jobs` threads.
 // Run r of both controllers sees the same disturbance realisation (seed + r).
 #pragma once
+#include <algorithm>
 #include <functional>
 #include <string>
 #include <utility>
@@ -52,6 +53,11 @@ inline std::pair<int, int> shardRuns(int runs, int shard, int shards) {
     return static_cast<int>(static_cast<long long>(runs) * i / shards);
   };
   return {at(shard), at(shard + 1)};
+}
+
+/// How many disturbed runs keep their full record: runs 0..recordedRuns()-1.
+inline int recordedRuns(int runs, int recordRuns) {
+  return std::min(std::max(0, recordRuns), runs);
 }
 
 /// Throws InvalidInput for a config the model cannot run (unknown model, infeasible start).

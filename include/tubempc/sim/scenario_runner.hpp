@@ -129,7 +129,7 @@ ScenarioResult runScenarioWith(const M& m, const Bounder& bounder, const Scenari
   res.tube.ran = doTube;
   // Finished runs wait here until every earlier run of their controller is folded into its
   // digest: the digest is then the same for any number of workers (its sums are ordered).
-  const int recorded = std::min(std::max(0, opt.recordRuns), cfg.sim.runs);
+  const int recorded = recordedRuns(cfg.sim.runs, opt.recordRuns);
   struct Fold {
     int next;
     std::map<int, RunResult> waiting;
