@@ -62,7 +62,7 @@ ScenarioConfig pendulumDefaults() {
     l->period = 0.1;
     l->Rdiag = VecX::Constant(1, 1e-2);
   }
-  c.tube.loop.delay = 0.005;  // the real-time latency here is under 3 ms (docs/realtime.md)
+  c.tube.loop.delay = 0.01;  // the real-time latency with room for a slow host (docs/realtime.md)
   c.tube.bounder = "auto";
   c.tube.braking.enabled = false;
   c.tube.braking.input = VecX::Zero(1);
