@@ -6,7 +6,13 @@
 
 #include <gtest/gtest.h>
 
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <numbers>
 #include <random>
+#include <vector>
 
 #include "quadrotor/quadrotor.hpp"
 #include "tubempc/core/ellipsoid.hpp"
@@ -79,6 +85,84 @@ TEST(Interval, RoundsOutwardAndRefusesPoles) {
   const Interval s = sin(Interval(0.0, 4.0));
   EXPECT_EQ(s.hi, 1.0);  // pi/2 inside
   EXPECT_LT(s.lo, std::sin(4.0));
+}
+
+// The branch-free nextUp/nextDown are std::nextafter toward +-inf for every kind of double (the
+// signed zeros, subnormals, the largest finite, the infinities, NaN), and valid() refuses
+// exactly the infinite, NaN and reversed intervals.
+TEST(Interval, NextUpIsNextafterAndValidRefusesNonFiniteEnds) {
+  using interval_detail::nextDown;
+  using interval_detail::nextUp;
+  const double dmin = std::numeric_limits<double>::denorm_min();
+  const double big = std::numeric_limits<double>::max();
+  std::vector<double> xs = {0.0,     -0.0,   dmin, -dmin,    2 * dmin, -2 * dmin, 1e-310,
+                            -1e-310, 1.0,    -1.0, 0.5,      -0.5,     big,       -big,
+                            1e300,   -1e300, 3.14, -2.71828, INFINITY, -INFINITY};
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> e(-300, 300), s(-1, 1);
+  for (int i = 0; i < 2000; ++i) xs.push_back(s(rng) * std::pow(10.0, e(rng)));
+  auto same = [](double a, double b) {
+    return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b);
+  };
+  for (double x : xs) {
+    EXPECT_TRUE(same(nextUp(x), std::nextafter(x, INFINITY))) << x;
+    EXPECT_TRUE(same(nextDown(x), std::nextafter(x, -INFINITY))) << x;
+  }
+  EXPECT_TRUE(std::isnan(nextUp(NAN)));
+  EXPECT_TRUE(std::isnan(nextDown(NAN)));
+  EXPECT_TRUE(Interval(-big, big).valid());
+  EXPECT_TRUE(Interval(2.0, 2.0).valid());
+  for (const Interval& bad :
+       {Interval(-INFINITY, 0.0), Interval(0.0, INFINITY), Interval(1.0, 0.0), Interval(NAN, 1.0),
+        Interval(0.0, NAN), Interval(INFINITY, INFINITY), Interval(-INFINITY, -INFINITY)}) {
+    EXPECT_FALSE(bad.valid()) << bad.lo << " " << bad.hi;
+    EXPECT_FALSE((bad * Interval(1.0, 2.0)).valid());  // invalid stays invalid
+    EXPECT_FALSE((Interval(2.0) * bad).valid());
+  }
+}
+
+// sin skips its extremum search between neighbouring extrema; the result must be bitwise that of
+// the full search (reference below: the two divisions and ceil calls for every interval), on
+// random intervals and on ends next to the extrema, where a wrong skip would drop a +-1.
+TEST(Interval, SinBetweenExtremaIsBitwiseTheFullSearch) {
+  auto reference = [](Interval a) {
+    const double lo = a.lo, hi = a.hi;
+    if (!(hi - lo < 2 * std::numbers::pi)) return Interval(-1.0, 1.0);
+    Interval r = Interval::out(std::min(std::sin(lo), std::sin(hi)),
+                               std::max(std::sin(lo), std::sin(hi)), 2);
+    auto hits = [&](double phase) {
+      const double k = std::ceil((lo - phase) / (2 * std::numbers::pi));
+      return phase + 2 * std::numbers::pi * k <= hi;
+    };
+    if (hits(std::numbers::pi / 2) || r.hi > 1.0) r.hi = 1.0;
+    if (hits(-std::numbers::pi / 2) || r.lo < -1.0) r.lo = -1.0;
+    return r;
+  };
+  std::vector<Interval> xs;
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> c(-8, 8), w(0, 3);
+  for (int i = 0; i < 20000; ++i) {
+    const double m = c(rng), h = std::pow(w(rng), 3) / 9;
+    xs.emplace_back(m - h, m + h);
+  }
+  const double edges[] = {-std::numbers::pi / 2, std::numbers::pi / 2, 3 * std::numbers::pi / 2,
+                          -std::numbers::pi / 2 + 2 * std::numbers::pi};
+  for (double e : edges)
+    for (double d : {0.0, 1e-300, 1e-16, 1e-12, 1e-8, 1e-7, 5e-7, 1e-5, 1e-4, 5e-4, 1e-2, 0.1})
+      for (double x : {e - d, e + d, std::nextafter(e, 10.0), std::nextafter(e, -10.0)}) {
+        xs.emplace_back(x, x);
+        xs.emplace_back(x, x + 0.5);
+        xs.emplace_back(x - 0.5, x);
+        xs.emplace_back(x - d, x + d);
+      }
+  int withExtremum = 0;
+  for (const Interval& a : xs) {
+    const Interval r = sin(a), q = reference(a);
+    ASSERT_EQ(std::bit_cast<std::uint64_t>(r.lo), std::bit_cast<std::uint64_t>(q.lo)) << a.lo;
+    ASSERT_EQ(std::bit_cast<std::uint64_t>(r.hi), std::bit_cast<std::uint64_t>(q.hi)) << a.hi;
+    withExtremum += q.hi == 1.0 || q.lo == -1.0;
+  }
+  EXPECT_GT(withExtremum, 1000);  // the sample reaches extrema, not only monotone pieces
 }
 
 namespace {

@@ -45,12 +45,13 @@ double value(const T& x) {
 }
 
 /// The next double above x (x itself for +inf and NaN). Bit arithmetic: what nextafter does
-/// toward +inf, without a libm call.
+/// toward +inf, without a libm call. Branch-free (every interval operation calls it twice):
+/// x + 0 turns -0 into +0, whose successor is the smallest subnormal like that of +0; the bit
+/// pattern then steps away from zero for x > 0 and toward it for x < 0 (sign bit set).
 inline double nextUp(double x) {
-  if (!(x < INFINITY)) return x;
-  if (x == 0.0) return std::numeric_limits<double>::denorm_min();
-  const auto i = std::bit_cast<std::int64_t>(x);
-  return std::bit_cast<double>(x > 0.0 ? i + 1 : i - 1);
+  const auto i = std::bit_cast<std::int64_t>(x + 0.0);
+  const double r = std::bit_cast<double>(i + ((i >> 63) | 1));
+  return x < INFINITY ? r : x;
 }
 inline double nextDown(double x) { return -nextUp(-x); }
 
@@ -94,7 +95,9 @@ struct BasicInterval {
   T rad() const { return 0.5 * (hi - lo); }
   bool contains(double v) const { return lo_() <= v && v <= hi_(); }
   /// Both ends finite and ordered (an empty or NaN interval is not).
-  bool valid() const { return std::isfinite(lo_()) && std::isfinite(hi_()) && lo_() <= hi_(); }
+  bool valid() const {  // lo > -inf, hi < inf and lo <= hi: both finite (NaN fails them all)
+    return lo_() > -INFINITY && hi_() < INFINITY && lo_() <= hi_();
+  }
   /// The point 0 (exactly), for the exact cases of + and *.
   bool isZero() const { return lo_() == 0.0 && hi_() == 0.0; }
   /// A factor that makes a product exact: the point 0, 1 or -1.
@@ -117,18 +120,19 @@ struct BasicInterval {
   friend BasicInterval operator*(const BasicInterval& a, const BasicInterval& b) {
     if (!a.valid() || !b.valid()) return whole();
     if constexpr (std::is_same_v<T, double>) {
-      // The same end values as the generic code below, with fewer products for a point.
+      // The same end values as the generic code below, with fewer products for a point. Only a
+      // point can be an exact factor, so the general case does not ask.
       double l, h;
       if (b.lo == b.hi || a.lo == a.hi) {
         const double x = a.lo * b.lo, y = b.lo == b.hi ? a.hi * b.lo : a.lo * b.hi;
         l = std::min(x, y);
         h = std::max(x, y);
+        if (a.isExactFactor() || b.isExactFactor()) return {l, h};
       } else {
         const double p0 = a.lo * b.lo, p1 = a.lo * b.hi, p2 = a.hi * b.lo, p3 = a.hi * b.hi;
         l = std::min(std::min(p0, p1), std::min(p2, p3));
         h = std::max(std::max(p0, p1), std::max(p2, p3));
       }
-      if (a.isExactFactor() || b.isExactFactor()) return {l, h};
       return {interval_detail::nextDown(l), interval_detail::nextUp(h)};
     }
     // Select the extreme products on the values, then form only those two in T.
@@ -285,12 +289,18 @@ BasicInterval<T> sin(const BasicInterval<T>& a) {
   if (!(hi - lo < 2 * std::numbers::pi)) return {T(-1.0), T(1.0)};
   const T s0 = sin(a.lo), s1 = sin(a.hi);
   BI r = BI::out(interval_detail::minByValue(s0, s1), interval_detail::maxByValue(s0, s1), 2);
+  constexpr double kMax = std::numbers::pi / 2, kMin = -std::numbers::pi / 2;
+  constexpr double kTwoPi = 2 * std::numbers::pi;
   auto hits = [&](double phase) {  // is some phase + 2 k pi inside [lo, hi]?
-    const double k = std::ceil((lo - phase) / (2 * std::numbers::pi));
-    return phase + 2 * std::numbers::pi * k <= hi;
+    const double k = std::ceil((lo - phase) / kTwoPi);
+    return phase + kTwoPi * k <= hi;
   };
-  if (hits(std::numbers::pi / 2) || interval_detail::value(r.hi) > 1.0) r.hi = T(1.0);
-  if (hits(-std::numbers::pi / 2) || interval_detail::value(r.lo) < -1.0) r.lo = T(-1.0);
+  // Between two neighbouring extrema neither test can hit (they would compute k = 0 and 1 with
+  // both points outside): (-pi/2, pi/2), where sin rises, and (pi/2, 3 pi/2) (cos near 0 is
+  // sin there), where it falls, skip the two divisions and ceil calls.
+  const bool between = (lo > kMin && hi < kMax) || (lo > kMax && hi < kMin + kTwoPi * 1.0);
+  if ((!between && hits(kMax)) || interval_detail::value(r.hi) > 1.0) r.hi = T(1.0);
+  if ((!between && hits(kMin)) || interval_detail::value(r.lo) < -1.0) r.lo = T(-1.0);
   return r;
 }
 /// cos x = sin(x + pi/2), with pi/2 itself widened (it is not a double).
