@@ -20,30 +20,37 @@ namespace {
 // Plain integers in static TLS: reading them never allocates (no TLS constructor).
 thread_local std::size_t g_allocations = 0;
 thread_local std::size_t g_frees = 0;
+thread_local std::size_t g_bytes = 0;
 }  // namespace
 
 std::size_t tubempc::testing::allocationCount() { return g_allocations; }
 std::size_t tubempc::testing::freeCount() { return g_frees; }
+std::size_t tubempc::testing::allocatedBytes() { return g_bytes; }
 
 extern "C" {
 void* __wrap_malloc(std::size_t n) {
   ++g_allocations;
+  g_bytes += n;
   return __real_malloc(n);
 }
 void* __wrap_calloc(std::size_t c, std::size_t n) {
   ++g_allocations;
+  g_bytes += c * n;
   return __real_calloc(c, n);
 }
 void* __wrap_realloc(void* p, std::size_t n) {
   ++g_allocations;
+  g_bytes += n;
   return __real_realloc(p, n);
 }
 void* __wrap_aligned_alloc(std::size_t a, std::size_t n) {
   ++g_allocations;
+  g_bytes += n;
   return __real_aligned_alloc(a, n);
 }
 int __wrap_posix_memalign(void** p, std::size_t a, std::size_t n) {
   ++g_allocations;
+  g_bytes += n;
   return __real_posix_memalign(p, a, n);
 }
 void __wrap_free(void* p) {

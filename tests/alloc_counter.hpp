@@ -20,18 +20,21 @@ namespace tubempc::testing {
 std::size_t allocationCount();
 /// Releases (operator delete, free) made by this thread since it started.
 std::size_t freeCount();
+/// Bytes requested by those allocations (gross: releases do not subtract).
+std::size_t allocatedBytes();
 
 /// RAII: counts the allocations and releases made by this thread while it lives.
 class AllocationScope {
  public:
-  AllocationScope() : alloc0_(allocationCount()), free0_(freeCount()) {}
+  AllocationScope() : alloc0_(allocationCount()), free0_(freeCount()), bytes0_(allocatedBytes()) {}
   std::size_t allocations() const { return allocationCount() - alloc0_; }
+  std::size_t bytes() const { return allocatedBytes() - bytes0_; }
   std::size_t frees() const { return freeCount() - free0_; }
   /// Every heap call: what a real-time path must keep at zero.
   std::size_t heapCalls() const { return allocations() + frees(); }
 
  private:
-  std::size_t alloc0_, free0_;
+  std::size_t alloc0_, free0_, bytes0_;
 };
 
 }  // namespace tubempc::testing

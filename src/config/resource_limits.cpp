@@ -1,6 +1,6 @@
 // The memory estimate of a run (include/tubempc/config/resource_limits.hpp). Each part mirrors
 // what the code allocates: sim/scenario_runner.hpp (results, recorded rows, publication
-// buffers), rti/rti_solver.hpp and qp/ (solver workspaces), app/run_command.cpp (the summary's
+// buffers), rti/rti_memory.hpp and qp/ (solver workspaces), app/run_command.cpp (the summary's
 // copies of the timing samples).
 #include "tubempc/config/resource_limits.hpp"
 
@@ -11,6 +11,7 @@
 
 #include "tubempc/config/model_registry.hpp"
 #include "tubempc/core/error.hpp"
+#include "tubempc/rti/rti_memory.hpp"
 #include "tubempc/sim/closed_loop.hpp"
 
 namespace tubempc {
@@ -66,14 +67,23 @@ std::string str(double v) {
   return buf;
 }
 
-// Workspaces of one RtiSolver (rti_solver.hpp) and its dense QP (qp/): the condensed
-// sensitivities Mu (N+1 nx x nU), the node sensitivities, the constraint rows (nc x (nx + nU))
-// and about six nU x nU matrices (Hessian, BFGS, factors).
+// One RtiSolver: its memory and workspace as rti/rti_memory.hpp sizes them (with nr = nx + nu
+// residuals per node, nx terminal and nu control residuals), and its dense QP (qp/): the
+// Hessian, the constraint rows and about four nU x nU factors.
 double solverBytes(double N, double steps, double nx, double nu, double nh, double nhT) {
-  const double nU = N * nu, nodes = N * (steps + 1), nc = nodes * nh + nhT;
-  const double doubles = (N + 1) * nx * nU + nodes * nx * (nx + nu + 1) + nc * (nx + nU + 8) +
-                         6 * nU * nU + 4 * (nx + nu) * nU;
-  return 8 * doubles;
+  OcpDims o;
+  o.N = static_cast<int>(N);
+  o.steps = static_cast<int>(steps);
+  o.nx = static_cast<int>(nx);
+  o.nu = static_cast<int>(nu);
+  o.nh = static_cast<int>(nh);
+  o.nhT = static_cast<int>(nhT);
+  o.nr = o.nx + o.nu;
+  o.nrT = o.nx;
+  o.nru = o.nu;
+  const RtiDims d(o);
+  const double nU = d.nU, nc = d.nc;
+  return 8 * (rtiDoubles(d) + nc * (nU + 8) + 5 * nU * nU);
 }
 
 double samplesPerRun(const SimConfig& s, const LoopConfig& l) {

@@ -29,6 +29,7 @@
 #include "tubempc/integrator/rk4_sensitivity.hpp"
 #include "tubempc/ocp/ocp.hpp"
 #include "tubempc/qp/qp_solver.hpp"
+#include "tubempc/rti/rti_memory.hpp"
 #include "tubempc/rti/rti_options.hpp"
 
 namespace tubempc {
@@ -41,63 +42,15 @@ class RtiSolver {
   RtiSolver(const P& problem, const RtiOptions& opt = {})
       : p_(problem),
         d_(problem.dims()),
+        dims_(d_),
         opt_(opt),
-        nU_(d_.N * d_.nu),
-        nc_(d_.N * (d_.steps + 1) * d_.nh + d_.nhT),
         rk_(d_.nx, d_.nu),
-        qp_(nU_, nc_),
-        sol_(nU_, nc_),
-        qpSolver_(nU_, nc_, opt.qp),
-        radius_(opt.trustRadius) {
-    const int nx = d_.nx, nu = d_.nu, S = d_.steps;
-    x_.assign(d_.N + 1, VecX::Zero(nx));
-    u_.assign(d_.N, VecX::Zero(nu));
-    xn_.assign(d_.N * (S + 1), VecX::Zero(nx));
-    Sn_.assign(d_.N * (S + 1), RowMat::Zero(nx, nx + nu));
-    // Each interval's first sensitivity is [I 0] (the RK4 steps write the later ones only).
-    for (int k = 0; k < d_.N; ++k) Sn_[k * (S + 1)].leftCols(nx).setIdentity();
-    // [Mx_k Mu_k]: T_0 = [I 0] for good; the columns of later controls stay zero.
-    T_.assign(d_.N + 1, RowMat::Zero(nx, nx + nU_));
-    T_[0].leftCols(nx).setIdentity();
-    e_.assign(d_.N + 1, VecX::Zero(nx));
-    gap_.assign(d_.N, VecX::Zero(nx));
-    node_ = NodeEval(nx, nu, d_.nr, d_.nh);
-    term_ = NodeEval(nx, nu, d_.nrT, d_.nhT);
-    Gx_ = MatXX::Zero(nU_, nx);
-    g0_ = VecX::Zero(nU_);
-    Cx_ = MatXX::Zero(nc_, nx);
-    b0lo_ = VecX::Zero(nc_);
-    b0hi_ = VecX::Zero(nc_);
-    const int rows = std::max({d_.nr, d_.nh, d_.nrT, d_.nhT, 1});
-    pulled_ = RowMat::Zero(rows, nx + nU_);
-    pulledOffset_ = VecX::Zero(rows);
-    cols_.assign(2 * nx, 0);  // two rows' entries: pullBack compares a row with the previous
-    vals_.assign(2 * nx, 0.0);
-    pCols_.assign(nx, 0);
-    pVals_.assign(nx, 0.0);
-    jxS_ = VecX::Zero(nx + nu);
-    smoothU_ = MatXX::Zero(nx + nu, nU_);
-    smoothX0_ = MatXX::Zero(nx + nu, nx);
-    smoothOffset_ = VecX::Zero(nx + nu);
-    smoothHOffset_ = VecX::Zero(nx + nu);
-    smoothGrad_ = VecX::Zero(nx + nu);
-    B_ = MatXX::Zero(nU_, nU_);
-    gLold_ = VecX::Zero(nU_);
-    gLnew_ = VecX::Zero(nU_);
-    sB_ = VecX::Zero(nU_);
-    yB_ = VecX::Zero(nU_);
-    Bs_ = VecX::Zero(nU_);
-    yC_ = VecX::Zero(nc_);
-    smoothHU_ = MatXX::Zero(nx + nu, nU_);
-    smoothHX0_ = MatXX::Zero(nx + nu, nx);
-    ru_ = VecX::Zero(d_.nru);
-    Jru_ = MatXX::Zero(d_.nru, nu);
-    dx0_ = VecX::Zero(nx);
-    x0new_ = VecX::Zero(nx);
-    xr_ = VecX::Zero(nx);
-    uOld_.assign(d_.N, VecX::Zero(nu));
-    xOld_.assign(d_.N + 1, VecX::Zero(nx));
-    lsRows_ = Eigen::ArrayXi::Zero(rows);
+        qp_(dims_.nU, dims_.nc),
+        sol_(dims_.nU, dims_.nc),
+        qpSolver_(dims_.nU, dims_.nc, opt.qp),
+        mem_(dims_, opt.trustRadius),
+        ws_(dims_) {
+    const int nx = d_.nx, nu = d_.nu;
     // Optional fixed pattern of [F_x F_u] (ocp/ocp.hpp): no scan of F_x at every RK4 stage.
     if constexpr (requires { problem.dynamicsSparsity(); }) {
       const MatXX& pattern = problem.dynamicsSparsity();
@@ -111,21 +64,21 @@ class RtiSolver {
 
   /// Sets the linearisation point: nodes and controls (e.g. from an initial guess).
   void setTrajectory(const std::vector<VecX>& x, const std::vector<VecX>& u) {
-    for (int k = 0; k <= d_.N; ++k) x_[k] = x[k];
-    for (int k = 0; k < d_.N; ++k) u_[k] = u[k];
+    for (int k = 0; k <= d_.N; ++k) mem_.nodes[k] = x[k];
+    for (int k = 0; k < d_.N; ++k) mem_.controls[k] = u[k];
     prepared_ = false;
   }
   /// Sets the controls and rolls the nodes out from embed(xm). False if the rollout fails.
   bool setControls(const VecX& xm, const std::vector<VecX>& u) {
-    for (int k = 0; k < d_.N; ++k) u_[k] = u[k];
-    p_.embed(xm, x_[0]);
+    for (int k = 0; k < d_.N; ++k) mem_.controls[k] = u[k];
+    p_.embed(xm, mem_.nodes[0]);
     prepared_ = false;
     return rollout();
   }
-  const std::vector<VecX>& nodes() const { return x_; }
-  const std::vector<VecX>& controls() const { return u_; }
+  const std::vector<VecX>& nodes() const { return mem_.nodes; }
+  const std::vector<VecX>& controls() const { return mem_.controls; }
   /// State at node s of interval k of the last preparation (s = 0..steps).
-  const VecX& nodeState(int k, int s) const { return xn_[k * (d_.steps + 1) + s]; }
+  const VecX& nodeState(int k, int s) const { return ws_.gridStates[k * (d_.steps + 1) + s]; }
   const QpSolution& qpSolution() const { return sol_; }
   const DenseQp& qp() const { return qp_; }
 
@@ -142,11 +95,13 @@ class RtiSolver {
     rk_.verifyNext();  // one stage per preparation checks a fixed pattern of F_x
     for (int k = 0; k < N; ++k) {
       const int b = k * (S + 1);
-      xn_[b] = x_[k];  // Sn_[b] = [I 0] for good (the constructor's)
+      ws_.gridStates[b] = mem_.nodes[k];  // its sensitivity is [I 0] for good (the constructor's)
       for (int s = 0; s < S; ++s)
-        if (!rk_.step(dyn, xn_[b + s], Sn_[b + s], xn_[b + s + 1], Sn_[b + s + 1], u_[k], h))
+        if (!rk_.step(dyn, ws_.gridStates[b + s], ws_.gridSensitivities[b + s],
+                      ws_.gridStates[b + s + 1], ws_.gridSensitivities[b + s + 1], mem_.controls[k],
+                      h))
           return fail(RtiStatus::IntegrationFailed);
-      gap_[k] = xn_[b + S] - x_[k + 1];
+      ws_.gaps[k] = ws_.gridStates[b + S] - mem_.nodes[k + 1];
     }
     info_.tIntegrate = sw.us();
 
@@ -155,92 +110,97 @@ class RtiSolver {
     // Row r of T_k+1 = [A Mx_k, A Mu_k + B at interval k] sums the rows of T_k that A's row
     // r has nonzeros for, over the columns of x_0 and the earlier controls (docs/solver.md,
     // "Condensing"); the products' sums in the dense products' order, zero terms skipped.
-    e_[0].setZero();
+    ws_.offsets[0].setZero();
     for (int k = 0; k < N; ++k) {
-      const RowMat& Sk = Sn_[k * (S + 1) + S];
+      const RowMat& Sk = ws_.gridSensitivities[k * (S + 1) + S];
       const int len = nx + k * nu;
       for (int r = 0; r < nx; ++r) {
-        double* out = T_[k + 1].data() + static_cast<Eigen::Index>(r) * ldT();
+        double* out = ws_.condensed[k + 1].data() + static_cast<Eigen::Index>(r) * ldT();
         const double* a = Sk.data() + static_cast<Eigen::Index>(r) * Sk.cols();
         if (k == 0) {
           std::copy(a, a + nx, out);  // A Mx_0 with Mx_0 = I
         } else {
-          const int ne = nonzeros(a, nx, 1, cols_.data(), vals_.data());
-          simd::sparseRowProductFew(len, ne, vals_.data(), cols_.data(), T_[k].data(), ldT(), out);
+          const int ne = nonzeros(a, nx, 1, ws_.rowColumns.data(), ws_.rowValues.data());
+          simd::sparseRowProductFew(len, ne, ws_.rowValues.data(), ws_.rowColumns.data(),
+                                    ws_.condensed[k].data(), ldT(), out);
         }
         std::copy(a + nx, a + nx + nu, out + len);  // B
       }
-      e_[k + 1].noalias() = Sk.leftCols(nx) * e_[k];
-      e_[k + 1] += gap_[k];
+      ws_.offsets[k + 1].noalias() = Sk.leftCols(nx) * ws_.offsets[k];
+      ws_.offsets[k + 1] += ws_.gaps[k];
     }
 
     // 3. Costs and constraints at every node, pulled back onto (dx_0, dU).
     qp_.H.setZero();
-    g0_.setZero();
-    Gx_.setZero();
+    ws_.gradient0.setZero();
+    ws_.gradientX0.setZero();
     double cost = 0;
     int row = 0;
     for (int k = 0; k < N; ++k) {
       for (int s = 0; s <= S; ++s) {
         const int n = k * (S + 1) + s;
-        if (!p_.node(k, s, xn_[n], u_[k], node_, true)) return fail(RtiStatus::EvaluationFailed);
+        if (!p_.node(k, s, ws_.gridStates[n], mem_.controls[k], ws_.node, true))
+          return fail(RtiStatus::EvaluationFailed);
         // Cost on s < S (rectangle rule per interval), constraints on every node.
         if (s < S) {
           if (d_.nr > 0) {
-            pullBack(k, n, node_.Jr, d_.nr, false);
-            accumulateLeastSquares(node_.r, d_.nr, h, (k + 1) * nu);
+            pullBack(k, n, ws_.node.Jr, d_.nr, false);
+            accumulateLeastSquares(ws_.node.r, d_.nr, h, (k + 1) * nu);
           }
-          accumulateSmooth(k, n, node_, h);
-          cost += h * (0.5 * node_.r.squaredNorm() + node_.c);
+          accumulateSmooth(k, n, ws_.node, h);
+          cost += h * (0.5 * ws_.node.r.squaredNorm() + ws_.node.c);
         }
         if (d_.nh > 0) {
-          info_.violation += violation(node_, d_.nh);
-          pullBack(k, n, node_.Jh, d_.nh, true);
-          storeConstraints(node_, d_.nh, row, (k + 1) * nu);
+          info_.violation += violation(ws_.node, d_.nh);
+          pullBack(k, n, ws_.node.Jh, d_.nh, true);
+          storeConstraints(ws_.node, d_.nh, row, (k + 1) * nu);
           row += d_.nh;
         }
       }
       // Control residuals.
       if (d_.nru > 0) {
-        if (!p_.controlResidual(k, u_[k], ru_, Jru_)) return fail(RtiStatus::EvaluationFailed);
-        qp_.H.block(k * nu, k * nu, nu, nu).noalias() += Jru_.transpose() * Jru_;
-        g0_.segment(k * nu, nu).noalias() += Jru_.transpose() * ru_;
-        cost += 0.5 * ru_.squaredNorm();
+        if (!p_.controlResidual(k, mem_.controls[k], ws_.controlResidual, ws_.controlJacobian))
+          return fail(RtiStatus::EvaluationFailed);
+        qp_.H.block(k * nu, k * nu, nu, nu).noalias() +=
+            ws_.controlJacobian.transpose() * ws_.controlJacobian;
+        ws_.gradient0.segment(k * nu, nu).noalias() +=
+            ws_.controlJacobian.transpose() * ws_.controlResidual;
+        cost += 0.5 * ws_.controlResidual.squaredNorm();
       }
     }
     // Terminal node.
-    if (!p_.terminal(x_[N], term_, true)) return fail(RtiStatus::EvaluationFailed);
+    if (!p_.terminal(mem_.nodes[N], ws_.terminal, true)) return fail(RtiStatus::EvaluationFailed);
     if (d_.nrT > 0) {
-      pullBackTerminal(term_.Jr, d_.nrT);
-      accumulateLeastSquares(term_.r, d_.nrT, 1.0, nU_);
-      cost += 0.5 * term_.r.squaredNorm();
+      pullBackTerminal(ws_.terminal.Jr, d_.nrT);
+      accumulateLeastSquares(ws_.terminal.r, d_.nrT, 1.0, dims_.nU);
+      cost += 0.5 * ws_.terminal.r.squaredNorm();
     }
-    cost += term_.c;
-    accumulateSmoothTerminal(term_);
+    cost += ws_.terminal.c;
+    accumulateSmoothTerminal(ws_.terminal);
     if (d_.nhT > 0) {
-      info_.violation += violation(term_, d_.nhT);
-      pullBackTerminal(term_.Jh, d_.nhT);
-      storeConstraints(term_, d_.nhT, row, nU_);
+      info_.violation += violation(ws_.terminal, d_.nhT);
+      pullBackTerminal(ws_.terminal.Jh, d_.nhT);
+      storeConstraints(ws_.terminal, d_.nhT, row, dims_.nU);
       row += d_.nhT;
     }
     // Levenberg-Marquardt (only the upper part of H is read by the QP).
     qp_.H.diagonal().array() += opt_.levenbergMarquardt;
     if (opt_.hessian == HessianKind::Bfgs) updateBfgs();
     for (int k = 0; k < N; ++k) {
-      qp_.lb.segment(k * nu, nu) = p_.ulo(k) - u_[k];
-      qp_.ub.segment(k * nu, nu) = p_.uhi(k) - u_[k];
+      qp_.lb.segment(k * nu, nu) = p_.ulo(k) - mem_.controls[k];
+      qp_.ub.segment(k * nu, nu) = p_.uhi(k) - mem_.controls[k];
       if (opt_.trustRadius > 0) {
         for (int i = 0; i < nu; ++i) {
           const double span = p_.uhi(k)(i) - p_.ulo(k)(i);
           if (!std::isfinite(span) || span <= 0) continue;
-          const double r = radius_ * span;
+          const double r = mem_.trustRadius * span;
           qp_.lb(k * nu + i) = std::max(qp_.lb(k * nu + i), -r);
           qp_.ub(k * nu + i) = std::min(qp_.ub(k * nu + i), r);
         }
       }
       // A problem may limit the step of strongly nonlinear controls (a trust region).
-      if constexpr (requires(VecX & v) { p_.limitStep(0, u_[0], v, v); })
-        p_.limitStep(k, u_[k], qp_.lb.segment(k * nu, nu), qp_.ub.segment(k * nu, nu));
+      if constexpr (requires(VecX & v) { p_.limitStep(0, mem_.controls[0], v, v); })
+        p_.limitStep(k, mem_.controls[k], qp_.lb.segment(k * nu, nu), qp_.ub.segment(k * nu, nu));
     }
     // H and A are final: the QP factorises them and its warm-start working set now, so that
     // feedback() only runs the active-set steps (docs/qp.md, "Preparation and feedback").
@@ -260,19 +220,19 @@ class RtiSolver {
     Stopwatch total;
     if (!prepared_) return fail(RtiStatus::NotPrepared);
     if (!xm.allFinite()) return fail(RtiStatus::InvalidMeasurement);
-    p_.embed(xm, x0new_);
-    dx0_ = x0new_ - x_[0];
-    qp_.g = g0_;
-    qp_.g.noalias() += Gx_ * dx0_;
-    if (nc_ > 0) {
-      qp_.lbA = b0lo_;
-      qp_.lbA.noalias() -= Cx_ * dx0_;
-      qp_.ubA = b0hi_;
-      qp_.ubA.noalias() -= Cx_ * dx0_;
+    p_.embed(xm, ws_.embedded);
+    ws_.dx0 = ws_.embedded - mem_.nodes[0];
+    qp_.g = ws_.gradient0;
+    qp_.g.noalias() += ws_.gradientX0 * ws_.dx0;
+    if (dims_.nc > 0) {
+      qp_.lbA = ws_.lower0;
+      qp_.lbA.noalias() -= ws_.constraintX0 * ws_.dx0;
+      qp_.ubA = ws_.upper0;
+      qp_.ubA.noalias() -= ws_.constraintX0 * ws_.dx0;
     }
     Stopwatch sw;
     QpStatus qs = qpSolver_.solve(qp_, sol_);
-    if (qs == QpStatus::Infeasible && opt_.relaxInfeasible && nc_ > 0) {
+    if (qs == QpStatus::Infeasible && opt_.relaxInfeasible && dims_.nc > 0) {
       qp_.lbA = qp_.lbA.cwiseMin(0.0);
       qp_.ubA = qp_.ubA.cwiseMax(0.0);
       qs = qpSolver_.solve(qp_, sol_);
@@ -287,16 +247,16 @@ class RtiSolver {
     }
     const RtiStatus st = takeStep();
     if (opt_.trustRadius > 0)
-      radius_ = st == RtiStatus::Ok && info_.stepLength == 1.0
-                    ? std::min(2.0 * radius_, opt_.trustRadius)
-                    : std::max(0.5 * radius_, opt_.trustRadiusMin);
+      mem_.trustRadius = st == RtiStatus::Ok && info_.stepLength == 1.0
+                             ? std::min(2.0 * mem_.trustRadius, opt_.trustRadius)
+                             : std::max(0.5 * mem_.trustRadius, opt_.trustRadiusMin);
     if (opt_.hessian == HessianKind::Bfgs && st == RtiStatus::Ok) {
       // Lagrangian gradient at the old point with the new multipliers, and the step.
-      yC_ = sol_.yConstr;
-      gLold_ = g0_;
-      gLold_.noalias() += qp_.A.transpose() * yC_;
-      sB_ = info_.stepLength * sol_.x;
-      havePair_ = true;
+      mem_.bfgs.multipliers = sol_.yConstr;
+      mem_.bfgs.gradientOld = ws_.gradient0;
+      mem_.bfgs.gradientOld.noalias() += qp_.A.transpose() * mem_.bfgs.multipliers;
+      mem_.bfgs.step = info_.stepLength * sol_.x;
+      mem_.bfgs.havePair = true;
     }
     info_.tFeedback = total.us();
     prepared_ = false;
@@ -309,11 +269,12 @@ class RtiSolver {
   /// only approximately; the dual active-set solver corrects it).
   RtiStatus shift() {
     const int N = d_.N;
-    for (int k = 0; k + 1 < N; ++k) u_[k] = u_[k + 1];
-    for (int k = 0; k < N; ++k) x_[k] = x_[k + 1];
+    for (int k = 0; k + 1 < N; ++k) mem_.controls[k] = mem_.controls[k + 1];
+    for (int k = 0; k < N; ++k) mem_.nodes[k] = mem_.nodes[k + 1];
     const auto dyn = dynamics();
     for (int s = 0; s < d_.steps; ++s)
-      if (!rk_.step(dyn, x_[N], u_[N - 1], d_.h())) return RtiStatus::IntegrationFailed;
+      if (!rk_.step(dyn, mem_.nodes[N], mem_.controls[N - 1], d_.h()))
+        return RtiStatus::IntegrationFailed;
     prepared_ = false;
     return RtiStatus::Ok;
   }
@@ -327,12 +288,13 @@ class RtiSolver {
       if ((st = prepare()) != RtiStatus::Ok) return st;
       st = feedback(xm);
       // With a trust region a rejected step is retried from the same point, smaller.
-      if (st == RtiStatus::StepRejected && opt_.trustRadius > 0 && radius_ > opt_.trustRadiusMin)
+      if (st == RtiStatus::StepRejected && opt_.trustRadius > 0 &&
+          mem_.trustRadius > opt_.trustRadiusMin)
         continue;
       if (st != RtiStatus::Ok) return st;
       ++iterations_;
       double gap = 0;
-      for (const auto& g : gap_) gap = std::max(gap, g.cwiseAbs().maxCoeff());
+      for (const auto& g : ws_.gaps) gap = std::max(gap, g.cwiseAbs().maxCoeff());
       if (info_.stepNorm < opt_.sqpTol && gap < opt_.sqpTol && info_.stepLength == 1.0) break;
     }
     return st;
@@ -357,9 +319,9 @@ class RtiSolver {
   }
 
   // [Mx_k Mu_k] (row-major, nx x (nx + nU)), and its two parts.
-  Eigen::Index ldT() const { return d_.nx + nU_; }
-  auto Mx(int k) const { return T_[k].leftCols(d_.nx); }
-  auto Mu(int k) const { return T_[k].rightCols(nU_); }
+  Eigen::Index ldT() const { return dims_.ldCondensed(); }
+  auto Mx(int k) const { return ws_.condensed[k].leftCols(d_.nx); }
+  auto Mu(int k) const { return ws_.condensed[k].rightCols(dims_.nU); }
 
   // The nonzeros of a[0], a[inc], ..., a[(n - 1) inc] (columns, values); their count.
   static int nonzeros(const double* a, int n, Eigen::Index inc, int* cols, double* vals) {
@@ -373,8 +335,8 @@ class RtiSolver {
   }
 
   // Jacobian rows J (rows x (nx + nu)) of a node quantity at node n of interval k, pulled
-  // back onto (dx_0, dU): row r of pulled_ = [d/dx_0, d/dU] over the columns of x_0 and of
-  // controls 0..k (the later ones do not reach the node: never read), pulledOffset_(r) = the
+  // back onto (dx_0, dU): row r of `pulled` = [d/dx_0, d/dU] over the columns of x_0 and of
+  // controls 0..k (the later ones do not reach the node: never read), pulledOffset(r) = the
   // offset from e_k (to add to the value). With p = J_x S_n (the sum of the rows of S_n that
   // J_x has nonzeros for) a row is p_x [Mx_k Mu_k] + [0, p_u + J_u at interval k], the sum
   // over p_x's nonzeros only (residual rows of zero weight, constraints on a few states are
@@ -387,62 +349,68 @@ class RtiSolver {
   void pullBack(int k, int n, const MatXX& J, int rows, bool zeroRows) {
     const int nx = d_.nx, nu = d_.nu, len = nx + k * nu;
     int t = 0, prev = -1, prevQ = 0, half = 0;
-    double sign = 1;  // of jxS_ (the last row computed) in the previous state row
+    double sign = 1;  // of rowSensitivity (the last row computed) in the previous state row
     for (int r = 0; r < rows; ++r) {
-      double* out = pulled_.data() + static_cast<Eigen::Index>(r) * pulled_.cols();
-      // This row's state entries, in the half of cols_/vals_ the previous state row's are not.
-      int* cols = cols_.data() + half * nx;
-      double* vals = vals_.data() + half * nx;
+      double* out = ws_.pulled.data() + static_cast<Eigen::Index>(r) * ws_.pulled.cols();
+      // This row's state entries, in the half of rowColumns/rowValues the previous row's are not.
+      int* cols = ws_.rowColumns.data() + half * nx;
+      double* vals = ws_.rowValues.data() + half * nx;
       const int q = nonzeros(J.data() + r, nx, J.outerStride(), cols, vals);
       bool ctrl = false;
       for (int i = 0; i < nu; ++i) ctrl = ctrl || J(r, nx + i) != 0;
-      if (q > 0 || ctrl) lsRows_(t++) = r;
+      if (q > 0 || ctrl) ws_.listedRows(t++) = r;
       if (q == 0) {
-        pulledOffset_(r) = 0;
+        ws_.pulledOffset(r) = 0;
         if (!zeroRows && !ctrl) continue;
         std::fill(out, out + len, 0.0);
         for (int i = 0; i < nu; ++i) out[len + i] = J(r, nx + i);
         continue;
       }
       bool negated = prev >= 0 && q == prevQ;
-      const int* pc = cols_.data() + (1 - half) * nx;
-      const double* pv = vals_.data() + (1 - half) * nx;
+      const int* pc = ws_.rowColumns.data() + (1 - half) * nx;
+      const double* pv = ws_.rowValues.data() + (1 - half) * nx;
       for (int e = 0; e < q && negated; ++e) negated = cols[e] == pc[e] && vals[e] == -pv[e];
       if (negated) {
-        const double* po = pulled_.data() + static_cast<Eigen::Index>(prev) * pulled_.cols();
+        const double* po = ws_.pulled.data() + static_cast<Eigen::Index>(prev) * ws_.pulled.cols();
         for (int i = 0; i < len; ++i) out[i] = -po[i];
         sign = -sign;
-        for (int i = 0; i < nu; ++i) out[len + i] = J(r, nx + i) + sign * jxS_(nx + i);
-        pulledOffset_(r) = -pulledOffset_(prev);
+        for (int i = 0; i < nu; ++i)
+          out[len + i] = J(r, nx + i) + sign * ws_.rowSensitivity(nx + i);
+        ws_.pulledOffset(r) = -ws_.pulledOffset(prev);
       } else {
         // p = J_x S_n, then its state part times [Mx_k Mu_k] and e_k.
-        simd::sparseRowProductFew(nx + nu, q, vals, cols, Sn_[n].data(), nx + nu, jxS_.data());
-        const int m = nonzeros(jxS_.data(), nx, 1, pCols_.data(), pVals_.data());
-        simd::sparseRowProductFew(len, m, pVals_.data(), pCols_.data(), T_[k].data(), ldT(), out);
+        simd::sparseRowProductFew(nx + nu, q, vals, cols, ws_.gridSensitivities[n].data(), nx + nu,
+                                  ws_.rowSensitivity.data());
+        const int m = nonzeros(ws_.rowSensitivity.data(), nx, 1, ws_.stateColumns.data(),
+                               ws_.stateValues.data());
+        simd::sparseRowProductFew(len, m, ws_.stateValues.data(), ws_.stateColumns.data(),
+                                  ws_.condensed[k].data(), ldT(), out);
         double off = 0;
         if (k > 0)
-          for (int e = 0; e < m; ++e) off += pVals_[e] * e_[k](pCols_[e]);
-        pulledOffset_(r) = off;
+          for (int e = 0; e < m; ++e)
+            off += ws_.stateValues[e] * ws_.offsets[k](ws_.stateColumns[e]);
+        ws_.pulledOffset(r) = off;
         sign = 1;
-        for (int i = 0; i < nu; ++i) out[len + i] = J(r, nx + i) + jxS_(nx + i);
+        for (int i = 0; i < nu; ++i) out[len + i] = J(r, nx + i) + ws_.rowSensitivity(nx + i);
       }
       prev = r;
       prevQ = q;
       half = 1 - half;
     }
-    nLs_ = t;
+    ws_.leastSquaresRows = t;
   }
   void pullBackTerminal(const MatXX& J, int rows) {
-    nLs_ = 0;
+    ws_.leastSquaresRows = 0;
     for (int r = 0; r < rows; ++r) {
-      double* out = pulled_.data() + static_cast<Eigen::Index>(r) * pulled_.cols();
-      const int q = nonzeros(J.data() + r, d_.nx, J.outerStride(), cols_.data(), vals_.data());
-      simd::sparseRowProductFew(d_.nx + nU_, q, vals_.data(), cols_.data(), T_[d_.N].data(), ldT(),
-                                out);
+      double* out = ws_.pulled.data() + static_cast<Eigen::Index>(r) * ws_.pulled.cols();
+      const int q = nonzeros(J.data() + r, d_.nx, J.outerStride(), ws_.rowColumns.data(),
+                             ws_.rowValues.data());
+      simd::sparseRowProductFew(d_.nx + dims_.nU, q, ws_.rowValues.data(), ws_.rowColumns.data(),
+                                ws_.condensed[d_.N].data(), ldT(), out);
       double off = 0;
-      for (int e = 0; e < q; ++e) off += vals_[e] * e_[d_.N](cols_[e]);
-      pulledOffset_(r) = off;
-      if (q > 0) lsRows_(nLs_++) = r;
+      for (int e = 0; e < q; ++e) off += ws_.rowValues[e] * ws_.offsets[d_.N](ws_.rowColumns[e]);
+      ws_.pulledOffset(r) = off;
+      if (q > 0) ws_.listedRows(ws_.leastSquaresRows++) = r;
     }
   }
   // 1/2 w |r + cst + JU dU + Jx0 dx0|^2 over the rows pullBack listed (the others have zero
@@ -450,29 +418,29 @@ class RtiSolver {
   // The rank-t update is written out: Eigen's blocked one costs more than the sums on these
   // small blocks, and a zero entry of JU skips its column.
   void accumulateLeastSquares(const VecX& r, int rows, double w, int c) {
-    pulledOffset_.head(rows) += r.head(rows);
-    const int t = nLs_, nx = d_.nx;
-    const Eigen::Index ld = pulled_.cols();
+    ws_.pulledOffset.head(rows) += r.head(rows);
+    const int t = ws_.leastSquaresRows, nx = d_.nx;
+    const Eigen::Index ld = ws_.pulled.cols();
     double* H = qp_.H.data();
-    const Eigen::Index ldH = qp_.H.outerStride(), ldG = Gx_.outerStride();
+    const Eigen::Index ldH = qp_.H.outerStride(), ldG = ws_.gradientX0.outerStride();
     for (int b = 0; b < c; ++b) {
       double* Hb = H + b * ldH;
       for (int i = 0; i < t; ++i) {
-        const double* U = pulled_.data() + lsRows_(i) * ld + nx;
+        const double* U = ws_.pulled.data() + ws_.listedRows(i) * ld + nx;
         const double s = w * U[b];
         if (s != 0) simd::axpy(b + 1, s, U, Hb);
       }
     }
     for (int i = 0; i < t; ++i) {
-      const int row = lsRows_(i);
-      const double* X0 = pulled_.data() + row * ld;
+      const int row = ws_.listedRows(i);
+      const double* X0 = ws_.pulled.data() + row * ld;
       const double* U = X0 + nx;
-      const double s = w * pulledOffset_(row);
-      if (s != 0) simd::axpy(c, s, U, g0_.data());
+      const double s = w * ws_.pulledOffset(row);
+      if (s != 0) simd::axpy(c, s, U, ws_.gradient0.data());
       for (int j = 0; j < nx; ++j) {
         const double sj = w * X0[j];
         if (sj == 0) continue;
-        simd::axpy(c, sj, U, Gx_.data() + j * ldG);
+        simd::axpy(c, sj, U, ws_.gradientX0.data() + j * ldG);
       }
     }
   }
@@ -487,57 +455,57 @@ class RtiSolver {
       if (stateZero) {
         // A gradient of the controls alone (the CE's slack cost): S_n^T g_x and its pull-back
         // are zeros, which add nothing (up to the sign of a zero sum).
-        g0_.segment(k * nu, nu) += w * e.g.tail(nu);
+        ws_.gradient0.segment(k * nu, nu) += w * e.g.tail(nu);
         return;
       }
       // A gradient alone: g0 += w JUz^T g through S_n^T g_x, two matrix-vector products
       // instead of the products that form JUz and Jx0z (docs/performance.md).
-      smoothGrad_.noalias() = Sn_[n].transpose() * e.g.head(nx);
+      ws_.smoothGradient.noalias() = ws_.gridSensitivities[n].transpose() * e.g.head(nx);
       if (k > 0)
-        g0_.head(k * nu).noalias() +=
-            w * (Mu(k).leftCols(k * nu).transpose() * smoothGrad_.head(nx));
-      g0_.segment(k * nu, nu) += w * (smoothGrad_.tail(nu) + e.g.tail(nu));
+        ws_.gradient0.head(k * nu).noalias() +=
+            w * (Mu(k).leftCols(k * nu).transpose() * ws_.smoothGradient.head(nx));
+      ws_.gradient0.segment(k * nu, nu) += w * (ws_.smoothGradient.tail(nu) + e.g.tail(nu));
       return;
     }
     // Rows of dz: the state part is S_n [dx_k; du_k], the control part du_k.
-    smoothU_.topRows(nx).setZero();
+    ws_.smoothU.topRows(nx).setZero();
     if (k > 0)
-      assignProduct(smoothU_.topRows(nx).leftCols(k * nu), Sn_[n].leftCols(nx),
+      assignProduct(ws_.smoothU.topRows(nx).leftCols(k * nu), ws_.gridSensitivities[n].leftCols(nx),
                     Mu(k).leftCols(k * nu));
-    smoothU_.topRows(nx).middleCols(k * nu, nu) = Sn_[n].rightCols(nu);
-    smoothU_.bottomRows(nu).setZero();
-    smoothU_.bottomRows(nu).middleCols(k * nu, nu).setIdentity();
-    assignProduct(smoothX0_.topRows(nx), Sn_[n].leftCols(nx), Mx(k));
-    smoothX0_.bottomRows(nu).setZero();
-    smoothOffset_.head(nx).noalias() = Sn_[n].leftCols(nx) * e_[k];
-    smoothOffset_.tail(nu).setZero();
-    g0_.noalias() += w * (smoothU_.transpose() * e.g);
+    ws_.smoothU.topRows(nx).middleCols(k * nu, nu) = ws_.gridSensitivities[n].rightCols(nu);
+    ws_.smoothU.bottomRows(nu).setZero();
+    ws_.smoothU.bottomRows(nu).middleCols(k * nu, nu).setIdentity();
+    assignProduct(ws_.smoothX0.topRows(nx), ws_.gridSensitivities[n].leftCols(nx), Mx(k));
+    ws_.smoothX0.bottomRows(nu).setZero();
+    ws_.smoothOffset.head(nx).noalias() = ws_.gridSensitivities[n].leftCols(nx) * ws_.offsets[k];
+    ws_.smoothOffset.tail(nu).setZero();
+    ws_.gradient0.noalias() += w * (ws_.smoothU.transpose() * e.g);
     if (e.hasHessian) {
       // Hessian terms: H += w JU^T Hc JU, g0 += w JU^T Hc cz, Gx += w JU^T Hc Jx0.
-      smoothHOffset_ = e.H * smoothOffset_;
-      g0_.noalias() += w * (smoothU_.transpose() * smoothHOffset_);
-      smoothHU_.noalias() = e.H * smoothU_;
-      qp_.H.noalias() += w * (smoothU_.transpose() * smoothHU_);
-      smoothHX0_.noalias() = e.H * smoothX0_;
-      Gx_.noalias() += w * (smoothU_.transpose() * smoothHX0_);
+      ws_.smoothHOffset = e.H * ws_.smoothOffset;
+      ws_.gradient0.noalias() += w * (ws_.smoothU.transpose() * ws_.smoothHOffset);
+      ws_.smoothHU.noalias() = e.H * ws_.smoothU;
+      qp_.H.noalias() += w * (ws_.smoothU.transpose() * ws_.smoothHU);
+      ws_.smoothHX0.noalias() = e.H * ws_.smoothX0;
+      ws_.gradientX0.noalias() += w * (ws_.smoothU.transpose() * ws_.smoothHX0);
     }
   }
   // The terminal smooth term must be linear in x_N (its Hessian is not read).
   void accumulateSmoothTerminal(const NodeEval& e) {
     const int nx = d_.nx;
     if (e.g.head(nx).cwiseAbs().maxCoeff() == 0.0) return;
-    g0_.noalias() += Mu(d_.N).transpose() * e.g.head(nx);
+    ws_.gradient0.noalias() += Mu(d_.N).transpose() * e.g.head(nx);
   }
   // The rows' first c columns of dU (the others stay the zeros of DenseQp's construction).
   void storeConstraints(const NodeEval& e, int rows, int row, int c) {
     const int nx = d_.nx;
     for (int r = 0; r < rows; ++r) {
-      const double* src = pulled_.data() + static_cast<Eigen::Index>(r) * pulled_.cols();
-      for (int j = 0; j < nx; ++j) Cx_(row + r, j) = src[j];
+      const double* src = ws_.pulled.data() + static_cast<Eigen::Index>(r) * ws_.pulled.cols();
+      for (int j = 0; j < nx; ++j) ws_.constraintX0(row + r, j) = src[j];
       for (int j = 0; j < c; ++j) qp_.A(row + r, j) = src[nx + j];
       // lo <= h + cst + J dU + Jx0 dx0 <= hi
-      b0lo_(row + r) = e.hlo(r) - e.h(r) - pulledOffset_(r);
-      b0hi_(row + r) = e.hhi(r) - e.h(r) - pulledOffset_(r);
+      ws_.lower0(row + r) = e.hlo(r) - e.h(r) - ws_.pulledOffset(r);
+      ws_.upper0(row + r) = e.hhi(r) - e.h(r) - ws_.pulledOffset(r);
     }
   }
 
@@ -548,39 +516,40 @@ class RtiSolver {
     const VecX& dU = sol_.x;
     if (!opt_.rolloutNodes) {
       for (int k = 0; k <= N; ++k) {
-        x_[k] += e_[k];
+        mem_.nodes[k] += ws_.offsets[k];
         // x_k += Mx_k dx_0, then += Mu_k dU, each row's sum in column order (as the
         // column-major product did). Mu_k's columns of controls k.. are zeros: a sum from +0
         // that skips zero terms is the same number (it is never -0, and s + 0 = s).
         for (int i = 0; i < d_.nx; ++i) {
-          const double* t = T_[k].data() + static_cast<Eigen::Index>(i) * ldT();
+          const double* t = ws_.condensed[k].data() + static_cast<Eigen::Index>(i) * ldT();
           double sx = 0, su = 0;
-          for (int j = 0; j < d_.nx; ++j) sx += t[j] * dx0_(j);
-          x_[k](i) += sx;
+          for (int j = 0; j < d_.nx; ++j) sx += t[j] * ws_.dx0(j);
+          mem_.nodes[k](i) += sx;
           for (int j = 0, c = k * nu; j < c; ++j) su += t[d_.nx + j] * dU(j);
-          x_[k](i) += su;
+          mem_.nodes[k](i) += su;
         }
       }
-      for (int k = 0; k < N; ++k) u_[k] += dU.segment(k * nu, nu);
+      for (int k = 0; k < N; ++k) mem_.controls[k] += dU.segment(k * nu, nu);
       info_.stepLength = 1.0;
       info_.stepNorm = dU.cwiseAbs().maxCoeff();
       return RtiStatus::Ok;
     }
-    for (int k = 0; k < N; ++k) uOld_[k] = u_[k];
-    for (int k = 0; k <= N; ++k) xOld_[k] = x_[k];
+    for (int k = 0; k < N; ++k) mem_.savedControls[k] = mem_.controls[k];
+    for (int k = 0; k <= N; ++k) mem_.savedNodes[k] = mem_.nodes[k];
     // The merit at the current point is taken with the measurement already embedded:
     // re-evaluate it when x_0 moved (the linearisation point is the previous prediction).
     double sigma = opt_.meritSigma;
     if (opt_.meritLineSearch) {
       sigma = std::max(sigma, 2.0 * sol_.yConstr.cwiseAbs().maxCoeff());
-      x_[0] = x0new_;
+      mem_.nodes[0] = ws_.embedded;
       double c0 = 0, v0 = 0;
       merit0_ = rollout(&c0, &v0) ? c0 + sigma * v0 : INFINITY;
     }
     double alpha = 1.0;
     for (int t = 0; t <= opt_.maxStepHalvings; ++t, alpha *= 0.5) {
-      for (int k = 0; k < N; ++k) u_[k] = uOld_[k] + alpha * dU.segment(k * nu, nu);
-      x_[0] = x0new_;
+      for (int k = 0; k < N; ++k)
+        mem_.controls[k] = mem_.savedControls[k] + alpha * dU.segment(k * nu, nu);
+      mem_.nodes[0] = ws_.embedded;
       double c = 0, v = 0;
       if (!rollout(opt_.meritLineSearch ? &c : nullptr, &v)) continue;
       if (opt_.meritLineSearch && !(c + sigma * v <= merit0_ + 1e-12 * std::abs(merit0_))) continue;
@@ -588,33 +557,34 @@ class RtiSolver {
       info_.stepNorm = alpha * dU.cwiseAbs().maxCoeff();
       return RtiStatus::Ok;
     }
-    for (int k = 0; k < N; ++k) u_[k] = uOld_[k];
-    for (int k = 0; k <= N; ++k) x_[k] = xOld_[k];
+    for (int k = 0; k < N; ++k) mem_.controls[k] = mem_.savedControls[k];
+    for (int k = 0; k <= N; ++k) mem_.nodes[k] = mem_.savedNodes[k];
     return RtiStatus::StepRejected;
   }
 
   // Damped BFGS (Powell): B+ = B - B s s^T B / s^T B s + y y^T / s^T y with y blended toward
   // B s so that s^T y >= 0.2 s^T B s; B starts as the Gauss-Newton Hessian. Writes qp_.H.
   void updateBfgs() {
-    if (!haveB_) {
-      B_ = qp_.H;  // upper triangle is what counts
-      haveB_ = true;
-    } else if (havePair_) {
-      gLnew_ = g0_;
-      gLnew_.noalias() += qp_.A.transpose() * yC_;
-      yB_ = gLnew_ - gLold_;
-      Bs_.noalias() = B_.template selfadjointView<Eigen::Upper>() * sB_;
-      const double sBs = sB_.dot(Bs_), sy = sB_.dot(yB_);
+    RtiBfgs& b = mem_.bfgs;
+    if (!b.started) {
+      b.hessian = qp_.H;  // upper triangle is what counts
+      b.started = true;
+    } else if (b.havePair) {
+      b.gradientNew = ws_.gradient0;
+      b.gradientNew.noalias() += qp_.A.transpose() * b.multipliers;
+      b.gradientChange = b.gradientNew - b.gradientOld;
+      b.hessianStep.noalias() = b.hessian.template selfadjointView<Eigen::Upper>() * b.step;
+      const double sBs = b.step.dot(b.hessianStep), sy = b.step.dot(b.gradientChange);
       if (sBs > 1e-300) {
         const double theta = sy >= 0.2 * sBs ? 1.0 : 0.8 * sBs / (sBs - sy);
-        yB_ = theta * yB_ + (1.0 - theta) * Bs_;
-        const double syd = sB_.dot(yB_);
-        B_.template selfadjointView<Eigen::Upper>().rankUpdate(Bs_, -1.0 / sBs);
-        B_.template selfadjointView<Eigen::Upper>().rankUpdate(yB_, 1.0 / syd);
+        b.gradientChange = theta * b.gradientChange + (1.0 - theta) * b.hessianStep;
+        const double syd = b.step.dot(b.gradientChange);
+        b.hessian.template selfadjointView<Eigen::Upper>().rankUpdate(b.hessianStep, -1.0 / sBs);
+        b.hessian.template selfadjointView<Eigen::Upper>().rankUpdate(b.gradientChange, 1.0 / syd);
       }
-      havePair_ = false;
+      b.havePair = false;
     }
-    qp_.H = B_;
+    qp_.H = b.hessian;
   }
 
   static double violation(const NodeEval& e, int rows) {
@@ -631,27 +601,28 @@ class RtiSolver {
     const double h = d_.h();
     double c = 0, v = 0;
     for (int k = 0; k < d_.N; ++k) {
-      xr_ = x_[k];
+      ws_.rolloutState = mem_.nodes[k];
       for (int s = 0; s <= d_.steps; ++s) {
         if (cost) {
-          if (!p_.node(k, s, xr_, u_[k], node_, false)) return false;
-          if (s < d_.steps) c += h * (0.5 * node_.r.squaredNorm() + node_.c);
-          v += violation(node_, d_.nh);
+          if (!p_.node(k, s, ws_.rolloutState, mem_.controls[k], ws_.node, false)) return false;
+          if (s < d_.steps) c += h * (0.5 * ws_.node.r.squaredNorm() + ws_.node.c);
+          v += violation(ws_.node, d_.nh);
         }
         if (s == d_.steps) break;
-        if (!rk_.step(dyn, xr_, u_[k], h)) return false;
-        if (!p_.stateValid(xr_)) return false;
+        if (!rk_.step(dyn, ws_.rolloutState, mem_.controls[k], h)) return false;
+        if (!p_.stateValid(ws_.rolloutState)) return false;
       }
-      x_[k + 1] = xr_;
+      mem_.nodes[k + 1] = ws_.rolloutState;
       if (cost) {
-        if (!p_.controlResidual(k, u_[k], ru_, Jru_)) return false;
-        c += 0.5 * ru_.squaredNorm();
+        if (!p_.controlResidual(k, mem_.controls[k], ws_.controlResidual, ws_.controlJacobian))
+          return false;
+        c += 0.5 * ws_.controlResidual.squaredNorm();
       }
     }
     if (cost) {
-      if (!p_.terminal(x_[d_.N], term_, false)) return false;
-      c += 0.5 * term_.r.squaredNorm() + term_.c;
-      v += violation(term_, d_.nhT);
+      if (!p_.terminal(mem_.nodes[d_.N], ws_.terminal, false)) return false;
+      c += 0.5 * ws_.terminal.r.squaredNorm() + ws_.terminal.c;
+      v += violation(ws_.terminal, d_.nhT);
       *cost = c;
       if (viol) *viol = v;
     }
@@ -660,8 +631,8 @@ class RtiSolver {
 
   const P& p_;
   OcpDims d_;
+  RtiDims dims_;
   RtiOptions opt_;
-  int nU_, nc_;
   Rk4Sensitivity rk_;
   DenseQp qp_;
   QpSolution sol_;
@@ -670,41 +641,9 @@ class RtiSolver {
   bool prepared_ = false;
   int iterations_ = 0;
   double merit0_ = 0;
-  double radius_ = 0;
-  // RtiOptions::hessian = Bfgs (updateBfgs()): the matrix B_ over dU, the last step sB_ and the
-  // change yB_ of the condensed Lagrangian's gradient (gLold_ -> gLnew_, with the QP's
-  // constraint multipliers yC_), Bs_ = B_ sB_; havePair_: a step since the last update.
-  bool haveB_ = false, havePair_ = false;
-  MatXX B_;
-  VecX gLold_, gLnew_, sB_, yB_, Bs_, yC_;
-
-  // The linearisation point (nodes x_, controls u_), every integrator node xn_ with its
-  // sensitivity Sn_ = d xn / d(x_k, u_k), the gaps, and the saved point of a line search.
-  std::vector<VecX> x_, u_, xn_, e_, gap_, uOld_, xOld_;
-  using RowMat = Rk4Sensitivity::RowMat;
-  std::vector<RowMat> Sn_;  ///< row-major like the integrator's stages (no copy per step)
-  // Condensing: dx_k = Mx_k dx_0 + Mu_k dU + e_k, T_k = [Mx_k Mu_k] row-major (its rows are
-  // what the pull-backs sum).
-  std::vector<RowMat> T_;
-  NodeEval node_, term_;
-  // The QP's dx_0 terms: g = g0_ + Gx_ dx_0, bounds b0lo_/b0hi_ - Cx_ dx_0.
-  MatXX Gx_, Cx_;
-  VecX g0_, b0lo_, b0hi_;
-  // One node's rows pulled back onto (dx_0, dU): pulled_ = [d/dx_0, d/dU] (row-major),
-  // pulledOffset_ = the part from e_k; jxS_ = one row's J_x S_n.
-  RowMat pulled_;
-  VecX pulledOffset_, jxS_;
-  // A smooth cost term's rows dz = (dx, du) of a node in (dx_0, dU), and H times them.
-  MatXX smoothU_, smoothX0_, smoothHU_, smoothHX0_;
-  VecX smoothOffset_, smoothHOffset_, smoothGrad_;
-  VecX ru_, dx0_, x0new_, xr_;
-  // The nonzeros of a row of J (or of A) and of p_'s state part; the rows with a nonzero
-  // Jacobian for the least squares.
-  std::vector<int> cols_, pCols_;
-  std::vector<double> vals_, pVals_;
-  Eigen::ArrayXi lsRows_;
-  int nLs_ = 0;
-  MatXX Jru_;
+  RtiMemory mem_;    // the linearisation point, the line search's start, trust radius, BFGS
+  RtiWorkspace ws_;  // everything one RTI recomputes (rti_memory.hpp)
+  using RowMat = RtiWorkspace::RowMat;
 };
 
 }  // namespace tubempc
