@@ -95,14 +95,14 @@ TUBEMPC_INLINE void stageLastTo(long n, const double* __restrict d, double* __re
     out[i] = X[i] + h6 * a[i];
   }
 }
-TUBEMPC_INLINE void stageSums(int stage, long n, const double* d, double* a, double* X, double ch,
-                              double h6, double* next, double* out) {
+TUBEMPC_INLINE void stageSums(int stage, long n, const double* d, double* a, const double* X,
+                              double ch, double h6, double* next, double* out) {
   if (stage == 0)
     stageFirst(n, d, a, X, ch, next);
   else if (stage < 3)
     stageMiddle(n, d, a, X, ch, next);
-  else if (out == nullptr || out == X)
-    stageLast(n, d, a, X, h6);
+  else if (out == X)
+    stageLast(n, d, a, out, h6);  // in place: out is X, writable
   else
     stageLastTo(n, d, a, X, h6, out);
 }
@@ -184,7 +184,7 @@ TUBEMPC_CLONES void rk4SensitivityStage(const Rk4StageArgs& s) {
     }
     if (!shortRows)
       stageSums(stage, nz, d, s.a + o, s.X + o, s.ch, s.h6, s.next + o,
-                s.out ? s.out + o : nullptr);
+                stage == 3 ? s.out + o : nullptr);
   }
   if (shortRows)
     stageSums(stage, static_cast<long>(s.n) * nz, s.dk, s.a, s.X, s.ch, s.h6, s.next, s.out);

@@ -72,9 +72,10 @@ inline void sparseRowProductFew(int n, int ne, const double* vals, const int* co
 /// vals) with the rows of Xs (n x nz, row-major), plus F_u's entries uBegin[r]..uBegin[r + 1]
 /// (columns uCols of the column-major J, leading dimension ldJ); then the stage update over the
 /// whole matrices (d = dk): stage 0: a = d, next = X + ch d; stages 1, 2: a += 2 d, next = X + ch
-/// d; stage 3: a += d, out = X + h6 a (next unused; out nullptr or X: X += h6 a). The same
-/// operations per element as sparseRowProduct() and the additions, without a call per row: on small
-/// matrices the calls cost more than the sums. No array may overlap another (but out X).
+/// d; stage 3: a += d, out = X + h6 a (next unused; out == X: in place). The same operations per
+/// element as sparseRowProduct() and the additions, without a call per row: on small matrices the
+/// calls cost more than the sums. No array may overlap another (but out X). X is only read: the
+/// in-place step writes through out.
 struct Rk4StageArgs {
   int stage, n, nz;
   const int *rowBegin, *rowEnd, *cols;
@@ -83,9 +84,11 @@ struct Rk4StageArgs {
   const double* J;
   long ldJ;
   const double* Xs;
-  double *dk, *a, *X, *next;
+  double *dk, *a;
+  const double* X;
+  double* next;
   double ch, h6;
-  double* out = nullptr;  ///< stage 3's result (nullptr or X: into X)
+  double* out = nullptr;  ///< stage 3's result: X itself (in place) or another n x nz matrix
 };
 void rk4SensitivityStage(const Rk4StageArgs& s);
 

@@ -164,7 +164,7 @@ class Rk4Sensitivity {
       a.Xs = Xs;
       a.dk = dk_.data();
       a.a = acc_.data();
-      a.X = const_cast<double*>(X);  // written only at stage 3, where XOut is X in place
+      a.X = X;
       a.next = next->data();
       a.ch = i < 3 ? c[i + 1] * h : 0.0;
       a.h6 = h / 6.0;
