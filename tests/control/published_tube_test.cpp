@@ -78,7 +78,7 @@ TEST(PublishedTube, TheInvariantSetCoversEveryInstantAfterTheTube) {
   set.ux = Vec<nu>(-0.2);
   set.M = Mat<nu, nu>::Constant(0.04);
   const Mat<nx, nx> Qset = 4.0 * Mat<nx, nx>::Identity();
-  tube.setTerminal(set, Qset);
+  ASSERT_TRUE(tube.setTerminal(set, Qset, 2));
   EXPECT_TRUE(tube.endless());
   for (double t : {2.0 + 1e-9, 2.5, 1e6}) {
     EXPECT_TRUE(tube.covers(t)) << t;
@@ -92,8 +92,9 @@ TEST(PublishedTube, TheInvariantSetCoversEveryInstantAfterTheTube) {
     tube.at(t, s);
     EXPECT_EQ(s.ux, set.ux);
   }
-  EXPECT_FALSE(tube.inTerminal(2.0));  // the tube's own last sample
-  EXPECT_FALSE(tube.covers(0.5));      // before t0: nothing
+  EXPECT_FALSE(tube.inTerminal(2.0 - 1e-6));  // the tube's own last segment
+  EXPECT_TRUE(tube.inTerminal(2.0));          // a hold from tEnd() runs in the set
+  EXPECT_FALSE(tube.covers(0.5));             // before t0: nothing
   // The input envelope of a window that reaches into the set includes the set's law.
   Vec<nu> lo, hi;
   tube.inputEnvelope(1.5, 3.0, lo, hi);
@@ -110,9 +111,19 @@ TEST(PublishedTube, TheInvariantSetCoversEveryInstantAfterTheTube) {
   PublishedTube<nx, nu> tailed(2, 4, 3, 2);
   ASSERT_TRUE(tailed.reset(0.0, 0.5, 2, 3, 9));
   EXPECT_DOUBLE_EQ(tailed.tEnd(), 2.5);
-  tailed.setTerminal(set, Qset);
+  EXPECT_FALSE(tailed.setTerminal(set, Qset, 1));  // inside the horizon: refused
+  EXPECT_FALSE(tailed.setTerminal(set, Qset, 6));  // past the tail: refused
+  EXPECT_FALSE(tailed.endless());
+  ASSERT_TRUE(tailed.setTerminal(set, Qset, 2));
   EXPECT_DOUBLE_EQ(tailed.tEnd(), 1.0);
   EXPECT_TRUE(tailed.inTerminal(1.5));
+  // Or after part of the tail: the tail's first two intervals stay, the set follows them.
+  ASSERT_TRUE(tailed.reset(0.0, 0.5, 2, 3, 10));
+  ASSERT_TRUE(tailed.setTerminal(set, Qset, 4));
+  EXPECT_DOUBLE_EQ(tailed.tEnd(), 2.0);
+  EXPECT_FALSE(tailed.inTerminal(1.9));
+  EXPECT_TRUE(tailed.inTerminal(2.0));
+  EXPECT_TRUE(tailed.covers(1e6));
 }
 
 // The exit check of every fine step (sim/closed_loop.hpp): the ratio and its gradient agree
@@ -152,4 +163,87 @@ TEST(PublishedTube, RatioAgreesWithAnIndependentSolveAndFlagsIndefiniteShapes) {
   for (int i = 0; i < 10; ++i) sink += tube.ratio(0.1 * i, Vec<nx>::Ones(), g);
   EXPECT_EQ(scope.heapCalls(), 0u);
   EXPECT_GT(sink, 0.0);
+}
+
+// A fast step at an interval boundary holds its input until the next step, so the law it gets
+// must be the new interval's, also when the fine grid's t lands a few ulps short of the
+// boundary (n h against t0 + k dt): the centre follows the new u_x from the boundary on.
+TEST(PublishedTube, AHoldFromAnIntervalBoundaryGetsTheNewIntervalsLaw) {
+  constexpr int nx = 2, nu = 1;
+  PublishedTube<nx, nu> tube(3, 4, 2, 2);
+  const double t0 = 50.02, dt = 0.2;
+  ASSERT_TRUE(tube.reset(t0, dt, 3, 2, 1));
+  for (int k = 0; k < 5; ++k)
+    for (int j = 0; j <= tube.perInterval(k); ++j) {
+      auto& s = tube.sample(k, j);
+      s.q = Vec<nx>(1.0, 0.0);  // continuous across the boundaries, as certification writes it
+      s.ux = Vec<nu>(0.1 * k);
+      s.M = Mat<nu, nu>::Constant(0.01);
+      tube.shape(k, j) = 0.1 * Mat<nx, nx>::Identity();
+    }
+  FeedbackSample<nx, nu> s;
+  Vec<nx> g;
+  const Vec<nx> x(1.1, 0.0);
+  for (int k = 1; k < 5; ++k) {
+    const double b = t0 + k * dt;
+    for (double t : {std::nextafter(std::nextafter(b, 0.0), 0.0), b, std::nextafter(b, 1e9)}) {
+      tube.at(t, s);
+      EXPECT_EQ(s.ux(0), 0.1 * k) << "boundary " << k << ", t - b = " << t - b;
+      EXPECT_NEAR(tube.ratio(t, x, g), 0.1, 1e-12);
+    }
+    tube.at(b - 1e-6, s);  // a microsecond before it: still the old interval
+    EXPECT_EQ(s.ux(0), 0.1 * (k - 1)) << "boundary " << k;
+  }
+  // The fine grid's own instants (sim/closed_loop.hpp): a tube published at the sample
+  // 2500000 h (h = 2e-5) after the delay 1000 h, whose tail starts after 3 intervals; the
+  // fine step 2531000 h falls 7e-15 short of that start, and its hold is the tail's.
+  const double h = 2e-5, tp = 2500000 * h + 1000 * h, tn = 2531000 * h;
+  ASSERT_TRUE(tube.reset(tp, dt, 3, 2, 2));
+  ASSERT_LT(tn, tube.tailStart());
+  ASSERT_GT(tn, tube.tailStart() - 1e-12);
+  tube.at(tn, s);
+  EXPECT_EQ(s.ux(0), 0.1 * 3);
+}
+
+// A tube that does not end inside the invariant set may carry the set's law for after its end
+// (setRecovery): the low level then steers towards the set, the tube no longer covers t (no
+// guarantee), the set's ratio says when the state is back inside, and a new tube drops it.
+TEST(PublishedTube, AfterItsEndATubeCarryingTheSetsLawSteersTowardsTheSet) {
+  constexpr int nx = 2, nu = 1;
+  PublishedTube<nx, nu> tube(2, 4);
+  ASSERT_TRUE(tube.reset(1.0, 0.5, 2, 0, 7));
+  for (int k = 0; k < 2; ++k)
+    for (int j = 0; j <= 4; ++j) {
+      auto& s = tube.sample(k, j);
+      s.q = Vec<nx>(1.0 + k, 0.0);
+      s.ux = Vec<nu>(0.5);
+      s.M = Mat<nu, nu>::Constant(0.01);
+      tube.shape(k, j) = 0.1 * Mat<nx, nx>::Identity();
+    }
+  FeedbackSample<nx, nu> set, s;
+  set.q = Vec<nx>(3.0, 0.0);
+  set.ux = Vec<nu>(-0.2);
+  set.M = Mat<nu, nu>::Constant(0.04);
+  const Mat<nx, nx> Qset = 4.0 * Mat<nx, nx>::Identity();
+  Vec<nx> g;
+  EXPECT_EQ(tube.setRatio(Vec<nx>(3.0, 0.0), g), INFINITY);  // none carried yet
+  tube.at(2.5, s);
+  EXPECT_EQ(s.ux(0), 0.5);  // past the end without the set: the last sample, held
+  EXPECT_FALSE(tube.recovering(2.5));
+  tube.setRecovery(set, Qset);
+  EXPECT_FALSE(tube.endless());
+  EXPECT_FALSE(tube.covers(2.5));  // no guarantee after the end
+  EXPECT_FALSE(tube.recovering(1.9));
+  EXPECT_TRUE(tube.recovering(2.0));
+  EXPECT_TRUE(tube.recovering(1e6));
+  tube.at(1.9, s);
+  EXPECT_EQ(s.ux(0), 0.5);
+  tube.at(2.5, s);
+  EXPECT_EQ(s.ux(0), set.ux(0));
+  EXPECT_NEAR(tube.setRatio(Vec<nx>(4.0, 0.0), g), 0.25, 1e-15);
+  EXPECT_NEAR(g(0), 0.25, 1e-15);
+  EXPECT_GT(tube.setRatio(Vec<nx>(6.0, 0.0), g), 1.0);
+  ASSERT_TRUE(tube.reset(5.0, 0.5, 2, 0, 8));
+  EXPECT_FALSE(tube.recovering(7.0));
+  EXPECT_EQ(tube.setRatio(Vec<nx>(3.0, 0.0), g), INFINITY);
 }

@@ -476,3 +476,43 @@ TEST_F(TubeControllerTest, CertaintyEquivalentLoopCrossesTheWallUndisturbed) {
   EXPECT_EQ(r.inputViolations, 0);
   RecordProperty("maxX1MinusWall", num(r.constraintMax.at(0)));
 }
+
+// certifyTube asks `inside` at the end of the horizon and of each tail interval; the first yes
+// ends the tube there (the invariant set's law takes over), so a tail that would fail past
+// that point no longer stops the tube, and the part certified is the same tube bitwise.
+TEST_F(TubeControllerTest, ATubeStopsWhereItsCrossSectionLiesInTheInvariantSet) {
+  TubeControllerOptions o = tubeControllerOptions(w().cfg);
+  ASSERT_GT(o.tail.intervals, 4);
+  const int N = w().ocp.dims().N;
+  const double dt = w().ocp.dims().dt;
+  VecX zx(Dyn::nz);
+  w().ocp.embed(w().x0(), zx);
+  const Vec<nz> z0 = zx;
+  const auto& dyn = w().ocp.tubeDynamics();
+  Tube full(N, o.perInterval, o.tail.intervals, o.tail.perInterval), cut = full;
+  const CertifyReport ref = certifyTube(dyn, z0, w().st.controls, N, dt, 0.0, 1, full, o.tail);
+  ASSERT_EQ(ref.status, CertifyStatus::Ok);
+  EXPECT_EQ(ref.setAfter, 0);
+  int asked = 0;
+  const auto third = [&](const Vec<nx>&, const Mat<nx, nx>&) { return ++asked == 3; };
+  const CertifyReport rep =
+      certifyTube(dyn, z0, w().st.controls, N, dt, 0.0, 1, cut, o.tail, third);
+  ASSERT_EQ(rep.status, CertifyStatus::Ok);
+  EXPECT_EQ(asked, 3);
+  EXPECT_EQ(rep.setAfter, N + 2);
+  for (int k = 0; k < N + 2; ++k)
+    for (int j = 0; j <= full.perInterval(k); ++j) {
+      ASSERT_EQ(cut.sample(k, j).q, full.sample(k, j).q) << k << "," << j;
+      ASSERT_EQ(cut.shape(k, j), full.shape(k, j)) << k << "," << j;
+    }
+  // A tail at the input bound fails (7); inside the set at the horizon's end it is not needed.
+  o.tail.input = m().system().U.hi;
+  const CertifyReport bad = certifyTube(dyn, z0, w().st.controls, N, dt, 0.0, 1, full, o.tail);
+  EXPECT_EQ(bad.status, CertifyStatus::InputBound);
+  EXPECT_GE(bad.interval, N);
+  const auto always = [](const Vec<nx>&, const Mat<nx, nx>&) { return true; };
+  const CertifyReport ok =
+      certifyTube(dyn, z0, w().st.controls, N, dt, 0.0, 1, cut, o.tail, always);
+  EXPECT_EQ(ok.status, CertifyStatus::Ok);
+  EXPECT_EQ(ok.setAfter, N);
+}

@@ -59,8 +59,26 @@ class PublishedTube {
   }
   /// The invariant set follows tEnd() (setTerminal): every t >= t0 is covered.
   bool endless() const { return valid() && endless_; }
-  /// t is after tEnd(), in the attached invariant set.
-  bool inTerminal(double t) const { return endless() && t > tEnd() + 1e-12; }
+  /// A hold from t runs in the attached invariant set: t is after tEnd(), or at it to within
+  /// round-off (locate()).
+  bool inTerminal(double t) const { return endless() && pastEnd(t); }
+  /// The tube has ended without the set attached but carries the set's law (setRecovery):
+  /// from t on the low level applies that law, which steers towards the set. No guarantee
+  /// until the state is inside the set; from there the set's invariance holds again.
+  bool recovering(double t) const { return valid() && recovery_ && !endless_ && pastEnd(t); }
+  /// (x - q)^T Q^-1 (x - q) of the carried invariant set (<= 1: inside), g = Q^-1 (x - q);
+  /// +inf (g = 0) when there is none.
+  double setRatio(const Vec<NX>& x, Vec<NX>& g) const {
+    Mat<NX, NX> L;
+    if (!recovery_ || !feedback_detail::cholesky<NX>(Qterm_, L)) {
+      g.setZero();
+      return INFINITY;
+    }
+    const Vec<NX> d = x - term_.q;
+    g = d;
+    feedback_detail::choleskySolve<NX, 1>(L, g);
+    return d.dot(g);
+  }
   std::uint64_t id() const { return id_; }
 
   /// Starts a new tube at absolute time t0: `horizon` optimised hold intervals of length dt,
@@ -72,17 +90,30 @@ class PublishedTube {
     n_ = horizon + tail;
     nh_ = horizon;
     id_ = id;
-    endless_ = false;
+    endless_ = recovery_ = false;
     return true;
   }
-  /// Attaches the invariant set E(s.q, Q) with its prepared law s after the horizon, in place
-  /// of the backup tail (the set's law outlasts any tail); the caller has checked that the
-  /// horizon's last cross-section lies inside it (tube_controller.hpp).
-  void setTerminal(const Sample& s, const Mat<NX, NX>& Q) {
+  /// Attaches the invariant set E(s.q, Q) with its prepared law s after the first `after`
+  /// intervals (the horizon and after - horizonIntervals() tail intervals), in place of the
+  /// rest of the backup tail (the set's law outlasts any tail); the caller has checked that
+  /// the cross-section there lies inside it (control/tube_certify.hpp). False, and nothing
+  /// changed, when `after` is not within the horizon plus the tail.
+  bool setTerminal(const Sample& s, const Mat<NX, NX>& Q, int after) {
+    if (!valid() || after < nh_ || after > n_) return false;
     term_ = s;
     Qterm_ = Q;
-    n_ = nh_;
-    endless_ = valid();
+    n_ = after;
+    endless_ = recovery_ = true;
+    return true;
+  }
+  /// Carries the invariant set E(s.q, Q) and its law s for after the tube's end, where the
+  /// tube does not end inside the set (recovering()): a high level that stops publishing
+  /// then leaves the plant steered towards the set rather than held at the tail's last input.
+  void setRecovery(const Sample& s, const Mat<NX, NX>& Q) {
+    if (!valid()) return;
+    term_ = s;
+    Qterm_ = Q;
+    recovery_ = true;
   }
   /// Grid sample j (0..perInterval) of interval k.
   const Sample& sample(int k, int j) const { return s_[index(k, j)]; }
@@ -116,7 +147,7 @@ class PublishedTube {
       out = Sample{};
       return;
     }
-    if (inTerminal(t)) {
+    if (recovery_ && pastEnd(t)) {  // in the attached set, or steering towards it
       out = term_;
       return;
     }
@@ -166,8 +197,8 @@ class PublishedTube {
         hi(r) = std::max(hi(r), s.ux(r) + w);
       }
     };
-    if (inTerminal(tb)) add(term_);
-    if (inTerminal(ta)) return;
+    if (recovery_ && pastEnd(tb)) add(term_);
+    if (recovery_ && pastEnd(ta)) return;
     int ka, ja, kb, jb;
     double th;
     locate(ta, ka, ja, th);
@@ -184,20 +215,32 @@ class PublishedTube {
  private:
   // An empty buffer (never certified, valid() false) has no samples: callers get zeros, a
   // ratio of +inf and no input envelope, never an out-of-range index.
+  // The input held from t until the next fast step is the law of the interval that hold runs
+  // in: a t at an interval boundary to within round-off (the fine grid's n h against t0 + k dt
+  // differs by ulps) takes the new interval, whose u_x (and, after the horizon, the tail's
+  // input or the invariant set's law) the centre follows from there. Taking the old one held
+  // its u_x for a whole fine period while the centre followed the new one: under a twice as
+  // large W, where the tube is thin along the attitude rates (eigenvalue 4e-10), that one
+  // period of a 0.55 rad pitch jump put the quadrotor outside its tube (docs/realtime.md,
+  // "Holds across an interval boundary"). q and Q are continuous there, so nothing else moves.
   void locate(double t, int& k, int& j, double& th) const {
-    const double r = std::max(0.0, (t - t0_) / dt_);
+    double r = std::max(0.0, (t - t0_) / dt_);
+    if (const double up = std::ceil(r); up - r < kBoundaryTol) r = up;
     k = std::min(static_cast<int>(r), n_ - 1);
     const int m = perInterval(k);
     const double loc = std::clamp((r - k) * m, 0.0, static_cast<double>(m));
     j = std::min(static_cast<int>(loc), m - 1);
     th = loc - j;
   }
+  // A hold from t runs after the last interval (to within round-off, as in locate()).
+  bool pastEnd(double t) const { return (t - t0_) / dt_ >= n_ - kBoundaryTol; }
   std::size_t index(int k, int j) const {
     const int base = k < nh_ ? k * (m_ + 1) : nh_ * (m_ + 1) + (k - nh_) * (mt_ + 1);
     return static_cast<std::size_t>(base + j);
   }
+  static constexpr double kBoundaryTol = 1e-9;  ///< in intervals: round-off, not time
   int m_ = 1, mt_ = 1, cap_ = 0, capTail_ = 0, n_ = 0, nh_ = 0;
-  bool endless_ = false;
+  bool endless_ = false, recovery_ = false;
   Sample term_;
   Mat<NX, NX> Qterm_ = Mat<NX, NX>::Zero();
   std::vector<Sample> s_;

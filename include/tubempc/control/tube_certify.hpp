@@ -14,7 +14,9 @@
 // multipliers that follow Q: Theorem 1 holds for any positive ones), and the tail is checked
 // exactly like the horizon: a tube is published with its
 // tail certified, or not at all, so a high level that stops publishing leaves the low level a
-// certified law for the horizon plus the tail.
+// certified law for the horizon plus the tail. A tube whose cross-section lies inside the
+// robust invariant set at the end of the horizon or of a tail interval stops there and carries
+// the set's law instead (docs/invariant.md, "The invariant set as the backup").
 // The certified samples are written straight into the PublishedTube. No allocation.
 #pragma once
 #include <Eigen/Cholesky>
@@ -60,6 +62,18 @@ struct CertifyReport {
   double worstInput = -INFINITY;  ///< max over nodes and inputs of the (7) excess (<= 0: ok)
   double worstState = -INFINITY;  ///< max over segments and rows of the (10) excess
   int interval = -1, node = -1;   ///< where the first failure occurred (>= N: in the tail)
+  /// Ok and > 0: the intervals certified before the tube's cross-section lay inside the
+  /// invariant set (N: at the horizon's end; more: after that many tail intervals); the tube
+  /// carries the set from there instead of the rest of its tail.
+  int setAfter = 0;
+};
+
+/// No invariant set to stop in (certifyTube's `inside`).
+struct NoInvariantSet {
+  template <class V, class M>
+  bool operator()(const V&, const M&) const {
+    return false;
+  }
 };
 
 /// The backup tail appended to a certified horizon: `intervals` hold intervals with centre
@@ -92,12 +106,15 @@ double quadForm(const Mat<N, N>& Q, const Vec<N>& C) {
 /// Re-integrates the tube from z0 with `controls` (N entries, each nv) and then the backup
 /// tail on the grid of `out` (out.perInterval(k) RK4 steps per interval of length dt: the
 /// tail's grid is coarser, its controls being constant), checks it and fills `out` (t0, id). `tol`
-/// absorbs round-off in the checks.
-template <class Dyn, class Controls>
+/// absorbs round-off in the checks. `inside(q, Q)` says whether E(q, Q) lies in the robust
+/// invariant set: asked at the end of the horizon and of each tail interval, the first yes
+/// ends the tube there (CertifyReport::setAfter), since the set's law takes over; the tail
+/// past it is neither integrated nor needed to certify (docs/invariant.md).
+template <class Dyn, class Controls, class Inside = NoInvariantSet>
 CertifyReport certifyTube(const Dyn& dyn, const Vec<Dyn::nz>& z0, const Controls& controls, int N,
                           double dt, double t0, std::uint64_t id,
                           PublishedTube<Dyn::nx, Dyn::nu>& out, const BackupTail& tail = {},
-                          double tol = 1e-9) {
+                          const Inside& inside = {}, double tol = 1e-9) {
   constexpr int nx = Dyn::nx, nu = Dyn::nu, nz = Dyn::nz, nv = Dyn::nv;
   using Layout = typename Dyn::Layout;
   CertifyReport rep;
@@ -184,6 +201,10 @@ CertifyReport certifyTube(const Dyn& dyn, const Vec<Dyn::nz>& z0, const Controls
         rep.worstState = std::max(rep.worstState, ex);
         if (!(ex <= tol)) return fail(CertifyStatus::StateConstraint, k, j);
       }
+    }
+    if (k >= N - 1 && inside(out.sample(k, m).q, out.shape(k, m))) {
+      rep.setAfter = k + 1;
+      return rep;
     }
   }
   return rep;

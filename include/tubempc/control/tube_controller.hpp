@@ -457,25 +457,27 @@ class TubeController {
     hasTerm_ = prepareFeedback<nx, nu>(c, termShape_, u, K, ocp_.tubeDynamics().model().system().G,
                                        termSample_);
   }
-  // The published tube of `controls` from z0_ at t0 (certifyTube), with the invariant set
-  // attached where its horizon ends inside it.
+  // The published tube of `controls` from z0_ at t0 (certifyTube), carrying the invariant set
+  // from where a cross-section at an interval's end lies inside it (docs/invariant.md, "The
+  // invariant set as the backup"): from there the law keeps the state in the set for every
+  // admissible disturbance, so the backup never runs out. The gauge's margin absorbs
+  // round-off; its centre term alone (one triangular solve) rules out most cross-sections
+  // before the eigenvalue solve.
   template <class Controls>
   CertifyReport certifyFromZ0(const Controls& controls, double t0, PublishedTube<nx, nu>& out) {
-    const CertifyReport rep = certifyTube(ocp_.tubeDynamics(), z0_, controls, ocp_.dims().N,
-                                          ocp_.dims().dt, t0, ++id_, out, opt_.tail);
-    if (rep.status == CertifyStatus::Ok) attachTerminal(out);
+    const auto inside = [&](const Vec<nx>& q, const Mat<nx, nx>& Q) {
+      if (!hasTerm_ || !(termLlt_.matrixL().solve(q - termSample_.q).norm() < 1.0 - 1e-9))
+        return false;
+      return containmentGauge<nx>(q, Q, termSample_.q, termLlt_) <= 1.0 - 1e-9;
+    };
+    CertifyReport rep = certifyTube(ocp_.tubeDynamics(), z0_, controls, ocp_.dims().N,
+                                    ocp_.dims().dt, t0, ++id_, out, opt_.tail, inside);
+    if (rep.status == CertifyStatus::Ok && rep.setAfter > 0 &&
+        !out.setTerminal(termSample_, termShape_, rep.setAfter))
+      rep.setAfter = 0;
+    if (rep.status == CertifyStatus::Ok && rep.setAfter == 0 && hasTerm_)
+      out.setRecovery(termSample_, termShape_);
     return rep;
-  }
-  // A certified tube whose horizon ends inside the invariant set carries the set's law after
-  // the horizon, in place of its tail (docs/invariant.md, "The invariant set as the backup"):
-  // from there the law keeps the state in the set for every admissible disturbance, so the
-  // backup never runs out. The margin absorbs round-off in the gauge.
-  void attachTerminal(PublishedTube<nx, nu>& out) const {
-    if (!hasTerm_ || !out.valid()) return;
-    const int k = out.horizonIntervals() - 1, j = out.perInterval(k);
-    if (containmentGauge<nx>(out.sample(k, j).q, out.shape(k, j), termSample_.q, termLlt_) <=
-        1.0 - 1e-9)
-      out.setTerminal(termSample_, termShape_);
   }
 
   // The initial set E(q0_, Q0_) at t + d (control/handover.hpp): the construction of

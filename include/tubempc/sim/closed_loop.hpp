@@ -179,6 +179,8 @@ void checkTubeStep(const M& m, const PublishedTube<NX, NU>& tube, double t, cons
       ++r.tailSteps;
     r.maxTubeRatio = std::max(r.maxTubeRatio, ratio);
     if (!(ratio <= 1.0 + exitTol)) ++r.tubeExits;
+  } else if (tube.recovering(t) && tube.setRatio(x, g) <= 1.0) {
+    ++r.terminalSteps;  // back inside the invariant set, under its law: it keeps the state there
   } else {
     ++r.expiredSteps;  // no tube promises anything here: counted, not an exit
   }
