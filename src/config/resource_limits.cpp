@@ -155,12 +155,15 @@ std::vector<MemoryPart> estimateMemory(const ScenarioConfig& c, const MemoryShap
     // tube, the MPC thread's copy, the prototype). Measured (tube.certify_step = 1e-5, 74 MB
     // per buffer): peak RSS 231 MB with 1 worker, 378 MB with 2.
     const double perInterval = std::round(l.dt / u.certifyStep);
-    // The certified backup tail rides along on its own coarser grid (tube_certify.hpp).
+    // The certified backup tail rides along, its first interval on the horizon's grid and the
+    // others on their own coarser one (control/published_tube.hpp).
     const double tailIntervals =
         u.braking.enabled ? std::ceil(u.braking.horizon / l.dt - 1e-9) : 0.0;
+    const double tailSamples =
+        tailIntervals > 0 ? perInterval + 1 + (tailIntervals - 1) * (BackupTail{}.perInterval + 1)
+                          : 0.0;
     const double perBuffer =
-        (l.N * (perInterval + 1) + tailIntervals * (BackupTail{}.perInterval + 1)) *
-        (z.feedbackSample + 8 * kNx * kNx);
+        (l.N * (perInterval + 1) + tailSamples) * (z.feedbackSample + 8 * kNx * kNx);
     parts.push_back({culprit({{"tube.certify_step", d.tube.certifyStep / u.certifyStep},
                               {"tube.dt", l.dt / d.tube.loop.dt},
                               {"tube.N", double(l.N) / d.tube.loop.N}}),

@@ -205,9 +205,10 @@ TEST(PublishedTube, AHoldFromAnIntervalBoundaryGetsTheNewIntervalsLaw) {
   EXPECT_EQ(s.ux(0), 0.1 * 3);
 }
 
-// A tube that does not end inside the invariant set may carry the set's law for after its end
-// (setRecovery): the low level then steers towards the set, the tube no longer covers t (no
-// guarantee), the set's ratio says when the state is back inside, and a new tube drops it.
+// A tube that does not end inside the invariant set may carry the set and its law for after
+// its end (setRecovery): the tube no longer covers t (no guarantee), a state inside the set
+// gets the set's law (which keeps it there), one outside the last sample's, and a new tube
+// drops the set.
 TEST(PublishedTube, AfterItsEndATubeCarryingTheSetsLawSteersTowardsTheSet) {
   constexpr int nx = 2, nu = 1;
   PublishedTube<nx, nu> tube(2, 4);
@@ -236,14 +237,37 @@ TEST(PublishedTube, AfterItsEndATubeCarryingTheSetsLawSteersTowardsTheSet) {
   EXPECT_FALSE(tube.recovering(1.9));
   EXPECT_TRUE(tube.recovering(2.0));
   EXPECT_TRUE(tube.recovering(1e6));
-  tube.at(1.9, s);
-  EXPECT_EQ(s.ux(0), 0.5);
-  tube.at(2.5, s);
-  EXPECT_EQ(s.ux(0), set.ux(0));
+  Vec<nu> u;
+  tube.feedback(1.9, Vec<nx>(3.0, 0.0), u, s);  // before the end: the tube's law
+  EXPECT_EQ(u(0), 0.5);
+  tube.feedback(2.5, Vec<nx>(3.5, 0.0), u, s);  // after it, inside the set: the set's
+  EXPECT_EQ(u(0), set.ux(0));
+  tube.feedback(2.5, Vec<nx>(6.0, 0.0), u, s);  // outside: the last sample's, no promise
+  EXPECT_EQ(u(0), 0.5);
   EXPECT_NEAR(tube.setRatio(Vec<nx>(4.0, 0.0), g), 0.25, 1e-15);
   EXPECT_NEAR(g(0), 0.25, 1e-15);
   EXPECT_GT(tube.setRatio(Vec<nx>(6.0, 0.0), g), 1.0);
   ASSERT_TRUE(tube.reset(5.0, 0.5, 2, 0, 8));
   EXPECT_FALSE(tube.recovering(7.0));
   EXPECT_EQ(tube.setRatio(Vec<nx>(3.0, 0.0), g), INFINITY);
+}
+
+// The layout: the horizon and the tail's first interval on the fine grid, the rest of the
+// tail on its own; every sample has its own slot, and a shorter horizon fits the capacity.
+TEST(PublishedTube, TheTailsFirstIntervalIsOnTheHorizonsGrid) {
+  constexpr int nx = 1, nu = 1;
+  PublishedTube<nx, nu> tube(3, 5, 4, 2);
+  for (int horizon : {3, 2}) {
+    ASSERT_TRUE(tube.reset(0.0, 1.0, horizon, 4, 1));
+    EXPECT_EQ(tube.perInterval(horizon - 1), 5);
+    EXPECT_EQ(tube.perInterval(horizon), 5);
+    EXPECT_EQ(tube.perInterval(horizon + 1), 2);
+    double v = 0;
+    for (int k = 0; k < tube.intervals(); ++k)
+      for (int j = 0; j <= tube.perInterval(k); ++j) tube.sample(k, j).q(0) = ++v;
+    v = 0;
+    for (int k = 0; k < tube.intervals(); ++k)
+      for (int j = 0; j <= tube.perInterval(k); ++j)
+        ASSERT_EQ(tube.sample(k, j).q(0), ++v) << horizon << ": " << k << "," << j;
+  }
 }

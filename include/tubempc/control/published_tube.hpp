@@ -25,23 +25,30 @@ class PublishedTube {
 
   PublishedTube() = default;
   /// Room for `intervals` hold intervals of `perInterval` grid segments each, followed by
-  /// a backup tail of up to `tailIntervals` intervals of `tailPerInterval` segments
-  /// (allocates here, never afterwards). Interval k holds perInterval(k) + 1 samples, its
-  /// two ends included, so the jump of u_x and K at an interval boundary is kept.
+  /// a backup tail of up to `tailIntervals` intervals, the first on the horizon's grid and
+  /// the others of `tailPerInterval` segments (allocates here, never afterwards). Interval k
+  /// holds perInterval(k) + 1 samples, its two ends included, so the jump of u_x and K at an
+  /// interval boundary is kept. The tail's first interval is fine because the jump to the
+  /// tail's input bends the centre most right after it: on the coarse grid the chord between
+  /// two samples left the state outside a tube that is thin along the attitude rates (the
+  /// quadrotor with W scaled by 1.5: ratios up to 1.65 in the tail's first 60 ms,
+  /// docs/handover.md); further on the tube is smooth and the coarse grid suffices.
   PublishedTube(int intervals, int perInterval, int tailIntervals = 0, int tailPerInterval = 1)
       : m_(perInterval),
         mt_(tailPerInterval),
         cap_(intervals),
         capTail_(tailIntervals),
-        s_(static_cast<std::size_t>(intervals * (perInterval + 1) +
-                                    tailIntervals * (tailPerInterval + 1))),
+        s_(static_cast<std::size_t>(
+            intervals * (perInterval + 1) +
+            (tailIntervals > 0 ? perInterval + 1 + (tailIntervals - 1) * (tailPerInterval + 1)
+                               : 0))),
         Q_(s_.size(), Mat<NX, NX>::Zero()) {}
 
   int capacityIntervals() const { return cap_; }
   int capacityTail() const { return capTail_; }
   /// Grid segments per horizon interval; perInterval(k) for interval k (tail included).
   int perInterval() const { return m_; }
-  int perInterval(int k) const { return k < nh_ ? m_ : mt_; }
+  int perInterval(int k) const { return k <= nh_ ? m_ : mt_; }
   int intervals() const { return n_; }
   /// Intervals of the optimised horizon; those after it are the certified backup tail.
   int horizonIntervals() const { return nh_; }
@@ -62,9 +69,9 @@ class PublishedTube {
   /// A hold from t runs in the attached invariant set: t is after tEnd(), or at it to within
   /// round-off (locate()).
   bool inTerminal(double t) const { return endless() && pastEnd(t); }
-  /// The tube has ended without the set attached but carries the set's law (setRecovery):
-  /// from t on the low level applies that law, which steers towards the set. No guarantee
-  /// until the state is inside the set; from there the set's invariance holds again.
+  /// The tube has ended without the set attached but carries the set and its law
+  /// (setRecovery): no guarantee from t on, until the state is inside the set; from there
+  /// the set's law keeps it inside (feedback() applies it).
   bool recovering(double t) const { return valid() && recovery_ && !endless_ && pastEnd(t); }
   /// (x - q)^T Q^-1 (x - q) of the carried invariant set (<= 1: inside), g = Q^-1 (x - q);
   /// +inf (g = 0) when there is none.
@@ -106,9 +113,9 @@ class PublishedTube {
     endless_ = recovery_ = true;
     return true;
   }
-  /// Carries the invariant set E(s.q, Q) and its law s for after the tube's end, where the
-  /// tube does not end inside the set (recovering()): a high level that stops publishing
-  /// then leaves the plant steered towards the set rather than held at the tail's last input.
+  /// Carries the invariant set E(s.q, Q) and its law s for after the end of a tube that does
+  /// not end inside the set (recovering()): a state that is inside the set after the tube has
+  /// run out is held there by the set's law, where the last sample's law promises nothing.
   void setRecovery(const Sample& s, const Mat<NX, NX>& Q) {
     if (!valid()) return;
     term_ = s;
@@ -147,7 +154,7 @@ class PublishedTube {
       out = Sample{};
       return;
     }
-    if (recovery_ && pastEnd(t)) {  // in the attached set, or steering towards it
+    if (inTerminal(t)) {
       out = term_;
       return;
     }
@@ -197,8 +204,8 @@ class PublishedTube {
         hi(r) = std::max(hi(r), s.ux(r) + w);
       }
     };
-    if (recovery_ && pastEnd(tb)) add(term_);
-    if (recovery_ && pastEnd(ta)) return;
+    if (inTerminal(tb)) add(term_);
+    if (inTerminal(ta)) return;
     int ka, ja, kb, jb;
     double th;
     locate(ta, ka, ja, th);
@@ -206,8 +213,13 @@ class PublishedTube {
     for (std::size_t i = index(ka, ja); i <= index(kb, jb + 1); ++i) add(s_[i]);
   }
 
-  /// mu of the tube at absolute time t and state x.
+  /// mu of the tube at absolute time t and state x; after the end of a tube that carries the
+  /// invariant set (recovering()), the set's law once x is inside the set.
   MuStatus feedback(double t, const Vec<NX>& x, Vec<NU>& u, Sample& scratch) const {
+    if (recovering(t)) {
+      Vec<NX> g;
+      if (setRatio(x, g) <= 1.0) return mu(term_, x, u);
+    }
     at(t, scratch);
     return mu(scratch, x, u);
   }
@@ -235,7 +247,7 @@ class PublishedTube {
   // A hold from t runs after the last interval (to within round-off, as in locate()).
   bool pastEnd(double t) const { return (t - t0_) / dt_ >= n_ - kBoundaryTol; }
   std::size_t index(int k, int j) const {
-    const int base = k < nh_ ? k * (m_ + 1) : nh_ * (m_ + 1) + (k - nh_) * (mt_ + 1);
+    const int base = k <= nh_ ? k * (m_ + 1) : (nh_ + 1) * (m_ + 1) + (k - nh_ - 1) * (mt_ + 1);
     return static_cast<std::size_t>(base + j);
   }
   static constexpr double kBoundaryTol = 1e-9;  ///< in intervals: round-off, not time

@@ -105,7 +105,8 @@ double quadForm(const Mat<N, N>& Q, const Vec<N>& C) {
 
 /// Re-integrates the tube from z0 with `controls` (N entries, each nv) and then the backup
 /// tail on the grid of `out` (out.perInterval(k) RK4 steps per interval of length dt: the
-/// tail's grid is coarser, its controls being constant), checks it and fills `out` (t0, id). `tol`
+/// tail's grid after its first interval is coarser, its controls being constant), checks it
+/// and fills `out` (t0, id). `tol`
 /// absorbs round-off in the checks. `inside(q, Q)` says whether E(q, Q) lies in the robust
 /// invariant set: asked at the end of the horizon and of each tail interval, the first yes
 /// ends the tube there (CertifyReport::setAfter), since the set's law takes over; the tail
