@@ -14,6 +14,26 @@
 
 using namespace tubempc;
 
+namespace {
+
+// A tube of 2 intervals of 4 segments from t0 = 1 (dt 0.5), centre (1 + k, 0), u_x 0.5.
+PublishedTube<2, 1> twoIntervalTube() {
+  constexpr int nx = 2, nu = 1;
+  PublishedTube<nx, nu> tube(2, 4);
+  tube.reset(1.0, 0.5, 2, 0, 7);
+  for (int k = 0; k < 2; ++k)
+    for (int j = 0; j <= 4; ++j) {
+      auto& s = tube.sample(k, j);
+      s.q = Vec<nx>(1.0 + k, 0.0);
+      s.ux = Vec<nu>(0.5);
+      s.M = Mat<nu, nu>::Constant(0.01);
+      tube.shape(k, j) = 0.1 * Mat<nx, nx>::Identity();
+    }
+  return tube;
+}
+
+}  // namespace
+
 TEST(ContainmentGauge, AtMostOneProvesContainmentAndLargerValuesOccur) {
   constexpr int n = 3;
   std::mt19937_64 rng(4);
@@ -61,16 +81,7 @@ TEST(ContainmentGauge, AtMostOneProvesContainmentAndLargerValuesOccur) {
 
 TEST(PublishedTube, TheInvariantSetCoversEveryInstantAfterTheTube) {
   constexpr int nx = 2, nu = 1;
-  PublishedTube<nx, nu> tube(2, 4);
-  ASSERT_TRUE(tube.reset(1.0, 0.5, 2, 0, 7));
-  for (int k = 0; k < 2; ++k)
-    for (int j = 0; j <= 4; ++j) {
-      auto& s = tube.sample(k, j);
-      s.q = Vec<nx>(1.0 + k, 0.0);
-      s.ux = Vec<nu>(0.5);
-      s.M = Mat<nu, nu>::Constant(0.01);
-      tube.shape(k, j) = 0.1 * Mat<nx, nx>::Identity();
-    }
+  PublishedTube<2, 1> tube = twoIntervalTube();
   EXPECT_FALSE(tube.endless());
   EXPECT_FALSE(tube.covers(2.5));
   FeedbackSample<nx, nu> set;
@@ -209,18 +220,9 @@ TEST(PublishedTube, AHoldFromAnIntervalBoundaryGetsTheNewIntervalsLaw) {
 // its end (setRecovery): the tube no longer covers t (no guarantee), a state inside the set
 // gets the set's law (which keeps it there), one outside the last sample's, and a new tube
 // drops the set.
-TEST(PublishedTube, AfterItsEndATubeCarryingTheSetsLawSteersTowardsTheSet) {
+TEST(PublishedTube, AfterItsEndATubeCarryingTheSetHoldsAStateInsideItWithItsLaw) {
   constexpr int nx = 2, nu = 1;
-  PublishedTube<nx, nu> tube(2, 4);
-  ASSERT_TRUE(tube.reset(1.0, 0.5, 2, 0, 7));
-  for (int k = 0; k < 2; ++k)
-    for (int j = 0; j <= 4; ++j) {
-      auto& s = tube.sample(k, j);
-      s.q = Vec<nx>(1.0 + k, 0.0);
-      s.ux = Vec<nu>(0.5);
-      s.M = Mat<nu, nu>::Constant(0.01);
-      tube.shape(k, j) = 0.1 * Mat<nx, nx>::Identity();
-    }
+  PublishedTube<2, 1> tube = twoIntervalTube();
   FeedbackSample<nx, nu> set, s;
   set.q = Vec<nx>(3.0, 0.0);
   set.ux = Vec<nu>(-0.2);
