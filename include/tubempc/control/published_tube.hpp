@@ -29,10 +29,9 @@ class PublishedTube {
   /// the others of `tailPerInterval` segments (allocates here, never afterwards). Interval k
   /// holds perInterval(k) + 1 samples, its two ends included, so the jump of u_x and K at an
   /// interval boundary is kept. The tail's first interval is fine because the jump to the
-  /// tail's input bends the centre most right after it: on the coarse grid the chord between
-  /// two samples left the state outside a tube that is thin along the attitude rates (the
-  /// quadrotor with W scaled by 1.5: ratios up to 1.65 in the tail's first 60 ms,
-  /// docs/handover.md); further on the tube is smooth and the coarse grid suffices.
+  /// tail's input bends the centre most right after it, and there the chord between two
+  /// coarse samples can leave the state outside a thin tube (docs/handover.md, "60 s flights
+  /// and larger disturbance sets"); further on the tube is smooth and the coarse grid suffices.
   PublishedTube(int intervals, int perInterval, int tailIntervals = 0, int tailPerInterval = 1)
       : m_(perInterval),
         mt_(tailPerInterval),
@@ -231,10 +230,9 @@ class PublishedTube {
   // in: a t at an interval boundary to within round-off (the fine grid's n h against t0 + k dt
   // differs by ulps) takes the new interval, whose u_x (and, after the horizon, the tail's
   // input or the invariant set's law) the centre follows from there. Taking the old one held
-  // its u_x for a whole fine period while the centre followed the new one: under a twice as
-  // large W, where the tube is thin along the attitude rates (eigenvalue 4e-10), that one
-  // period of a 0.55 rad pitch jump put the quadrotor outside its tube (docs/realtime.md,
-  // "Holds across an interval boundary"). q and Q are continuous there, so nothing else moves.
+  // its u_x for a whole fine period while the centre followed the new one, enough to leave a
+  // thin tube (docs/realtime.md, "Holds across an interval boundary"). q and Q are continuous
+  // there, so nothing else moves.
   void locate(double t, int& k, int& j, double& th) const {
     double r = std::max(0.0, (t - t0_) / dt_);
     if (const double up = std::ceil(r); up - r < kBoundaryTol) r = up;
