@@ -159,11 +159,9 @@ std::vector<MemoryPart> estimateMemory(const ScenarioConfig& c, const MemoryShap
     // others on their own coarser one (control/published_tube.hpp).
     const double tailIntervals =
         u.braking.enabled ? std::ceil(u.braking.horizon / l.dt - 1e-9) : 0.0;
-    const double tailSamples =
-        tailIntervals > 0 ? perInterval + 1 + (tailIntervals - 1) * (BackupTail{}.perInterval + 1)
-                          : 0.0;
     const double perBuffer =
-        (l.N * (perInterval + 1) + tailSamples) * (z.feedbackSample + 8 * kNx * kNx);
+        publishedTubeSamples<double>(l.N, perInterval, tailIntervals, BackupTail{}.perInterval) *
+        (z.feedbackSample + 8 * kNx * kNx);
     parts.push_back({culprit({{"tube.certify_step", d.tube.certifyStep / u.certifyStep},
                               {"tube.dt", l.dt / d.tube.loop.dt},
                               {"tube.N", double(l.N) / d.tube.loop.N}}),

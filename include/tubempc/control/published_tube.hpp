@@ -18,6 +18,16 @@
 
 namespace tubempc {
 
+/// Samples a PublishedTube holds: `intervals` of `perInterval` segments, then a tail whose
+/// first interval is on that grid and the others of `tailPerInterval` segments (the
+/// constructor's capacity; config/resource_limits.cpp estimates memory with it, in doubles
+/// so that an absurd configuration's count cannot overflow).
+template <class T>
+constexpr T publishedTubeSamples(T intervals, T perInterval, T tailIntervals, T tailPerInterval) {
+  return intervals * (perInterval + 1) +
+         (tailIntervals > 0 ? perInterval + 1 + (tailIntervals - 1) * (tailPerInterval + 1) : 0);
+}
+
 template <int NX, int NU>
 class PublishedTube {
  public:
@@ -38,9 +48,7 @@ class PublishedTube {
         cap_(intervals),
         capTail_(tailIntervals),
         s_(static_cast<std::size_t>(
-            intervals * (perInterval + 1) +
-            (tailIntervals > 0 ? perInterval + 1 + (tailIntervals - 1) * (tailPerInterval + 1)
-                               : 0))),
+            publishedTubeSamples(intervals, perInterval, tailIntervals, tailPerInterval))),
         Q_(s_.size(), Mat<NX, NX>::Zero()) {}
 
   int capacityIntervals() const { return cap_; }
@@ -75,15 +83,9 @@ class PublishedTube {
   /// (x - q)^T Q^-1 (x - q) of the carried invariant set (<= 1: inside), g = Q^-1 (x - q);
   /// +inf (g = 0) when there is none.
   double setRatio(const Vec<NX>& x, Vec<NX>& g) const {
-    Mat<NX, NX> L;
-    if (!recovery_ || !feedback_detail::cholesky<NX>(Qterm_, L)) {
-      g.setZero();
-      return INFINITY;
-    }
-    const Vec<NX> d = x - term_.q;
-    g = d;
-    feedback_detail::choleskySolve<NX, 1>(L, g);
-    return d.dot(g);
+    if (recovery_) return ellipsoidRatio(term_.q, Qterm_, x, g);
+    g.setZero();
+    return INFINITY;
   }
   std::uint64_t id() const { return id_; }
 
@@ -175,17 +177,7 @@ class PublishedTube {
     Vec<NX> q;
     Mat<NX, NX> Q;
     tubeAt(t, q, Q);
-    // The feedback law's fixed-size factor: a simulated loop calls this at every fine step,
-    // where Eigen's LLT made the step's checks cost three times as much (docs/performance.md).
-    Mat<NX, NX> L;
-    if (!feedback_detail::cholesky<NX>(Q, L)) {
-      g.setZero();
-      return INFINITY;
-    }
-    const Vec<NX> d = x - q;
-    g = d;
-    feedback_detail::choleskySolve<NX, 1>(L, g);
-    return d.dot(g);
+    return ellipsoidRatio(q, Q, x, g);
   }
 
   /// The box every input of the feedback law lies in over [ta, tb]: per input, the extremes
@@ -241,6 +233,22 @@ class PublishedTube {
     const double loc = std::clamp((r - k) * m, 0.0, static_cast<double>(m));
     j = std::min(static_cast<int>(loc), m - 1);
     th = loc - j;
+  }
+  // (x - q)^T Q^-1 (x - q) with g = Q^-1 (x - q); +inf (g = 0) when Q is not positive
+  // definite. The feedback law's fixed-size factor: a simulated loop calls this at every fine
+  // step, where Eigen's LLT made the step's checks cost three times as much
+  // (docs/performance.md).
+  static double ellipsoidRatio(const Vec<NX>& q, const Mat<NX, NX>& Q, const Vec<NX>& x,
+                               Vec<NX>& g) {
+    Mat<NX, NX> L;
+    if (!feedback_detail::cholesky<NX>(Q, L)) {
+      g.setZero();
+      return INFINITY;
+    }
+    const Vec<NX> d = x - q;
+    g = d;
+    feedback_detail::choleskySolve<NX, 1>(L, g);
+    return d.dot(g);
   }
   // A hold from t runs after the last interval (to within round-off, as in locate()).
   bool pastEnd(double t) const { return (t - t0_) / dt_ >= n_ - kBoundaryTol; }
