@@ -124,7 +124,10 @@ endif()
 set(TUBEMPC_GENERATED ${CMAKE_CURRENT_BINARY_DIR}/generated)
 file(GLOB TUBEMPC_MODEL_REGISTERS CONFIGURE_DEPENDS models/*/register.cpp)
 file(GLOB TUBEMPC_MODEL_SOURCES CONFIGURE_DEPENDS models/*/*.cpp)
-set(TUBEMPC_MODEL_DECLS "")
+# Each entry is checked against its folder when the list is first used (folderEntry,
+# include/tubempc/config/model_folder.hpp): a model's name is its folder's.
+set(TUBEMPC_MODEL_DECLS
+    "const ModelEntry* folderEntry(std::string_view folder, const ModelEntry& entry);\n")
 set(TUBEMPC_MODEL_REFS "")
 # A model's stored invariant set (models/<name>/invariant_set.json, docs/invariant.md) is
 # built in: shippedInvariantSet(name).
@@ -133,8 +136,13 @@ file(GLOB TUBEMPC_MODEL_SET_FILES CONFIGURE_DEPENDS models/*/invariant_set.json)
 foreach(reg IN LISTS TUBEMPC_MODEL_REGISTERS)
   get_filename_component(dir ${reg} DIRECTORY)
   get_filename_component(name ${dir} NAME)
+  # The folder names the entry function modelEntry_<folder>() (docs/tutorial.md, step 2).
+  if(NOT name MATCHES "^[A-Za-z_][A-Za-z0-9_]*$")
+    message(FATAL_ERROR "models/${name}/register.cpp: a model folder's name must be a C++ "
+                        "identifier (letters, digits, _): it names the entry modelEntry_${name}()")
+  endif()
   string(APPEND TUBEMPC_MODEL_DECLS "const ModelEntry& modelEntry_${name}();\n")
-  string(APPEND TUBEMPC_MODEL_REFS "&modelEntry_${name}(), ")
+  string(APPEND TUBEMPC_MODEL_REFS "folderEntry(\"${name}\", modelEntry_${name}()), ")
   if(${dir}/invariant_set.json IN_LIST TUBEMPC_MODEL_SET_FILES)
     set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${dir}/invariant_set.json)
     file(READ ${dir}/invariant_set.json set_json)
@@ -176,6 +184,12 @@ target_link_libraries(tubempc_commands PUBLIC tubempc_scenario CLI11::CLI11
 add_executable(tubempc_app apps/tubempc.cpp)
 set_target_properties(tubempc_app PROPERTIES OUTPUT_NAME tubempc)
 target_link_libraries(tubempc_app PRIVATE tubempc_commands tubempc_warnings)
+# `--target tubempc` builds the program too. Ninja already knows the program's file `tubempc`
+# as a target, and a second rule for that name would be an error there; Make does not.
+if(NOT CMAKE_GENERATOR STREQUAL "Ninja")
+  add_custom_target(tubempc)
+  add_dependencies(tubempc tubempc_app)
+endif()
 
 include(cmake/install.cmake)
 if(TUBEMPC_BUILD_PYTHON)

@@ -107,6 +107,18 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(-1, 4095))
       ->capture_default_str();
   realtime->add_flag("--no-mlock", noMlock, "do not lock the process's memory");
+  tubempc::app::ConfigArgs ca;
+  auto* config = app.add_subcommand(
+      "config", "print the scenario with every key resolved, as `run` writes config.toml");
+  config->add_option("config", ca.config, "scenario TOML (default: the embedded quadrotor)");
+  tubempc::app::DoctorArgs da;
+  auto* doctor = app.add_subcommand(
+      "doctor", "in seconds, before a campaign: will the tube controller hold, and if not why");
+  doctor->add_option("config", da.config, "scenario TOML (default: the embedded quadrotor)");
+  doctor->add_option("--runs", da.runs, "adversarial runs of the closed-loop check")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+  doctor->add_flag("--json", da.json, "print the findings as JSON");
   tubempc::app::InvariantArgs ia;
   auto* invariant = app.add_subcommand(
       "invariant", "the robust invariant terminal set at the target (an SDP, checked)");
@@ -144,6 +156,8 @@ int main(int argc, char** argv) {
       return tubempc::app::runRealtimeCommand(rt, std::cout);
     }
     if (invariant->parsed()) return tubempc::app::runInvariant(ia, std::cout);
+    if (config->parsed()) return tubempc::app::runConfig(ca, std::cout);
+    if (doctor->parsed()) return tubempc::app::runDoctor(da, std::cout);
     if (run->parsed()) {
       ra.figures = !noFigures;
       ra.progress = !quiet;

@@ -24,6 +24,7 @@ import csv
 import json
 import math
 import os
+import re
 import sys
 from types import SimpleNamespace
 
@@ -102,6 +103,15 @@ def row_text(C, c, names):
     return "%s <= %g" % (terms.replace("+ -", "- ") or "0", c)
 
 
+def scenario_tag(model, scenario):
+    """What the titles name: the scenario, after its model's name unless the scenario's name
+    already holds it as a word ("pendulum", "quadrotor-paper"): "cstr, hot-start"."""
+    if not isinstance(model, str) or re.search(
+            r"(^|[^A-Za-z0-9])%s($|[^A-Za-z0-9])" % re.escape(model), scenario):
+        return scenario
+    return "%s, %s" % (model, scenario)
+
+
 def make_model(summary, n):
     """What the figures need from summary.json's "model", checked against the CSVs' n states:
     names, units, time_unit, plot (a, b) and rows (text, C, c, plane). Bad parts fall back to
@@ -162,12 +172,10 @@ def make_model(summary, n):
 
     def label(i):
         return "%s [%s]" % (names[i], units[i]) if units[i] else names[i]
-    scen = str(summary.get("scenario", "unknown scenario"))
-    name = m.get("name")
     return SimpleNamespace(
         n=n, names=names, units=units, label=label, plot=plot, rows=rows,
         t_label="t [%s]" % tu if tu else "t",
-        tag="%s, %s" % (name, scen) if isinstance(name, str) else scen)
+        tag=scenario_tag(m.get("name"), str(summary.get("scenario", "unknown scenario"))))
 
 
 def runs(d):

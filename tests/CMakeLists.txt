@@ -67,6 +67,12 @@ set(TUBEMPC_SLOW_TESTS                                                    # Rele
     ShardMerge.AShardsFileDoesNotGrowWithItsRuns                         # 4 s
     PendulumCampaign.CountsAreTheRunsSumsAndPercentilesWithinTheSketchError  # 3 s
     PendulumCampaign.ShardsMergedAndOneWorkerGiveTheWholeDigest          # 3 s
+    # The scenario doctor: each starts controllers and runs closed loops (seconds in Release).
+    Doctor.SaysOkOnEveryShippedScenario                                  # 30 s
+    Doctor.PredictsATooLargeDisturbanceAndTheLargestThatWorks            # 2 s
+    Doctor.PredictsADelayBelowTheLatencyAndRealtimeThenPublishesNothing  # 3 s
+    Doctor.PredictsABackupSetNoTubeReaches                               # 3 s
+    ShardMerge.MergedShardsReportTheUnsplitRunsFirstEvents               # 1 s
     # Wall-clock runs of `tubempc realtime`: under the sanitizers the 20 us fast loop cannot
     # keep its period, and a starved fast loop really does let the plant leave its tube.
     RealtimeCommand.TubeHoldsThePlantUnderLoadWithUniformAndAdversarialDisturbances  # 41 s
@@ -80,6 +86,13 @@ string(REPLACE ";" "," slow_csv "${TUBEMPC_SLOW_TESTS}")
 add_test(NAME SlowLabelsNameExistingTests
          COMMAND ${CMAKE_COMMAND} -DTESTS_DIR=${CMAKE_CURRENT_BINARY_DIR} -DSLOW_TESTS=${slow_csv}
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/check_slow_labels.cmake)
+
+# `cmake --build DIR --target tubempc` builds the program with Make and with Ninja (the target
+# is tubempc_app; docs/tutorial.md names both).
+add_test(NAME BuildTargets.TubempcBuildsTheProgram
+         COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+                 -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/program_target -DCXX=${CMAKE_CXX_COMPILER}
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_program_target.cmake)
 
 # The instruction-count regression guard (tests/perf, docs/performance.md "Instruction
 # budgets"): one CE and one tube RTI counted under valgrind's callgrind against the committed

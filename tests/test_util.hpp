@@ -1,5 +1,7 @@
-// Shared helpers for the tests: central finite differences and random SPD matrices.
+// Shared helpers for the tests: finite differences, random SPD matrices, files, the program.
+// the program.
 #pragma once
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <Eigen/Core>
@@ -7,7 +9,9 @@
 #include <array>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <random>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -46,6 +50,18 @@ Mat<N, N> randomSpd(std::mt19937_64& rng, double lmin, double lmax) {
   for (int i = 0; i < N; ++i) ev(i) = std::exp(u(rng));
   const Mat<N, N> S = V * ev.asDiagonal() * V.transpose();
   return 0.5 * (S + S.transpose());  // exactly symmetric
+}
+
+/// The whole file as text; a test failure (and "") when it cannot be read.
+inline std::string readFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    ADD_FAILURE() << "cannot read " << path;
+    return {};
+  }
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
 }
 
 /// Runs the tubempc program with args (stderr merged into stdout).

@@ -78,12 +78,14 @@ std::vector<Key> cstrKeys() {
        .field = modelParam<&P::wCA>,
        .range = pos,
        .unit = "mol/L",
-       .doc = "semi-axis of `W` on the feed concentration"},
+       .doc = "semi-axis of `W` on the feed concentration",
+       .scalesW = Key::WScale::HalfWidth},
       {.name = "w_T",
        .field = modelParam<&P::wT>,
        .range = pos,
        .unit = "K",
-       .doc = "semi-axis of `W` on the feed temperature"},
+       .doc = "semi-axis of `W` on the feed temperature",
+       .scalesW = Key::WScale::HalfWidth},
   };
 }
 

@@ -42,7 +42,8 @@ std::vector<Key> pendulumKeys() {
        .field = modelParam<&P::wMax>,
        .range = gt(0),
        .unit = "rad/s²",
-       .doc = "disturbance set `abs(w) <= w_max`"},
+       .doc = "disturbance set `abs(w) <= w_max`",
+       .scalesW = Key::WScale::HalfWidth},
   };
 }
 

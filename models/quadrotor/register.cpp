@@ -61,7 +61,8 @@ std::vector<Key> quadrotorKeys() {
        .range = gt(0).because(" (Q_w must be positive definite)"),
        .unit = "(m/s)²",
        .doc = "diagonal of `Q_w`. The wind `w` enters the position rates and lies in "
-              "`W = E(0, Q_w)` (`q_w = 0`, fixed)."},
+              "`W = E(0, Q_w)` (`q_w = 0`, fixed).",
+       .scalesW = Key::WScale::Shape},
   };
 }
 

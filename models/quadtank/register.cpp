@@ -67,7 +67,8 @@ std::vector<Key> quadtankKeys() {
        .field = modelParam<&P::wFlow>,
        .range = pos,
        .unit = "cm³/s",
-       .doc = "semi-axis of `W` on each lower tank's unmeasured flow"},
+       .doc = "semi-axis of `W` on each lower tank's unmeasured flow",
+       .scalesW = Key::WScale::HalfWidth},
   };
 }
 

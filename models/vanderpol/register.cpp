@@ -35,12 +35,14 @@ std::vector<Key> vanderpolKeys() {
        .field = modelParam<&P::w1>,
        .range = gt(0),
        .unit = "",
-       .doc = "semi-axis of `W` on `x1'`"},
+       .doc = "semi-axis of `W` on `x1'`",
+       .scalesW = Key::WScale::HalfWidth},
       {.name = "w_2",
        .field = modelParam<&P::w2>,
        .range = gt(0),
        .unit = "",
-       .doc = "semi-axis of `W` on `x2'`"},
+       .doc = "semi-axis of `W` on `x2'`",
+       .scalesW = Key::WScale::HalfWidth},
   };
 }
 

@@ -88,12 +88,18 @@ def main(argv=None):
         print("error: %s" % e, file=sys.stderr)
         return 2
     s = res["summary"]
+    held = True
     for key in ("ce", "tube", "tube_zero_order"):
         if key in s:
-            print("%s: %d of %d runs crossed a state constraint" % (key, s[key]["violating_runs"],
-                                                                   s["runs"]))
+            # The verdict first, as `tubempc run` prints it (docs/run.md, "When a run collapses").
+            headline = s[key]["verdict"]["headline"]
+            print("%s: %s%d of %d runs crossed a state constraint"
+                  % (key, "" if headline == "ok" else headline + ". ",
+                     s[key]["violating_runs"], s["runs"]))
+            if key != "ce":
+                held = held and s[key]["verdict"]["status"] == "held"
     print("elapsed (sum over shards): %.1f s" % s["elapsed_s"])
-    return 0
+    return 0 if held else 1
 
 
 if __name__ == "__main__":

@@ -16,7 +16,7 @@ using nlohmann::json;
 
 namespace {
 
-constexpr const char* kFormat = "tubempc-partial-2";
+constexpr const char* kFormat = "tubempc-partial-3";
 
 json num(double v) {
   if (std::isfinite(v)) return v;
@@ -78,6 +78,12 @@ RtiInfo rtiFromJson(const json& j) {
   return i;
 }
 
+json eventJson(const RunEvent& e) { return {num(e.t), e.code}; }
+RunEvent eventFromJson(const json& j) {
+  if (j.size() != 2) throw InvalidInput("an event has the wrong length");
+  return {toNum(j[0]), j[1].get<int>()};
+}
+
 json tubeRowJson(const TubeRow& w) { return {w.sample, num(w.t), nums(w.q), nums(w.Qdiag)}; }
 TubeRow tubeRowFromJson(const json& w) {
   return {w.at(0).get<int>(), toNum(w.at(1)), toNums(w.at(2)), toNums(w.at(3))};
@@ -90,6 +96,7 @@ json runJson(const RunResult& r) {
   j["constraint_max"] = nums(r.constraintMax);
   j["handover_by_method"] = intArray(r.handoverByMethod);
   j["certify_failure_by_cause"] = intArray(r.certifyFailureByCause);
+  for (const auto& [k, f] : kRunEvents) j["events"][k] = eventJson(r.*f);
   j["rti"] = json::array();
   for (const RtiInfo& i : r.rti) j["rti"].push_back(rtiJson(i));
   j["sample_us"] = nums(r.sampleUs);
@@ -108,6 +115,7 @@ RunResult runFromJson(const json& j) {
   r.constraintMax = toNums(j.at("constraint_max"));
   readIntArray(j.at("handover_by_method"), r.handoverByMethod);
   readIntArray(j.at("certify_failure_by_cause"), r.certifyFailureByCause);
+  for (const auto& [k, f] : kRunEvents) r.*f = eventFromJson(j.at("events").at(k));
   for (const json& i : j.at("rti")) r.rti.push_back(rtiFromJson(i));
   r.sampleUs = toNums(j.at("sample_us"));
   r.certifyUs = toNums(j.at("certify_us"));
@@ -170,6 +178,10 @@ json digestJson(const RunDigest& d) {
   for (const auto& [name, f] : RtiTimings<QuantileSketch>::kColumns)
     sketches[name] = sketchJson(d.rti.*f);
   for (const auto& [name, f] : RunDigest::kWorst) worst[name] = {(d.*f).run, num((d.*f).value)};
+  json events = json::object();
+  for (std::size_t k = 0; k < kRunEventCount; ++k)
+    events[kRunEvents[k].first] = {d.events[k].runs, d.events[k].firstRun,
+                                   eventJson(d.events[k].first)};
   return {{"runs", d.runs},
           {"violating_runs", d.violatingRuns},
           {"counters", counters},
@@ -180,7 +192,8 @@ json digestJson(const RunDigest& d) {
           {"sketches", sketches},
           {"failed_rtis", d.rti.failed},
           {"rtis_by_status", int64Array(d.rti.byStatus)},
-          {"worst", worst}};
+          {"worst", worst},
+          {"events", events}};
 }
 RunDigest digestFromJson(const json& j) {
   RunDigest d;
@@ -204,6 +217,10 @@ RunDigest digestFromJson(const json& j) {
   for (const auto& [name, f] : RunDigest::kWorst) {
     const json& w = j.at("worst").at(name);
     d.*f = {w.at(0).get<int>(), toNum(w.at(1))};
+  }
+  for (std::size_t k = 0; k < kRunEventCount; ++k) {
+    const json& e = j.at("events").at(kRunEvents[k].first);
+    d.events[k] = {e.at(0).get<std::int64_t>(), e.at(1).get<int>(), eventFromJson(e.at(2))};
   }
   return d;
 }

@@ -4,6 +4,7 @@
 // assumption on the low level's rate was (a hold fault).
 #include <iomanip>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "tubempc/app/commands.hpp"
 #include "tubempc/app/rti_samples.hpp"
@@ -58,7 +59,23 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
     return nlohmann::json{
         {"median", p.median * 1e-3}, {"p99", p.p99 * 1e-3}, {"max", p.max * 1e-3}};
   };
-  const bool failed = o.failed();
+  // Tubes that ran out, or a high level that never published, is a collapse even where the
+  // plant stayed safe (on a start tube that ends in the invariant set, for instance).
+  const bool collapsed = res.expiredSteps > 0 || (r.mpcUpdates > 0 && r.published == 0);
+  const bool failed = o.failed() || collapsed;
+  std::ostringstream verdict;
+  verdict << std::setprecision(4);
+  if (o.guaranteeBroken())
+    verdict << "FAILED: the tube guarantee was broken";
+  else if (collapsed)
+    verdict << "COLLAPSED: the high level published " << r.published << " of " << r.mpcUpdates
+            << " tubes (" << r.deadlineMisses << " deadline misses, latency p99 "
+            << r.mpcLatencyUs.p99 * 1e-3 << " ms against tube.delay = " << ro.latencyBound * 1e3
+            << " ms)" << (res.expiredSteps > 0 ? ", and the plant ran past every tube" : "");
+  else if (failed)
+    verdict << "FAILED: the low level held its input longer than sim.max_hold";
+  else
+    verdict << "ok";
   nlohmann::json why = nlohmann::json::object();
   for (int i = 1; i < 5; ++i) why[to_string(static_cast<TubeUpdate>(i))] = byOutcome[i];
   for (int i = 1; i < 6; ++i) why[to_string(static_cast<CertifyStatus>(i))] = byCause[i];
@@ -95,10 +112,12 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
                          {"tail_steps", res.tailSteps},
                          {"terminal_set_steps", res.terminalSteps},
                          {"expired_steps", res.expiredSteps},
-                         {"ok", !failed}};
+                         {"ok", !failed},
+                         {"verdict", verdict.str()}};
   if (a.json) {
     out << j.dump() << "\n";
   } else {
+    out << "realtime: " << verdict.str() << "\n";
     out << std::setprecision(4) << "scheduling: " << threadText("fast loop", r.scheduling.fast)
         << "; " << threadText("MPC thread", r.scheduling.mpc) << "; memory "
         << (r.scheduling.memoryLocked       ? std::string("locked")
@@ -118,10 +137,7 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
         << res.maxTubeRatio << "), max constraint value " << res.maxExcess << ", "
         << res.inputViolations << " input-bound violations, " << res.tailSteps
         << " steps on a backup tail, " << res.terminalSteps
-        << " in the invariant set after a tube, " << res.expiredSteps << " expired\n"
-        << (o.guaranteeBroken() ? "FAILED: the tube guarantee was broken\n"
-            : failed            ? "FAILED: the low level held its input longer than sim.max_hold\n"
-                                : "ok\n");
+        << " in the invariant set after a tube, " << res.expiredSteps << " expired\n";
   }
   return failed ? 1 : 0;
 }

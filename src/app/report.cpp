@@ -580,6 +580,22 @@ void figuresSection(std::ostream& o, const json& s, const std::vector<Controller
     << "quadrotor.\n";
 }
 
+// The verdict first: a collapse is never hidden behind the tables that follow it.
+void verdictSection(std::ostream& o, const std::vector<Controller>& ctl) {
+  bool any = false;
+  for (const Controller& c : ctl) {
+    const json* h = find(*c.data, {"verdict", "headline"});
+    if (!h || !h->is_string()) continue;
+    o << (any ? "" : "## Verdict\n\n") << "- " << c.title << ": "
+      << (h->get<std::string>() == "held" || h->get<std::string>() == "ok"
+              ? h->get<std::string>()
+              : "**" + prose(h->get<std::string>()) + "**")
+      << "\n";
+    any = true;
+  }
+  if (any) o << "\n";
+}
+
 }  // namespace
 
 void writeReport(const json& given, const std::string& dir) {
@@ -601,6 +617,7 @@ void writeReport(const json& given, const std::string& dir) {
   if (const json* j = find(summary, {"scenario"})) scenario = scalar(*j);
   o << "# tubempc run: " << scenario << "\n\n";
   const Model model(summary);
+  verdictSection(o, ctl);
   scenarioSection(o, summary, model);
   outcomeSection(o, ctl, model);
   tubeSection(o, summary, model);

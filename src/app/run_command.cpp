@@ -20,6 +20,7 @@
 #include "tubempc/app/partial_result.hpp"
 #include "tubempc/app/report.hpp"
 #include "tubempc/app/rti_samples.hpp"
+#include "tubempc/app/run_verdict.hpp"
 #include "tubempc/config/load_scenario.hpp"
 #include "tubempc/config/model_registry.hpp"
 #include "tubempc/config/resource_limits.hpp"
@@ -63,6 +64,20 @@ json controllerJson(const ControllerResult& c, bool tube, double exitTol) {
   j["rti_failures"] = sum(&RunResult::rtiFailures);
   j["samples"] = sum(&RunResult::samples);
   j["sample_us"] = percentileJson(d.sampleUs.percentiles());
+  // When each kind of trouble first happened, and what it was: the verdict's first cause.
+  json events = json::object();
+  for (std::size_t k = 0; k < kRunEventCount; ++k) {
+    const auto [name, f] = kRunEvents[k];
+    const bool rti = f == &RunResult::firstRtiFailure, cert = f == &RunResult::firstCertifyFailure;
+    if (!tube && (cert || f == &RunResult::firstExpiry)) continue;  // the tube's alone
+    const RunDigest::EventRuns& e = d.events[k];
+    json& ej = events[name] = {{"runs", e.runs}};
+    if (e.firstRun < 0) continue;
+    ej["first"] = {{"run", e.firstRun}, {"t", e.first.t}};
+    if (rti) ej["first"]["cause"] = to_string(static_cast<RtiStatus>(e.first.code));
+    if (cert) ej["first"]["cause"] = to_string(static_cast<CertifyStatus>(e.first.code));
+  }
+  j["events"] = events;
   const RunResult& n = c.nominal;
   j["nominal"] = {
       {"violated", n.violated()},          {"max_violation", std::max(0.0, n.maxExcess)},
@@ -375,10 +390,15 @@ json runSummary(const ScenarioConfig& cfg, const RunOutcome& o) {
          {"settings", settingsJson(cfg)},
          {"elapsed_s", o.elapsedS}};
   if (o.mergedShards > 0) s["merged_shards"] = o.mergedShards;
-  if (res.ce.ran) s["ce"] = controllerJson(res.ce, false, cfg.sim.exitTol);
+  const std::string unit = s["model"].value("time_unit", "");
+  if (res.ce.ran) {
+    json& c = s["ce"] = controllerJson(res.ce, false, cfg.sim.exitTol);
+    c["verdict"] = runVerdict(c, false, cfg.sim.runs, unit);
+  }
   if (res.tube.ran) {
     json& t = s[tubeKey(cfg)] = controllerJson(res.tube, true, cfg.sim.exitTol);
     t["feedback_law_ns"] = {{"median", res.muNs.median}, {"p99", res.muNs.p99}};
+    t["verdict"] = runVerdict(t, true, cfg.sim.runs, unit);
   }
   return s;
 }
@@ -505,8 +525,11 @@ int writeCampaign(const ScenarioConfig& cfg, const RunOutcome& o, const std::str
   for (const char* c : {"ce", tubeKey(cfg)}) {
     if (!s.contains(c)) continue;
     const json& j = s[c];
-    out << c << ": " << j["violating_runs"] << " of " << cfg.sim.runs
-        << " runs crossed a state constraint (max " << j["max_violation"].get<double>() << ")";
+    const json& v = j["verdict"];
+    out << c << ": ";
+    if (v["headline"] != "ok") out << v["headline"].get<std::string>() << ". ";
+    out << j["violating_runs"] << " of " << cfg.sim.runs << " runs crossed a state constraint (max "
+        << j["max_violation"].get<double>() << ")";
     if (j.contains("softened_samples"))
       out << ", softened samples " << j["softened_samples"] << " of " << j["samples"]
           << ", relaxed QPs " << j["relaxed_qps"] << ", nominal final error "
@@ -522,10 +545,7 @@ int writeCampaign(const ScenarioConfig& cfg, const RunOutcome& o, const std::str
     out << "figures: " << s["figures_note"].get<std::string>() << "\n";
   out << "report: " << (dir / "report.md").string() << " (figures and CSVs beside it)\n";
   if (!s.contains(tubeKey(cfg))) return 0;
-  const json& t = s[tubeKey(cfg)];
-  const bool held = t["violating_runs"] == 0 && t["tube_exits"] == 0 &&
-                    t["input_bound_violations"] == 0 && !t["nominal"]["violated"].get<bool>();
-  return held ? 0 : 1;
+  return s[tubeKey(cfg)]["verdict"]["status"] == "held" ? 0 : 1;
 }
 
 }  // namespace tubempc::app

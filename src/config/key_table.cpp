@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -83,6 +84,33 @@ std::optional<std::string_view> parentOf(std::string_view table) {
 // ---------------------------------------------------------------------------------------------
 // Reading
 
+// The optimal string alignment distance of a and b, ignoring case: the insertions, deletions,
+// substitutions and swaps of neighbours that turn one into the other (the usual typos).
+std::size_t editDistance(std::string_view a, std::string_view b) {
+  const auto low = [](char ch) {
+    return static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  };
+  const std::size_t n = a.size(), m = b.size();
+  std::vector<std::vector<std::size_t>> d(n + 1, std::vector<std::size_t>(m + 1));
+  for (std::size_t i = 0; i <= n; ++i) d[i][0] = i;
+  for (std::size_t j = 0; j <= m; ++j) d[0][j] = j;
+  for (std::size_t i = 1; i <= n; ++i)
+    for (std::size_t j = 1; j <= m; ++j) {
+      const std::size_t cost = low(a[i - 1]) == low(b[j - 1]) ? 0 : 1;
+      d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + cost});
+      if (i > 1 && j > 1 && low(a[i - 1]) == low(b[j - 2]) && low(a[i - 2]) == low(b[j - 1]))
+        d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+    }
+  return d[n][m];
+}
+
+// The largest distance at which a known name is still taken for what a mistyped one meant:
+// a third of its letters, and never all of them (a one-letter name may only differ in case).
+std::size_t nearEnough(std::string_view typed) {
+  if (typed.size() < 2) return 0;
+  return std::min(std::max<std::size_t>(1, typed.size() / 3), typed.size() - 1);
+}
+
 std::string typeName(const toml::node& n) {
   switch (n.type()) {
     case toml::node_type::table:
@@ -132,10 +160,38 @@ class Reader {
     }
     for (auto&& [k, v] : t)
       if (!known.contains(k.str()))
-        fail(source_, dotted(spec.name, k.str()), v.is_table() ? "unknown table" : "unknown key");
+        fail(source_, dotted(spec.name, k.str()),
+             (v.is_table() ? "unknown table" : "unknown key") + didYouMean(spec, k.str()));
   }
 
  private:
+  // " (did you mean tube.lambda_min?)" for a mistyped key or table of `spec`: its nearest key
+  // or sub-table, or else a key or table of that name elsewhere; "" when nothing is close.
+  std::string didYouMean(const Table& spec, std::string_view typed) const {
+    // (name, dotted name) of every key and table, in definition order: the first of equally
+    // near names wins.
+    std::vector<std::pair<std::string_view, std::string>> here, elsewhere;
+    for (const Table& t : defs_) {
+      auto& into = t.name == spec.name ? here : elsewhere;
+      for (const Key& k : t.keys) into.emplace_back(k.name, dotted(t.name, k.name));
+      if (!parentOf(t.name)) continue;  // the top level has no name
+      const std::size_t dot = t.name.rfind('.');
+      (*parentOf(t.name) == spec.name ? here : elsewhere)
+          .emplace_back(t.name.substr(dot == std::string_view::npos ? 0 : dot + 1), t.name);
+    }
+    const std::string* best = nullptr;
+    std::size_t bestDistance = nearEnough(typed) + 1;
+    for (const auto& [name, full] : here)
+      if (const std::size_t e = editDistance(typed, name); e < bestDistance) {
+        best = &full;
+        bestDistance = e;
+      }
+    // Else a name put in the wrong table (`fine_period` under [tube]).
+    for (const auto& [name, full] : elsewhere)
+      if (!best && editDistance(typed, name) == 0) best = &full;
+    return best ? " (did you mean " + *best + "?)" : "";
+  }
+
   void value(const toml::node& n, const Key& k, const std::string& key, ScenarioConfig& c) const {
     std::visit(Overloaded{
                    [&](double* out) { *out = number(n, key); },

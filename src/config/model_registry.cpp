@@ -3,7 +3,9 @@
 
 #include <cmath>
 #include <cstdio>
+#include <stdexcept>
 
+#include "tubempc/config/model_folder.hpp"
 #include "tubempc/core/error.hpp"
 
 namespace tubempc {
@@ -16,6 +18,14 @@ const ModelEntry& findModel(std::string_view name) {
   }
   throw InvalidInput("model.name: unknown model '" + std::string(name) + "' (available: " + list +
                      ")");
+}
+
+const ModelEntry* folderEntry(std::string_view folder, const ModelEntry& entry) {
+  if (entry.name != folder)
+    throw std::logic_error("models/" + std::string(folder) +
+                           "/register.cpp registers the model \"" + std::string(entry.name) +
+                           "\": a model's name must be its folder's");
+  return &entry;
 }
 
 namespace {

@@ -269,7 +269,7 @@ TEST(ModelCommands, InvariantAndTubeCheckRunOnEveryModelsScenario) {
               j.at("sim_max_ratio").get<double>() + 1e-12);
     EXPECT_TRUE(j.at("held").get<bool>());
   }
-  for (const char* m : {"cstr", "quadtank", "pendulum"}) {
+  for (const std::string& m : tubempc::testing::modelsWithScenarioFiles()) {
     const auto c = runApp("tube-check --json --runs 6 " + models + m + "/scenario.toml");
     ASSERT_EQ(c.status, 0) << m << ": " << c.out;
     const auto j = nlohmann::json::parse(c.out);

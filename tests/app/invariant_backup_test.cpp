@@ -18,7 +18,9 @@ namespace {
 namespace fs = std::filesystem;
 using tubempc::testing::runApp;
 
-nlohmann::json stalledRun(const std::string& name, const std::string& toml) {
+// The run's tube block; `status` is the exit status expected, `line` receives its output.
+nlohmann::json stalledRun(const std::string& name, const std::string& toml, int status = 0,
+                          std::string* line = nullptr) {
   const fs::path dir = fs::path(::testing::TempDir()) / ("tubempc_stall_" + name);
   fs::remove_all(dir);
   fs::create_directories(dir);
@@ -27,7 +29,8 @@ nlohmann::json stalledRun(const std::string& name, const std::string& toml) {
   const fs::path out = dir / "out";
   const auto r = runApp("run " + cfg.string() + " --runs 2 --controller tube --out " +
                         out.string() + " -q --no-figures");
-  EXPECT_EQ(r.status, 0) << r.out;
+  EXPECT_EQ(r.status, status) << r.out;
+  if (line) *line = r.out;
   std::ifstream f(out / "summary.json");
   EXPECT_TRUE(f.good()) << r.out;
   return f.good() ? nlohmann::json::parse(f).at("tube") : nlohmann::json{};
@@ -46,8 +49,19 @@ std::string pendulumToml(const std::string& terminalSet, bool stall) {
 TEST(FaultInjection, AStalledHighLevelRunsOnItsLastTubeAndThenIsCountedAsExpired) {
   // The pendulum stops publishing at 1 s for good: its last tube (1 s horizon, no tail) holds
   // the plant until about 2 s, under adversarial disturbances; the remaining 2 s are expired.
-  const auto t = stalledRun("pendulum", pendulumToml("none", true));
+  // That is a collapse, and the run says so first (exit status 1), with when it began.
+  std::string line;
+  const auto t = stalledRun("pendulum", pendulumToml("none", true), 1, &line);
   ASSERT_FALSE(t.empty());
+  EXPECT_EQ(line.rfind("tube: COLLAPSED: tubes expired in 2 of 2 runs (first at t = ", 0), 0u)
+      << line;
+  EXPECT_NE(line.find("no RTI or certification failed: the high level published nothing"),
+            std::string::npos)
+      << line;
+  EXPECT_EQ(t.at("verdict").at("status"), "collapsed");
+  const double expiredAt = t.at("events").at("expiry").at("first").at("t");
+  EXPECT_GT(expiredAt, 1.9);
+  EXPECT_LT(expiredAt, 2.1);
   EXPECT_EQ(t.at("tube_exits"), 0) << t.dump();
   EXPECT_EQ(t.at("violating_runs"), 0);
   EXPECT_EQ(t.at("tubes_ending_in_terminal_set"), 0);
@@ -56,9 +70,11 @@ TEST(FaultInjection, AStalledHighLevelRunsOnItsLastTubeAndThenIsCountedAsExpired
   EXPECT_GT(t.at("expired_steps").get<double>(), 2 * 1.8 / fine) << t.dump();
   EXPECT_LT(t.at("expired_steps").get<double>(), 2 * 2.1 / fine) << t.dump();
   // Without the stall nothing expires: the count is the stall's.
-  const auto free = stalledRun("pendulum_free", pendulumToml("none", false));
+  const auto free = stalledRun("pendulum_free", pendulumToml("none", false), 0, &line);
   ASSERT_FALSE(free.empty());
   EXPECT_EQ(free.at("expired_steps"), 0);
+  EXPECT_EQ(free.at("verdict").at("status"), "held");
+  EXPECT_EQ(line.rfind("tube: held. ", 0), 0u) << line;
 }
 
 TEST(FaultInjection, WithTheInvariantSetAStalledHighLevelLeavesTheSetsLawForever) {

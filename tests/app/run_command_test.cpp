@@ -205,7 +205,7 @@ TEST(RunCommand, ZeroOrderModeWritesItsOwnBlock) {
   const auto r = runApp("run " + cfg.string() + " --controller tube-zo --out " + out.string() +
                         " -q --no-figures");
   EXPECT_EQ(r.status, 0) << r.out;
-  EXPECT_NE(r.out.find("tube_zero_order: 0 of 3 runs crossed"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("tube_zero_order: held. 0 of 3 runs crossed"), std::string::npos) << r.out;
   std::ifstream f(out / "summary.json");
   ASSERT_TRUE(f.good()) << r.out;
   const auto s = nlohmann::json::parse(f);

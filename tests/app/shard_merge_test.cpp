@@ -149,6 +149,37 @@ TEST(ShardMerge, MergedShardsEqualTheUnsplitRun) {
   }
 }
 
+// A collapsed campaign (the pendulum's high level stalls for good at 1 s, so every run's tubes
+// expire): split in shards and merged, it reports the unsplit run's events and verdict, and
+// both exit with status 1.
+TEST(ShardMerge, MergedShardsReportTheUnsplitRunsFirstEvents) {
+  const fs::path dir = scratch("stall"), whole = dir / "whole", merged = dir / "merged";
+  fs::create_directories(dir);
+  const fs::path cfg = dir / "stall.toml";
+  std::ofstream(cfg) << "[model]\nname = \"pendulum\"\n[tube]\nterminal_set = \"none\"\n"
+                        "[sim]\nduration = 2.5\ndisturbance = \"adversarial\"\n"
+                        "freeze_from = 1.0\nfreeze_for = 100.0\n";
+  const std::string common = " --runs 3 --controller tube --no-figures -q ";
+  const auto w = runApp("run " + cfg.string() + common + "--jobs 2 --out " + whole.string());
+  ASSERT_EQ(w.status, 1) << w.out;
+  std::string parts;
+  for (int i = 0; i < 2; ++i) {
+    const fs::path p = dir / ("part" + std::to_string(i));
+    const auto s = runApp("run " + cfg.string() + common + "--jobs 1 --shard " + std::to_string(i) +
+                          "/2 --out " + p.string());
+    ASSERT_EQ(s.status, 0) << s.out;  // a shard writes its part; the merge judges
+    parts += " " + p.string();
+  }
+  const auto m = runApp("merge" + parts + " --no-figures --out " + merged.string());
+  EXPECT_EQ(m.status, 1) << m.out;
+  const json a = json::parse(slurp(whole / "summary.json")).at("tube");
+  const json b = json::parse(slurp(merged / "summary.json")).at("tube");
+  EXPECT_EQ(a.at("events"), b.at("events"));
+  EXPECT_EQ(a.at("verdict"), b.at("verdict"));
+  EXPECT_EQ(a.at("events").at("expiry").at("runs"), 3) << a.dump();
+  EXPECT_EQ(b.at("verdict").at("status"), "collapsed");
+}
+
 // A shard's file holds digests and the recorded runs only: ten times the runs, far less than
 // ten times the size.
 TEST(ShardMerge, AShardsFileDoesNotGrowWithItsRuns) {

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "test_util.hpp"
 #include "tubempc/config/config_keys.hpp"
 #include "tubempc/config/load_scenario.hpp"
 #include "tubempc/config/model_registry.hpp"
@@ -24,13 +25,7 @@ namespace {
 const std::string kDocs = std::string(TUBEMPC_SOURCE_DIR) + "/docs/config.md";
 const std::string kExample = std::string(TUBEMPC_SOURCE_DIR) + "/examples/quadrotor.toml";
 
-std::string readFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  EXPECT_TRUE(in) << "cannot read " << path;
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using testing::readFile;
 
 std::string join(const std::vector<std::string>& v) {
   std::string s;

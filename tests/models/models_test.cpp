@@ -1,18 +1,27 @@
-// The models beyond the quadrotor (models/<name>/, docs/models.md) with the automatic
-// bounder (tube/auto_bounder.hpp): their operating points are equilibria, the bounder is
-// valid on samples of the remainder, and the heuristic tube of method section 4 holds the
-// plant under the boundary feedback law for uniform, boundary and adversarial disturbances
-// in W (and does not for disturbances far outside W: the check can fail).
+// The registered models (models/<name>/, docs/models.md) with the automatic bounder
+// (tube/auto_bounder.hpp): their operating points are equilibria; for every registered model
+// the bounder is valid on samples of the remainder, and the heuristic tube of method section 4
+// holds the plant under the boundary feedback law for uniform, boundary and adversarial
+// disturbances in W (and does not for disturbances far outside W: the check can fail).
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <random>
+#include <string_view>
+#include <tuple>
+#include <vector>
 
 #include "cstr/cstr.hpp"
+#include "pendulum/pendulum.hpp"
+#include "quadrotor/quadrotor.hpp"
 #include "quadtank/quadtank.hpp"
+#include "test_util.hpp"
+#include "tubempc/config/model_registry.hpp"
 #include "tubempc/model/derivatives.hpp"
 #include "tubempc/sim/invariant_sim.hpp"
 #include "tubempc/sim/lqr_tube_check.hpp"
 #include "tubempc/tube/auto_bounder.hpp"
+#include "vanderpol/vanderpol.hpp"
 
 using namespace tubempc;
 
@@ -25,15 +34,15 @@ double residual(const M& m, const Vec<M::nx>& x, const Vec<M::nu>& u) {
   return (f + m.system().G * u).norm();
 }
 
-// (n)^T Omega^+ n over samples (xi, w) in E(q, Q) x W, interior and boundary: must be <= 1.
+// (n)^T Omega^+ n over samples (xi, w) in E(q, Q) x W, interior and boundary: must be <= 1
+// for Omega, the bound at (q, Q) under test.
 template <class M>
-double worstRemainderRatio(const M& m, const AutoBounder<M>& b, const Vec<M::nx>& q,
-                           const Mat<M::nx, M::nx>& Q, std::mt19937_64& rng) {
+double worstRemainderRatio(const M& m, const Vec<M::nx>& q, const Mat<M::nx, M::nx>& Q,
+                           const Mat<M::nx, M::nx>& Om, std::mt19937_64& rng, int samples) {
   constexpr int nx = M::nx, nw = M::nw;
   const auto& W = m.system().W;
-  Mat<nx, nx> Om, A;
+  Mat<nx, nx> A;
   Mat<nx, nw> B;
-  if (!b.template omega<double>(q, Q, Om)) return INFINITY;
   linearize(m, q, W.q, A, B);
   Vec<nx> f0, f1;
   m.template f<double>(q, W.q, f0);
@@ -42,7 +51,7 @@ double worstRemainderRatio(const M& m, const AutoBounder<M>& b, const Vec<M::nx>
   const Mat<nx, nx> pinv = Om.completeOrthogonalDecomposition().pseudoInverse();
   std::normal_distribution<double> n01;
   double worst = 0;
-  for (int s = 0; s < 4000; ++s) {
+  for (int s = 0; s < samples; ++s) {
     Vec<nx> a;
     Vec<nw> c;
     for (int i = 0; i < nx; ++i) a(i) = n01(rng);
@@ -62,6 +71,89 @@ double worstRemainderRatio(const M& m, const AutoBounder<M>& b, const Vec<M::nx>
       if (Om(i, i) == 0 && std::abs(n(i)) > 1e-9) return INFINITY;
   }
   return worst;
+}
+
+// The type of each registered model, for the checks that need its right-hand side: the
+// registry hands out commands, not types. A registered model missing here fails
+// ModelsAutoBounder.RemainderLiesInOmegaOnEveryRegisteredModel, naming it.
+template <class M, class P>
+struct Typed {
+  using Model = M;
+  using Params = P;
+};
+using RegisteredTypes = std::tuple<Typed<Quadrotor, QuadrotorParams>, Typed<Cstr, CstrParams>,
+                                   Typed<QuadTank, QuadTankParams>, Typed<Pendulum, PendulumParams>,
+                                   Typed<VanDerPol, VanDerPolParams>>;
+
+// Calls f(Typed<M, P>{}) for the type of the model named `name`; false when it has none here.
+template <class F>
+bool withModelType(std::string_view name, F&& f) {
+  return std::apply(
+      [&](auto... t) {
+        return ((name == decltype(t)::Model::kName ? (f(t), true) : false) || ...);
+      },
+      RegisteredTypes{});
+}
+
+struct Sampled {
+  int tubes = 0, refused = 0;
+  double worst = 0;
+  double worstShrunk = 0;  ///< the same with Omega / 5: a bound too small, which must show
+};
+
+// The remainder check on random tubes where the model's scenario runs: centres on the way from
+// task.x0 to task.xref, jittered, with correlated shapes of 0.2 to 2 times `radius` (the
+// semi-axes a heuristic tube of the model reaches).
+template <class M, class P>
+Sampled sampleAutoBounder(const ScenarioConfig& c, const std::vector<double>& radius,
+                          std::mt19937_64& rng) {
+  constexpr int nx = M::nx;
+  const M m(modelParams<P>(c.model));
+  const AutoBounder<M> b(m);
+  const Vec<nx> x0(c.task.x0), xref(c.task.xref);
+  Vec<nx> r;
+  for (int i = 0; i < nx; ++i) r(i) = radius[static_cast<std::size_t>(i)];
+  std::uniform_real_distribution<double> u01(0, 1), scale(0.2, 2.0);
+  std::normal_distribution<double> n01;
+  Sampled out;
+  for (; out.tubes < 40; ++out.tubes) {
+    Vec<nx> q = x0 + u01(rng) * (xref - x0), sd;
+    for (int i = 0; i < nx; ++i) {
+      q(i) += 0.5 * r(i) * n01(rng);
+      sd(i) = scale(rng) * r(i);
+    }
+    Mat<nx, nx> C = tubempc::testing::randomSpd<nx>(rng, 0.05, 1.0);
+    const Vec<nx> d = C.diagonal().cwiseSqrt().cwiseInverse();
+    C = d.asDiagonal() * C * d.asDiagonal();
+    Mat<nx, nx> Q = sd.asDiagonal() * C * sd.asDiagonal();
+    Q = 0.5 * (Q + Q.transpose());
+    Mat<nx, nx> Om;
+    if (!b.template omega<double>(q, Q, Om)) {
+      ++out.refused;
+      continue;
+    }
+    out.worst = std::max(out.worst, worstRemainderRatio(m, q, Q, Om, rng, 4000));
+    out.worstShrunk =
+        std::max(out.worstShrunk, worstRemainderRatio<M>(m, q, Q, 0.2 * Om, rng, 200));
+  }
+  return out;
+}
+
+// `tubempc tube-check CONFIG` with `runs` runs (its defaults otherwise: what step 4 of
+// docs/tutorial.md asks of a new model).
+LqrTubeCheck commandCheck(int runs, double disturbanceScale = 1.0) {
+  LqrTubeCheck s;
+  s.check.runs = runs;
+  s.check.jobs = 1;
+  s.check.disturbanceScale = disturbanceScale;
+  return s;
+}
+
+// The model's default scenario with the automatic bounder (the quadrotor's default is Lemma 1).
+ScenarioConfig withAutoBounder(const ModelEntry& e) {
+  ScenarioConfig c = e.defaults();
+  c.tube.bounder = "auto";
+  return c;
 }
 
 LqrTubeCheck checkOptions(double horizon, int intervals, double fine, double hold, int runs) {
@@ -97,38 +189,66 @@ TEST(QuadTank, EquilibriumHoldsTheLowerLevels) {
   EXPECT_THROW(m.equilibrium(1.0, 19.0, x, u), InvalidInput);  // needs a negative voltage
 }
 
-TEST(ModelsAutoBounder, RemainderLiesInOmegaOnSamples) {
+// Every registered model's automatic bounder, through the registry: a model added under
+// models/ is checked without editing this file. Its heuristic tube along the LQR path holds the
+// plant under the feedback law for uniform, boundary and adversarial disturbances in W, and
+// disturbances far outside W break it (the check can fail on each model).
+TEST(ModelsAutoBounder, EveryRegisteredModelsTubeHoldsAndBreaksFarOutsideW) {
+  for (const ModelEntry* e : registeredModels()) {
+    SCOPED_TRACE(e->name);
+    const ScenarioConfig c = withAutoBounder(*e);
+    const TubeCheckReport rep = e->tubeCheck(c, commandCheck(3));  // each disturbance kind
+    EXPECT_EQ(rep.bounder, "auto");
+    ASSERT_EQ(rep.status, HeuristicStatus::Ok) << to_string(rep.status);
+    ASSERT_TRUE(rep.result.ok);
+    EXPECT_LE(rep.result.maxTubeRatio, 1.0 + 1e-6);
+    EXPECT_EQ(rep.result.inputBoundViolations, 0);
+    EXPECT_EQ(rep.result.fineGridIndefinite, 0);
+    LqrTubeCheck far = commandCheck(3, 6.0);
+    far.check.fineStep = 1e-4;  // leaving the tube by far needs no fine grid to be seen
+    EXPECT_GT(e->tubeCheck(c, far).result.maxTubeRatio, 1.0);
+  }
+}
+
+// Every registered model's automatic bounder on samples of the linearisation remainder, on
+// tubes of the size its heuristic tube reaches.
+TEST(ModelsAutoBounder, RemainderLiesInOmegaOnEveryRegisteredModel) {
+  EXPECT_FALSE(withModelType("no-such-model", [](auto) {}));  // a missing type is seen
   std::mt19937_64 rng(11);
-  std::uniform_real_distribution<double> u01(0, 1);
-  {
-    const Cstr m;
-    const AutoBounder<Cstr> b(m);
-    for (int k = 0; k < 40; ++k) {
-      const Vec<2> q(0.2 * (u01(rng) - 0.5), 10 * (u01(rng) - 0.5));
-      const Vec<2> r(0.05 * u01(rng) + 1e-4, 3 * u01(rng) + 1e-3);
-      const Mat<2, 2> Q = r.cwiseAbs2().asDiagonal();
-      EXPECT_LE(worstRemainderRatio(m, b, q, Q, rng), 1.0 + 1e-9) << "cstr sample " << k;
-    }
+  for (const ModelEntry* e : registeredModels()) {
+    SCOPED_TRACE(e->name);
+    const ScenarioConfig c = withAutoBounder(*e);
+    LqrTubeCheck size = commandCheck(1);
+    size.check.fineStep = 1e-3;  // only the tube's end is looked at: a coarse grid will do
+    const TubeCheckReport rep = e->tubeCheck(c, size);
+    ASSERT_EQ(rep.status, HeuristicStatus::Ok) << to_string(rep.status);
+    const std::vector<double>& radius = rep.result.tubeRadiusEnd;
+    ASSERT_EQ(radius.size(), static_cast<std::size_t>(e->nx));
+    Sampled s;
+    const bool typed = withModelType(e->name, [&](auto t) {
+      using T = decltype(t);
+      s = sampleAutoBounder<typename T::Model, typename T::Params>(c, radius, rng);
+    });
+    ASSERT_TRUE(typed) << "model " << e->name << " has no type in RegisteredTypes "
+                       << "(tests/models/models_test.cpp): add its model and parameter types";
+    std::printf("%s: %d tubes (%d refused), worst ratio %.4f, with Omega / 5 %.4f\n",
+                std::string(e->name).c_str(), s.tubes, s.refused, s.worst, s.worstShrunk);
+    EXPECT_LE(s.worst, 1.0 + 1e-9);
+    EXPECT_GT(s.worstShrunk, 1.0);  // the check can fail on this model
+    EXPECT_LE(s.refused, s.tubes / 2) << s.refused << " of " << s.tubes << " tubes refused";
   }
-  {
-    const QuadTank m;
-    const AutoBounder<QuadTank> b(m);
-    Vec<4> xe;
-    Vec<2> ue;
-    m.equilibrium(12.4, 12.7, xe, ue);
-    for (int k = 0; k < 40; ++k) {
-      Vec<4> q, r;
-      for (int i = 0; i < 4; ++i) {
-        q(i) = xe(i) * (0.7 + 0.6 * u01(rng));
-        r(i) = (0.02 + 0.4 * u01(rng)) * q(i);  // boxes stay above h = 0
-      }
-      const Mat<4, 4> Q = r.cwiseAbs2().asDiagonal();
-      EXPECT_LE(worstRemainderRatio(m, b, q, Q, rng), 1.0 + 1e-9) << "quadtank sample " << k;
-    }
-    // A box reaching an empty tank has no valid bound (sqrt is not differentiable at 0).
-    Mat<4, 4> Om;
-    EXPECT_FALSE(b.omega<double>(xe, (4.0 * xe.cwiseAbs2()).asDiagonal().toDenseMatrix(), Om));
-  }
+}
+
+// A box reaching an empty tank has no valid bound (sqrt is not differentiable at 0).
+TEST(ModelsAutoBounder, QuadTankHasNoBoundWhereATankRunsEmpty) {
+  const QuadTank m;
+  const AutoBounder<QuadTank> b(m);
+  Vec<4> xe;
+  Vec<2> ue;
+  m.equilibrium(12.4, 12.7, xe, ue);
+  Mat<4, 4> Om;
+  EXPECT_TRUE(b.omega<double>(xe, (0.01 * xe.cwiseAbs2()).asDiagonal().toDenseMatrix(), Om));
+  EXPECT_FALSE(b.omega<double>(xe, (4.0 * xe.cwiseAbs2()).asDiagonal().toDenseMatrix(), Om));
 }
 
 TEST(ModelsTubeCheck, CstrHeuristicTubeHoldsUnderEveryDisturbanceKind) {

@@ -324,6 +324,22 @@ TEST_F(ReportTest, AModelWithoutStateConstraints) {
   EXPECT_TRUE(has(r, "the model has no state constraints")) << r;
 }
 
+// The verdict comes first: a collapse in bold before the scenario, a held run plainly.
+TEST_F(ReportTest, TheVerdictOpensTheReport) {
+  json s = fullSummary();
+  s["tube"]["verdict"] = {{"status", "collapsed"},
+                          {"headline", "COLLAPSED: tubes expired in 2 of 2 runs"}};
+  s["ce"]["verdict"] = {{"status", "ok"}, {"headline", "ok"}};
+  const std::string r = write(s);
+  const auto verdict = r.find("## Verdict");
+  ASSERT_NE(verdict, std::string::npos) << r;
+  EXPECT_LT(verdict, r.find("scenario")) << r;
+  EXPECT_TRUE(has(r, "- tube: **COLLAPSED: tubes expired in 2 of 2 runs**")) << r;
+  EXPECT_TRUE(has(r, "- certainty-equivalent: ok\n")) << r;
+  // An older summary without verdicts: no section.
+  EXPECT_FALSE(has(write(fullSummary()), "## Verdict"));
+}
+
 TEST_F(ReportTest, ThrowsWhenTheFileCannotBeWritten) {
   EXPECT_THROW(tubempc::app::writeReport(fullSummary(), (dir_ / "no" / "such").string()),
                tubempc::InvalidInput);

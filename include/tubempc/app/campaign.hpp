@@ -35,7 +35,7 @@ nlohmann::json runSummary(const ScenarioConfig& cfg, const RunOutcome& o);
 
 /// Writes summary.json, config.toml, the CSVs, the figures (when `figures`) and report.md into
 /// `dir`, staged so that a failure leaves it as it was, and prints the outcome on `out`.
-/// Returns 0 when the tube controller (if it ran) kept its guarantees on every run, else 1.
+/// Returns 0 when the tube controller (if it ran) held (its verdict, app/run_verdict.hpp), else 1.
 int writeCampaign(const ScenarioConfig& cfg, const RunOutcome& o, const std::string& dir,
                   bool figures, std::ostream& out);
 

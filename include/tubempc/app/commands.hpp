@@ -101,6 +101,25 @@ struct RealtimeArgs {
 /// rate and jitter, MPC latency, hand-overs. Returns 0; throws InvalidInput on bad input.
 int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out);
 
+struct ConfigArgs {
+  std::string config;  ///< TOML file; empty: the embedded default scenario
+};
+
+/// Prints the scenario with every key and its value, the config.toml `run` writes (toToml):
+/// parsing the text gives the same scenario. Returns 0; throws InvalidInput on bad input.
+int runConfig(const ConfigArgs& a, std::ostream& out);
+
+struct DoctorArgs {
+  std::string config;  ///< TOML file; empty: the embedded default scenario
+  int runs = 2;        ///< adversarial runs of the closed-loop check
+  bool json = false;
+};
+
+/// The scenario doctor (docs/doctor.md): the start tube's room, the largest W, the invariant
+/// set, the latency against tube.delay, a few adversarial runs. 0 when no failure is predicted,
+/// 1 when one is; throws InvalidInput on bad input.
+int runDoctor(const DoctorArgs& a, std::ostream& out);
+
 struct InvariantArgs {
   std::string config;  ///< TOML file; empty: the embedded default scenario
   int grid = 3;        ///< log-spaced lambda and kappa values (grid x grid LMIs per radius)

@@ -116,6 +116,10 @@ struct Key {
   /// Constraints that involve other keys, for the docs' "valid range" column only: they are
   /// checked by explicit code in validateScenario.
   std::string also = {};
+  /// A [model] key that sizes the disturbance set: how its entries change when W = E(q_w, Q_w)
+  /// becomes E(q_w, s Q_w), so that the scenario doctor can scale any model's W (docs/doctor.md).
+  /// HalfWidth: semi-axes, times sqrt(s); Shape: entries of Q_w, times s.
+  enum class WScale : std::uint8_t { None, HalfWidth, Shape } scalesW = WScale::None;
 };
 
 /// One TOML table: "" is the top level, "tube.braking" a sub-table of [tube].

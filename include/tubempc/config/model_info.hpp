@@ -23,6 +23,8 @@ ModelInfo makeModelInfo(const M& m, std::vector<Quantity> states, std::vector<Qu
   info.c = m.system().X.c;
   info.uLo = m.system().U.lo;
   info.uHi = m.system().U.hi;
+  info.qw = m.system().W.q;
+  info.Qw = m.system().W.Q;
   info.plotStates = plotStates;
   info.bounders = std::move(bounders);
   return info;

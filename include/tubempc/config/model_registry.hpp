@@ -40,7 +40,9 @@ struct ModelInfo {
   std::vector<Quantity> states, inputs;
   MatXX C;  ///< state constraints C^T x <= c (nx x nc)
   VecX c;
-  VecX uLo, uHi;                      ///< the input box
+  VecX uLo, uHi;  ///< the input box
+  VecX qw;        ///< the disturbance set W = E(q_w, Q_w)
+  MatXX Qw;
   std::array<int, 2> plotStates{};    ///< the 3-D figures show (t, x_a, x_b)
   std::vector<std::string> bounders;  ///< valid tube.bounder values ("auto" always)
   /// The bounder's domain limits |q_j| + sqrt(Q_jj) <= l: two tube OCP rows each.

@@ -54,6 +54,20 @@ struct TubeRow {
   std::vector<double> q, Qdiag;
 };
 
+/// When something first went wrong in a run, and what: the cause a collapsed run reports first
+/// (docs/run.md, "When a run collapses").
+struct RunEvent {
+  double t = INFINITY;  ///< simulated time [s]; INFINITY: it never happened
+  int code = 0;         ///< the RtiStatus or CertifyStatus, where the event has one
+  bool happened() const { return t < INFINITY; }
+  void note(double time, int c = 0) {
+    if (!happened()) {
+      t = time;
+      code = c;
+    }
+  }
+};
+
 /// What one run measured. Times in microseconds.
 struct RunResult {
   double maxExcess = -INFINITY;       ///< max over fine steps and rows of C^T x - c
@@ -85,6 +99,10 @@ struct RunResult {
   int relaxedQps = 0;            ///< CE: RTIs whose QP was infeasible and solved relaxed
   int softenedSamples = 0;       ///< CE: samples whose plan has an active slack (> 1e-9)
   double maxSlack = 0;           ///< CE: largest slack of any plan [constraint units]
+  RunEvent firstRtiFailure;      ///< code: RtiStatus
+  RunEvent firstCertifyFailure;  ///< code: CertifyStatus
+  RunEvent firstExpiry;          ///< the first fine step no tube covered
+  RunEvent divergence;           ///< the state left every sensible scale (detail::diverged)
   std::vector<RtiInfo> rti;      ///< every RTI iteration
   std::vector<double> sampleUs;  ///< whole high-level sample (RTIs + certification)
   std::vector<double> certifyUs;
@@ -183,8 +201,18 @@ void checkTubeStep(const M& m, const PublishedTube<NX, NU>& tube, double t, cons
     ++r.terminalSteps;  // back inside the invariant set, under its law: it keeps the state there
   } else {
     ++r.expiredSteps;  // no tube promises anything here: counted, not an exit
+    r.firstExpiry.note(t);
   }
   constraintExcess(m, x, r);
+}
+
+/// A state that is not finite or lies a thousand times further from x_ref than x0 did (and than
+/// 1 in every unit): no controller is steering it any more. Checked once per MPC sample.
+template <int NX>
+bool diverged(const Vec<NX>& x, const VecX& x0, const VecX& xref) {
+  if (!x.allFinite()) return true;
+  const double start = (x0 - xref).template lpNorm<Eigen::Infinity>();
+  return (x - xref).template lpNorm<Eigen::Infinity>() > 1e3 * (1.0 + start);
 }
 
 /// The fine-step counts of a closed loop: steps in all, per MPC sample, of delay, per record.
@@ -248,6 +276,7 @@ RunResult runTubeLoop(TubeController<Dyn>& ctrl, const PublishedTube<Dyn::nx, Dy
       ++r.fallbacks;
     } else if (n % clk.perSample == 0) {
       ++r.samples;
+      if (detail::diverged<nx>(x, x0, xref)) r.divergence.note(t);
       Stopwatch sw;
       const TubeUpdate up = ctrl.update(t, VecX(x), {delay, &active}, back);
       r.sampleUs.push_back(sw.us());
@@ -256,7 +285,10 @@ RunResult runTubeLoop(TubeController<Dyn>& ctrl, const PublishedTube<Dyn::nx, Dy
       if (up == TubeUpdate::HandoverFailed) ++r.handoverFailures;
       if (up != TubeUpdate::InvalidMeasurement && up != TubeUpdate::HandoverFailed) {
         ++r.handoverByMethod[static_cast<int>(ctrl.handoverMethod())];
-        if (ctrl.rtiStatus() != RtiStatus::Ok) ++r.rtiFailures;
+        if (ctrl.rtiStatus() != RtiStatus::Ok) {
+          ++r.rtiFailures;
+          r.firstRtiFailure.note(t, static_cast<int>(ctrl.rtiStatus()));
+        }
       }
       if (up == TubeUpdate::Published) {
         r.certifyUs.push_back(ctrl.certifyMicros());
@@ -274,6 +306,7 @@ RunResult runTubeLoop(TubeController<Dyn>& ctrl, const PublishedTube<Dyn::nx, Dy
         if (up == TubeUpdate::CertificationFailed || up == TubeUpdate::RtiFailed) {
           ++r.certificationFailures;
           ++r.certifyFailureByCause[static_cast<int>(ctrl.certification().status)];
+          r.firstCertifyFailure.note(t, static_cast<int>(ctrl.certification().status));
           if (ctrl.certification().interval >= ctrl.ocp().dims().N) ++r.certifyFailureInTail;
         }
       }
@@ -299,6 +332,7 @@ RunResult runTubeLoop(TubeController<Dyn>& ctrl, const PublishedTube<Dyn::nx, Dy
     plantStep(m, x, u, w, hf);
   }
   detail::constraintExcess(m, x, r);
+  if (detail::diverged<nx>(x, x0, xref)) r.divergence.note(o.duration);
   r.finalError = detail::finalError<nx>(x, xref, o.errorWeight);
   return r;
 }
@@ -325,6 +359,7 @@ RunResult runCeLoop(CeController<M>& ctrl, const M& m, const VecX& x0, const Vec
     const double t = n * hf;
     if (n % clk.perSample == 0) {
       ++r.samples;
+      if (detail::diverged<nx>(x, x0, xref)) r.divergence.note(t);
       Stopwatch sw;
       const CeSample cs = ctrl.update(VecX(x));
       r.sampleUs.push_back(sw.us());
@@ -337,6 +372,7 @@ RunResult runCeLoop(CeController<M>& ctrl, const M& m, const VecX& x0, const Vec
       if (!cs) {
         ++r.rtiFailures;
         ++r.fallbacks;
+        r.firstRtiFailure.note(t, static_cast<int>(cs.status));
       }
       pendingU = ctrl.input();
       pending = true;
@@ -355,6 +391,7 @@ RunResult runCeLoop(CeController<M>& ctrl, const M& m, const VecX& x0, const Vec
     plantStep(m, x, u, w, hf);
   }
   detail::constraintExcess(m, x, r);
+  if (detail::diverged<nx>(x, x0, xref)) r.divergence.note(o.duration);
   r.finalError = detail::finalError<nx>(x, xref, o.errorWeight);
   return r;
 }

@@ -39,6 +39,14 @@ inline constexpr std::pair<const char*, int RunResult::*> kRunCounters[] = {
     {"softened_samples", &RunResult::softenedSamples}};
 inline constexpr std::size_t kRunCounterCount = std::size(kRunCounters);
 
+/// RunResult's events, by the names the summary and the shard files give them.
+inline constexpr std::pair<const char*, RunEvent RunResult::*> kRunEvents[] = {
+    {"rti_failure", &RunResult::firstRtiFailure},
+    {"certification_failure", &RunResult::firstCertifyFailure},
+    {"expiry", &RunResult::firstExpiry},
+    {"divergence", &RunResult::divergence}};
+inline constexpr std::size_t kRunEventCount = std::size(kRunEvents);
+
 struct RunDigest {
   /// The run with the largest value of a figure (the first such run on a tie).
   struct Worst {
@@ -52,10 +60,27 @@ struct RunDigest {
     }
   };
 
+  /// The runs an event happened in, and its earliest occurrence over them (the lowest run on a
+  /// tie): what a collapsed campaign reports as its first cause.
+  struct EventRuns {
+    std::int64_t runs = 0;
+    int firstRun = -1;
+    RunEvent first;
+    void offer(int r, const RunEvent& e, std::int64_t count = 1) {
+      if (!e.happened()) return;
+      runs += count;
+      if (firstRun < 0 || e.t < first.t || (e.t == first.t && r < firstRun)) {
+        firstRun = r;
+        first = e;
+      }
+    }
+  };
+
   std::int64_t runs = 0, violatingRuns = 0;
   std::array<std::int64_t, kRunCounterCount> counters{};  ///< sums, in kRunCounters' order
   std::array<std::int64_t, 3> handoverByMethod{};
   std::array<std::int64_t, 6> certifyFailureByCause{};
+  std::array<EventRuns, kRunEventCount> events{};  ///< in kRunEvents' order
   double maxViolation = 0, maxTubeRatio = 0, maxSlack = 0;
   std::vector<double> constraintMax;  ///< per row: max over runs and time
   QuantileSketch finalError, trackingCost, sampleUs, certifyUs;
@@ -77,6 +102,7 @@ struct RunDigest {
     for (std::size_t k = 0; k < kRunCounterCount; ++k) counters[k] += r.*kRunCounters[k].second;
     for (std::size_t i = 0; i < 3; ++i) handoverByMethod[i] += r.handoverByMethod[i];
     for (std::size_t i = 0; i < 6; ++i) certifyFailureByCause[i] += r.certifyFailureByCause[i];
+    for (std::size_t k = 0; k < kRunEventCount; ++k) events[k].offer(run, r.*kRunEvents[k].second);
     maxViolation = std::max(maxViolation, std::max(0.0, r.maxExcess));
     maxTubeRatio = std::max(maxTubeRatio, r.maxTubeRatio);
     maxSlack = std::max(maxSlack, r.maxSlack);
@@ -100,6 +126,8 @@ struct RunDigest {
     for (std::size_t k = 0; k < kRunCounterCount; ++k) counters[k] += o.counters[k];
     for (std::size_t i = 0; i < 3; ++i) handoverByMethod[i] += o.handoverByMethod[i];
     for (std::size_t i = 0; i < 6; ++i) certifyFailureByCause[i] += o.certifyFailureByCause[i];
+    for (std::size_t k = 0; k < kRunEventCount; ++k)
+      events[k].offer(o.events[k].firstRun, o.events[k].first, o.events[k].runs);
     maxViolation = std::max(maxViolation, o.maxViolation);
     maxTubeRatio = std::max(maxTubeRatio, o.maxTubeRatio);
     maxSlack = std::max(maxSlack, o.maxSlack);

@@ -1,0 +1,56 @@
+// W scaled through the model's tagged keys (config/disturbance_scale.hpp).
+#include "tubempc/config/disturbance_scale.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <variant>
+
+#include "tubempc/config/key_table.hpp"
+#include "tubempc/core/error.hpp"
+
+namespace tubempc {
+
+namespace {
+
+// A suggested setting: three significant digits, as a user would type it.
+std::string threeDigits(const keys::Field& f) {
+  const auto one = [](double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.3g", v);
+    return std::string(buf);
+  };
+  if (double* const* v = std::get_if<double*>(&f)) return one(**v);
+  std::string out = "[";
+  const VecX& x = *std::get<VecX*>(f);
+  for (Eigen::Index i = 0; i < x.size(); ++i) out += (i ? ", " : "") + one(x(i));
+  return out + "]";
+}
+
+}  // namespace
+
+std::vector<std::string> scaleDisturbance(ScenarioConfig& c, double s) {
+  if (!(std::isfinite(s) && s > 0))
+    throw InvalidInput("the disturbance scale must be a positive finite number");
+  std::vector<std::string> changed;
+  for (const keys::Table& t : keys::definitions(c.model.name)) {
+    if (t.name != "model") continue;
+    for (const keys::Key& k : t.keys) {
+      if (k.scalesW == keys::Key::WScale::None) continue;
+      const double f = k.scalesW == keys::Key::WScale::Shape ? s : std::sqrt(s);
+      const keys::Field field = k.field.ref(c);
+      if (double* const* v = std::get_if<double*>(&field))
+        **v *= f;
+      else if (VecX* const* x = std::get_if<VecX*>(&field))
+        **x *= f;
+      else
+        throw InvalidInput("model." + std::string(k.name) + " sizes W but is not a number");
+      changed.push_back("model." + std::string(k.name) + " = " + threeDigits(field));
+    }
+  }
+  if (changed.empty())
+    throw InvalidInput("model " + c.model.name + " tags no [model] key as sizing W (scalesW)");
+  return changed;
+}
+
+}  // namespace tubempc
