@@ -63,19 +63,19 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
   // plant stayed safe (on a start tube that ends in the invariant set, for instance).
   const bool collapsed = res.expiredSteps > 0 || (r.mpcUpdates > 0 && r.published == 0);
   const bool failed = o.failed() || collapsed;
-  std::ostringstream verdict;
+  std::ostringstream verdict, published;
   verdict << std::setprecision(4);
-  if (o.guaranteeBroken())
-    verdict << "FAILED: the tube guarantee was broken";
-  else if (collapsed)
-    verdict << "COLLAPSED: the high level published " << r.published << " of " << r.mpcUpdates
-            << " tubes (" << r.deadlineMisses << " deadline misses, latency p99 "
+  published << std::setprecision(4) << "the high level published " << r.published << " of "
+            << r.mpcUpdates << " tubes (" << r.deadlineMisses << " deadline misses, latency p99 "
             << r.mpcLatencyUs.p99 * 1e-3 << " ms against tube.delay = " << ro.latencyBound * 1e3
             << " ms)" << (res.expiredSteps > 0 ? ", and the plant ran past every tube" : "");
-  else if (failed)
+  // A broken guarantee or a hold fault first; a collapse is named with it, never hidden.
+  if (o.guaranteeBroken())
+    verdict << "FAILED: the tube guarantee was broken";
+  else if (o.failed())
     verdict << "FAILED: the low level held its input longer than sim.max_hold";
-  else
-    verdict << "ok";
+  if (collapsed) verdict << (o.failed() ? "; COLLAPSED: " : "COLLAPSED: ") << published.str();
+  if (!failed) verdict << "ok";
   nlohmann::json why = nlohmann::json::object();
   for (int i = 1; i < 5; ++i) why[to_string(static_cast<TubeUpdate>(i))] = byOutcome[i];
   for (int i = 1; i < 6; ++i) why[to_string(static_cast<CertifyStatus>(i))] = byCause[i];

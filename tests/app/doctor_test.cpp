@@ -134,8 +134,8 @@ TEST(Doctor, PredictsADelayBelowTheLatencyAndRealtimeThenPublishesNothing) {
   // ... and it says so: a collapse, not "ok", although the plant stayed safe.
   EXPECT_EQ(rt.status, 1) << rt.out;
   EXPECT_FALSE(r.at("ok").get<bool>());
-  EXPECT_EQ(
-      r.at("verdict").get<std::string>().rfind("COLLAPSED: the high level published 0 of ", 0), 0u)
+  EXPECT_NE(r.at("verdict").get<std::string>().find("COLLAPSED: the high level published 0 of "),
+            std::string::npos)
       << rt.out;
 }
 
