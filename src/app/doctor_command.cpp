@@ -59,9 +59,9 @@ std::unique_ptr<ScenarioController> start(const ScenarioConfig& c, std::string& 
 json margins(const TubeGrid& g, const ModelInfo& info) {
   json rows = json::array();
   for (Eigen::Index k = 0; k < info.C.cols(); ++k) {
+    const VecX ck = info.C.col(k);
     double best = INFINITY, at = 0, share = 0;
     for (std::size_t i = 0; i < g.t.size(); ++i) {
-      const VecX ck = info.C.col(k);
       const double centre = info.c(k) - ck.dot(g.q.row(static_cast<Eigen::Index>(i)).transpose());
       const double half = std::sqrt(std::max(0.0, ck.dot(g.Q[i] * ck)));
       if (centre - half < best) {

@@ -59,12 +59,8 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
     return nlohmann::json{
         {"median", p.median * 1e-3}, {"p99", p.p99 * 1e-3}, {"max", p.max * 1e-3}};
   };
-  // Tubes that ran out, or a high level that never published, is a collapse even where the
-  // plant stayed safe (on a start tube that ends in the invariant set, for instance).
-  const bool collapsed = res.expiredSteps > 0 || (r.mpcUpdates > 0 && r.published == 0);
-  const bool failed = o.failed() || collapsed;
+  const bool failed = o.failed();
   std::ostringstream verdict, published;
-  verdict << std::setprecision(4);
   published << std::setprecision(4) << "the high level published " << r.published << " of "
             << r.mpcUpdates << " tubes (" << r.deadlineMisses << " deadline misses, latency p99 "
             << r.mpcLatencyUs.p99 * 1e-3 << " ms against tube.delay = " << ro.latencyBound * 1e3
@@ -72,9 +68,11 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
   // A broken guarantee or a hold fault first; a collapse is named with it, never hidden.
   if (o.guaranteeBroken())
     verdict << "FAILED: the tube guarantee was broken";
-  else if (o.failed())
+  else if (o.holdFault())
     verdict << "FAILED: the low level held its input longer than sim.max_hold";
-  if (collapsed) verdict << (o.failed() ? "; COLLAPSED: " : "COLLAPSED: ") << published.str();
+  if (o.collapsed())
+    verdict << (o.guaranteeBroken() || o.holdFault() ? "; COLLAPSED: " : "COLLAPSED: ")
+            << published.str();
   if (!failed) verdict << "ok";
   nlohmann::json why = nlohmann::json::object();
   for (int i = 1; i < 5; ++i) why[to_string(static_cast<TubeUpdate>(i))] = byOutcome[i];

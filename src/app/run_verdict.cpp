@@ -1,9 +1,7 @@
 // The verdict of a campaign (app/run_verdict.hpp).
 #include "tubempc/app/run_verdict.hpp"
 
-#include <cmath>
 #include <sstream>
-#include <vector>
 
 namespace tubempc::app {
 
@@ -16,15 +14,21 @@ std::int64_t count(const json& c, const char* key) {
   return it != c.end() && it->is_number() ? it->get<std::int64_t>() : 0;
 }
 
+// "t = 1.2 s" for an event's time.
+std::string at(const json& first, const std::string& unit) {
+  std::ostringstream o;
+  o.precision(4);
+  o << "t = " << first["t"].get<double>() << (unit.empty() ? "" : " " + unit);
+  return o.str();
+}
+
 // "in 3 of 50 runs (first at t = 1.2 s, run 7: 'QP failed')" for an event block of the summary.
 std::string eventText(const json& e, std::int64_t runs, const std::string& unit) {
   std::ostringstream o;
-  o.precision(4);
   o << "in " << e.at("runs").get<std::int64_t>() << " of " << runs << " runs";
   if (e.contains("first")) {
     const json& f = e["first"];
-    o << " (first at t = " << f["t"].get<double>() << (unit.empty() ? "" : " " + unit) << ", run "
-      << f["run"].get<int>();
+    o << " (first at " << at(f, unit) << ", run " << f["run"].get<int>();
     if (f.contains("cause")) o << ": '" << f["cause"].get<std::string>() << "'";
     o << ")";
   }
@@ -40,7 +44,6 @@ bool happened(const json& c, const char* event) {
 
 json runVerdict(const json& c, bool tube, std::int64_t runs, const std::string& unit) {
   std::ostringstream h;
-  h.precision(4);
   const json none = json::object();
   const json& ev = c.contains("events") ? c["events"] : none;
 
@@ -55,12 +58,8 @@ json runVerdict(const json& c, bool tube, std::int64_t runs, const std::string& 
     }
   }
   auto causeText = [&]() {
-    std::ostringstream o;
-    o.precision(4);
-    o << cause["kind"].get<std::string>() << " '" << cause["cause"].get<std::string>()
-      << "' at t = " << cause["t"].get<double>() << (unit.empty() ? "" : " " + unit) << " (run "
-      << cause["run"].get<int>() << ")";
-    return o.str();
+    return cause["kind"].get<std::string>() + " '" + cause["cause"].get<std::string>() + "' at " +
+           at(cause, unit) + " (run " + std::to_string(cause["run"].get<int>()) + ")";
   };
 
   std::string status;

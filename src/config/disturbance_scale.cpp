@@ -14,17 +14,10 @@ namespace tubempc {
 namespace {
 
 // A suggested setting: three significant digits, as a user would type it.
-std::string threeDigits(const keys::Field& f) {
-  const auto one = [](double v) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.3g", v);
-    return std::string(buf);
-  };
-  if (double* const* v = std::get_if<double*>(&f)) return one(**v);
-  std::string out = "[";
-  const VecX& x = *std::get<VecX*>(f);
-  for (Eigen::Index i = 0; i < x.size(); ++i) out += (i ? ", " : "") + one(x(i));
-  return out + "]";
+std::string threeDigits(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
 }
 
 }  // namespace
@@ -39,13 +32,18 @@ std::vector<std::string> scaleDisturbance(ScenarioConfig& c, double s) {
       if (k.scalesW == keys::Key::WScale::None) continue;
       const double f = k.scalesW == keys::Key::WScale::Shape ? s : std::sqrt(s);
       const keys::Field field = k.field.ref(c);
-      if (double* const* v = std::get_if<double*>(&field))
-        **v *= f;
-      else if (VecX* const* x = std::get_if<VecX*>(&field))
+      std::string value;
+      if (double* const* v = std::get_if<double*>(&field)) {
+        value = threeDigits(** v *= f);
+      } else if (VecX* const* x = std::get_if<VecX*>(&field)) {
         **x *= f;
-      else
+        for (Eigen::Index i = 0; i < (*x)->size(); ++i)
+          value += (i ? ", " : "[") + threeDigits((**x)(i));
+        value += "]";
+      } else {
         throw InvalidInput("model." + std::string(k.name) + " sizes W but is not a number");
-      changed.push_back("model." + std::string(k.name) + " = " + threeDigits(field));
+      }
+      changed.push_back("model." + std::string(k.name) + " = " + value);
     }
   }
   if (changed.empty())

@@ -27,9 +27,14 @@ struct RealtimeOutcome {
   bool guaranteeBroken() const {
     return plant.tubeExits > 0 || plant.violated() || plant.inputViolations > 0;
   }
-  /// The guarantee was broken, or the low level held an input longer than it covers (a hold
-  /// fault).
-  bool failed() const { return guaranteeBroken() || loop.holdFaults > 0; }
+  /// The low level held an input longer than it covers.
+  bool holdFault() const { return loop.holdFaults > 0; }
+  /// Tubes ran out, or the high level never published one: a collapse even where the plant
+  /// stayed safe (on a start tube that ends in the invariant set, for instance).
+  bool collapsed() const {
+    return plant.expiredSteps > 0 || (loop.mpcUpdates > 0 && loop.published == 0);
+  }
+  bool failed() const { return guaranteeBroken() || holdFault() || collapsed(); }
 };
 
 }  // namespace tubempc
