@@ -253,7 +253,7 @@ TEST(LoadScenarioErrors, OutOfRange) {
   std::string available;
   for (const ModelEntry* e : registeredModels())
     available += (available.empty() ? "" : ", ") + std::string(e->name);
-  EXPECT_NE(available.find("cstr, pendulum, quadrotor, quadtank"), std::string::npos);
+  EXPECT_NE(available.find("cstr, pendulum, pvtol, quadrotor, quadtank"), std::string::npos);
   EXPECT_ERROR("[model]\nname = \"car\"\n",
                "config.toml: model.name: unknown model 'car' (available: " + available + ")");
   EXPECT_ERROR("[task]\nP = [1, 1, 1, -1, 0, 0, 0, 0, 0, 0]\n", "config.toml: task.P[3]: must be");

@@ -13,11 +13,13 @@
 
 #include "cstr/cstr.hpp"
 #include "pendulum/pendulum.hpp"
+#include "pvtol/pvtol.hpp"
 #include "quadrotor/quadrotor.hpp"
 #include "quadtank/quadtank.hpp"
 #include "test_util.hpp"
 #include "tubempc/config/model_registry.hpp"
 #include "tubempc/model/derivatives.hpp"
+#include "tubempc/model/equilibrium.hpp"
 #include "tubempc/sim/invariant_sim.hpp"
 #include "tubempc/sim/lqr_tube_check.hpp"
 #include "tubempc/tube/auto_bounder.hpp"
@@ -35,17 +37,25 @@ double residual(const M& m, const Vec<M::nx>& x, const Vec<M::nu>& u) {
 }
 
 // (n)^T Omega^+ n over samples (xi, w) in E(q, Q) x W, interior and boundary: must be <= 1
-// for Omega, the bound at (q, Q) under test.
+// for Omega, the bound at (q, Q) (and u_x, K) under test. n is the remainder of the closed-loop
+// field F(x, w) = f(x, w) + G(x) (u_x - K (x - q)) (method section 11), which for a constant G
+// is f's own remainder.
 template <class M>
 double worstRemainderRatio(const M& m, const Vec<M::nx>& q, const Mat<M::nx, M::nx>& Q,
+                           const Vec<M::nu>& ux, const Mat<M::nu, M::nx>& K,
                            const Mat<M::nx, M::nx>& Om, std::mt19937_64& rng, int samples) {
-  constexpr int nx = M::nx, nw = M::nw;
+  constexpr int nx = M::nx, nw = M::nw, nu = M::nu;
   const auto& W = m.system().W;
   Mat<nx, nx> A;
   Mat<nx, nw> B;
-  linearize(m, q, W.q, A, B);
+  Mat<nx, nu> G;
+  linearizeField(m, q, ux, W.q, A, B, G);
+  A -= G * K;  // A_cl
+  const auto F = [&](const Vec<nx>& x, const Vec<nw>& w, Vec<nx>& out) {
+    fieldRhs<M, double>(m, x, Vec<nu>(ux - K * (x - q)), w, out);
+  };
   Vec<nx> f0, f1;
-  m.template f<double>(q, W.q, f0);
+  F(q, W.q, f0);
   const Mat<nx, nx> Lq = ellipsoidFactor<nx>(Q);
   const Mat<nw, nw> Lw = ellipsoidFactor<nw>(W.Q);
   const Mat<nx, nx> pinv = Om.completeOrthogonalDecomposition().pseudoInverse();
@@ -64,7 +74,7 @@ double worstRemainderRatio(const M& m, const Vec<M::nx>& q, const Mat<M::nx, M::
     }
     const Vec<nx> xi = q + Lq * a;
     const Vec<nw> w = W.q + Lw * c;
-    m.template f<double>(xi, w, f1);
+    F(xi, w, f1);
     const Vec<nx> n = f1 - f0 - A * (xi - q) - B * (w - W.q);
     worst = std::max(worst, n.dot(pinv * n));
     for (int i = 0; i < nx; ++i)  // rows without a bound must carry no remainder
@@ -83,7 +93,7 @@ struct Typed {
 };
 using RegisteredTypes = std::tuple<Typed<Quadrotor, QuadrotorParams>, Typed<Cstr, CstrParams>,
                                    Typed<QuadTank, QuadTankParams>, Typed<Pendulum, PendulumParams>,
-                                   Typed<VanDerPol, VanDerPolParams>>;
+                                   Typed<VanDerPol, VanDerPolParams>, Typed<Pvtol, PvtolParams>>;
 
 // Calls f(Typed<M, P>{}) for the type of the model named `name`; false when it has none here.
 template <class F>
@@ -103,7 +113,8 @@ struct Sampled {
 
 // The remainder check on random tubes where the model's scenario runs: centres on the way from
 // task.x0 to task.xref, jittered, with correlated shapes of 0.2 to 2 times `radius` (the
-// semi-axes a heuristic tube of the model reaches).
+// semi-axes a heuristic tube of the model reaches); for a G(x), centre inputs anywhere in U
+// and gains with entries up to tube.K_max.
 template <class M, class P>
 Sampled sampleAutoBounder(const ScenarioConfig& c, const std::vector<double>& radius,
                           std::mt19937_64& rng) {
@@ -127,14 +138,27 @@ Sampled sampleAutoBounder(const ScenarioConfig& c, const std::vector<double>& ra
     C = d.asDiagonal() * C * d.asDiagonal();
     Mat<nx, nx> Q = sd.asDiagonal() * C * sd.asDiagonal();
     Q = 0.5 * (Q + Q.transpose());
+    Vec<M::nu> ux = equilibriumInput(m, xref);
+    Mat<M::nu, nx> K = Mat<M::nu, nx>::Zero();
     Mat<nx, nx> Om;
-    if (!b.template omega<double>(q, Q, Om)) {
+    bool valid = false;
+    if constexpr (StateInputGain<M>) {
+      const auto& U = m.system().U;
+      for (int l = 0; l < M::nu; ++l) {
+        ux(l) = U.lo(l) + u01(rng) * (U.hi(l) - U.lo(l));
+        for (int j = 0; j < nx; ++j) K(l, j) = c.tube.Kmax * (2 * u01(rng) - 1);
+      }
+      valid = b.template omega<double>(q, Q, ux, K, Om);
+    } else {
+      valid = b.template omega<double>(q, Q, Om);
+    }
+    if (!valid) {
       ++out.refused;
       continue;
     }
-    out.worst = std::max(out.worst, worstRemainderRatio(m, q, Q, Om, rng, 4000));
+    out.worst = std::max(out.worst, worstRemainderRatio(m, q, Q, ux, K, Om, rng, 4000));
     out.worstShrunk =
-        std::max(out.worstShrunk, worstRemainderRatio<M>(m, q, Q, 0.2 * Om, rng, 200));
+        std::max(out.worstShrunk, worstRemainderRatio<M>(m, q, Q, ux, K, 0.2 * Om, rng, 200));
   }
   return out;
 }

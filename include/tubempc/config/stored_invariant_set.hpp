@@ -34,7 +34,7 @@ std::string_view shippedInvariantSet(std::string_view model);
 /// model's sizes, its centre is `xref`, u_ref holds it at rest and checkInvariantSet accepts
 /// it with `bounder`; else
 /// status NotFound and `why` says which of these failed.
-template <InputAffineModel M, NonlinearityBounder<M> B>
+template <InputAffineModel M, TubeBounder<M> B>
 InvariantSet<M::nx, M::nu> verifyStoredSet(const StoredInvariantSet& s, const M& m,
                                            const B& bounder, const Vec<M::nx>& xref,
                                            std::string& why) {
@@ -83,7 +83,7 @@ InvariantSet<M::nx, M::nu> verifyStoredSet(const StoredInvariantSet& s, const M&
 
 /// The model's shipped set, verified for scenario `c` (verifyStoredSet); status NotFound with
 /// `why` when there is none, it is another size of set, or it fails.
-template <InputAffineModel M, NonlinearityBounder<M> B>
+template <InputAffineModel M, TubeBounder<M> B>
 InvariantSet<M::nx, M::nu> shippedSetFor(const ScenarioConfig& c, const M& m, const B& bounder,
                                          std::string& why) {
   const std::string_view text = shippedInvariantSet(c.model.name);

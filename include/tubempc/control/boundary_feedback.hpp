@@ -1,7 +1,7 @@
 // The natural boundary feedback law mu of method section 5:
 //   mu(t, x) = u_x                              if c^T M c <= tol
 //   mu(t, x) = u_x - M c / sqrt(c^T M c)        otherwise,
-//   M = K Q K^T,  c = G^T Q^-1 (x - q).
+//   M = K Q K^T,  c = G^T Q^-1 (x - q)   (G(x)^T Q^-1 (x - q) for a G(x), method section 11).
 // mu minimises the rate of (x - q)^T Q^-1 (x - q) over the input ellipsoid E(u_x, M),
 // which the tightened bounds (7) keep inside U; so it never leaves the input box and
 // does at least as well as the linear law u_x - K (x - q) that Theorem 1 certifies.
@@ -154,17 +154,48 @@ bool prepareFeedback(const Vec<NX>& q, const Mat<NX, NX>& Q, const Vec<NU>& ux,
          feedback_detail::allFinite<NU * NX>(s.GtQinv.data());
 }
 
-/// Evaluates mu at state x into u.
+namespace feedback_detail {
+/// u = u_x - M c / sqrt(c^T M c) (u holds u_x on entry), or u_x below the tolerance.
 template <int NX, int NU>
-MuStatus mu(const FeedbackSample<NX, NU>& s, const Vec<NX>& x, Vec<NU>& u) {
-  u = s.ux;
-  if (!feedback_detail::allFinite<NX>(x.data())) return MuStatus::InvalidState;
-  const Vec<NU> c = s.GtQinv * (x - s.q);
+MuStatus towardBoundary(const FeedbackSample<NX, NU>& s, const Vec<NU>& c, Vec<NU>& u) {
   const Vec<NU> Mc = s.M * c;
   const double cMc = c.dot(Mc);
   if (!(cMc > s.zeroTol)) return MuStatus::Centre;
   u.noalias() -= Mc / std::sqrt(cMc);
   return MuStatus::Boundary;
+}
+}  // namespace feedback_detail
+
+/// Evaluates mu at state x into u.
+template <int NX, int NU>
+MuStatus mu(const FeedbackSample<NX, NU>& s, const Vec<NX>& x, Vec<NU>& u) {
+  u = s.ux;
+  if (!feedback_detail::allFinite<NX>(x.data())) return MuStatus::InvalidState;
+  return feedback_detail::towardBoundary<NX, NU>(s, Vec<NU>(s.GtQinv * (x - s.q)), u);
+}
+
+/// mu for a state-dependent input gain (method section 11): c = G(x)^T Q^-1 (x - q) with
+/// g = Q^-1 (x - q) and Gx = G(x) given; s's G^T Q^-1 (formed with G(q)) is not used.
+template <int NX, int NU>
+MuStatus muWithGain(const FeedbackSample<NX, NU>& s, const Vec<NX>& x, const Vec<NX>& g,
+                    const Mat<NX, NU>& Gx, Vec<NU>& u) {
+  u = s.ux;
+  if (!feedback_detail::allFinite<NX>(x.data()) || !feedback_detail::allFinite<NX>(g.data()))
+    return MuStatus::InvalidState;
+  return feedback_detail::towardBoundary<NX, NU>(s, Vec<NU>(Gx.transpose() * g), u);
+}
+
+/// muWithGain() from the shape Q at the sample (one Cholesky factor per evaluation).
+template <int NX, int NU>
+MuStatus muWithGain(const FeedbackSample<NX, NU>& s, const Mat<NX, NX>& Q, const Vec<NX>& x,
+                    const Mat<NX, NU>& Gx, Vec<NU>& u) {
+  Mat<NX, NX> L;
+  Vec<NX> g = x - s.q;
+  if (!feedback_detail::cholesky<NX>(Q, L))
+    g.setConstant(NAN);
+  else
+    feedback_detail::choleskySolve<NX, 1>(L, g);
+  return muWithGain<NX, NU>(s, x, g, Gx, u);
 }
 
 }  // namespace tubempc

@@ -48,7 +48,7 @@ struct Box {
   }
 };
 
-/// The box of the vector field f(x, w) + G u over x in X, w in box(W), u in [ulo, uhi] (an
+/// The box of the vector field f(x, w) + G(x) u over x in X, w in box(W), u in [ulo, uhi] (an
 /// interval evaluation of the model's generic f). False where it is not finite.
 template <InputAffineModel M>
 bool rateBox(const M& m, const Box<M::nx>& X, const Box<M::nu>& U, Box<M::nx>& V) {
@@ -62,10 +62,16 @@ bool rateBox(const M& m, const Box<M::nx>& X, const Box<M::nu>& U, Box<M::nx>& V
     wi(i) = Interval::out(sys.W.q(i) - r, sys.W.q(i) + r, 1);
   }
   m.template f<Interval>(xi, wi, fi);
+  Mat<nx, nu, Interval> G;  // G(X) in interval arithmetic for a G(x) (method section 11)
+  if constexpr (StateInputGain<M>) m.template inputGain<Interval>(xi, G);
   for (int i = 0; i < nx; ++i) {
     Interval acc = fi(i);
-    for (int j = 0; j < nu; ++j)
-      if (sys.G(i, j) != 0.0) acc += Interval(sys.G(i, j)) * Interval(U.lo(j), U.hi(j));
+    for (int j = 0; j < nu; ++j) {
+      if constexpr (StateInputGain<M>)
+        acc += G(i, j) * Interval(U.lo(j), U.hi(j));
+      else if (sys.G(i, j) != 0.0)
+        acc += Interval(sys.G(i, j)) * Interval(U.lo(j), U.hi(j));
+    }
     if (!acc.valid()) return false;
     V.lo(i) = acc.lo;
     V.hi(i) = acc.hi;

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "tubempc/control/boundary_feedback.hpp"
+#include "tubempc/model/system.hpp"
 
 namespace tubempc {
 
@@ -32,6 +33,17 @@ template <int NX, int NU>
 class PublishedTube {
  public:
   using Sample = FeedbackSample<NX, NU>;
+  /// G(x) of a model (the first argument) into G: a state-dependent input gain.
+  using GainFn = void (*)(const void*, const Vec<NX>&, Mat<NX, NU>&);
+
+  /// A state-dependent input gain for feedback() (method section 11; set by certifyTube):
+  /// the law then uses c = G(x)^T Q^-1 (x - q) with the interpolated Q. The model must
+  /// outlive the tube and its copies.
+  void setInputGain(const void* model, GainFn fn) {
+    gainModel_ = model;
+    gainFn_ = fn;
+  }
+  bool stateGain() const { return gainFn_ != nullptr; }
 
   PublishedTube() = default;
   /// Room for `intervals` hold intervals of `perInterval` grid segments each, followed by
@@ -207,6 +219,7 @@ class PublishedTube {
   /// mu of the tube at absolute time t and state x; after the end of a tube that carries the
   /// invariant set (recovering()), the set's law once x is inside the set.
   MuStatus feedback(double t, const Vec<NX>& x, Vec<NU>& u, Sample& scratch) const {
+    if (gainFn_) return feedbackWithGain(t, x, u, scratch);
     if (recovering(t)) {
       Vec<NX> g;
       if (setRatio(x, g) <= 1.0) return mu(term_, x, u);
@@ -216,6 +229,20 @@ class PublishedTube {
   }
 
  private:
+  // feedback() with G(x): g = Q^-1 (x - q) of the interpolated (or the set's) ellipsoid.
+  MuStatus feedbackWithGain(double t, const Vec<NX>& x, Vec<NU>& u, Sample& scratch) const {
+    Mat<NX, NU> Gx;
+    gainFn_(gainModel_, x, Gx);
+    Vec<NX> g;
+    if (recovering(t) && setRatio(x, g) <= 1.0) return muWithGain<NX, NU>(term_, x, g, Gx, u);
+    if (inTerminal(t)) return muWithGain<NX, NU>(term_, Qterm_, x, Gx, u);
+    at(t, scratch);
+    Vec<NX> q;
+    Mat<NX, NX> Q;
+    tubeAt(t, q, Q);
+    return muWithGain<NX, NU>(scratch, Q, x, Gx, u);
+  }
+
   // An empty buffer (never certified, valid() false) has no samples: callers get zeros, a
   // ratio of +inf and no input envelope, never an out-of-range index.
   // The input held from t until the next fast step is the law of the interval that hold runs
@@ -265,6 +292,14 @@ class PublishedTube {
   std::vector<Mat<NX, NX>> Q_;
   double t0_ = 0.0, dt_ = 1.0;
   std::uint64_t id_ = 0;
+  const void* gainModel_ = nullptr;
+  GainFn gainFn_ = nullptr;
 };
+
+/// PublishedTube::GainFn of model type M.
+template <class M>
+void modelInputGain(const void* m, const Vec<M::nx>& x, Mat<M::nx, M::nu>& G) {
+  inputGain<M, double>(*static_cast<const M*>(m), x, G);
+}
 
 }  // namespace tubempc

@@ -22,6 +22,7 @@
 #include <Eigen/Cholesky>
 #include <array>
 #include <cmath>
+#include <type_traits>
 
 #include "tubempc/control/published_tube.hpp"
 #include "tubempc/integrator/rk4.hpp"
@@ -128,6 +129,8 @@ CertifyReport certifyTube(const Dyn& dyn, const Vec<Dyn::nz>& z0, const Controls
   if (tail.intervals > 0 && tail.input.size() != Dyn::nu)
     return fail(CertifyStatus::Capacity, -1, -1);
   if (!out.reset(t0, dt, N, tail.intervals, id)) return fail(CertifyStatus::Capacity, -1, -1);
+  using Model = std::decay_t<decltype(dyn.model())>;
+  if constexpr (Dyn::kStateGain) out.setInputGain(&dyn.model(), &modelInputGain<Model>);
   const auto& sys = dyn.model().system();
   Vec<nz> z = z0;
   // (10)'s terms C^T q, C^T Q C per constraint row at the last node, for the next segment
@@ -148,7 +151,8 @@ CertifyReport certifyTube(const Dyn& dyn, const Vec<Dyn::nz>& z0, const Controls
       Mat<nx, nx> Q;
       unpackSym<nx>(z.template tail<Dyn::nQ>(), Q);
       linearize(dyn.model(), q, sys.W.q, A, B);
-      if (!dyn.bounder().template omega<double>(q, Q, Om))
+      Layout::unpackK(v, K);
+      if (!dyn.template bound<double>(q, Q, Vec<nu>(tail.input), K, Om))
         return fail(CertifyStatus::IntegrationFailed, k, 0);
       v(Layout::kLambda) = heuristicLambda<nx, Dyn::nw>(B, sys.W.Q, Q, tail.bounds);
       v(Layout::kKappa) = heuristicKappa<nx>(Om, Q, tail.bounds);
@@ -170,7 +174,9 @@ CertifyReport certifyTube(const Dyn& dyn, const Vec<Dyn::nz>& z0, const Controls
       unpackSym<nx>(z.template tail<Dyn::nQ>(), Q);
       const Vec<nx> q = z.template head<nx>();
       auto& smp = out.sample(k, j);
-      if (!prepareFeedback<nx, nu>(q, Q, ux, K, sys.G, smp))
+      Mat<nx, nu> G;  // G(q) for a G(x): the law reads G(x) itself (published_tube.hpp)
+      dyn.template gain<double>(q, G);
+      if (!prepareFeedback<nx, nu>(q, Q, ux, K, G, smp))
         return fail(CertifyStatus::NotPositiveDefinite, k, j);
       // (7): M = K Q K^T is prepared; its diagonal is K_i Q K_i^T.
       for (int i = 0; i < nu; ++i) {

@@ -423,7 +423,10 @@ class TubeController {
         Mat<nx, nx> A, Om;
         Mat<nx, Dyn::nw> B;
         linearize(dyn.model(), q, sys.W.q, A, B);
-        if (!dyn.bounder().template omega<double>(q, Q, Om)) return holdFrom(k, k * S + 1);
+        Mat<nu, nx> K;
+        Layout::unpackK(v, K);
+        if (!dyn.template bound<double>(q, Q, Vec<nu>(v.template segment<nu>(Layout::kUx)), K, Om))
+          return holdFrom(k, k * S + 1);
         v(Layout::kLambda) = heuristicLambda<nx, Dyn::nw>(B, sys.W.Q, Q, zoBounds_);
         v(Layout::kKappa) = heuristicKappa<nx>(Om, Q, zoBounds_);
       }
@@ -454,8 +457,9 @@ class TubeController {
     if (termLlt_.info() != Eigen::Success) return;
     const Vec<nu> u = ts.input;
     const Mat<nu, nx> K = ts.gain;
-    hasTerm_ = prepareFeedback<nx, nu>(c, termShape_, u, K, ocp_.tubeDynamics().model().system().G,
-                                       termSample_);
+    Mat<nx, nu> G;
+    ocp_.tubeDynamics().template gain<double>(c, G);
+    hasTerm_ = prepareFeedback<nx, nu>(c, termShape_, u, K, G, termSample_);
   }
   // The published tube of `controls` from z0_ at t0 (certifyTube), carrying the invariant set
   // from where a cross-section at an interval's end lies inside it (docs/invariant.md, "The

@@ -30,6 +30,21 @@ void linearize(const M& m, const Vec<M::nx, T>& x, const Vec<M::nw, T>& w, Mat<M
   }
 }
 
+/// B = df/dw (x, w), seeding the nw disturbance directions only.
+template <InputAffineModel M, class T>
+void disturbanceJacobian(const M& m, const Vec<M::nx, T>& x, const Vec<M::nw, T>& w,
+                         Mat<M::nx, M::nw, T>& B) {
+  constexpr int nx = M::nx, nw = M::nw;
+  using D = Dual<T, nw>;
+  Vec<nx, D> xd, out;
+  Vec<nw, D> wd;
+  for (int i = 0; i < nx; ++i) xd(i) = D(x(i));
+  for (int i = 0; i < nw; ++i) wd(i) = D::variable(w(i), i);
+  m.template f<D>(xd, wd, out);
+  for (int i = 0; i < nx; ++i)
+    for (int j = 0; j < nw; ++j) B(i, j) = out(i).d[j];
+}
+
 /// A = df/dx (x, w) and fx = f(x, w), seeding the nx state directions only (linearize()
 /// seeds nw more for B). Each direction's arithmetic is independent of the others, so A is
 /// bitwise linearize()'s.
@@ -75,12 +90,57 @@ void hessians(const M& m, const Vec<M::nx>& x, const Vec<M::nw>& w,
       for (int b = 0; b < nz; ++b) H[i](a, b) = out(i).d[a].d[b];
 }
 
-/// x' = f(x, w) + G u: the full right-hand side at plain doubles.
+/// x' = f(x, w) + G u (G(x) u for a StateInputGain model): the full right-hand side at plain
+/// doubles.
 template <InputAffineModel M>
 void evalRhs(const M& m, const Vec<M::nx>& x, const Vec<M::nu>& u, const Vec<M::nw>& w,
              Vec<M::nx>& xdot) {
-  m.template f<double>(x, w, xdot);
-  xdot.noalias() += m.system().G * u;
+  if constexpr (StateInputGain<M>) {
+    fieldRhs<M, double>(m, x, u, w, xdot);
+  } else {
+    m.template f<double>(x, w, xdot);
+    xdot.noalias() += m.system().G * u;
+  }
+}
+
+/// For a StateInputGain model at (x, u, w): A_u = d/dx (f(x, w) + G(x) u) (method section 11),
+/// G = G(x) and fx = f(x, w) + G(x) u, by one dual pass over x.
+template <InputAffineModel M, class T>
+void fieldJacobianX(const M& m, const Vec<M::nx, T>& x, const Vec<M::nu, T>& u,
+                    const Vec<M::nw, T>& w, Mat<M::nx, M::nx, T>& A, Mat<M::nx, M::nu, T>& G,
+                    Vec<M::nx, T>& fx) {
+  constexpr int nx = M::nx, nu = M::nu, nw = M::nw;
+  using D = Dual<T, nx>;
+  Vec<nx, D> xd, out;
+  Vec<nu, D> ud;
+  Vec<nw, D> wd;
+  for (int i = 0; i < nx; ++i) xd(i) = D::variable(x(i), i);
+  for (int i = 0; i < nu; ++i) ud(i) = D(u(i));
+  for (int i = 0; i < nw; ++i) wd(i) = D(w(i));
+  Mat<nx, nu, D> Gd;
+  inputGain<M, D>(m, xd, Gd);
+  m.template f<D>(xd, wd, out);
+  for (int i = 0; i < nx; ++i) {
+    for (int j = 0; j < nu; ++j) {
+      out(i) += Gd(i, j) * ud(j);
+      G(i, j) = Gd(i, j).v;
+    }
+    for (int j = 0; j < nx; ++j) A(i, j) = out(i).d[j];
+    fx(i) = out(i).v;
+  }
+}
+
+/// The linearisation of the whole field f(x, w) + G(x) u at (x, u, w): A = d/dx (A_u of
+/// method section 11, df/dx for a constant G), B = df/dw and G = G(x).
+template <InputAffineModel M>
+void linearizeField(const M& m, const Vec<M::nx>& x, const Vec<M::nu>& u, const Vec<M::nw>& w,
+                    Mat<M::nx, M::nx>& A, Mat<M::nx, M::nw>& B, Mat<M::nx, M::nu>& G) {
+  linearize(m, x, w, A, B);
+  inputGain<M, double>(m, x, G);
+  if constexpr (StateInputGain<M>) {
+    Vec<M::nx> fx;
+    fieldJacobianX<M, double>(m, x, u, w, A, G, fx);
+  }
 }
 
 /// nominalDynamics() with the state Jacobian from jac(x, A, fx) (A = df/dx, fx = f at (x, q_w);
@@ -91,6 +151,22 @@ bool nominalDynamicsWith(const M& m, const VecX& x, const VecX& u, VecX& xdot, M
   constexpr int nx = M::nx, nu = M::nu;
   const auto& sys = m.system();
   const Vec<nx> xx = x;
+  if constexpr (StateInputGain<M>) {
+    // [A_u G(x)] of method section 11 (jac's A = df/dx lacks the gain's derivative).
+    (void)jac;
+    Vec<nx> xd;
+    if (J) {
+      Mat<nx, nx> A;
+      Mat<nx, nu> G;
+      fieldJacobianX<M, double>(m, xx, Vec<nu>(u.template head<nu>()), sys.W.q, A, G, xd);
+      J->leftCols(nx) = A;
+      J->middleCols(nx, nu) = G;
+    } else {
+      evalRhs(m, xx, Vec<nu>(u.template head<nu>()), sys.W.q, xd);
+    }
+    xdot = xd;
+    return xd.allFinite();
+  }
   Vec<nx> fx;
   if (J) {
     // A straight into J's first nx columns (contiguous: J has nx rows), without a copy.
@@ -112,8 +188,8 @@ bool nominalDynamicsWith(const M& m, const VecX& x, const VecX& u, VecX& xdot, M
 }
 
 /// The nominal dynamics xdot = f(x, q_w) + G u (u: its first nu entries) of an OCP over the
-/// model's states, and with J also [A G] into the first nx + nu columns of *J. False where
-/// xdot is not finite.
+/// model's states, and with J also [A G] into the first nx + nu columns of *J ([A_u G(x)] for a
+/// StateInputGain model). False where xdot is not finite.
 template <InputAffineModel M>
 bool nominalDynamics(const M& m, const VecX& x, const VecX& u, VecX& xdot, MatXX* J) {
   return nominalDynamicsWith(m, x, u, xdot, J, [&](const Vec<M::nx>& xx, auto& A, Vec<M::nx>& fx) {

@@ -187,6 +187,12 @@ template <InputAffineModel M>
 MatXX nominalDynamicsSparsity(const StructuredLinearization<M>& lin, const M& m, int cols) {
   constexpr int nx = M::nx, nu = M::nu;
   MatXX pattern = MatXX::Zero(nx, cols);
+  if constexpr (StateInputGain<M>) {
+    // A_u and G(x) depend on the state: dense (a superset, as the pattern may be).
+    (void)lin;
+    pattern.leftCols(nx + nu).setOnes();
+    return pattern;
+  }
   pattern.leftCols(nx) = lin.statePattern();
   pattern.middleCols(nx, nu) = (m.system().G.array() != 0.0).template cast<double>();
   return pattern;

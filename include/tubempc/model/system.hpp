@@ -1,4 +1,5 @@
-// The constant data of an input-affine system  x' = f(x, w) + G u  (method section 1):
+// The constant data of an input-affine system  x' = f(x, w) + G u  (method section 1), or
+// x' = f(x, w) + G(x) u for a model that defines its input gain (method section 11):
 // input box U, polytopic state constraints X = { x : C^T x <= c }, disturbance set
 // W = E(q_w, Q_w). Every model owns one SystemData and exposes it as `system()`.
 // "method" = docs/method.md, the project's method page.
@@ -28,7 +29,7 @@ struct StateConstraints {
 
 template <int NX, int NU, int NW>
 struct SystemData {
-  Mat<NX, NU> G = Mat<NX, NU>::Zero();  ///< constant input matrix
+  Mat<NX, NU> G = Mat<NX, NU>::Zero();  ///< constant input matrix (zero with a G(x))
   InputBox<NU> U;                       ///< input box
   StateConstraints<NX> X;               ///< state constraints
   Ellipsoid<NW> W;                      ///< disturbance set E(q_w, Q_w)
@@ -58,6 +59,37 @@ concept InputAffineModel = requires(const M& m, const Vec<M::nx>& x, const Vec<M
 
 template <class M>
 using SystemOf = SystemData<M::nx, M::nu, M::nw>;
+
+/// A model whose input gain depends on the state, x' = f(x, w) + G(x) u (method section 11),
+/// generic in the scalar type like f:
+///   template <class T> void inputGain(const Vec<nx,T>& x, Mat<nx,nu,T>& G) const;
+/// Its SystemData::G must be zero (checkStateGain). A model without it has the constant G of
+/// its SystemData, the fast special case known at compile time.
+template <class M>
+concept StateInputGain = InputAffineModel<M> &&
+    requires(const M& m, const Vec<M::nx>& x, Mat<M::nx, M::nu>& G) {
+  m.template inputGain<double>(x, G);
+};
+
+/// G(x) of any model: the model's inputGain, or its constant G.
+template <InputAffineModel M, class T>
+void inputGain(const M& m, const Vec<M::nx, T>& x, Mat<M::nx, M::nu, T>& G) {
+  if constexpr (StateInputGain<M>)
+    m.template inputGain<T>(x, G);
+  else
+    G = m.system().G.template cast<T>();
+}
+
+/// x' = f(x, w) + G(x) u at any scalar type.
+template <InputAffineModel M, class T>
+void fieldRhs(const M& m, const Vec<M::nx, T>& x, const Vec<M::nu, T>& u, const Vec<M::nw, T>& w,
+              Vec<M::nx, T>& xdot) {
+  m.template f<T>(x, w, xdot);
+  Mat<M::nx, M::nu, T> G;
+  inputGain<M, T>(m, x, G);
+  for (int i = 0; i < M::nx; ++i)
+    for (int j = 0; j < M::nu; ++j) xdot(i) += G(i, j) * u(j);
+}
 
 }  // namespace tubempc
 

@@ -24,8 +24,8 @@ struct TubeTailRows {
   int count() const { return static_cast<int>(b.size()); }
 };
 
-/// The equilibrium residual |f(x_ref, q_w) + G u_ref| must vanish for a linearisation there to
-/// describe a steady state.
+/// The equilibrium residual |f(x_ref, q_w) + G(x_ref) u_ref| must vanish for a linearisation there
+/// to describe a steady state.
 template <InputAffineModel M>
 void requireEquilibrium(const M& m, const VecX& xref, const VecX& uref, const char* who) {
   Vec<M::nx> xd;
@@ -42,8 +42,9 @@ MatXX lqrTerminalWeight(const M& m, const VecX& xref, const VecX& uref, const Ma
   requireEquilibrium(m, xref, uref, "terminal LQR");
   Mat<M::nx, M::nx> A;
   Mat<M::nx, M::nw> B;
-  linearize(m, Vec<M::nx>(xref), m.system().W.q, A, B);
-  const CareResult r = solveCare(A, m.system().G, Q, R);
+  Mat<M::nx, M::nu> G;
+  linearizeField(m, Vec<M::nx>(xref), Vec<M::nu>(uref), m.system().W.q, A, B, G);
+  const CareResult r = solveCare(A, G, Q, R);
   if (r.status != CareStatus::Ok)
     throw InvalidInput(std::string("terminal LQR: the Riccati equation failed (") +
                        to_string(r.status) + ")");
@@ -68,8 +69,9 @@ TubeTailRows brakingTail(const M& m, const VecX& xref, const VecX& uref, const V
       throw InvalidInput("braking tail: the backup input is outside the input box");
   Mat<n, n> A;
   Mat<n, M::nw> B;
-  linearize(m, Vec<n>(xref), sys.W.q, A, B);
-  const Vec<n> forcing = sys.G * (Vec<M::nu>(ub) - Vec<M::nu>(uref));
+  Mat<n, M::nu> G;
+  linearizeField(m, Vec<n>(xref), Vec<M::nu>(uref), sys.W.q, A, B, G);
+  const Vec<n> forcing = G * (Vec<M::nu>(ub) - Vec<M::nu>(uref));
   // Integrate [Phi psi]' = A [Phi psi] + [0 forcing].
   using Aug = Eigen::Matrix<double, M::nx, M::nx + 1>;
   Aug S = Aug::Zero();

@@ -21,12 +21,14 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <type_traits>
 #include <vector>
 
 #include "tubempc/core/error.hpp"
 #include "tubempc/model/dual.hpp"
 #include "tubempc/ocp/ocp.hpp"
 #include "tubempc/ocp/terminal_ingredients.hpp"
+#include "tubempc/tube/dual_tube_jacobian.hpp"
 #include "tubempc/tube/tube_dynamics.hpp"
 #include "tubempc/tube/tube_jacobian.hpp"
 
@@ -247,7 +249,7 @@ class TubeOcp {
       zdot = zd;
       return zdot.allFinite();
     }
-    // Structured exact Jacobian (tube/tube_jacobian.hpp), same values as a dual over rhs.
+    // Exact Jacobian (tube/tube_jacobian.hpp or, for a G(x), tube/dual_tube_jacobian.hpp).
     if (J->rows() != nz || J->cols() != nz + nv) J->resize(nz, nz + nv);
     Vec<nz> zd;
     if (!jac_.eval(Vec<nz>(z), Vec<nv>(v), zd, *J)) return false;
@@ -468,8 +470,9 @@ class TubeOcp {
   }
 
   Dyn dyn_;
-  TubeJacobian<Dyn> jac_;  ///< exact structured Jacobian of the tube ODE for dynamics()
-  MatXX sparsity_;         ///< its pattern (dynamicsSparsity())
+  /// The exact Jacobian of the tube ODE for dynamics(): structured, or by duals for a G(x).
+  std::conditional_t<Dyn::kStateGain, DualTubeJacobian<Dyn>, TubeJacobian<Dyn>> jac_;
+  MatXX sparsity_;  ///< its pattern (dynamicsSparsity())
   TubeOcpSettings s_;
   OcpDims d_;
   std::vector<std::pair<int, double>> domain_;

@@ -66,9 +66,9 @@ InvariantReport invariantReport(const ScenarioConfig& c, const M& m, const Bound
   so.duration = 7.5 * c.tube.loop.dt;
   Mat<M::nx, M::nx> A;
   Mat<M::nx, M::nw> Bw;
-  linearize(m, set.xref, m.system().W.q, A, Bw);
-  const double rho =
-      (A - m.system().G * set.K).eigenvalues().cwiseAbs().maxCoeff();  // closed-loop rate
+  Mat<M::nx, M::nu> G;
+  linearizeField(m, set.xref, set.uref, m.system().W.q, A, Bw, G);
+  const double rho = (A - G * set.K).eigenvalues().cwiseAbs().maxCoeff();  // closed-loop rate
   so.step = std::max(std::min(c.tube.loop.dt / 2000, 0.02 / rho), so.duration / 1e6);
   r.simStep = so.step;
   so.hold = 0.05 * c.tube.loop.dt;

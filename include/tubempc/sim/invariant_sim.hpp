@@ -37,7 +37,9 @@ InvariantSimResult simulateInvariantSet(const M& m, const InvariantSet<M::nx, M:
   const auto& sys = m.system();
   InvariantSimResult r;
   FeedbackSample<nx, nu> fs;
-  if (!prepareFeedback<nx, nu>(set.xref, set.Q, set.uref, set.K, sys.G, fs)) {
+  Mat<nx, nu> G;
+  inputGain<M, double>(m, set.xref, G);
+  if (!prepareFeedback<nx, nu>(set.xref, set.Q, set.uref, set.K, G, fs)) {
     r.finite = false;
     return r;
   }
@@ -70,7 +72,12 @@ InvariantSimResult simulateInvariantSet(const M& m, const InvariantSet<M::nx, M:
         w = sys.W.q + o.scale * Lw * sampleUnitSphere<nw>(rng);
       }
       Vec<nu> u;
-      mu(fs, x, u);
+      if constexpr (StateInputGain<M>) {
+        inputGain<M, double>(m, x, G);  // the law with G(x) (method section 11)
+        muWithGain<nx, nu>(fs, x, g, G, u);
+      } else {
+        mu(fs, x, u);
+      }
       if (((u - sys.U.hi).array() > 1e-9).any() || ((sys.U.lo - u).array() > 1e-9).any())
         ++r.inputViolations;
       plantStep(m, x, u, w, o.step);

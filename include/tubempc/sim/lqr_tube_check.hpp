@@ -45,9 +45,10 @@ TubeCheckReport runLqrTubeCheck(const Dyn& dyn, const Vec<Dyn::nx>& x0, const Ve
   const auto& sys = model.system();
   Mat<nx, nx> A;
   Mat<nx, Dyn::nw> B;
-  linearize(model, xref, sys.W.q, A, B);
+  Mat<nx, nu> G;
+  linearizeField(model, xref, uref, sys.W.q, A, B, G);
   Mat<nu, nx> Klqr;
-  if (riccatiGain<nx, nu>(A, sys.G, 0.0, Klqr) != CareStatus::Ok)
+  if (riccatiGain<nx, nu>(A, G, 0.0, Klqr) != CareStatus::Ok)
     throw InvalidInput(std::string(model.kName) + ": no LQR gain at the reference");
   const Vec<nu> half = 0.5 * (sys.U.hi - sys.U.lo);
   const Vec<nu> lo = sys.U.lo + s.centreMargin * half, hi = sys.U.hi - s.centreMargin * half;

@@ -72,7 +72,9 @@ bool buildFineTube(const Dyn& dyn, const TubeTrajectory<Dyn>& tube, double hf, i
     Mat<nu, nx> K;
     Dyn::Layout::unpackK(v, K);
     const Vec<nu> ux = v.template segment<nu>(Dyn::Layout::kUx);
-    if (!prepareFeedback<nx, nu>(q, Q, ux, K, sys.G, ft.mu[k])) ++res.fineGridIndefinite;
+    Mat<nx, nu> G;
+    dyn.template gain<double>(q, G);
+    if (!prepareFeedback<nx, nu>(q, Q, ux, K, G, ft.mu[k])) ++res.fineGridIndefinite;
     if (tightenedBoundViolation<nx, nu>(sys.U, ux, K, Q) > 0.0) ++res.fineGridViolations7;
     Eigen::LLT<Mat<nx, nx>> llt(Q);
     ft.Qinv[k] = llt.solve(Mat<nx, nx>::Identity());
@@ -137,7 +139,13 @@ TubeCheckResult runTubeCheck(const Dyn& dyn, const TubeTrajectory<Dyn>& tube,
       s.maxRatio = std::max(s.maxRatio, ratio);
       if (k > 0) s.maxRatioAfterStart = std::max(s.maxRatioAfterStart, ratio);
       if (k == n) break;
-      mu<nx, nu>(fs, x, u);
+      if constexpr (Dyn::kStateGain) {
+        Mat<nx, nu> Gx;  // the law with G(x) (method section 11)
+        dyn.template gain<double>(x, Gx);
+        muWithGain<nx, nu>(fs, x, Vec<nx>(ft.Qinv[k] * e), Gx, u);
+      } else {
+        mu<nx, nu>(fs, x, u);
+      }
       for (int i = 0; i < nu; ++i)
         if (u(i) > sys.U.hi(i) + opt.inputTol || u(i) < sys.U.lo(i) - opt.inputTol)
           ++s.inputViolations;

@@ -73,6 +73,13 @@
 // Requirements on the model: f<T> must compile for IntervalJet and PairTrace: only + - * /
 // (with doubles too), unary -, sin, cos, tan, exp, log, sqrt, atan, tanh, pow(., double) of
 // the scalar, and no comparisons or branches on it (they do not compile).
+// State-dependent input gains (method section 11). For a StateInputGain model the remainder is
+// that of the closed-loop field F(x, w) = f(x, w) + G(x) (u_x - K (x - q)). It is the remainder
+// of fe(x, w, u) = f(x, w) + G(x) u at (q, q_w, u_x) along d = (e, w - q_w, -K e), and the bound
+// above uses only |d_j| <= r_j: for the input directions |K_l e| <= sqrt(K_l Q K_l^T) on E(0, Q).
+// So the same enclosure over z = (x, w, u), with the inputs' centres u_x and radii
+// sqrt((K Q K^T)_ll) given per call (omega(q, Q, ux, K, Omega)), bounds it rigorously; the pairs
+// (x_j, u_l) are the derivatives of G. It ignores that the input offset is K e, not independent.
 // Fixed size, no allocation and no exceptions in omega().
 #pragma once
 #include <array>
@@ -382,7 +389,9 @@ struct AutoBounderOptions {
 template <InputAffineModel M>
 class AutoBounder {
  public:
-  static constexpr int nx = M::nx, nw = M::nw, nz = nx + nw;
+  /// ne: the input directions of a StateInputGain model (above), else 0.
+  static constexpr int nx = M::nx, nw = M::nw, nu = M::nu;
+  static constexpr int ne = StateInputGain<M> ? nu : 0, nz = nx + nw + ne;
   static constexpr int kMaxPieces = 16;
   static constexpr int kMaxPairs = nz * (nz + 1) / 2;
   static constexpr double kTinyVariance = 1e-30;  ///< keeps d sqrt(Q_jj) finite at 0
@@ -393,7 +402,8 @@ class AutoBounder {
   /// "The scalar type"): the tube Jacobian takes Omega from its dual pass.
   static constexpr bool kDualValues = true;
 
-  /// A nonlinear pair (j <= k, indices of z = (x, w)) and the rows i with d^2 f_i/dz_j dz_k != 0.
+  /// A nonlinear pair (j <= k, indices of z = (x, w, u)) and the rows i with d^2 f_i/dz_j dz_k !=
+  /// 0.
   struct Pair {
     int j = 0, k = 0;
     std::bitset<nx> rows;
@@ -451,7 +461,7 @@ class AutoBounder {
   int pieces() const { return pieces_; }
   const std::vector<std::pair<int, double>>& domainLimits() const { return domain_; }
 
-  /// The nonlinear directions N (indices of z = (x, w), states first) and the pairs.
+  /// The nonlinear directions N (indices of z = (x, w, u), states first) and the pairs.
   int directionCount() const { return ndirs_; }
   int direction(int t) const { return dirs_[t]; }
   int pairCount() const { return npairs_; }
@@ -461,8 +471,55 @@ class AutoBounder {
   /// Evaluations of f per omega(): pieces x groups.
   int evaluations() const { return pieces_ * ngroups_; }
 
+  /// Omega(q, Q) of a model with a constant G.
   template <class T>
-  bool omega(const Vec<nx, T>& q, const Mat<nx, nx, T>& Q, Mat<nx, nx, T>& Omega) const {
+  bool omega(const Vec<nx, T>& q, const Mat<nx, nx, T>& Q, Mat<nx, nx, T>& Omega) const
+      requires(ne == 0) {
+    return omegaAt<T>(q, Q, nullptr, nullptr, Omega);
+  }
+
+  /// Omega(q, Q, u_x, K) of a StateInputGain model (above): the inputs range over the box of
+  /// centre u_x and radii sqrt((K Q K^T)_ll), rounded up.
+  template <class T>
+  bool omega(const Vec<nx, T>& q, const Mat<nx, nx, T>& Q, const Vec<nu, T>& ux,
+             const Mat<nu, nx, T>& K, Mat<nx, nx, T>& Omega) const requires(ne > 0) {
+    using interval_detail::nudge;
+    using interval_detail::value;
+    using std::abs;
+    using std::sqrt;
+    std::array<T, nu> uc, ur;
+    for (int l = 0; l < nu; ++l) {
+      // s = K_l Q K_l^T and a bound on its rounding error (2 nx^2 operations of magnitude at
+      // most sum |K_li Q_ij K_lj|).
+      T s(0.0);
+      double mag = 0.0;
+      for (int i = 0; i < nx; ++i)
+        for (int j = 0; j < nx; ++j) {
+          s += K(l, i) * Q(i, j) * K(l, j);
+          mag += std::abs(value(K(l, i)) * value(Q(i, j)) * value(K(l, j)));
+        }
+      uc[l] = ux(l);
+      const T r = sqrt(s + (4.0 * nx * nx * 0x1p-53 * mag + kTinyVariance));
+      if constexpr (auto_bounder_detail::DependencyTracer<T>)
+        ur[l] = r;  // the tracer needs the dependence only
+      else
+        ur[l] = nudge(r, 1, 1);
+    }
+    return omegaAt<T>(q, Q, uc.data(), ur.data(), Omega);
+  }
+
+  /// Omega of a StateInputGain model with the inputs over the box u_c +- u_r (e.g. every
+  /// input (7) allows: the invariant set's LMI, whose gain is not known yet).
+  bool omegaBox(const Vec<nx>& q, const Mat<nx, nx>& Q, const Vec<nu>& uc, const Vec<nu>& ur,
+                Mat<nx, nx>& Omega) const requires(ne > 0) {
+    return omegaAt<double>(q, Q, uc.data(), ur.data(), Omega);
+  }
+
+ private:
+  // omega() with the input directions' centres and radii uc, ur (ne entries; null if ne = 0).
+  template <class T>
+  bool omegaAt(const Vec<nx, T>& q, const Mat<nx, nx, T>& Q, const T* uc, const T* ur,
+               Mat<nx, nx, T>& Omega) const {
     using interval_detail::value;
     Omega.setZero();
     if (npairs_ == 0) return true;
@@ -477,21 +534,27 @@ class AutoBounder {
         qv(i) = value(q(i));
         for (int j = 0; j < nx; ++j) Qv(i, j) = value(Q(i, j));
       }
-      if (!omega<double>(qv, Qv, Ov)) return false;
+      std::array<double, ne + 1> ucv{}, urv{};
+      for (int l = 0; l < ne; ++l) ucv[l] = value(uc[l]), urv[l] = value(ur[l]);
+      if (!omegaAt<double>(qv, Qv, ucv.data(), urv.data(), Ov)) return false;
       T dep(0.0);
-      for (int t = 0; t < ndirs_; ++t)
-        if (const int m = dirs_[t]; m < nx) dep += q(m) * q(m) + Q(m, m) * Q(m, m);
+      for (int t = 0; t < ndirs_; ++t) {
+        const int m = dirs_[t];
+        if (m < nx) dep += q(m) * q(m) + Q(m, m) * Q(m, m);
+        if (m >= nx + nw)
+          dep += uc[m - nx - nw] * uc[m - nx - nw] + ur[m - nx - nw] * ur[m - nx - nw];
+      }
       for (int i = 0; i < nx; ++i)
         if (rowNonlinear_.test(i)) Omega(i, i) = T(Ov(i, i)) + dep * 0.0;  // value exact
       return true;
     } else {
-      return enclosed<T>(q, Q, Omega);
+      return enclosed<T>(q, Q, uc, ur, Omega);
     }
   }
 
- private:
   template <class T>
-  bool enclosed(const Vec<nx, T>& q, const Mat<nx, nx, T>& Q, Mat<nx, nx, T>& Omega) const {
+  bool enclosed(const Vec<nx, T>& q, const Mat<nx, nx, T>& Q, const T* uc, const T* ur,
+                Mat<nx, nx, T>& Omega) const {
     using I = BasicInterval<T>;
     using interval_detail::nudge;
     using interval_detail::value;
@@ -503,9 +566,12 @@ class AutoBounder {
       if (m < nx) {
         c[m] = q(m);
         r[m] = nudge(T(sqrt(Q(m, m) + kTinyVariance)), 1, 1);
-      } else {
+      } else if (m < nx + nw) {
         c[m] = T(qw_[m - nx]);
         r[m] = T(rw_[m - nx]);
+      } else {
+        c[m] = uc[m - nx - nw];
+        r[m] = ur[m - nx - nw];
       }
       if (!std::isfinite(value(c[m])) || !std::isfinite(value(r[m]))) return false;
     }
@@ -621,19 +687,23 @@ class AutoBounder {
     using J = auto_bounder_detail::IntervalJet<T, Diag>;
     using interval_detail::nudge;
     using interval_detail::value;
-    // The inputs outside N: constants at the centre (the Hessian does not depend on them).
+    // The inputs outside N: constants at the centre (the Hessian does not depend on them; an
+    // input direction outside N enters linearly with a constant gain: any value will do).
     Vec<nx, J> x, out;
     Vec<nw, J> w;
+    Vec<nu, J> u;
     for (int m = 0; m < nx; ++m)
       if (!isDir_[m]) x(m) = J(I(T(value(q(m)))));
     for (int m = 0; m < nw; ++m)
       if (!isDir_[nx + m]) w(m) = J(I(T(qw_[m])));
+    for (int m = 0; m < ne; ++m)
+      if (!isDir_[nx + nw + m]) u(m) = J(I(T(0.0)));
     for (int i = 0; i < nx; ++i) Hc[i] = I(T(0.0));
     for (int p = 0; p < pieces_; ++p) {
       for (int t = 0; t < ndirs_; ++t) {
         const int m = dirs_[t];
         const T rr = nudge(T(t_[p] * r[m]), 1, 1);
-        J& in = m < nx ? x(m) : w(m - nx);
+        J& in = m < nx ? x(m) : m < nx + nw ? w(m - nx) : u(m - nx - nw);
         in = J(I(nudge(T(c[m] - rr), 1, -1), nudge(T(c[m] + rr), 1, 1)));
         if (gr.u.test(m)) {
           in.a = I(T(1.0));
@@ -644,7 +714,7 @@ class AutoBounder {
           in.m |= J::kB;
         }
       }
-      model_.template f<J>(x, w, out);
+      field<J>(x, w, u, out);
       for (int i = 0; i < nx; ++i)
         if (!out(i).valid()) return false;
       const I wp{T(wlo_[p]), T(whi_[p])};
@@ -656,13 +726,29 @@ class AutoBounder {
     return true;
   }
 
+  // f(x, w), plus G(x) u for a StateInputGain model: fe of the file comment.
+  template <class S>
+  void field(const Vec<nx, S>& x, const Vec<nw, S>& w, const Vec<nu, S>& u, Vec<nx, S>& out) const {
+    model_.template f<S>(x, w, out);
+    if constexpr (ne > 0) {
+      Mat<nx, nu, S> G;
+      model_.template inputGain<S>(x, G);
+      for (int i = 0; i < nx; ++i)
+        for (int l = 0; l < nu; ++l) out(i) += G(i, l) * u(l);
+    } else {
+      (void)u;
+    }
+  }
+
   void findStructure() {
     using P = auto_bounder_detail::PairTrace<nz>;
     Vec<nx, P> x, out;
     Vec<nw, P> w;
+    Vec<nu, P> u;
     for (int m = 0; m < nx; ++m) x(m) = P::variable(0.0, m);
     for (int m = 0; m < nw; ++m) w(m) = P::variable(model_.system().W.q(m), nx + m);
-    model_.template f<P>(x, w, out);
+    for (int m = 0; m < nu; ++m) u(m) = ne > 0 ? P::variable(0.0, nx + nw + m) : P(0.0);
+    field<P>(x, w, u, out);
     std::bitset<nz> used;
     npairs_ = 0;
     for (int j = 0; j < nz; ++j)

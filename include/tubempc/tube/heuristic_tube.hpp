@@ -5,6 +5,7 @@
 // with the largest Q of the interval, times a safety factor below 1.
 #pragma once
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "tubempc/tube/heuristics.hpp"
@@ -71,6 +72,7 @@ HeuristicTube<Dyn> buildHeuristicTube(const Dyn& dyn, const Vec<Dyn::nx>& x0, do
     return out;
   };
 
+  Mat<nu, nx> Kprev = Mat<nu, nx>::Zero();
   for (int k = 0; k < intervals; ++k) {
     Vec<Dyn::nz>* nodes = &tr.z[k * steps];
     const Vec<nx> q0 = tr.q(k * steps);
@@ -78,6 +80,13 @@ HeuristicTube<Dyn> buildHeuristicTube(const Dyn& dyn, const Vec<Dyn::nx>& x0, do
     Mat<nx, nx> A;
     Mat<nx, nw> B;
     linearize(dyn.model(), q0, sys.W.q, A, B);
+    Mat<nx, nu> G;  // G(q0); with a G(x) also A = A_u of method section 11
+    dyn.template gain<double>(q0, G);
+    if constexpr (Dyn::kStateGain) {
+      Vec<nx> fx;
+      fieldJacobianX<typename std::decay_t<decltype(dyn.model())>, double>(dyn.model(), q0, ux,
+                                                                           sys.W.q, A, G, fx);
+    }
     HeuristicInterval hi;
     Mat<nu, nx> Kt;
     // Evaluate lambda and kappa first at the interval start, then (lambdaPasses times) at
@@ -86,15 +95,16 @@ HeuristicTube<Dyn> buildHeuristicTube(const Dyn& dyn, const Vec<Dyn::nx>& x0, do
     double alpha = 0.0;
     for (int pass = 0; pass <= opt.lambdaPasses; ++pass) {
       Mat<nx, nx> Om;
-      if (!dyn.bounder().template omega<double>(tr.q(k * steps + (pass ? steps : 0)), Qeval, Om))
+      // A G(x) bounder reads K too: the previous pass's (or interval's) gain.
+      if (!dyn.template bound<double>(tr.q(k * steps + (pass ? steps : 0)), Qeval, ux, Kprev, Om))
         return fail(HeuristicStatus::BounderInvalid, k);
       hi.lambda = heuristicLambda<nx, nw>(B, sys.W.Q, Qeval, opt);
       hi.kappa = heuristicKappa<nx>(Om, Qeval, opt);
       const double shift = riccatiShift(hi.lambda, hi.kappa);
-      if (riccatiGain<nx, nu>(A, sys.G, shift, Kt) != CareStatus::Ok)
+      if (riccatiGain<nx, nu>(A, G, shift, Kt) != CareStatus::Ok)
         return fail(HeuristicStatus::RiccatiFailed, k);
       const Mat<nx, nx> Ahat = A + shift * Mat<nx, nx>::Identity();
-      hi.hurwitzUnscaled = isHurwitz(Ahat - sys.G * Kt);
+      hi.hurwitzUnscaled = isHurwitz(Ahat - G * Kt);
 
       // alpha: fixed point of "largest alpha keeping (7) at every node of the interval",
       // capped at alphaMax (large gains make the coarse RK4 of the Q equation unstable,
@@ -122,11 +132,12 @@ HeuristicTube<Dyn> buildHeuristicTube(const Dyn& dyn, const Vec<Dyn::nx>& x0, do
       }
       if (!ok) return fail(HeuristicStatus::AlphaNotFound, k);
       Qeval = tr.Q(k * steps + steps);
+      Kprev = alpha * Kt;
     }
     hi.alpha = alpha;
     const Mat<nu, nx> K = alpha * Kt;
     hi.hurwitzScaled =
-        isHurwitz(A + riccatiShift(hi.lambda, hi.kappa) * Mat<nx, nx>::Identity() - sys.G * K);
+        isHurwitz(A + riccatiShift(hi.lambda, hi.kappa) * Mat<nx, nx>::Identity() - G * K);
     tr.v[k] = Layout::packControls(hi.lambda, hi.kappa, ux, K);
     hi.worstViolation7 = -INFINITY;
     for (int s = 0; s <= steps; ++s)

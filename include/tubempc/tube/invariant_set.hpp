@@ -40,6 +40,10 @@ struct InvariantSetOptions {
   double inputBackoff = 0.02;  ///< keep this fraction of each half-range of U free (as (7))
   double margin = 1e-6;        ///< the LMI asks Phi <= -margin I
   int refine = 8;              ///< pattern-search halvings around the best grid point
+  /// With a G(x) (method section 11): the fractions rho of each input's margin the set's law
+  /// may use, searched in turn. The LMI's input rows then keep sqrt(K_i Q K_i^T) <= rho r_i,
+  /// and the bounder's input box has those radii: a smaller rho, a smaller Omega.
+  std::vector<double> inputFractions = {1.0, 0.5, 0.25, 0.1, 0.05, 0.02};
 };
 
 enum class InvariantStatus {
@@ -96,16 +100,17 @@ struct InvariantSet {
   bool stored = false;  ///< taken from the model's stored set (config/stored_invariant_set.hpp)
 };
 
-/// u_ref holds x_ref at rest: f(x_ref, q_w) + G u_ref = 0 to 1e-9 (1 + |f|).
+/// u_ref holds x_ref at rest: f(x_ref, q_w) + G(x_ref) u_ref = 0 to 1e-9 (1 + |f|).
 template <InputAffineModel M>
 bool holdsAtRest(const M& m, const Vec<M::nx>& xref, const Vec<M::nu>& uref) {
-  Vec<M::nx> fx;
+  Vec<M::nx> fx, xd;
   m.template f<double>(xref, m.system().W.q, fx);
-  return (m.system().G * uref + fx).norm() <= 1e-9 * (1 + fx.norm());
+  fieldRhs<M, double>(m, xref, uref, m.system().W.q, xd);
+  return xd.norm() <= 1e-9 * (1 + fx.norm());
 }
 
 /// Phi, the input margins and the state margins of the candidate, with the model's bounder.
-template <InputAffineModel M, NonlinearityBounder<M> B>
+template <InputAffineModel M, TubeBounder<M> B>
 InvariantCheck checkInvariantSet(const M& m, const B& bounder, const Vec<M::nx>& xref,
                                  const Vec<M::nu>& uref, const Mat<M::nx, M::nx>& Q,
                                  const Mat<M::nu, M::nx>& K, double lambda, double kappa) {
@@ -114,10 +119,15 @@ InvariantCheck checkInvariantSet(const M& m, const B& bounder, const Vec<M::nx>&
   InvariantCheck c;
   Mat<nx, nx> A, Om;
   Mat<nx, nw> Bw;
-  linearize(m, xref, sys.W.q, A, Bw);
-  c.bounderValid = bounder.template omega<double>(xref, Q, Om) && Om.allFinite();
+  Mat<nx, nu> G;
+  linearizeField(m, xref, uref, sys.W.q, A, Bw, G);
+  if constexpr (StateInputGain<M>)
+    c.bounderValid = bounder.template omega<double>(xref, Q, uref, K, Om);
+  else
+    c.bounderValid = bounder.template omega<double>(xref, Q, Om);
+  c.bounderValid = c.bounderValid && Om.allFinite();
   if (!c.bounderValid) return c;
-  const Mat<nx, nx> Acl = A - sys.G * K;
+  const Mat<nx, nx> Acl = A - G * K;
   Mat<nx, nx> Phi = Acl * Q + Q * Acl.transpose() + (1 / lambda + 1 / kappa) * Q +
                     lambda * Bw * sys.W.Q * Bw.transpose() + kappa * Om;
   Phi = (0.5 * (Phi + Phi.transpose())).eval();
@@ -140,7 +150,7 @@ InvariantCheck checkInvariantSet(const M& m, const B& bounder, const Vec<M::nx>&
 
 /// Searches (lambda, kappa) on a log grid for each radius D, solving the LMI at each point,
 /// then refines around the best verified point by a pattern search in log space.
-template <InputAffineModel M, NonlinearityBounder<M> B>
+template <InputAffineModel M, TubeBounder<M> B>
 InvariantSet<M::nx, M::nu> computeInvariantSet(const M& m, const B& bounder, const Vec<M::nx>& xref,
                                                const InvariantSetOptions& opt = {}) {
   constexpr int nx = M::nx, nu = M::nu, nw = M::nw;
@@ -151,10 +161,12 @@ InvariantSet<M::nx, M::nu> computeInvariantSet(const M& m, const B& bounder, con
     out.status = InvariantStatus::Unavailable;
     return out;
   }
-  // The equilibrium input: G u_ref = -f(x_ref, q_w), exactly.
+  // The equilibrium input: G(x_ref) u_ref = -f(x_ref, q_w), exactly.
   Vec<nx> fx;
   m.template f<double>(xref, sys.W.q, fx);
-  out.uref = sys.G.colPivHouseholderQr().solve(-fx);
+  Mat<nx, nu> G;
+  inputGain<M, double>(m, xref, G);
+  out.uref = G.colPivHouseholderQr().solve(-fx);
   if (!holdsAtRest(m, xref, out.uref)) {
     out.status = InvariantStatus::NotEquilibrium;
     return out;
@@ -172,9 +184,9 @@ InvariantSet<M::nx, M::nu> computeInvariantSet(const M& m, const B& bounder, con
   }
   Mat<nx, nx> A;
   Mat<nx, nw> Bw;
-  linearize(m, xref, sys.W.q, A, Bw);
+  linearizeField(m, xref, out.uref, sys.W.q, A, Bw, G);
   p.A = A;
-  p.G = sys.G;
+  p.G = G;
   p.margin = opt.margin;
   p.C = sys.X.C;
   p.d = VecX(sys.X.count());
@@ -185,16 +197,23 @@ InvariantSet<M::nx, M::nu> computeInvariantSet(const M& m, const B& bounder, con
   }
   const Mat<nx, nx> BQB = Bw * sys.W.Q * Bw.transpose();
 
+  // Omega_bar at a shape: with a G(x) its input radii are those (7) allows (p.r), which bound
+  // sqrt(K_i Q K_i^T) for every gain the LMI can return (method section 11).
+  const auto omegaBar = [&](const Mat<nx, nx>& Qb, Mat<nx, nx>& Om) {
+    if constexpr (StateInputGain<M>)
+      return bounder.omegaBox(xref, Qb, out.uref, Vec<nu>(p.r), Om);
+    else
+      return bounder.template omega<double>(xref, Qb, Om);
+  };
   // The components Omega depends on: those whose variance changes it at x_ref.
   const double tiny = 1e-12;
   Mat<nx, nx> Om0, Om1;
   std::vector<int> J;
-  if (!bounder.template omega<double>(xref, (tiny * Mat<nx, nx>::Identity()).eval(), Om0))
-    return out;
+  if (!omegaBar((tiny * Mat<nx, nx>::Identity()).eval(), Om0)) return out;
   for (int k = 0; k < nx; ++k) {
     Mat<nx, nx> Qk = tiny * Mat<nx, nx>::Identity();
     Qk(k, k) += 1e-4;
-    if (!bounder.template omega<double>(xref, Qk, Om1) || (Om1 - Om0).norm() > 0) J.push_back(k);
+    if (!omegaBar(Qk, Om1) || (Om1 - Om0).norm() > 0) J.push_back(k);
   }
   p.diagIndex = J;
 
@@ -257,7 +276,7 @@ InvariantSet<M::nx, M::nu> computeInvariantSet(const M& m, const B& bounder, con
       QD(k, k) = Dk * Dk;
       p.diagBound(static_cast<Eigen::Index>(i)) = Dk * Dk;
     }
-    return bounder.template omega<double>(xref, QD, Om1) && Om1.allFinite();
+    return omegaBar(QD, Om1) && Om1.allFinite();
   };
   // The grid over every radius, then the pattern search at the best radius.
   auto search = [&]() {
@@ -293,7 +312,17 @@ InvariantSet<M::nx, M::nu> computeInvariantSet(const M& m, const B& bounder, con
       }
     }
   };
-  search();
+  // A G(x): every input fraction rho in turn (the LMI's rows and Omega_bar's input box).
+  const VecX r0 = p.r;
+  const std::vector<double> fractions =
+      StateInputGain<M> ? opt.inputFractions : std::vector<double>{1.0};
+  const auto searchFractions = [&]() {
+    for (const double rho : fractions) {
+      p.r = rho * r0;
+      search();
+    }
+  };
+  searchFractions();
   out.smallestTrace = out.trace;
   if (opt.objective == InvariantObjective::Largest && out.status == InvariantStatus::Ok) {
     // The shape is the smallest set, normalised to trace 1 for the solver's scale; the result
@@ -302,7 +331,7 @@ InvariantSet<M::nx, M::nu> computeInvariantSet(const M& m, const B& bounder, con
     const Mat<nx, nx> S = p.S;
     shapeLinv = Eigen::LLT<Mat<nx, nx>>(S).matrixL().solve(Mat<nx, nx>::Identity());
     bestScore = -out.trace;  // the smallest set itself: Q_small = trace(Q_small) S
-    search();
+    searchFractions();
     out.scale = -bestScore / out.smallestTrace;
   }
   return out;

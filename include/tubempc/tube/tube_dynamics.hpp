@@ -6,6 +6,10 @@
 // As an ordinary ODE, z = (q, vech Q) in R^nz with nz = nx + nx(nx+1)/2 and the tube
 // controls v = (lambda, kappa, u_x, K row by row) in R^nv, nv = 2 + nu + nu nx.
 // Everything is generic in the scalar type (for automatic differentiation).
+// A StateInputGain model x' = f(x, w) + G(x) u (method section 11) has
+//   q' = f(q, q_w) + G(q) u_x,  A replaced by A_u = d/dx (f + G(x) u_x) at q,  G by G(q),
+//   Omega(q, Q, u_x, K) the bound of the closed-loop field's remainder,
+// on a generic path (the structured kernels below assume the constant G).
 // "method" = docs/method.md, the project's method page.
 #pragma once
 #include <array>
@@ -63,11 +67,13 @@ struct ShapeTerms {
   Vec<symSize(NX), T> BWB;  ///< vech(B Q_w B^T)
 };
 
-template <InputAffineModel M, NonlinearityBounder<M> Bounder>
+template <InputAffineModel M, TubeBounder<M> Bounder>
 class TubeDynamics {
  public:
   using Layout = TubeLayout<M>;
   static constexpr int nx = M::nx, nu = M::nu, nw = M::nw;
+  /// x' = f(x, w) + G(x) u: the generic path of method section 11.
+  static constexpr bool kStateGain = StateInputGain<M>;
   static constexpr int nz = Layout::nz, nv = Layout::nv, nQ = Layout::nQ;
   template <class T>
   using Terms = ShapeTerms<nx, nw, T>;
@@ -97,10 +103,39 @@ class TubeDynamics {
       linearize(model_, q, Vec<nw, T>(model_.system().W.q.template cast<T>()), A, B, fx);
   }
 
+  /// Omega at (q, Q) for the centre input u_x and gain K (which only a G(x) bounder reads).
+  template <class T>
+  bool bound(const Vec<nx, T>& q, const Mat<nx, nx, T>& Q, const Vec<nu, T>& ux,
+             const Mat<nu, nx, T>& K, Mat<nx, nx, T>& Om) const {
+    if constexpr (kStateGain)
+      return bounder_.template omega<T>(q, Q, ux, K, Om);
+    else
+      return bounder_.template omega<T>(q, Q, Om);
+  }
+
+  /// The input gain at x: G(x), or the constant G.
+  template <class T>
+  void gain(const Vec<nx, T>& x, Mat<nx, nu, T>& G) const {
+    inputGain<M, T>(model_, x, G);
+  }
+
+  /// Phi of method sections 2 and 11 (u_x enters only with a G(x)). False where the bounder
+  /// is not valid.
+  template <class T>
+  bool phi(const Vec<nx, T>& q, const Mat<nx, nx, T>& Q, const T& lambda, const T& kappa,
+           const Vec<nu, T>& ux, const Mat<nu, nx, T>& K, Mat<nx, nx, T>& Qdot) const {
+    const Vec<nz, T> z = Layout::packState(q, Q);
+    const Vec<nv, T> v = Layout::packControls(lambda, kappa, ux, K);
+    Vec<nz, T> zdot;
+    if (!rhs<T>(z, v, zdot)) return false;
+    unpackSym<nx>(Vec<nQ, T>(zdot.template tail<nQ>()), Qdot);
+    return true;
+  }
+
   /// Phi of method section 2. Returns false where the bounder is not valid.
   template <class T>
   bool phi(const Vec<nx, T>& q, const Mat<nx, nx, T>& Q, const T& lambda, const T& kappa,
-           const Mat<nu, nx, T>& K, Mat<nx, nx, T>& Qdot) const {
+           const Mat<nu, nx, T>& K, Mat<nx, nx, T>& Qdot) const requires(!kStateGain) {
     Mat<nx, nx, T> A, Om;
     Mat<nx, nw, T> B;
     if (!bounder_.template omega<T>(q, Q, Om)) return false;
@@ -113,10 +148,14 @@ class TubeDynamics {
     return true;
   }
 
-  /// Centre dynamics q' = f(q, q_w) + G u_x.
+  /// Centre dynamics q' = f(q, q_w) + G(q) u_x.
   template <class T>
   void centre(const Vec<nx, T>& q, const Vec<nu, T>& ux, Vec<nx, T>& qdot) const {
     const Vec<nw, T> qw = model_.system().W.q.template cast<T>();
+    if constexpr (kStateGain) {
+      fieldRhs<M, T>(model_, q, ux, qw, qdot);
+      return;
+    }
     Vec<nx, T> fx;
     model_.template f<T>(q, qw, fx);
     centreRate<T>(fx, ux.data(), qdot.data());
@@ -125,6 +164,26 @@ class TubeDynamics {
   /// The tube ODE z' = F(z, v) on packed states. Returns false where Phi is undefined.
   template <class T>
   bool rhs(const Vec<nz, T>& z, const Vec<nv, T>& v, Vec<nz, T>& zdot) const {
+    if constexpr (kStateGain)
+      return rhsStateGain<T>(z, v, zdot);
+    else
+      return rhsConstantGain<T>(z, v, zdot);
+  }
+
+  /// The value kernel of rhs() from f, A, B at (q, q_w) and Omega at (q, Q): zdot and the
+  /// terms the Jacobian reuses. TubeJacobian calls it on the same inputs, so that its zdot is
+  /// rhs<double>'s bit for bit (integrators see one function with or without J).
+  template <class T>
+  void rate(const Vec<nx, T>& fx, const Mat<nx, nx, T>& A, const Mat<nx, nw, T>& B,
+            const Mat<nx, nx, T>& Om, const Mat<nx, nx, T>& Q, const Vec<nv, T>& v,
+            Vec<nz, T>& zdot, Terms<T>& t) const {
+    centreRate<T>(fx, v.data() + Layout::kUx, zdot.data());
+    shapeRate<T>(A, B, Om, Q, v, zdot.data() + nx, t);
+  }
+
+ private:
+  template <class T>
+  bool rhsConstantGain(const Vec<nz, T>& z, const Vec<nv, T>& v, Vec<nz, T>& zdot) const {
     const Vec<nx, T> q = z.template head<nx>();
     Mat<nx, nx, T> Q, A, Om;
     unpackSym<nx>(z.template tail<nQ>(), Q);
@@ -148,18 +207,33 @@ class TubeDynamics {
     return true;
   }
 
-  /// The value kernel of rhs() from f, A, B at (q, q_w) and Omega at (q, Q): zdot and the
-  /// terms the Jacobian reuses. TubeJacobian calls it on the same inputs, so that its zdot is
-  /// rhs<double>'s bit for bit (integrators see one function with or without J).
+  // rhs() of method section 11: A_u, G(q) and f + G(q) u_x from one dual pass over q, B from
+  // one over w, Omega(q, Q, u_x, K), and the generic shape kernel with Acl = A_u - G(q) K.
   template <class T>
-  void rate(const Vec<nx, T>& fx, const Mat<nx, nx, T>& A, const Mat<nx, nw, T>& B,
-            const Mat<nx, nx, T>& Om, const Mat<nx, nx, T>& Q, const Vec<nv, T>& v,
-            Vec<nz, T>& zdot, Terms<T>& t) const {
-    centreRate<T>(fx, v.data() + Layout::kUx, zdot.data());
-    shapeRate<T>(A, B, Om, Q, v, zdot.data() + nx, t);
+  bool rhsStateGain(const Vec<nz, T>& z, const Vec<nv, T>& v, Vec<nz, T>& zdot) const {
+    const Vec<nx, T> q = z.template head<nx>();
+    Mat<nx, nx, T> Q, Om, Au;
+    unpackSym<nx>(Vec<nQ, T>(z.template tail<nQ>()), Q);
+    const Vec<nu, T> ux = v.template segment<nu>(Layout::kUx);
+    Mat<nu, nx, T> K;
+    Layout::unpackK(v, K);
+    if (!bounder_.template omega<T>(q, Q, ux, K, Om)) return false;
+    const Vec<nw, T> qw = model_.system().W.q.template cast<T>();
+    Mat<nx, nu, T> G;
+    Mat<nx, nw, T> B;
+    Vec<nx, T> qdot;
+    fieldJacobianX<M, T>(model_, q, ux, qw, Au, G, qdot);
+    disturbanceJacobian<M, T>(model_, q, qw, B);
+    Terms<T> t;
+    t.Acl = Au;
+    for (int i = 0; i < nx; ++i)
+      for (int j = 0; j < nx; ++j)
+        for (int l = 0; l < nu; ++l) t.Acl(i, j) -= G(i, l) * K(l, j);
+    zdot.template head<nx>() = qdot;
+    shapeFromAcl<T>(B, Om, Q, v(Layout::kLambda), v(Layout::kKappa), zdot.data() + nx, t);
+    return true;
   }
 
- private:
   // q' = f + G u_x over G's nonzeros.
   template <class T>
   void centreRate(const Vec<nx, T>& fx, const T* ux, T* qdot) const {
@@ -182,34 +256,40 @@ class TubeDynamics {
     if constexpr (std::is_same_v<T, double>) {
       shapeRateD<true>(A, B, Om, Q, v, out, &t);
     } else {
-      const auto& sys = model_.system();
-      const T lambda = v(Layout::kLambda), kappa = v(Layout::kKappa);
       aclInto<T>(A, v, t.Acl);
-      for (int j = 0; j < nx; ++j)
-        for (int a = 0; a < nw; ++a) {
-          T s(0);
-          for (int b = 0; b < nw; ++b) s += sys.W.Q(a, b) * B(j, b);
-          t.W(a, j) = s;
-        }
-      Mat<nx, nx, T> P;  // (Acl Q)^T: P.col(r) = sum_j Acl(r, j) Q.col(j) (Q symmetric)
-      for (int r = 0; r < nx; ++r) {
-        Vec<nx, T> acc = Vec<nx, T>::Zero();
-        for (int j = 0; j < nx; ++j) acc += t.Acl(r, j) * Q.col(j);
-        P.col(r) = acc;
-      }
-      const T c = T(1) / lambda + T(1) / kappa;
-      for (int r = 0, k = 0; r < nx; ++r)
-        for (int s = r; s < nx; ++s, ++k) {
-          T bwb(0);
-          for (int a = 0; a < nw; ++a) bwb += B(r, a) * t.W(a, s);
-          t.BWB(k) = bwb;
-          T q = P(s, r) + P(r, s);  // (Acl Q + Q Acl^T)(r, s)
-          q += c * Q(r, s);
-          q += lambda * bwb;
-          q += kappa * Om(r, s);
-          out[k] = q;
-        }
+      shapeFromAcl<T>(B, Om, Q, v(Layout::kLambda), v(Layout::kKappa), out, t);
     }
+  }
+
+  // The generic kernel of shapeRate() from t.Acl: vech Phi into out, t.W and t.BWB.
+  template <class T>
+  void shapeFromAcl(const Mat<nx, nw, T>& B, const Mat<nx, nx, T>& Om, const Mat<nx, nx, T>& Q,
+                    const T& lambda, const T& kappa, T* out, Terms<T>& t) const {
+    const auto& sys = model_.system();
+    for (int j = 0; j < nx; ++j)
+      for (int a = 0; a < nw; ++a) {
+        T s(0);
+        for (int b = 0; b < nw; ++b) s += sys.W.Q(a, b) * B(j, b);
+        t.W(a, j) = s;
+      }
+    Mat<nx, nx, T> P;  // (Acl Q)^T: P.col(r) = sum_j Acl(r, j) Q.col(j) (Q symmetric)
+    for (int r = 0; r < nx; ++r) {
+      Vec<nx, T> acc = Vec<nx, T>::Zero();
+      for (int j = 0; j < nx; ++j) acc += t.Acl(r, j) * Q.col(j);
+      P.col(r) = acc;
+    }
+    const T c = T(1) / lambda + T(1) / kappa;
+    for (int r = 0, k = 0; r < nx; ++r)
+      for (int s = r; s < nx; ++s, ++k) {
+        T bwb(0);
+        for (int a = 0; a < nw; ++a) bwb += B(r, a) * t.W(a, s);
+        t.BWB(k) = bwb;
+        T q = P(s, r) + P(r, s);  // (Acl Q + Q Acl^T)(r, s)
+        q += c * Q(r, s);
+        q += lambda * bwb;
+        q += kappa * Om(r, s);
+        out[k] = q;
+      }
   }
 
   // Acl = A - G K over G's nonzeros, row l of K being v's entries kIndex(l, 0..nx).

@@ -271,6 +271,8 @@ class TubeJacobian {
   static constexpr int nb = nx + nQ;   ///< inputs of the bounder: (q, vech Q) = z
   static constexpr int kChunk = 8;     ///< dual directions per pass beyond small cases
 
+  static_assert(!Dyn::kStateGain, "a G(x) model's tube Jacobian is DualTubeJacobian");
+
   explicit TubeJacobian(const Dyn& dyn) : dyn_(dyn) {
     const auto& G = dyn_.model().system().G;
     for (int i = 0; i < nu; ++i) {
