@@ -82,9 +82,9 @@ ScenarioConfig pvtolDefaults() {
     l->Rdiag = VecX::Constant(2, 1e-2);
   }
   // One RTI per sample and a 2 ms certification grid (the tube's time constants are 0.1 s and
-  // more): the high level then takes about 25 ms on a quiet machine and 46 ms (p99) beside two
-  // busy processes; the 80 ms hand-over delay leaves room (the dual-number tube Jacobian and
-  // the G(x) bounder cost that much, docs/models.md).
+  // more): the high level's p99 is then about 28 ms in a quiet closed loop, 41 ms under the
+  // doctor and 46 ms beside two busy processes; the 80 ms hand-over delay leaves room (the
+  // dual-number tube Jacobian and the G(x) bounder cost that much, docs/models.md).
   c.tube.loop.iterations = 1;
   c.tube.certifyStep = 2e-3;
   c.tube.loop.delay = 0.08;
