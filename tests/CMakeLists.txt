@@ -72,6 +72,7 @@ set(TUBEMPC_SLOW_TESTS                                                    # Rele
     Doctor.PredictsATooLargeDisturbanceAndTheLargestThatWorks            # 2 s
     Doctor.PredictsADelayBelowTheLatencyAndRealtimeThenPublishesNothing  # 3 s
     Doctor.PredictsABackupSetNoTubeReaches                               # 3 s
+    Doctor.AStartThatOnlyTheSetBlocksIsNotBlamedOnW                      # 1 s
     ShardMerge.MergedShardsReportTheUnsplitRunsFirstEvents               # 1 s
     # Wall-clock runs of `tubempc realtime`: under the sanitizers the 20 us fast loop cannot
     # keep its period, and a starved fast loop really does let the plant leave its tube.

@@ -79,7 +79,8 @@ json margins(const TubeGrid& g, const ModelInfo& info) {
 }
 
 // The largest scale s of W at which a start tube exists and certifies, to a factor 2^(1/8),
-// searched over [1/256, 256] (without the terminal set: that is its own finding).
+// searched over [1/256, 256] (without the terminal set: that is its own finding). A start that
+// failed with the set but works at W without it is the set's failure, not W's: "set_only".
 json largestScale(const ScenarioConfig& cfg, bool startsAtOne) {
   ScenarioConfig base = cfg;
   base.tube.terminalSet = "none";
@@ -89,6 +90,8 @@ json largestScale(const ScenarioConfig& cfg, bool startsAtOne) {
     std::string error;
     return start(c, error) != nullptr;
   };
+  const bool setOnly = !startsAtOne && base.tube.terminalSet != cfg.tube.terminalSet && works(1);
+  startsAtOne = startsAtOne || setOnly;
   double lo = 0, hi = INFINITY;  // works at lo, fails at hi
   if (startsAtOne) {
     lo = 1;
@@ -102,7 +105,7 @@ json largestScale(const ScenarioConfig& cfg, bool startsAtOne) {
       const double mid = std::sqrt(lo * hi);
       (works(mid) ? lo : hi) = mid;
     }
-  json j{{"largest", lo}, {"bounded", std::isfinite(hi)}};
+  json j{{"largest", lo}, {"bounded", std::isfinite(hi)}, {"set_only", setOnly}};
   if (lo > 0) {
     ScenarioConfig c = cfg;
     j["keys"] = scaleDisturbance(c, lo);
@@ -156,7 +159,11 @@ int runDoctor(const DoctorArgs& a, std::ostream& out) {
   const double s = w["largest"];
   if (!ctrl) {
     std::string fix;
-    if (s > 0)
+    if (w["set_only"].get<bool>())
+      fix = ": the start tube exists without the terminal set (up to " + fmt(s) +
+            " x W), so W is not the cause: see the invariant set's finding, or set "
+            "tube.terminal_set = \"none\"";
+    else if (s > 0)
       fix = ": W is too large. A start tube exists up to " + fmt(s) +
             " x W: " + joined(w["keys"].get<std::vector<std::string>>()) +
             " (or raise tube.K_max: larger gains keep the tube smaller)";

@@ -117,6 +117,31 @@ TEST(Doctor, PredictsATooLargeDisturbanceAndTheLargestThatWorks) {
   EXPECT_EQ(ok.status, 0) << ok.out;
 }
 
+// A start that fails only for want of the invariant set (the target on the constraint: none
+// exists there) is not blamed on W: the doctor says the start tube exists without the set.
+TEST(Doctor, AStartThatOnlyTheSetBlocksIsNotBlamedOnW) {
+  const fs::path dir = scratch("set-only");
+  const std::string cfg = pendulumWith(dir, "xref = [0.9, 0.0]", "xref = [1.1, 0.0]");
+  const Doctor d = doctor(cfg);
+  EXPECT_EQ(d.status, 1) << d.out;
+  const std::string message = finding(d, "start tube").value("message", "");
+  EXPECT_EQ(message.find("W is too large"), std::string::npos) << d.out;
+  EXPECT_NE(message.find("exists without the terminal set"), std::string::npos) << d.out;
+  EXPECT_TRUE(d.j.at("disturbance_scale").at("set_only").get<bool>());
+  EXPECT_GT(d.j.at("disturbance_scale").at("largest").get<double>(), 1.0);
+  // Without the set the real run starts and holds, as the doctor says.
+  std::string text = readFile(cfg);
+  const std::string from = "terminal_set = \"backup\"";
+  const auto at = text.find("\n" + from + "\n");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at + 1, from.size(), "terminal_set = \"none\"");
+  const fs::path none = dir / "none.toml";
+  std::ofstream(none) << text;
+  const auto run = runApp("run " + none.string() + " --runs 1 --controller tube -q --no-figures " +
+                          "--out " + (dir / "run").string());
+  EXPECT_EQ(run.status, 0) << run.out;
+}
+
 TEST(Doctor, PredictsADelayBelowTheLatencyAndRealtimeThenPublishesNothing) {
   const fs::path dir = scratch("delay");
   const std::string cfg = pendulumWith(dir, "delay = 0.01", "delay = 0.0002");
