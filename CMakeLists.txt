@@ -125,7 +125,7 @@ set(TUBEMPC_GENERATED ${CMAKE_CURRENT_BINARY_DIR}/generated)
 file(GLOB TUBEMPC_MODEL_REGISTERS CONFIGURE_DEPENDS models/*/register.cpp)
 file(GLOB TUBEMPC_MODEL_SOURCES CONFIGURE_DEPENDS models/*/*.cpp)
 # Each entry is checked against its folder when the list is first used (folderEntry,
-# include/tubempc/config/model_folder.hpp): a model's name is its folder's.
+# include/tubempc/scenario/model_folder.hpp): a model's name is its folder's.
 set(TUBEMPC_MODEL_DECLS
     "const ModelEntry* folderEntry(std::string_view folder, const ModelEntry& entry);\n")
 set(TUBEMPC_MODEL_REFS "")
@@ -160,7 +160,7 @@ file(READ ${CMAKE_CURRENT_SOURCE_DIR}/scripts/figures.py TUBEMPC_FIGURES_PY)
 file(READ ${CMAKE_CURRENT_SOURCE_DIR}/examples/quadrotor.toml TUBEMPC_DEFAULT_TOML)
 configure_file(cmake/embedded.hpp.in ${TUBEMPC_GENERATED}/tubempc/embedded.hpp @ONLY)
 
-file(GLOB TUBEMPC_SCENARIO_SOURCES CONFIGURE_DEPENDS src/config/*.cpp src/sim/*.cpp)
+file(GLOB TUBEMPC_SCENARIO_SOURCES CONFIGURE_DEPENDS src/scenario/*.cpp src/sim/*.cpp src/compose/*.cpp)
 add_library(tubempc_scenario STATIC ${TUBEMPC_SCENARIO_SOURCES} ${TUBEMPC_MODEL_SOURCES}
                                     ${TUBEMPC_GENERATED}/model_list.cpp)
 add_library(tubempc::scenario ALIAS tubempc_scenario)

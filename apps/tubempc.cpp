@@ -5,9 +5,9 @@
 #include <limits>
 
 #include "tubempc/app/commands.hpp"
-#include "tubempc/config/model_registry.hpp"
-#include "tubempc/config/resource_limits.hpp"
 #include "tubempc/core/error.hpp"
+#include "tubempc/scenario/model_registry.hpp"
+#include "tubempc/scenario/resource_limits.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"tubempc: real-time robust nonlinear MPC with ellipsoidal tubes"};

@@ -103,6 +103,21 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter)
 add_test(NAME InstructionBudget.CheckFailsWhenItMust
          COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/perf/instruction_budget.py
                  --self-test)
+# The header folders include one way (scripts/check_layers.py, README.md "The map"), and the
+# check catches an include that goes up.
+add_test(NAME Layers.IncludesGoOneWay
+         COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/check_layers.py
+                 ${PROJECT_SOURCE_DIR})
+add_test(NAME Layers.CheckCatchesAnUpwardInclude
+         COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/check_layers.py --self-test)
+# Every relative link of the Markdown pages resolves, to a file and a heading
+# (scripts/check_doc_links.py), and the check catches a broken one.
+add_test(NAME Docs.LinksResolve
+         COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/check_doc_links.py
+                 ${PROJECT_SOURCE_DIR})
+add_test(NAME Docs.LinkCheckCatchesABrokenLink
+         COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/check_doc_links.py
+                 --self-test)
 # scripts/perf_table.py, the performance page's table, on a short bench of every model.
 add_test(NAME PerfTable.EveryModelHasAColumn
          COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/perf/perf_table_test.py

@@ -9,7 +9,7 @@
 #include "quadrotor/bounder.hpp"
 #include "quadrotor/from_config.hpp"
 #include "quadrotor/instances.hpp"  // the shared instances
-#include "tubempc/config/load_scenario.hpp"
+#include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/sim/closed_loop.hpp"
 
 namespace tubempc::testing {

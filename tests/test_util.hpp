@@ -15,8 +15,8 @@
 #include <string>
 #include <vector>
 
-#include "tubempc/config/model_registry.hpp"
 #include "tubempc/core/types.hpp"
+#include "tubempc/scenario/model_registry.hpp"
 
 namespace tubempc::testing {
 

@@ -1,10 +1,10 @@
 // The continuous stirred-tank reactor (cstr.hpp) as a registered model
-// (config/model_registry.hpp): its [model] keys, its default scenario (models/cstr/scenario.toml
+// (scenario/model_registry.hpp): its [model] keys, its default scenario (models/cstr/scenario.toml
 // spells it out), names and units, and the scenario run with the automatic bounder.
 #include "cstr/cstr.hpp"
-#include "tubempc/config/model_checks.hpp"
-#include "tubempc/config/model_commands.hpp"
-#include "tubempc/config/model_info.hpp"
+#include "tubempc/compose/model_checks.hpp"
+#include "tubempc/compose/model_commands.hpp"
+#include "tubempc/compose/model_info.hpp"
 
 namespace tubempc {
 

@@ -2,9 +2,9 @@
 // (models/pendulum/scenario.toml spells it out), names and units, and the commands with the
 // automatic bounder. docs/tutorial.md walks through this file.
 #include "pendulum/pendulum.hpp"
-#include "tubempc/config/model_checks.hpp"
-#include "tubempc/config/model_commands.hpp"
-#include "tubempc/config/model_info.hpp"
+#include "tubempc/compose/model_checks.hpp"
+#include "tubempc/compose/model_commands.hpp"
+#include "tubempc/compose/model_info.hpp"
 
 namespace tubempc {
 
@@ -90,7 +90,7 @@ void pendulumCheck(const ScenarioConfig& c, const std::string& source) {
 }  // namespace
 
 // 5. The entry: its name is the folder's, modelEntry_<folder>; the commands run the generic
-// code with the automatic bounder (config/model_commands.hpp).
+// code with the automatic bounder (compose/model_commands.hpp).
 const ModelEntry& modelEntry_pendulum() {
   static const ModelEntry e =
       autoEntry<Pendulum, P>({.name = "pendulum",

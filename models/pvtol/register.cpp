@@ -2,9 +2,9 @@
 // scenario (models/pvtol/scenario.toml spells it out), names and units, and the commands with
 // the automatic bounder, which covers its state-dependent input gain G(x) (method section 11).
 #include "pvtol/pvtol.hpp"
-#include "tubempc/config/model_checks.hpp"
-#include "tubempc/config/model_commands.hpp"
-#include "tubempc/config/model_info.hpp"
+#include "tubempc/compose/model_checks.hpp"
+#include "tubempc/compose/model_commands.hpp"
+#include "tubempc/compose/model_info.hpp"
 
 namespace tubempc {
 
@@ -82,9 +82,8 @@ ScenarioConfig pvtolDefaults() {
     l->Rdiag = VecX::Constant(2, 1e-2);
   }
   // One RTI per sample and a 2 ms certification grid (the tube's time constants are 0.1 s and
-  // more): the high level's p99 is then about 28 ms in a quiet closed loop, 41 ms under the
-  // doctor and 46 ms beside two busy processes; the 80 ms hand-over delay leaves room (the
-  // dual-number tube Jacobian and the G(x) bounder cost that much, docs/models.md).
+  // more) keep the high level's latency well inside the 80 ms hand-over delay; the
+  // dual-number tube Jacobian and the G(x) bounder make it that slow (docs/models.md).
   c.tube.loop.iterations = 1;
   c.tube.certifyStep = 2e-3;
   c.tube.loop.delay = 0.08;

@@ -3,7 +3,7 @@
 
 #include "quadrotor/bounder.hpp"
 #include "quadrotor/instances.hpp"  // the shared instances
-#include "tubempc/config/model_registry.hpp"
+#include "tubempc/scenario/model_registry.hpp"
 
 namespace tubempc {
 

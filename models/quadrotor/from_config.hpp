@@ -1,9 +1,9 @@
 // The quadrotor's model and the settings of its two controllers with its Lemma 1 bounder of
-// tube.bounder (the generic forms: config/controller_settings.hpp).
+// tube.bounder (the generic forms: scenario/controller_settings.hpp).
 // Set-up code: allocates, throws InvalidInput (unknown model, terminal ingredients failing).
 #pragma once
 #include "quadrotor/quadrotor.hpp"
-#include "tubempc/config/controller_settings.hpp"
+#include "tubempc/scenario/controller_settings.hpp"
 
 namespace tubempc {
 

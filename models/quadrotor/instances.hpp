@@ -1,9 +1,8 @@
 // The quadrotor's heavy template instances, compiled once in the library
 // (models/quadrotor/instances_*.cpp) instead of in every file that uses them: the tube and
-// certainty-equivalent RTI solvers, OCPs and controllers and their closed loops. Measured on
-// one test file (ASan + UBSan, -O1): 209 s without, 150 s with these declarations
-// (docs/performance.md, "Build time"). Include it in every file that uses them (before their first
-// use); it changes no code.
+// certainty-equivalent RTI solvers, OCPs and controllers and their closed loops, which
+// shortens the build of every file that uses them (docs/performance.md, "Build time").
+// Include it in every file that uses them (before their first use); it changes no code.
 #pragma once
 #include "quadrotor/bounder.hpp"
 #include "tubempc/control/ce_controller.hpp"

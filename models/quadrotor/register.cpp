@@ -1,4 +1,4 @@
-// The quadrotor of the paper (Table I) as a registered model (config/model_registry.hpp): its
+// The quadrotor of the paper (Table I) as a registered model (scenario/model_registry.hpp): its
 // [model] keys, its default scenario (examples/quadrotor.toml), names and units for the
 // outputs, the checks its Lemma 1 bounder needs, and the scenario run with that bounder or the
 // automatic one.
@@ -9,9 +9,9 @@
 #include "quadrotor/instances.hpp"  // the shared instances
 #include "quadrotor/run_auto.hpp"
 #include "quadrotor/settings.hpp"
-#include "tubempc/config/model_checks.hpp"
-#include "tubempc/config/model_commands.hpp"
-#include "tubempc/config/model_info.hpp"
+#include "tubempc/compose/model_checks.hpp"
+#include "tubempc/compose/model_commands.hpp"
+#include "tubempc/compose/model_info.hpp"
 
 namespace tubempc {
 

@@ -2,7 +2,7 @@
 #include "quadrotor/run_auto.hpp"
 
 #include "quadrotor/instances.hpp"  // the shared CE instances
-#include "tubempc/config/model_commands.hpp"
+#include "tubempc/compose/model_commands.hpp"
 
 namespace tubempc {
 

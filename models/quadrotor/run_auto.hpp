@@ -2,7 +2,7 @@
 // from the Lemma 1 ones: each is a full instance of the tube controller.
 #pragma once
 #include "quadrotor/quadrotor.hpp"
-#include "tubempc/config/scenario.hpp"
+#include "tubempc/scenario/scenario.hpp"
 #include "tubempc/sim/invariant_report.hpp"
 #include "tubempc/sim/lqr_tube_check.hpp"
 #include "tubempc/sim/realtime_run.hpp"

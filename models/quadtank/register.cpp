@@ -1,10 +1,10 @@
-// Johansson's quadruple tank (quadtank.hpp) as a registered model (config/model_registry.hpp):
+// Johansson's quadruple tank (quadtank.hpp) as a registered model (scenario/model_registry.hpp):
 // its [model] keys, its default scenario (models/quadtank/scenario.toml spells it out), names
 // and units, and the scenario run with the automatic bounder.
 #include "quadtank/quadtank.hpp"
-#include "tubempc/config/model_checks.hpp"
-#include "tubempc/config/model_commands.hpp"
-#include "tubempc/config/model_info.hpp"
+#include "tubempc/compose/model_checks.hpp"
+#include "tubempc/compose/model_commands.hpp"
+#include "tubempc/compose/model_info.hpp"
 
 namespace tubempc {
 
@@ -96,8 +96,8 @@ ScenarioConfig quadtankDefaults() {
     l->period = 5.0;
     l->Rdiag = VecX::Constant(2, 1e-2);
   }
-  // 5 fine periods: the real-time latency is under 10 ms, but the fast loop swaps tubes up to
-  // one 50 ms fine period late, and 0.05 let the plant leave its tube there (docs/realtime.md).
+  // 5 fine periods, far above the latency: the fast loop swaps tubes up to one fine period
+  // late, and a delay of one fine period let the plant leave its tube (docs/realtime.md).
   c.tube.loop.delay = 0.25;
   c.tube.bounder = "auto";
   c.tube.eps = 1e-4;

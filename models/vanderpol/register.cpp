@@ -1,9 +1,9 @@
 // The forced Van der Pol oscillator (vanderpol.hpp) as a registered model: its [model] keys,
 // its default scenario (models/vanderpol/scenario.toml spells it out), names and units, and
 // the commands with the automatic bounder.
-#include "tubempc/config/model_checks.hpp"
-#include "tubempc/config/model_commands.hpp"
-#include "tubempc/config/model_info.hpp"
+#include "tubempc/compose/model_checks.hpp"
+#include "tubempc/compose/model_commands.hpp"
+#include "tubempc/compose/model_info.hpp"
 #include "vanderpol/vanderpol.hpp"
 
 namespace tubempc {
@@ -66,8 +66,8 @@ ScenarioConfig vanderpolDefaults() {
   // Above the multipliers: the nominal CE plan keeps |x2| <= v_max (the default 10 cut 0.035
   // into it), so CE crosses only by the disturbance.
   c.ce.softWeight = 1e4;
-  // The hand-over delay is also `tubempc realtime`'s latency bound: up to 8 ms on a quiet
-  // machine (docs/realtime.md); 0.01 let no tube through on 2 busy cores (19 ms then).
+  // The hand-over delay is also `tubempc realtime`'s latency bound: above the latency on
+  // a busy machine too (docs/realtime.md, "Other models").
   c.tube.loop.delay = 0.02;
   // (10) between RK4 nodes at the x2 limit: 0.005 left 20 of 1200 samples falling back with
   // the 0.05 delay (68 under adversarial ones with a 0.01 delay); 0.02 none.

@@ -5,8 +5,8 @@
 #include "bindings.hpp"
 #include "convert.hpp"
 #include "tubempc/app/commands.hpp"
-#include "tubempc/config/load_scenario.hpp"
-#include "tubempc/config/model_registry.hpp"
+#include "tubempc/compose/load_scenario.hpp"
+#include "tubempc/scenario/model_registry.hpp"
 #include "tubempc/sim/invariant_report.hpp"
 
 namespace tubempc::python {

@@ -3,8 +3,8 @@
 
 #include "bindings.hpp"
 #include "convert.hpp"
-#include "tubempc/config/load_scenario.hpp"
-#include "tubempc/config/model_registry.hpp"
+#include "tubempc/compose/load_scenario.hpp"
+#include "tubempc/scenario/model_registry.hpp"
 
 namespace tubempc::python {
 

@@ -5,6 +5,7 @@
 
 #include "bindings.hpp"
 #include "convert.hpp"
+#include "tubempc/compose/dispatch.hpp"
 #include "tubempc/core/error.hpp"
 #include "tubempc/sim/scenario_controller.hpp"
 

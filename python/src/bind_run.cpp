@@ -8,10 +8,10 @@
 #include "bindings.hpp"
 #include "convert.hpp"
 #include "tubempc/app/campaign.hpp"
-#include "tubempc/config/load_scenario.hpp"
-#include "tubempc/config/model_registry.hpp"
-#include "tubempc/config/resource_limits.hpp"
+#include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/core/error.hpp"
+#include "tubempc/scenario/model_registry.hpp"
+#include "tubempc/sim/memory_estimate.hpp"
 
 namespace tubempc::python {
 

@@ -6,7 +6,7 @@
 #include <sstream>
 #include <string>
 
-#include "tubempc/config/load_scenario.hpp"
+#include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/core/error.hpp"
 
 namespace tubempc::python {

@@ -7,8 +7,8 @@
 
 #include "tubempc/app/commands.hpp"
 #include "tubempc/app/rti_samples.hpp"
-#include "tubempc/config/load_scenario.hpp"
-#include "tubempc/config/model_registry.hpp"
+#include "tubempc/compose/load_scenario.hpp"
+#include "tubempc/scenario/model_registry.hpp"
 #include "tubempc/sim/rti_bench.hpp"
 
 namespace tubempc::app {

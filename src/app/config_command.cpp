@@ -1,7 +1,7 @@
 // `tubempc config [CONFIG]`: the scenario with every key resolved, as the TOML `tubempc run`
 // writes to config.toml, without running anything (docs/config.md).
 #include "tubempc/app/commands.hpp"
-#include "tubempc/config/load_scenario.hpp"
+#include "tubempc/compose/load_scenario.hpp"
 
 namespace tubempc::app {
 

@@ -14,11 +14,12 @@
 
 #include "tubempc/app/campaign.hpp"
 #include "tubempc/app/commands.hpp"
-#include "tubempc/config/disturbance_scale.hpp"
-#include "tubempc/config/load_scenario.hpp"
-#include "tubempc/config/model_registry.hpp"
+#include "tubempc/compose/dispatch.hpp"
+#include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/core/error.hpp"
 #include "tubempc/core/timer.hpp"
+#include "tubempc/scenario/disturbance_scale.hpp"
+#include "tubempc/scenario/model_registry.hpp"
 #include "tubempc/sim/invariant_report.hpp"
 #include "tubempc/sim/scenario_controller.hpp"
 
@@ -216,19 +217,24 @@ int runDoctor(const DoctorArgs& a, std::ostream& out) {
     j["latency_s"] = {
         {"median", t["sample_us"]["median"].get<double>() * 1e-6}, {"p99", p99}, {"delay", delay}};
     const double suggest = std::ceil(1.5 * p99 * 1e4) / 1e4;
+    // The delay is in the model's time unit; `realtime` runs one unit as one wall-clock second
+    // (docs/realtime.md), so the latency in seconds is compared with its number.
+    const std::string& unit = info.timeUnit;
+    const std::string delayText =
+        "tube.delay = " + fmt(delay) + " " + unit +
+        (unit == "s" ? ""
+                     : " (`realtime` runs one " + unit +
+                           " of the model in one wall-clock second: " + fmt(delay * 1e3) + " ms)");
     if (p99 > delay)
-      found.push_back({"latency", "fail",
-                       "the high level takes " + fmt(p99 * 1e3) +
-                           " ms (p99 of a sample: RTIs and "
-                           "certification) on this machine, above tube.delay = " +
-                           fmt(delay * 1e3) +
-                           " ms: `realtime` would publish late or never. Set "
-                           "tube.delay = " +
-                           fmt(suggest, 4) + " or more (the p99 and room for a slower host)"});
+      found.push_back(
+          {"latency", "fail",
+           "the high level takes " + fmt(p99 * 1e3) +
+               " ms (p99 of a sample: RTIs and certification) on this machine, above " + delayText +
+               ": `realtime` would publish late or never. Set tube.delay = " + fmt(suggest, 4) +
+               " or more (the p99 and room for a slower host)"});
     else
       found.push_back({"latency", p99 > 0.8 * delay ? "warn" : "ok",
-                       "p99 " + fmt(p99 * 1e3) + " ms of the high level against tube.delay = " +
-                           fmt(delay * 1e3) + " ms" +
+                       "p99 " + fmt(p99 * 1e3) + " ms of the high level against " + delayText +
                            (p99 > 0.8 * delay ? ": little room for a slower or busier host" : "")});
     const std::int64_t published =
         t["samples"].get<std::int64_t>() - t["fallbacks"].get<std::int64_t>();

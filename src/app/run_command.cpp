@@ -21,11 +21,12 @@
 #include "tubempc/app/report.hpp"
 #include "tubempc/app/rti_samples.hpp"
 #include "tubempc/app/run_verdict.hpp"
-#include "tubempc/config/load_scenario.hpp"
-#include "tubempc/config/model_registry.hpp"
-#include "tubempc/config/resource_limits.hpp"
+#include "tubempc/compose/dispatch.hpp"
+#include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/core/timer.hpp"
 #include "tubempc/embedded.hpp"
+#include "tubempc/scenario/model_registry.hpp"
+#include "tubempc/sim/memory_estimate.hpp"
 #include "tubempc/sim/scenario_run.hpp"
 
 namespace tubempc::app {

@@ -85,6 +85,14 @@ json runVerdict(const json& c, bool tube, std::int64_t runs, const std::string& 
       << " runs crossed a state constraint, " << count(c, "tube_exits") << " tube exits, "
       << count(c, "input_bound_violations") << " input-bound violations";
     if (!cause.is_null()) h << "; first failure: " << causeText();
+  } else if (!tube && count(c, "violating_runs") > 0) {
+    // Not a failure of the program (certainty-equivalent MPC guarantees nothing under a
+    // disturbance; the crossings are the comparison's point), but never headlined as "ok".
+    status = "crossed";
+    h << "crossed a state constraint in " << count(c, "violating_runs") << " of " << runs
+      << " runs (no guarantee under disturbance)";
+    if (happened(c, "rti_failure"))
+      h << "; RTIs failed " << eventText(ev["rti_failure"], runs, unit);
   } else {
     status = tube ? "held" : "ok";
     h << status;

@@ -160,8 +160,8 @@ TUBEMPC_CLONES void rk4SensitivityStage(const Rk4StageArgs& s) {
   const double *Xs = s.Xs, *J = s.J;
   const long ldJ = s.ldJ;
   // The stage sums: over the whole matrices at once for short rows (a loop per row would be
-  // mostly its remainder), row by row while the row of dk is fresh otherwise (measured: the
-  // tube RTI's rows of about 70 take 3 % fewer instructions so).
+  // mostly its remainder), row by row while the row of dk is fresh otherwise (fewer
+  // instructions on the tube RTI's long rows).
   const bool shortRows = nz < 32;
   for (int r = 0; r < s.n; ++r) {
     const long o = static_cast<long>(r) * nz;

@@ -68,9 +68,9 @@ void DenseQpSolver::findCoupled(const MatXX& H) {
 
 bool DenseQpSolver::factorBlock(const MatXX& H, double pivotMin) {
   const int nb = nb_;
-  // Block = L L^T, left-looking: one matrix-vector product per column. Measured 2.4x faster
-  // than the dot-product (Crout) form at n = 105, and unlike Eigen::LLT on a dynamic matrix
-  // it needs no blocking buffers. Row j of the block's upper triangle (blk_ ascends) is
+  // Block = L L^T, left-looking: one matrix-vector product per column, which vectorises where
+  // the dot-product (Crout) form does not, and unlike Eigen::LLT on a dynamic matrix it needs
+  // no blocking buffers. Row j of the block's upper triangle (blk_ ascends) is
   // column j by symmetry.
   for (int j = 0; j < nb; ++j) {
     for (int i = j; i < nb; ++i) L_(i, j) = H(blk_[j], blk_[i]);

@@ -9,8 +9,8 @@
 #include <vector>
 
 #include "test_util.hpp"
-#include "tubempc/config/config_keys.hpp"
-#include "tubempc/config/load_scenario.hpp"
+#include "tubempc/compose/load_scenario.hpp"
+#include "tubempc/scenario/config_keys.hpp"
 
 namespace {
 

@@ -118,7 +118,7 @@ runs = 2
   EXPECT_FALSE(fs::exists(out / ".partial"));
 }
 
-// Acceptance on a smaller run of the default scenario (issue 4): the tube controller keeps
+// Acceptance on a smaller run of the default scenario: the tube controller keeps
 // the wall, its tubes and its input bounds in every run and settles near hover; the
 // certainty-equivalent controller crosses the wall, as in the paper's Fig. 2.
 TEST(RunCommand, DefaultScenarioTubeKeepsTheWallAndCertaintyEquivalentCrossesIt) {
@@ -139,7 +139,7 @@ TEST(RunCommand, DefaultScenarioTubeKeepsTheWallAndCertaintyEquivalentCrossesIt)
   EXPECT_LT(t.at("constraint_max").at(0).get<double>(), 0.0);  // x1 - wall
   EXPECT_GT(s.at("ce").at("violating_runs").get<int>(), 0);
   EXPECT_TRUE(s.at("ce").at("nominal").at("violated").get<bool>());
-  // ... counts the samples that cut into its soft wall, and returns to the target (issue 8).
+  // ... counts the samples that cut into its soft wall, and returns to the target.
   const auto& c = s.at("ce");
   EXPECT_GT(c.at("softened_samples").get<int>(), 0);
   EXPECT_EQ(c.at("relaxed_qps"), 0);
@@ -149,7 +149,7 @@ TEST(RunCommand, DefaultScenarioTubeKeepsTheWallAndCertaintyEquivalentCrossesIt)
 
 // Every registered model other than the quadrotor runs end to end from its scenario file with
 // the automatic bounder: the summary names the model's states and constraint rows, the CSVs
-// have its columns, and tube MPC keeps its guarantees (issue 9).
+// have its columns, and tube MPC keeps its guarantees.
 TEST(RunCommand, EveryModelRunsFromItsScenarioFile) {
   for (const std::string& name : tubempc::testing::modelsWithScenarioFiles()) {
     const fs::path cfg = fs::path(TUBEMPC_SOURCE_DIR) / "models" / name / "scenario.toml";

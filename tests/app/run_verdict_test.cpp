@@ -106,7 +106,13 @@ TEST(RunVerdict, ExpiredTubesOrADivergedStateAreACollapseWithTheEarliestCause) {
 TEST(RunVerdict, TheCertaintyEquivalentControllerCollapsesOnlyWhenItDiverges) {
   json c = {{"violating_runs", 200},
             {"events", {{"rti_failure", event(0)}, {"divergence", event(0)}}}};
-  EXPECT_EQ(runVerdict(c, false, 200, "s").at("status"), "ok");  // crossing is its measure
+  // Crossing is its measure, not a collapse; but never headlined as "ok".
+  const json v = runVerdict(c, false, 200, "s");
+  EXPECT_EQ(v.at("status"), "crossed");
+  EXPECT_EQ(v.at("headline"),
+            "crossed a state constraint in 200 of 200 runs (no guarantee under "
+            "disturbance)");
+  EXPECT_EQ(runVerdict({{"violating_runs", 0}}, false, 200, "s").at("status"), "ok");
   c["events"]["divergence"] = event(7, 4, 1.5);
   EXPECT_EQ(runVerdict(c, false, 200, "s").at("status"), "collapsed");
 }

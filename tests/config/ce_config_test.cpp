@@ -7,7 +7,7 @@
 
 #include "quadrotor/from_config.hpp"
 #include "quadrotor/instances.hpp"  // the shared instances
-#include "tubempc/config/load_scenario.hpp"
+#include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/core/error.hpp"
 
 using namespace tubempc;

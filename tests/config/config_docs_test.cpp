@@ -1,4 +1,4 @@
-// The key definitions (src/config/config_keys.cpp) against what is derived from them or must
+// The key definitions (src/scenario/config_keys.cpp) against what is derived from them or must
 // agree with them: the key tables of docs/config.md, examples/quadrotor.toml and toToml.
 //
 // To regenerate the docs' key tables after changing a key:
@@ -14,10 +14,10 @@
 #include <vector>
 
 #include "test_util.hpp"
-#include "tubempc/config/config_keys.hpp"
-#include "tubempc/config/load_scenario.hpp"
-#include "tubempc/config/model_registry.hpp"
+#include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/core/error.hpp"
+#include "tubempc/scenario/config_keys.hpp"
+#include "tubempc/scenario/model_registry.hpp"
 
 namespace tubempc {
 namespace {
@@ -49,7 +49,7 @@ TEST(ConfigDocs, KeyTablesAreTheGeneratedText) {
   }
   const std::vector<std::string> m = configKeyTableMismatches(docs);
   EXPECT_TRUE(m.empty()) << kDocs << " disagrees with the key definitions "
-                         << "(src/config/config_keys.cpp); regenerate its tables with "
+                         << "(src/scenario/config_keys.cpp); regenerate its tables with "
                          << "TUBEMPC_UPDATE_DOCS=1 (tests/config/config_docs_test.cpp):\n"
                          << join(m);
   EXPECT_EQ(withConfigKeyTables(docs), docs);

@@ -1,14 +1,14 @@
 // The scenario doctor scales any model's W through the [model] keys it tags (scalesW,
-// config/disturbance_scale.hpp): for every registered model, scaling by s makes its Q_w exactly
+// scenario/disturbance_scale.hpp): for every registered model, scaling by s makes its Q_w exactly
 // s times larger, so a semi-axis tagged as a shape entry (or the reverse) fails here.
-#include "tubempc/config/disturbance_scale.hpp"
+#include "tubempc/scenario/disturbance_scale.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-#include "tubempc/config/model_registry.hpp"
 #include "tubempc/core/error.hpp"
+#include "tubempc/scenario/model_registry.hpp"
 
 using tubempc::ModelEntry;
 using tubempc::registeredModels;

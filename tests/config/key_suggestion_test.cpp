@@ -1,11 +1,11 @@
-// An unknown key or table names the known one it is nearest to (src/config/key_table.cpp): a
+// An unknown key or table names the known one it is nearest to (src/scenario/key_table.cpp): a
 // typo within a third of the name's letters (case ignored, neighbours swapped counting once),
 // or a name that belongs to another table.
 #include <gtest/gtest.h>
 
 #include <string>
 
-#include "tubempc/config/load_scenario.hpp"
+#include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/core/error.hpp"
 
 namespace tubempc {

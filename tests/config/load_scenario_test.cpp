@@ -1,4 +1,4 @@
-#include "tubempc/config/load_scenario.hpp"
+#include "tubempc/compose/load_scenario.hpp"
 
 #include <gtest/gtest.h>
 
@@ -9,9 +9,9 @@
 #include <vector>
 
 #include "quadrotor/quadrotor.hpp"
-#include "tubempc/config/model_registry.hpp"
-#include "tubempc/config/resource_limits.hpp"
 #include "tubempc/core/error.hpp"
+#include "tubempc/scenario/model_registry.hpp"
+#include "tubempc/sim/memory_estimate.hpp"
 #include "tubempc/sim/scenario_run.hpp"
 
 namespace tubempc {

@@ -9,8 +9,8 @@
 #include <vector>
 
 #include "test_util.hpp"
-#include "tubempc/config/config_keys.hpp"
-#include "tubempc/config/model_registry.hpp"
+#include "tubempc/scenario/config_keys.hpp"
+#include "tubempc/scenario/model_registry.hpp"
 
 namespace tubempc {
 namespace {

@@ -1,6 +1,6 @@
 // A model is named by its folder: every entry of the generated list is checked by folderEntry
-// (config/model_folder.hpp) when the list is first used, with a short message naming both.
-#include "tubempc/config/model_folder.hpp"
+// (scenario/model_folder.hpp) when the list is first used, with a short message naming both.
+#include "tubempc/scenario/model_folder.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,7 +1,7 @@
 // The stored invariant set (docs/invariant.md, "The stored set"): the quadrotor's shipped set
 // verifies for its default scenario and is what its controller uses, the command's JSON
 // round-trips bit for bit, and every check that guards the cache is shown able to fail.
-#include "tubempc/config/stored_invariant_set.hpp"
+#include "tubempc/scenario/stored_invariant_set.hpp"
 
 #include <gtest/gtest.h>
 
@@ -10,7 +10,7 @@
 #include "quadrotor/bounder.hpp"
 #include "quadrotor/from_config.hpp"
 #include "test_util.hpp"
-#include "tubempc/config/load_scenario.hpp"
+#include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/core/error.hpp"
 
 namespace tubempc {

@@ -12,7 +12,7 @@
 #include "alloc_counter.hpp"
 #include "quadrotor/from_config.hpp"
 #include "quadrotor/instances.hpp"  // the shared instances
-#include "tubempc/config/load_scenario.hpp"
+#include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/sim/closed_loop.hpp"
 
 using namespace tubempc;
@@ -62,7 +62,7 @@ TEST(CeController, HardWallNeedsTheRelaxedQpAndDoesNotReturn) {
   EXPECT_GT(r.relaxedQps, 0);
   EXPECT_EQ(r.softenedSamples, 0);
   EXPECT_EQ(r.maxSlack, 0.0);
-  EXPECT_GT(r.finalError, 1.0);  // what issue 8 found: it cannot brake past the wall
+  EXPECT_GT(r.finalError, 1.0);  // it cannot brake in time for the wall (method 8.4)
   RecordProperty("finalError", num(r.finalError));
 }
 

@@ -18,10 +18,10 @@
 #include "quadrotor/bounder.hpp"
 #include "quadrotor/from_config.hpp"
 #include "quadrotor/instances.hpp"  // the shared instances
-#include "tubempc/config/load_scenario.hpp"
-#include "tubempc/config/model_registry.hpp"
+#include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/control/ce_controller.hpp"
 #include "tubempc/core/ellipsoid.hpp"
+#include "tubempc/scenario/model_registry.hpp"
 #include "tubempc/sim/closed_loop.hpp"
 
 using namespace tubempc;

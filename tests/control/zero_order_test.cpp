@@ -11,8 +11,8 @@
 #include "alloc_counter.hpp"
 #include "quadrotor_loop.hpp"
 #include "test_util.hpp"
-#include "tubempc/config/model_registry.hpp"
 #include "tubempc/control/tube_controller.hpp"
+#include "tubempc/scenario/model_registry.hpp"
 
 using namespace tubempc;
 using World = tubempc::testing::QuadrotorLoop;

@@ -17,9 +17,9 @@
 #include "quadrotor/quadrotor.hpp"
 #include "quadtank/quadtank.hpp"
 #include "test_util.hpp"
-#include "tubempc/config/model_registry.hpp"
 #include "tubempc/model/derivatives.hpp"
 #include "tubempc/model/equilibrium.hpp"
+#include "tubempc/scenario/model_registry.hpp"
 #include "tubempc/sim/invariant_sim.hpp"
 #include "tubempc/sim/lqr_tube_check.hpp"
 #include "tubempc/tube/auto_bounder.hpp"
@@ -28,13 +28,6 @@
 using namespace tubempc;
 
 namespace {
-
-template <class M>
-double residual(const M& m, const Vec<M::nx>& x, const Vec<M::nu>& u) {
-  Vec<M::nx> f;
-  m.template f<double>(x, m.system().W.q, f);
-  return (f + m.system().G * u).norm();
-}
 
 // (n)^T Omega^+ n over samples (xi, w) in E(q, Q) x W, interior and boundary: must be <= 1
 // for Omega, the bound at (q, Q) (and u_x, K) under test. n is the remainder of the closed-loop
@@ -198,7 +191,7 @@ TEST(Cstr, OperatingPointIsAnEquilibrium) {
   const Cstr m;
   EXPECT_NEAR(m.operatingConcentration(), 0.5, 1e-3);
   EXPECT_NEAR(m.equilibriumInput()(0), 300.0, 0.01);
-  EXPECT_LT(residual(m, Vec<2>::Zero(), m.equilibriumInput()), 1e-9);
+  EXPECT_LT(equilibriumResidual(m, Vec<2>::Zero(), m.equilibriumInput()), 1e-9);
   EXPECT_THROW(Cstr(CstrParams{.k0 = -1}), InvalidInput);
 }
 
@@ -207,7 +200,7 @@ TEST(QuadTank, EquilibriumHoldsTheLowerLevels) {
   Vec<4> x;
   Vec<2> u;
   m.equilibrium(12.4, 12.7, x, u);
-  EXPECT_LT(residual(m, x, u), 1e-12);
+  EXPECT_LT(equilibriumResidual(m, x, u), 1e-12);
   EXPECT_GT(u.minCoeff(), 0.0);
   EXPECT_LT(u.maxCoeff(), m.params().uMax);
   EXPECT_THROW(m.equilibrium(1.0, 19.0, x, u), InvalidInput);  // needs a negative voltage

@@ -13,6 +13,7 @@
 #include "tubempc/control/boundary_feedback.hpp"
 #include "tubempc/model/derivatives.hpp"
 #include "tubempc/model/equilibrium.hpp"
+#include "tubempc/ocp/ce_ocp.hpp"
 #include "tubempc/tube/auto_bounder.hpp"
 #include "tubempc/tube/dual_tube_jacobian.hpp"
 #include "tubempc/tube/tube_dynamics.hpp"
@@ -33,7 +34,47 @@ Vec<6> randomState(std::mt19937_64& rng) {
   return x;
 }
 
+// The pvtol with a nonzero constant G beside its G(x): a model error that would be ignored.
+struct PvtolWithConstantG {
+  static constexpr int nx = 6, nu = 2, nw = 2;
+  static constexpr const char* kName = "pvtol-with-G";
+  PvtolWithConstantG() : sys(p.system()) { sys.G(4, 0) = 1.0; }
+  template <class T>
+  void f(const Vec<nx, T>& x, const Vec<nw, T>& w, Vec<nx, T>& out) const {
+    p.f<T>(x, w, out);
+  }
+  template <class T>
+  void inputGain(const Vec<nx, T>& x, Mat<nx, nu, T>& G) const {
+    p.inputGain<T>(x, G);
+  }
+  const SystemData<nx, nu, nw>& system() const { return sys; }
+  Pvtol p;
+  SystemData<nx, nu, nw> sys;
+};
+
 }  // namespace
+
+TEST(Pvtol, AConstantGBesideTheStatesGainIsRejected) {
+  const PvtolWithConstantG bad;
+  static_assert(StateInputGain<PvtolWithConstantG>);
+  EXPECT_NO_THROW(checkStateGain(Pvtol()));
+  try {
+    checkStateGain(bad);
+    ADD_FAILURE() << "a nonzero SystemData::G beside inputGain was accepted";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("pvtol-with-G.G"), std::string::npos) << e.what();
+  }
+  // Where tubes and OCPs are built.
+  const AutoBounder<PvtolWithConstantG> bounder(bad);
+  EXPECT_THROW((TubeDynamics<PvtolWithConstantG, AutoBounder<PvtolWithConstantG>>(bad, bounder)),
+               InvalidInput);
+  CeOcpSettings s;
+  s.xref = VecX::Zero(6);
+  s.uref = VecX::Zero(2);
+  s.Pdiag = VecX::Ones(6);
+  s.Rdiag = VecX::Ones(2);
+  EXPECT_THROW(CeOcp<PvtolWithConstantG>(bad, s), InvalidInput);
+}
 
 TEST(Pvtol, TheGainTurnsWithTheRollAndHoverIsTheEquilibrium) {
   const Pvtol m;

@@ -17,7 +17,7 @@
 #include "quadrotor/bounder.hpp"
 #include "quadrotor/from_config.hpp"
 #include "quadrotor/instances.hpp"  // the shared instances
-#include "tubempc/config/load_scenario.hpp"
+#include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/control/tube_controller.hpp"
 #include "tubempc/control/tube_init.hpp"
 #include "tubempc/rti/rti_solver.hpp"

@@ -13,12 +13,12 @@
 #include "quadrotor/bounder.hpp"
 #include "quadrotor/from_config.hpp"
 #include "quadrotor/instances.hpp"
-#include "tubempc/config/controller_settings.hpp"
-#include "tubempc/config/load_scenario.hpp"
-#include "tubempc/config/model_registry.hpp"
+#include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/control/ce_controller.hpp"
 #include "tubempc/control/tube_controller.hpp"
 #include "tubempc/qp/qp_solver.hpp"
+#include "tubempc/scenario/controller_settings.hpp"
+#include "tubempc/scenario/model_registry.hpp"
 #include "tubempc/sim/closed_loop.hpp"
 
 using namespace tubempc;

@@ -21,7 +21,7 @@
 #include <vector>
 
 #include "test_util.hpp"
-#include "tubempc/config/load_scenario.hpp"
+#include "tubempc/compose/load_scenario.hpp"
 
 using tubempc::testing::runApp;
 

@@ -1,5 +1,5 @@
 // RtiMemory and RtiWorkspace hold what rtiDoubles() says: the memory estimate of a run
-// (config/resource_limits.hpp) counts the RTI's storage by that function, so it must match
+// (scenario/resource_limits.hpp) counts the RTI's storage by that function, so it must match
 // what the constructors allocate, byte for byte, for every shape of problem.
 #include "tubempc/rti/rti_memory.hpp"
 

@@ -14,7 +14,8 @@
 #include <utility>
 #include <vector>
 
-#include "tubempc/config/load_scenario.hpp"
+#include "tubempc/compose/dispatch.hpp"
+#include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/core/stats.hpp"
 #include "tubempc/sim/scenario_run.hpp"
 

@@ -6,8 +6,8 @@
 #include <string>
 
 #include "test_util.hpp"
-#include "tubempc/config/load_scenario.hpp"
-#include "tubempc/config/model_registry.hpp"
+#include "tubempc/compose/load_scenario.hpp"
+#include "tubempc/scenario/model_registry.hpp"
 #include "tubempc/sim/lqr_tube_check.hpp"
 
 using namespace tubempc;

@@ -4,6 +4,7 @@
 
 #include "quadrotor/bounder.hpp"
 #include "quadrotor/task.hpp"
+#include "tubempc/tube/auto_bounder.hpp"
 #include "tubempc/tube/heuristic_tube.hpp"
 
 using namespace tubempc;
@@ -142,4 +143,60 @@ TEST(Heuristics, DefaultTraceBounderGivesTheSmallerTubeOnTheTubeCheckPath) {
     trPQ[i++] = (task.Pdiag.asDiagonal() * ht.tube.Q(9)).trace();
   }
   EXPECT_LT(trPQ[0], trPQ[1]);
+}
+
+namespace {
+// x1 decays at 0.2 whatever the input does (G moves x2 only): a slow uncontrollable mode, like
+// a chemostat's mass balance. x2 carries the nonlinearity.
+struct SlowMode {
+  static constexpr int nx = 2, nu = 1, nw = 2;
+  static constexpr const char* kName = "slow-mode";
+  SlowMode() {
+    sys.G << 0.0, 1.0;
+    sys.U.lo << -5.0;
+    sys.U.hi << 5.0;
+    sys.W.q.setZero();
+    sys.W.Q = 1e-2 * Mat<2, 2>::Identity();
+  }
+  template <class T>
+  void f(const Vec<nx, T>& x, const Vec<nw, T>& w, Vec<nx, T>& out) const {
+    using std::sin;
+    out(0) = -0.2 * x(0) + w(0);
+    out(1) = x(0) - 0.5 * sin(x(1)) + w(1);
+  }
+  const SystemData<nx, nu, nw>& system() const { return sys; }
+  SystemData<nx, nu, nw> sys;
+};
+}  // namespace
+
+// The heuristic's shift (1/2)(1/lambda + 1/kappa) at a small start tube is far above the slow
+// mode's rate 0.2, so A_hat is not stabilisable there and the CARE has no solution; the
+// heuristic raises lambda and kappa until it is, and the tube it builds is finite and stays
+// positive definite. With caps too low for that it still fails, as it must.
+TEST(Heuristics, ASlowUncontrollableModeGetsMultipliersItsCareCanSolve) {
+  const SlowMode m;
+  const AutoBounder<SlowMode> b(m);
+  const TubeDynamics<SlowMode, AutoBounder<SlowMode>> dyn(m, b);
+  const Vec<2> x0(0.5, 0.0);
+  Mat<2, 2> A, B;
+  linearize(m, x0, m.sys.W.q, A, B);
+  const HeuristicOptions o;
+  const Mat<2, 2> Q0 = 1e-4 * Mat<2, 2>::Identity();
+  const double lambda0 = heuristicLambda<2, 2>(B, m.sys.W.Q, Q0, o);
+  Mat<1, 2> Kt;
+  ASSERT_NE((riccatiGain<2, 1>(A, m.sys.G, riccatiShift(lambda0, o.kappaMax), Kt)), CareStatus::Ok)
+      << "the case under test: the unmodified heuristic shift leaves A_hat unstabilisable";
+  auto centre = [](int, const Vec<2>&) { return Vec<1>::Zero().eval(); };
+  const auto ht = buildHeuristicTube(dyn, x0, 1e-4, 10, 0.5, 5, centre);
+  ASSERT_EQ(ht.status, HeuristicStatus::Ok) << to_string(ht.status);
+  for (int k = 0; k < 10; ++k) {
+    EXPECT_LT(riccatiShift(ht.info[k].lambda, ht.info[k].kappa), 0.2) << "interval " << k;
+    EXPECT_TRUE(ht.info[k].hurwitzScaled) << "interval " << k;
+    for (int s = 0; s <= 5; ++s)
+      EXPECT_TRUE(isPositiveDefinite<2>(ht.tube.Q(k * 5 + s))) << k << " " << s;
+  }
+  HeuristicOptions capped;
+  capped.lambdaMax = capped.kappaMax = 1.0;  // shift >= 1: never below the mode's rate
+  EXPECT_EQ(buildHeuristicTube(dyn, x0, 1e-4, 10, 0.5, 5, centre, capped).status,
+            HeuristicStatus::RiccatiFailed);
 }

@@ -13,7 +13,7 @@
 #include "quadrotor/from_config.hpp"
 #include "quadrotor/instances.hpp"  // the shared instances
 #include "test_util.hpp"
-#include "tubempc/config/load_scenario.hpp"
+#include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/control/tube_init.hpp"
 #include "tubempc/core/ellipsoid.hpp"
 #include "tubempc/tube/sym_pack.hpp"

@@ -103,9 +103,8 @@ void choleskySolve(const Mat<N, N>& L, Mat<N, K>& B) {
     }
   }
   // Backward over all K columns at once: their dependency chains (a sum and a division per
-  // entry) interleave, so the columns no longer wait for each other (prepareFeedback of the
-  // quadrotor about 0.4 -> 0.3 us, a few more instructions); each entry's sum in the order
-  // i = k + 1, ..., N - 1 as before.
+  // entry) interleave, so the columns no longer wait for each other (a few more
+  // instructions, less time); each entry's sum in the order i = k + 1, ..., N - 1 as before.
 #pragma GCC unroll 16
   for (int k = N - 1; k >= 0; --k) {
     double s[K];

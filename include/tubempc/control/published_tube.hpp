@@ -21,7 +21,7 @@ namespace tubempc {
 
 /// Samples a PublishedTube holds: `intervals` of `perInterval` segments, then a tail whose
 /// first interval is on that grid and the others of `tailPerInterval` segments (the
-/// constructor's capacity; config/resource_limits.cpp estimates memory with it, in doubles
+/// constructor's capacity; src/sim/memory_estimate.cpp estimates memory with it, in doubles
 /// so that an absurd configuration's count cannot overflow).
 template <class T>
 constexpr T publishedTubeSamples(T intervals, T perInterval, T tailIntervals, T tailPerInterval) {
@@ -43,7 +43,6 @@ class PublishedTube {
     gainModel_ = model;
     gainFn_ = fn;
   }
-  bool stateGain() const { return gainFn_ != nullptr; }
 
   PublishedTube() = default;
   /// Room for `intervals` hold intervals of `perInterval` grid segments each, followed by
@@ -162,26 +161,7 @@ class PublishedTube {
   }
 
   /// The linearly interpolated sample at absolute time t (clamped to the covered range).
-  void at(double t, Sample& out) const {
-    if (!valid()) {
-      out = Sample{};
-      return;
-    }
-    if (inTerminal(t)) {
-      out = term_;
-      return;
-    }
-    int k, j;
-    double th;
-    locate(t, k, j, th);
-    const Sample& a = s_[index(k, j)];
-    const Sample& b = s_[index(k, j + 1)];
-    out.q = a.q + th * (b.q - a.q);
-    out.ux = a.ux + th * (b.ux - a.ux);
-    out.M = a.M + th * (b.M - a.M);
-    out.GtQinv = a.GtQinv + th * (b.GtQinv - a.GtQinv);
-    out.zeroTol = std::max(a.zeroTol, b.zeroTol);
-  }
+  void at(double t, Sample& out) const { interpolate(t, out, nullptr); }
 
   /// (x - q)^T Q^-1 (x - q) of the interpolated tube at absolute time t (<= 1: inside), with
   /// g = Q^-1 (x - q); +inf (and g = 0) when the interpolated Q is not positive definite.
@@ -236,11 +216,35 @@ class PublishedTube {
     Vec<NX> g;
     if (recovering(t) && setRatio(x, g) <= 1.0) return muWithGain<NX, NU>(term_, x, g, Gx, u);
     if (inTerminal(t)) return muWithGain<NX, NU>(term_, Qterm_, x, Gx, u);
-    at(t, scratch);
-    Vec<NX> q;
     Mat<NX, NX> Q;
-    tubeAt(t, q, Q);
+    interpolate(t, scratch, &Q);
     return muWithGain<NX, NU>(scratch, Q, x, Gx, u);
+  }
+
+  // at(), and with Q also the interpolated shape, from one locate().
+  void interpolate(double t, Sample& out, Mat<NX, NX>* Q) const {
+    if (!valid()) {
+      out = Sample{};
+      if (Q) Q->setZero();
+      return;
+    }
+    if (inTerminal(t)) {
+      out = term_;
+      if (Q) *Q = Qterm_;
+      return;
+    }
+    int k, j;
+    double th;
+    locate(t, k, j, th);
+    const std::size_t i = index(k, j);
+    const Sample& a = s_[i];
+    const Sample& b = s_[i + 1];
+    out.q = a.q + th * (b.q - a.q);
+    out.ux = a.ux + th * (b.ux - a.ux);
+    out.M = a.M + th * (b.M - a.M);
+    out.GtQinv = a.GtQinv + th * (b.GtQinv - a.GtQinv);
+    out.zeroTol = std::max(a.zeroTol, b.zeroTol);
+    if (Q) *Q = Q_[i] + th * (Q_[i + 1] - Q_[i]);
   }
 
   // An empty buffer (never certified, valid() false) has no samples: callers get zeros, a

@@ -1,4 +1,4 @@
-// Certification before publishing (method section 5, issue 4): the RTI's linearised prediction
+// Certification before publishing (method section 5): the RTI's linearised prediction
 // is not the tube, so the tube is re-integrated from (x_hat, eps I) with the controls the RTI
 // returned, by RK4 on a grid of m steps per hold interval (h = dt / m, 1 ms by default), and
 // checked on that grid together with the linear interpolation the low level uses in between

@@ -77,9 +77,9 @@ inline RtiOptions tubeSqpOptions() {
   return o;
 }
 
-/// The start SQP of the controller: tubeSqpOptions() with a trust radius of 0.03. Measured on
-/// the quadrotor with terminal ingredients: radius 0.3 or 0.1 steps into a linearisation
-/// whose QP is infeasible within 15 iterations; 0.03 descends for 200.
+/// The start SQP of the controller: tubeSqpOptions() with a trust radius of 0.03. On the
+/// quadrotor with terminal ingredients a radius ten times larger steps into a linearisation
+/// whose QP is infeasible within a few iterations; 0.03 keeps descending.
 inline RtiOptions tubeStartSqpOptions() {
   RtiOptions o = tubeSqpOptions();
   o.trustRadius = 0.03;
@@ -192,8 +192,8 @@ class TubeController {
     // Fixed anchors of the regularisation (method section 7): (lambda, kappa, K) at the
     // heuristic values of method section 4 along the start trajectory, the centre inputs at
     // u_ref. A proximal term (the last solution as reference) lets the gains drift: on the
-    // quadrotor at hover |K| fell by 3 % in 10 s, the tube grew, and the backup tail's (7)
-    // failed certification from t = 16 s on (docs/handover.md, "Long runs").
+    // quadrotor at hover |K| kept falling, the tube grew, and in long flights the backup
+    // tail's (7) failed certification (docs/handover.md, "Long runs").
     for (int k = 0; k < ocp_.dims().N; ++k) {
       ref_ = ocp_.reference(k);
       ref_.segment(Dyn::Layout::kUx, nu) = ocp_.settings().uref;
@@ -399,8 +399,8 @@ class TubeController {
   // heuristics at each interval's start (or fixed). Where the ODE is undefined (the bounder's
   // domain left, Q no longer finite) the last defined Q is held to the end: the centre problem
   // still steers away from the constraints that node saw, and certification judges the tube.
-  // Measured on the CSTR (10 runs): failing the RTI there instead left 40 of 400 samples on
-  // the previous plan, each of which then failed certification.
+  // Failing the RTI there instead left the CSTR's samples on the previous plan, each of
+  // which then failed certification.
   bool propagate() {
     packTubeControls();
     const int N = ocp_.dims().N, S = ocp_.dims().steps;

@@ -135,11 +135,14 @@ void fieldJacobianX(const M& m, const Vec<M::nx, T>& x, const Vec<M::nu, T>& u,
 template <InputAffineModel M>
 void linearizeField(const M& m, const Vec<M::nx>& x, const Vec<M::nu>& u, const Vec<M::nw>& w,
                     Mat<M::nx, M::nx>& A, Mat<M::nx, M::nw>& B, Mat<M::nx, M::nu>& G) {
-  linearize(m, x, w, A, B);
-  inputGain<M, double>(m, x, G);
   if constexpr (StateInputGain<M>) {
+    disturbanceJacobian<M, double>(m, x, w, B);
     Vec<M::nx> fx;
     fieldJacobianX<M, double>(m, x, u, w, A, G, fx);
+  } else {
+    (void)u;
+    linearize(m, x, w, A, B);
+    G = m.system().G;
   }
 }
 

@@ -63,13 +63,18 @@ using SystemOf = SystemData<M::nx, M::nu, M::nw>;
 /// A model whose input gain depends on the state, x' = f(x, w) + G(x) u (method section 11),
 /// generic in the scalar type like f:
 ///   template <class T> void inputGain(const Vec<nx,T>& x, Mat<nx,nu,T>& G) const;
-/// Its SystemData::G must be zero (checkStateGain). A model without it has the constant G of
-/// its SystemData, the fast special case known at compile time.
+/// Its SystemData::G must be zero (checkStateGain, called where a tube or an OCP is built). A
+/// model without it has the constant G of its SystemData, the fast special case known at
+/// compile time.
 template <class M>
 concept StateInputGain = InputAffineModel<M> &&
     requires(const M& m, const Vec<M::nx>& x, Mat<M::nx, M::nu>& G) {
   m.template inputGain<double>(x, G);
 };
+
+/// Throws InvalidInput when a StateInputGain model's SystemData::G is not zero.
+template <InputAffineModel M>
+void checkStateGain(const M& m);
 
 /// G(x) of any model: the model's inputGain, or its constant G.
 template <InputAffineModel M, class T>

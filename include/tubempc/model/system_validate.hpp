@@ -66,4 +66,13 @@ void validate(const SystemData<NX, NU, NW>& s, const std::string& who) {
   detail::requireSymmetricPsd(s.W.Q, who + ".W.Q", false);
 }
 
+template <InputAffineModel M>
+void checkStateGain(const M& m) {
+  if constexpr (StateInputGain<M>)
+    if (m.system().G.cwiseAbs().maxCoeff() != 0.0)
+      throw InvalidInput(std::string(M::kName) +
+                         ".G: a model with inputGain(x) must leave SystemData::G zero (its "
+                         "G(x) is the input gain; a nonzero G would be ignored)");
+}
+
 }  // namespace tubempc

@@ -51,6 +51,7 @@ class CeOcp {
   static constexpr int nx = M::nx, nu = M::nu, nw = M::nw;
 
   CeOcp(const M& model, const CeOcpSettings& s) : m_(model), s_(s) {
+    checkStateGain(m_);
     const auto& sys = m_.system();
     auto need = [](const VecX& v, int n, const char* name) {
       if (v.size() != n)

@@ -2,7 +2,7 @@
 // derived once from the problem's OcpDims), options (rti_options.hpp), memory (RtiMemory: what
 // one RTI hands the next) and workspace (RtiWorkspace: what one RTI recomputes from scratch).
 // Both are sized here, at construction, and nowhere else; rtiDoubles() counts what they hold,
-// for the memory estimate of a run (config/resource_limits.hpp) and for the test that keeps the
+// for the memory estimate of a run (sim/memory_estimate.hpp) and for the test that keeps the
 // count equal to what the constructors allocate (tests/rti).
 #pragma once
 #include <algorithm>

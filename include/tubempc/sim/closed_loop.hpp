@@ -1,4 +1,4 @@
-// Deterministic closed-loop simulation on a simulated clock (issue 4): the plant is integrated
+// Deterministic closed-loop simulation on a simulated clock: the plant is integrated
 // by RK4 at the fine period with the input and the disturbance held over each fine step.
 //   tube MPC: every MPC period the high level runs TubeController::update from the measured
 //     state; the certified tube starts `delay` later from an initial set that holds the state

@@ -1,11 +1,11 @@
 // `tubempc invariant` for any model (docs/invariant.md): the robust invariant set at task.xref
 // with the model's bounder, its double-precision check, and the simulation from its boundary
 // under adversarial disturbances, held in plain (dynamic-size) types so that a model's entry
-// (config/model_registry.hpp) can return it. Set-up code: allocates.
+// (scenario/model_registry.hpp) can return it. Set-up code: allocates.
 #pragma once
-#include "tubempc/config/controller_settings.hpp"
 #include "tubempc/core/timer.hpp"
 #include "tubempc/model/derivatives.hpp"
+#include "tubempc/scenario/controller_settings.hpp"
 #include "tubempc/sim/invariant_sim.hpp"
 
 namespace tubempc {
@@ -27,7 +27,7 @@ struct InvariantReport {
   /// adversarial disturbance chatters on the boundary, an O(h^2) error), +inf when the excess
   /// does not shrink with h. <= a tolerance: the set holds in the simulation.
   double simExcess = INFINITY;
-  /// The model's stored set (config/stored_invariant_set.hpp): "verified" when controllers of
+  /// The model's stored set (scenario/stored_invariant_set.hpp): "verified" when controllers of
   /// this scenario use it instead of the search, else why not.
   std::string storedSet;
 };

@@ -1,6 +1,6 @@
 // The real-time mode of a scenario (`tubempc realtime`, docs/realtime.md): the tube controller's
 // two levels on two threads in wall-clock time with a simulated plant, for any registered model
-// (its entry's `realtime`, config/model_registry.hpp; the body is sim/realtime_runner.hpp).
+// (its entry's `realtime`, scenario/model_registry.hpp; the body is sim/realtime_runner.hpp).
 #pragma once
 #include <array>
 

@@ -12,10 +12,10 @@
 #include <cstdint>
 #include <utility>
 
-#include "tubempc/config/controller_settings.hpp"
 #include "tubempc/control/seqlock.hpp"
 #include "tubempc/control/tube_controller.hpp"
 #include "tubempc/control/tube_init.hpp"
+#include "tubempc/scenario/controller_settings.hpp"
 #include "tubempc/sim/realtime_run.hpp"
 
 namespace tubempc {

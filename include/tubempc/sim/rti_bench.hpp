@@ -10,10 +10,10 @@
 #include <utility>
 #include <vector>
 
-#include "tubempc/config/controller_settings.hpp"
 #include "tubempc/control/tube_controller.hpp"
 #include "tubempc/control/tube_init.hpp"
 #include "tubempc/core/error.hpp"
+#include "tubempc/scenario/controller_settings.hpp"
 #include "tubempc/sim/disturbance.hpp"
 #include "tubempc/sim/plant.hpp"
 

@@ -14,8 +14,8 @@
 #include <string>
 #include <vector>
 
-#include "tubempc/config/scenario.hpp"
 #include "tubempc/rti/rti_options.hpp"
+#include "tubempc/scenario/scenario.hpp"
 
 namespace tubempc {
 
@@ -52,10 +52,5 @@ class ScenarioController {
   /// published one, interpolated as the law interpolates them.
   virtual void tubeAt(double t, bool published, VecX& q, MatXX& Q) const = 0;
 };
-
-/// The controller `kind` ("ce" or "tube") of the scenario, initialised from task.x0; the tube
-/// controller's active tube is the certified start tube. Throws InvalidInput.
-std::unique_ptr<ScenarioController> makeController(const ScenarioConfig& cfg,
-                                                   const std::string& kind);
 
 }  // namespace tubempc

@@ -7,7 +7,7 @@
 #include <memory>
 #include <string>
 
-#include "tubempc/config/controller_settings.hpp"
+#include "tubempc/scenario/controller_settings.hpp"
 #include "tubempc/sim/scenario_controller.hpp"
 
 namespace tubempc {

@@ -8,8 +8,8 @@
 #include <utility>
 #include <vector>
 
-#include "tubempc/config/scenario.hpp"
 #include "tubempc/core/stats.hpp"
+#include "tubempc/scenario/scenario.hpp"
 #include "tubempc/sim/closed_loop.hpp"
 #include "tubempc/sim/run_digest.hpp"
 
@@ -59,8 +59,5 @@ inline std::pair<int, int> shardRuns(int runs, int shard, int shards) {
 inline int recordedRuns(int runs, int recordRuns) {
   return std::min(std::max(0, recordRuns), runs);
 }
-
-/// Throws InvalidInput for a config the model cannot run (unknown model, infeasible start).
-ScenarioResult runScenario(const ScenarioConfig& cfg, const ScenarioRunOptions& opt);
 
 }  // namespace tubempc

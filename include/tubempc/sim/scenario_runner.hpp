@@ -10,8 +10,8 @@
 #include <random>
 #include <thread>
 
-#include "tubempc/config/controller_settings.hpp"
 #include "tubempc/core/ellipsoid.hpp"
+#include "tubempc/scenario/controller_settings.hpp"
 #include "tubempc/sim/scenario_run.hpp"
 
 namespace tubempc {

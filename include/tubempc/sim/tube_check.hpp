@@ -1,10 +1,9 @@
-// Monte Carlo check of a tube's robust forward invariance (issue: tube-check). The tube
-// (q, Q) is integrated on the fine grid of the plant with its piecewise-constant
-// controls; N true trajectories of x' = f(x, w) + G mu(t, x) start inside E(q0, Q0)
-// and are driven by disturbances in W (uniform, boundary, adversarial). Both the plant
-// and the tube use RK4 at the same fine step with mu and w held over a step (the
-// low-level zero-order hold), so the ratio (x - q)^T Q^-1 (x - q) measures invariance
-// and not integration error.
+// Monte Carlo check of a tube's robust forward invariance (`tubempc tube-check`, docs/tube.md). The
+// tube (q, Q) is integrated on the fine grid of the plant with its piecewise-constant controls; N
+// true trajectories of x' = f(x, w) + G mu(t, x) start inside E(q0, Q0) and are driven by
+// disturbances in W (uniform, boundary, adversarial). Both the plant and the tube use RK4 at the
+// same fine step with mu and w held over a step (the low-level zero-order hold), so the ratio (x -
+// q)^T Q^-1 (x - q) measures invariance and not integration error.
 #pragma once
 #include <algorithm>
 #include <cmath>

@@ -46,8 +46,7 @@
 // Dual turns every constant of f into a full nested dual and multiplies it out (9 interval
 // products to scale by g), and carries d/dz_j twice when j = k. The jet skips its structurally
 // zero parts, scales by constants directly, uses a^2 (not a * a) for j = k, and encloses tan'',
-// 1/x'' and log'' by their monotone or square forms. Measured on the quadrotor (K = 4, with
-// the grouping above): omega<double> 7.6 -> 1.5 us, omega<Dual<double, 4>> 23 -> 6 us.
+// 1/x'' and log'' by their monotone or square forms, several times faster (docs/bounder.md).
 //
 // The scalar type. omega<T> runs with T = double, T = Dual<double, C> and the tube Jacobian's
 // dependency tracer (tube/tube_jacobian.hpp): the interval ends are of type T, every branch
@@ -729,14 +728,11 @@ class AutoBounder {
   // f(x, w), plus G(x) u for a StateInputGain model: fe of the file comment.
   template <class S>
   void field(const Vec<nx, S>& x, const Vec<nw, S>& w, const Vec<nu, S>& u, Vec<nx, S>& out) const {
-    model_.template f<S>(x, w, out);
     if constexpr (ne > 0) {
-      Mat<nx, nu, S> G;
-      model_.template inputGain<S>(x, G);
-      for (int i = 0; i < nx; ++i)
-        for (int l = 0; l < nu; ++l) out(i) += G(i, l) * u(l);
+      fieldRhs<M, S>(model_, x, u, w, out);
     } else {
       (void)u;
+      model_.template f<S>(x, w, out);
     }
   }
 

@@ -8,6 +8,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "tubempc/model/derivatives.hpp"
 #include "tubempc/tube/heuristics.hpp"
 #include "tubempc/tube/tube_trajectory.hpp"
 
@@ -77,16 +78,10 @@ HeuristicTube<Dyn> buildHeuristicTube(const Dyn& dyn, const Vec<Dyn::nx>& x0, do
     Vec<Dyn::nz>* nodes = &tr.z[k * steps];
     const Vec<nx> q0 = tr.q(k * steps);
     const Vec<nu> ux = centreInput(k, q0);
-    Mat<nx, nx> A;
+    Mat<nx, nx> A;  // with a G(x): A_u of method section 11
     Mat<nx, nw> B;
-    linearize(dyn.model(), q0, sys.W.q, A, B);
-    Mat<nx, nu> G;  // G(q0); with a G(x) also A = A_u of method section 11
-    dyn.template gain<double>(q0, G);
-    if constexpr (Dyn::kStateGain) {
-      Vec<nx> fx;
-      fieldJacobianX<typename std::decay_t<decltype(dyn.model())>, double>(dyn.model(), q0, ux,
-                                                                           sys.W.q, A, G, fx);
-    }
+    Mat<nx, nu> G;  // G(q0)
+    linearizeField(dyn.model(), q0, ux, sys.W.q, A, B, G);
     HeuristicInterval hi;
     Mat<nu, nx> Kt;
     // Evaluate lambda and kappa first at the interval start, then (lambdaPasses times) at
@@ -100,6 +95,8 @@ HeuristicTube<Dyn> buildHeuristicTube(const Dyn& dyn, const Vec<Dyn::nx>& x0, do
         return fail(HeuristicStatus::BounderInvalid, k);
       hi.lambda = heuristicLambda<nx, nw>(B, sys.W.Q, Qeval, opt);
       hi.kappa = heuristicKappa<nx>(Om, Qeval, opt);
+      if (!stabilisableShift<nx, nu>(A, G, opt, hi.lambda, hi.kappa))
+        return fail(HeuristicStatus::RiccatiFailed, k);
       const double shift = riccatiShift(hi.lambda, hi.kappa);
       if (riccatiGain<nx, nu>(A, G, shift, Kt) != CareStatus::Ok)
         return fail(HeuristicStatus::RiccatiFailed, k);

@@ -4,6 +4,8 @@
 //   Kt     = G^T P_r,  A_hat^T P_r + P_r A_hat - P_r G G^T P_r + I = 0,
 //            A_hat = A + (1/2)(1/kappa + 1/lambda) I     (Fix of method section 4: standard CARE)
 //   alpha  = min_i min(hi_i - u_x,i, u_x,i - lo_i) / sqrt(Kt_i Q Kt_i^T),  K = alpha Kt
+// Where the shift leaves A_hat unstabilisable (a slow mode G cannot move), lambda and kappa are
+// raised first (stabilisableShift).
 #pragma once
 #include <Eigen/Cholesky>
 #include <algorithm>
@@ -23,6 +25,10 @@ struct HeuristicOptions {
   double alphaMax = 1.0;      ///< alpha <= this: never amplify the Riccati gain
   int alphaIterations = 40;   ///< fixed-point passes of the alpha search per interval
   int lambdaPasses = 2;       ///< passes that re-evaluate lambda, kappa at the interval end
+  /// Where the shift leaves A_hat unstabilisable (stabilisableShift): the shift is lowered to
+  /// this fraction of the largest one the CARE solves, found in this many bisections.
+  double shiftSafety = 0.8;
+  int shiftBisections = 30;
 };
 
 /// Cholesky succeeds (Q symmetric positive definite to working precision).
@@ -65,6 +71,40 @@ CareStatus riccatiGain(const Mat<NX, NX>& A, const Mat<NX, NU>& G, double shift,
 /// The shift (1/2)(1/kappa + 1/lambda) of A_hat.
 inline double riccatiShift(double lambda, double kappa) {
   return 0.5 * (1.0 / kappa + 1.0 / lambda);
+}
+
+/// A mode that G cannot move (uncontrollable, stable at a rate r) leaves A_hat = A + shift I
+/// stabilisable only while shift < r: above it the CARE has no stabilising solution, and the
+/// tube grows along that mode. Where the heuristic shift is too large, this raises lambda and
+/// kappa by one factor (the other alone where one reaches its cap) until the shift is
+/// opt.shiftSafety of the largest shift the CARE still solves (found by bisection); any positive
+/// multipliers give a valid tube (method section 2), and these are only the start guess (method
+/// section 4). Returns false when no shift does (A itself is not stabilisable) or the caps stop it.
+template <int NX, int NU>
+bool stabilisableShift(const Mat<NX, NX>& A, const Mat<NX, NU>& G, const HeuristicOptions& opt,
+                       double& lambda, double& kappa) {
+  Mat<NU, NX> Kt;
+  const double shift = riccatiShift(lambda, kappa);
+  if (riccatiGain<NX, NU>(A, G, shift, Kt) == CareStatus::Ok) return true;
+  if (riccatiGain<NX, NU>(A, G, 0.0, Kt) != CareStatus::Ok) return false;
+  double lo = 0.0, hi = shift;  // the CARE solves at lo, not at hi
+  for (int it = 0; it < opt.shiftBisections; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (riccatiGain<NX, NU>(A, G, mid, Kt) == CareStatus::Ok ? lo : hi) = mid;
+  }
+  const double target = opt.shiftSafety * lo;
+  if (!(target > 0.0)) return false;
+  const double c = shift / target;
+  lambda = std::min(lambda * c, opt.lambdaMax);
+  kappa = std::min(kappa * c, opt.kappaMax);
+  // Where one of them is at its cap, the other carries the rest of the reduction.
+  if (riccatiShift(lambda, kappa) > target) {
+    if (kappa >= opt.kappaMax && 2.0 * target > 1.0 / kappa)
+      lambda = std::min(1.0 / (2.0 * target - 1.0 / kappa), opt.lambdaMax);
+    else if (lambda >= opt.lambdaMax && 2.0 * target > 1.0 / lambda)
+      kappa = std::min(1.0 / (2.0 * target - 1.0 / lambda), opt.kappaMax);
+  }
+  return riccatiShift(lambda, kappa) <= target * (1.0 + 1e-12);
 }
 
 /// The largest alpha with u_x +- alpha sqrt(Kt_i Q Kt_i^T) inside [lo, hi] (method (7)).

@@ -97,7 +97,7 @@ struct InvariantSet {
   InvariantCheck check;
   int lmis = 0;         ///< LMIs solved
   int verified = 0;     ///< of which passed checkInvariantSet
-  bool stored = false;  ///< taken from the model's stored set (config/stored_invariant_set.hpp)
+  bool stored = false;  ///< taken from the model's stored set (scenario/stored_invariant_set.hpp)
 };
 
 /// u_ref holds x_ref at rest: f(x_ref, q_w) + G(x_ref) u_ref = 0 to 1e-9 (1 + |f|).

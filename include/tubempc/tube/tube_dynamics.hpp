@@ -80,6 +80,7 @@ class TubeDynamics {
 
   TubeDynamics(const M& model, const Bounder& bounder)
       : model_(model), bounder_(bounder), lin_(model_) {
+    checkStateGain(model_);
     const auto& G = model_.system().G;
     for (int l = 0; l < nu; ++l)
       for (int r = 0; r < nx; ++r)
@@ -154,11 +155,11 @@ class TubeDynamics {
     const Vec<nw, T> qw = model_.system().W.q.template cast<T>();
     if constexpr (kStateGain) {
       fieldRhs<M, T>(model_, q, ux, qw, qdot);
-      return;
+    } else {
+      Vec<nx, T> fx;
+      model_.template f<T>(q, qw, fx);
+      centreRate<T>(fx, ux.data(), qdot.data());
     }
-    Vec<nx, T> fx;
-    model_.template f<T>(q, qw, fx);
-    centreRate<T>(fx, ux.data(), qdot.data());
   }
 
   /// The tube ODE z' = F(z, v) on packed states. Returns false where Phi is undefined.

@@ -9,11 +9,11 @@
 #include <string>
 #include <vector>
 
-#include "tubempc/config/controller_settings.hpp"
 #include "tubempc/control/tube_controller.hpp"
 #include "tubempc/control/tube_init.hpp"
 #include "tubempc/core/error.hpp"
 #include "tubempc/core/timer.hpp"
+#include "tubempc/scenario/controller_settings.hpp"
 #include "tubempc/validate/ipopt_ocp.hpp"
 
 namespace tubempc {

@@ -1,5 +1,5 @@
 // The model-independent parts of the controllers' settings.
-#include "tubempc/config/controller_settings.hpp"
+#include "tubempc/scenario/controller_settings.hpp"
 
 namespace tubempc {
 

@@ -1,8 +1,8 @@
-// The commands of a model's entry (config/model_registry.hpp) over the generic code, so that an
+// The commands of a model's entry (scenario/model_registry.hpp) over the generic code, so that an
 // entry names its model once: AutoCommands<M, P> builds the model M from its parameters P
 // (ScenarioConfig::model.params) and runs each command with the automatic bounder.
 #pragma once
-#include "tubempc/config/model_registry.hpp"
+#include "tubempc/scenario/model_registry.hpp"
 #include "tubempc/sim/invariant_report.hpp"
 #include "tubempc/sim/lqr_tube_check.hpp"
 #include "tubempc/sim/realtime_runner.hpp"

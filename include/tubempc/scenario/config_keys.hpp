@@ -1,18 +1,18 @@
 // The scenario keys as data: the key tables of docs/config.md, generated from the key
-// definitions (src/config/config_keys.cpp, one entry per key), and the checks that keep the docs
+// definitions (src/scenario/config_keys.cpp, one entry per key), and the checks that keep the docs
 // and examples/quadrotor.toml in step with them (tests/config/config_docs_test.cpp).
 #pragma once
 #include <string>
 #include <string_view>
 #include <vector>
 
-#include "tubempc/config/scenario.hpp"
+#include "tubempc/scenario/scenario.hpp"
 
 namespace tubempc {
 
 /// The key tables of docs/config.md: the TOML tables of the model-independent keys in file order,
 /// "" (the top level), "model" (only `name`), ..., "tube.braking", "sim"; then the [model] table
-/// of each registered model, "model: <name>" (config/model_registry.hpp).
+/// of each registered model, "model: <name>" (scenario/model_registry.hpp).
 std::vector<std::string> configTables();
 
 /// Every key of a scenario for `model`, dotted ("scenario", "model.d0", "tube.braking.points"),

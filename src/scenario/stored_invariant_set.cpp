@@ -1,4 +1,4 @@
-#include "tubempc/config/stored_invariant_set.hpp"
+#include "tubempc/scenario/stored_invariant_set.hpp"
 
 #include <cmath>
 #include <nlohmann/json.hpp>

@@ -1,10 +1,10 @@
 // The definition of a scenario key and the code derived from the definitions (internal to
-// src/config/). Every key of docs/config.md is one `Key` in src/config/config_keys.cpp: its
+// src/scenario/). Every key of docs/config.md is one `Key` in src/scenario/config_keys.cpp: its
 // name, where it lives in ScenarioConfig (its type follows from the member's, its default is the
-// member's initialiser in include/tubempc/config/scenario.hpp), its valid range, unit and doc.
+// member's initialiser in include/tubempc/scenario/scenario.hpp), its valid range, unit and doc.
 // Parsing, the per-key range checks, unknown-key detection, toToml and the key tables of
 // docs/config.md all read these definitions; the checks that involve several keys stay explicit
-// code in validateScenario (src/config/load_scenario.cpp).
+// code in validateScenario (src/compose/load_scenario.cpp).
 #pragma once
 #include <cstdint>
 #include <string>
@@ -12,7 +12,7 @@
 #include <variant>
 #include <vector>
 
-#include "tubempc/config/scenario.hpp"
+#include "tubempc/scenario/scenario.hpp"
 
 namespace tubempc::keys {
 
@@ -129,7 +129,7 @@ struct Table {
 };
 
 /// The model-independent keys, table by table in the order of toToml and docs/config.md
-/// (src/config/config_keys.cpp); the [model] table holds only `name`.
+/// (src/scenario/config_keys.cpp); the [model] table holds only `name`.
 const std::vector<Table>& commonDefinitions();
 
 /// Every key of a scenario for `model`: the common ones with the model's parameters appended

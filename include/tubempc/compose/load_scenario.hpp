@@ -7,7 +7,7 @@
 #include <string>
 #include <string_view>
 
-#include "tubempc/config/scenario.hpp"
+#include "tubempc/scenario/scenario.hpp"
 
 namespace tubempc {
 

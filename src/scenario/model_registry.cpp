@@ -1,12 +1,12 @@
 // Looking up a registered model, and what the outputs say about it.
-#include "tubempc/config/model_registry.hpp"
+#include "tubempc/scenario/model_registry.hpp"
 
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
 
-#include "tubempc/config/model_folder.hpp"
 #include "tubempc/core/error.hpp"
+#include "tubempc/scenario/model_folder.hpp"
 
 namespace tubempc {
 

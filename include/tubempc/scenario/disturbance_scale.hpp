@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "tubempc/config/scenario.hpp"
+#include "tubempc/scenario/scenario.hpp"
 
 namespace tubempc {
 

@@ -12,8 +12,8 @@
 #include <string_view>
 #include <vector>
 
-#include "tubempc/config/key_table.hpp"
 #include "tubempc/core/types.hpp"
+#include "tubempc/scenario/key_table.hpp"
 
 namespace tubempc {
 

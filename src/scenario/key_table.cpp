@@ -1,6 +1,6 @@
 // Everything derived from the key definitions (key_table.hpp): parsing, the per-key range
 // checks, unknown-key detection, writing TOML and the docs' key tables.
-#include "tubempc/config/key_table.hpp"
+#include "tubempc/scenario/key_table.hpp"
 
 #include <toml++/toml.h>
 
@@ -18,9 +18,9 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "tubempc/config/config_keys.hpp"
-#include "tubempc/config/model_registry.hpp"
 #include "tubempc/core/error.hpp"
+#include "tubempc/scenario/config_keys.hpp"
+#include "tubempc/scenario/model_registry.hpp"
 
 namespace tubempc::keys {
 
@@ -643,7 +643,7 @@ Block findBlock(std::string_view md, std::string_view table) {
 
 std::vector<Table> checkedDefinitions(std::vector<Table> tables) {
   const auto bad = [](const std::string& what, const std::string& problem) {
-    throw std::logic_error("key definitions (src/config/config_keys.cpp): " + what + ": " +
+    throw std::logic_error("key definitions (src/scenario/config_keys.cpp): " + what + ": " +
                            problem);
   };
   if (tables.empty() || !tables.front().name.empty()) bad("tables", "the top level comes first");

@@ -1,11 +1,15 @@
-// makeController (sim/scenario_controller.hpp): the model's entry builds it.
-#include "tubempc/sim/scenario_controller.hpp"
+// runScenario and makeController (compose/dispatch.hpp): the model's entry does the work.
+#include "tubempc/compose/dispatch.hpp"
 
-#include "tubempc/config/load_scenario.hpp"
-#include "tubempc/config/model_registry.hpp"
+#include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/core/error.hpp"
+#include "tubempc/scenario/model_registry.hpp"
 
 namespace tubempc {
+
+ScenarioResult runScenario(const ScenarioConfig& cfg, const ScenarioRunOptions& opt) {
+  return findModel(cfg.model.name).run(cfg, opt);
+}
 
 std::unique_ptr<ScenarioController> makeController(const ScenarioConfig& cfg,
                                                    const std::string& kind) {

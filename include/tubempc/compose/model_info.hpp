@@ -1,11 +1,11 @@
-// ModelInfo (config/model_registry.hpp) of a constructed model: its system data with the names,
+// ModelInfo (scenario/model_registry.hpp) of a constructed model: its system data with the names,
 // units and plot states its entry gives.
 #pragma once
 #include <utility>
 
-#include "tubempc/config/model_registry.hpp"
 #include "tubempc/core/error.hpp"
 #include "tubempc/model/system.hpp"
+#include "tubempc/scenario/model_registry.hpp"
 
 namespace tubempc {
 

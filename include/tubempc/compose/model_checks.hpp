@@ -3,9 +3,9 @@
 #pragma once
 #include <string>
 
-#include "tubempc/config/key_table.hpp"
 #include "tubempc/model/derivatives.hpp"
 #include "tubempc/model/equilibrium.hpp"
+#include "tubempc/scenario/key_table.hpp"
 
 namespace tubempc {
 

@@ -9,7 +9,7 @@
 #include <string>
 #include <string_view>
 
-#include "tubempc/config/scenario.hpp"
+#include "tubempc/scenario/scenario.hpp"
 #include "tubempc/tube/invariant_set.hpp"
 
 namespace tubempc {

@@ -1,8 +1,8 @@
 // Parsing and checking scenario files. The keys themselves, their types, ranges and docs are
-// defined once in src/config/config_keys.cpp; this file adds what involves several keys (the
+// defined once in src/scenario/config_keys.cpp; this file adds what involves several keys (the
 // cross-key checks, in validateScenario after every key's own range check) and the file
 // handling.
-#include "tubempc/config/load_scenario.hpp"
+#include "tubempc/compose/load_scenario.hpp"
 
 #include <algorithm>
 #include <array>
@@ -13,11 +13,11 @@
 #include <fstream>
 #include <sstream>
 
-#include "tubempc/config/key_table.hpp"
-#include "tubempc/config/model_registry.hpp"
-#include "tubempc/config/resource_limits.hpp"
 #include "tubempc/core/error.hpp"
 #include "tubempc/embedded.hpp"
+#include "tubempc/scenario/key_table.hpp"
+#include "tubempc/scenario/model_registry.hpp"
+#include "tubempc/sim/memory_estimate.hpp"
 
 namespace tubempc {
 
@@ -110,7 +110,7 @@ void validateScenario(const ScenarioConfig& c, const std::string& source) {
   } catch (const InvalidInput& e) {
     throw InvalidInput(source + ": " + e.what());
   }
-  // Every key's own range (src/config/config_keys.cpp), in definition order.
+  // Every key's own range (src/scenario/config_keys.cpp), in definition order.
   keys::checkKeys(c, source);
 
   // Then what involves several keys; each check may rely on every key being in its range.

@@ -1,13 +1,13 @@
-// W scaled through the model's tagged keys (config/disturbance_scale.hpp).
-#include "tubempc/config/disturbance_scale.hpp"
+// W scaled through the model's tagged keys (scenario/disturbance_scale.hpp).
+#include "tubempc/scenario/disturbance_scale.hpp"
 
 #include <cmath>
 #include <cstdio>
 #include <string>
 #include <variant>
 
-#include "tubempc/config/key_table.hpp"
 #include "tubempc/core/error.hpp"
+#include "tubempc/scenario/key_table.hpp"
 
 namespace tubempc {
 

@@ -3,7 +3,7 @@
 #pragma once
 #include <string_view>
 
-#include "tubempc/config/model_registry.hpp"
+#include "tubempc/scenario/model_registry.hpp"
 
 namespace tubempc {
 

@@ -4,7 +4,7 @@
 // controller safe); examples/quadrotor.toml spells the same values out, key by key.
 //
 // Each member below is one TOML key, defined (name, range, unit, doc) by its entry in
-// src/config/config_keys.cpp, which binds to the member; the member's initialiser is the
+// src/scenario/config_keys.cpp, which binds to the member; the member's initialiser is the
 // key's default. A member without an entry is not read, checked or written.
 #pragma once
 #include <any>
@@ -16,7 +16,7 @@
 
 namespace tubempc {
 
-/// The model: its registered name (config/model_registry.hpp) and its parameters, which the
+/// The model: its registered name (scenario/model_registry.hpp) and its parameters, which the
 /// model's entry defines as the [model] table's other keys (held type-erased so that the
 /// config names no model; read them with modelParams<P>).
 struct ModelConfig {
@@ -64,12 +64,12 @@ struct BrakingConfig {
   VecX input = (VecX(3) << -0.6 * M_PI / 9, 0.0, 9.8 / 0.91).finished();  ///< 0.6 lo1, hover
   double horizon = 3.0;                                                   ///< [s]
   int points = 30;       ///< constraint instants, evenly spaced in (0, horizon]
-  double margin = 0.25;  ///< [m] (measured: 0.05 left 3 % of the tubes' tails uncertifiable)
+  double margin = 0.25;  ///< [m] (smaller margins left some tubes' tails uncertifiable)
 };
 
 struct TubeConfig {
   bool enabled = true;
-  /// delay 0.02 s: 2.5x the largest latency `tubempc realtime` measures here (docs/realtime.md).
+  /// delay 0.02 s: well above the latency `tubempc realtime` measures (docs/realtime.md).
   LoopConfig loop{3, 6, 0.2, VecX::Constant(3, 1e-2), 0.2, 0.02, 2, true};
   std::string bounder = "trace";  ///< trace | volume | printed
   double eps = 1e-4;              ///< Q(0) = eps I

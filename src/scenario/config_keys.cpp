@@ -1,6 +1,6 @@
 // THE list of scenario keys (docs/config.md, "How keys are defined"). One entry per key: the
 // TOML name, the ScenarioConfig member it binds to (the member's type is the key's type, its
-// initialiser in include/tubempc/config/scenario.hpp the default), the valid range that the
+// initialiser in include/tubempc/scenario/scenario.hpp the default), the valid range that the
 // parser checks, the unit and the doc of the "meaning" column. `also` names the constraints
 // that involve other keys, checked by explicit code in validateScenario.
 //
@@ -9,8 +9,8 @@
 // examples/quadrotor.toml disagree with it.
 #include <cmath>
 
-#include "tubempc/config/key_table.hpp"
-#include "tubempc/config/resource_limits.hpp"
+#include "tubempc/scenario/key_table.hpp"
+#include "tubempc/scenario/resource_limits.hpp"
 
 namespace tubempc::keys {
 

@@ -1,17 +1,17 @@
-// The memory estimate of a run (include/tubempc/config/resource_limits.hpp). Each part mirrors
+// The memory estimate of a run (include/tubempc/sim/memory_estimate.hpp). Each part mirrors
 // what the code allocates: sim/scenario_runner.hpp (results, recorded rows, publication
 // buffers), rti/rti_memory.hpp and qp/ (solver workspaces), app/run_command.cpp (the summary's
 // copies of the timing samples).
-#include "tubempc/config/resource_limits.hpp"
+#include "tubempc/sim/memory_estimate.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <initializer_list>
 
-#include "tubempc/config/model_registry.hpp"
 #include "tubempc/core/error.hpp"
 #include "tubempc/rti/rti_memory.hpp"
+#include "tubempc/scenario/model_registry.hpp"
 #include "tubempc/sim/closed_loop.hpp"
 
 namespace tubempc {
@@ -152,8 +152,7 @@ std::vector<MemoryPart> estimateMemory(const ScenarioConfig& c, const MemoryShap
 
     // Two publication buffers per worker (active, back) beside the start tube and, while
     // setting up, the Fig. 3 tube; the realtime mode has six (its triple buffer, the start
-    // tube, the MPC thread's copy, the prototype). Measured (tube.certify_step = 1e-5, 74 MB
-    // per buffer): peak RSS 231 MB with 1 worker, 378 MB with 2.
+    // tube, the MPC thread's copy, the prototype).
     const double perInterval = std::round(l.dt / u.certifyStep);
     // The certified backup tail rides along, its first interval on the horizon's grid and the
     // others on their own coarser one (control/published_tube.hpp).

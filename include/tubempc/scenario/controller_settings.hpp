@@ -4,14 +4,14 @@
 #include <cmath>
 #include <string>
 
-#include "tubempc/config/scenario.hpp"
-#include "tubempc/config/stored_invariant_set.hpp"
 #include "tubempc/control/tube_controller.hpp"
 #include "tubempc/model/equilibrium.hpp"
 #include "tubempc/ocp/ce_ocp.hpp"
 #include "tubempc/ocp/terminal_ingredients.hpp"
 #include "tubempc/ocp/tube_ocp.hpp"
 #include "tubempc/rti/rti_options.hpp"
+#include "tubempc/scenario/scenario.hpp"
+#include "tubempc/scenario/stored_invariant_set.hpp"
 #include "tubempc/tube/invariant_set.hpp"
 
 namespace tubempc {
