@@ -73,6 +73,7 @@ set(TUBEMPC_SLOW_TESTS                                                    # Rele
     Doctor.PredictsADelayBelowTheLatencyAndRealtimeThenPublishesNothing  # 3 s
     Doctor.PredictsABackupSetNoTubeReaches                               # 3 s
     Doctor.AStartThatOnlyTheSetBlocksIsNotBlamedOnW                      # 1 s
+    Doctor.AStartTubeOfTheWrongSizeIsNamedWithTheEpsThatStarts           # 2 s
     ShardMerge.MergedShardsReportTheUnsplitRunsFirstEvents               # 1 s
     # Wall-clock runs of `tubempc realtime`: under the sanitizers the 20 us fast loop cannot
     # keep its period, and a starved fast loop really does let the plant leave its tube.

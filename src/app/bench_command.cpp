@@ -30,6 +30,15 @@ nlohmann::json rowJson(const RtiBenchRow& r) {
   j["infeasible_ends"] = r.infeasibleEnds;
   return j;
 }
+
+// ": step rejected 1, ..." for the statuses other than ok (what `--json`'s rti_status holds).
+std::string failedStatuses(const nlohmann::json& byStatus) {
+  std::string s;
+  for (const auto& [status, n] : byStatus.items())
+    if (status != to_string(RtiStatus::Ok))
+      s += (s.empty() ? ": " : ", ") + status + " " + std::to_string(n.get<int>());
+  return s;
+}
 }  // namespace
 
 int runBench(const BenchArgs& a, std::ostream& out) {
@@ -61,7 +70,8 @@ int runBench(const BenchArgs& a, std::ostream& out) {
       const auto& r = j[c];
       out << c << ": RTI median " << r["rti_us"]["median"].get<double>() << " us, p99 "
           << r["rti_us"]["p99"].get<double>() << ", max " << r["rti_us"]["max"].get<double>()
-          << " over " << r["rtis"] << " RTIs (" << r["failed_rtis"] << " failed); feedback median "
+          << " over " << r["rtis"] << " RTIs (" << r["failed_rtis"] << " failed"
+          << failedStatuses(r["rti_status"]) << "); feedback median "
           << r["feedback_us"]["median"].get<double>() << " us; integration "
           << r["phases_us"]["integration"].get<double>() << ", condensing "
           << r["phases_us"]["condensing"].get<double>() << ", QP "

@@ -17,6 +17,7 @@
 #include "tubempc/compose/dispatch.hpp"
 #include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/core/error.hpp"
+#include "tubempc/core/format.hpp"
 #include "tubempc/core/timer.hpp"
 #include "tubempc/scenario/disturbance_scale.hpp"
 #include "tubempc/scenario/model_registry.hpp"
@@ -33,12 +34,6 @@ struct Finding {
   std::string check, status, message;  ///< status: ok | warn | fail
 };
 
-std::string fmt(double v, int digits = 3) {
-  std::ostringstream o;
-  o << std::setprecision(digits) << v;
-  return o.str();
-}
-
 std::string joined(const std::vector<std::string>& v) {
   std::string s;
   for (const std::string& x : v) s += (s.empty() ? "" : ", ") + x;
@@ -53,6 +48,23 @@ std::unique_ptr<ScenarioController> start(const ScenarioConfig& c, std::string& 
     error = e.what();
     return nullptr;
   }
+}
+
+// "s x Q_w": the doctor scales the shape matrix; the half-widths grow by sqrt(s).
+std::string scaled(double s) {
+  return significant(s) + " x Q_w (half-widths x " + significant(std::sqrt(s)) + ")";
+}
+
+// A start tube size tube.eps (x 10^-1, 10, 10^-2, 10^2) from which the tube controller starts;
+// 0 when none does.
+double epsThatStarts(const ScenarioConfig& c) {
+  for (double f : {0.1, 10.0, 0.01, 100.0}) {
+    ScenarioConfig t = c;
+    t.tube.eps = c.tube.eps * f;
+    std::string ignored;
+    if (start(t, ignored)) return t.tube.eps;
+  }
+  return 0.0;
 }
 
 // The start tube's room per state constraint: min over its samples of c_k - C_k^T q -
@@ -143,11 +155,11 @@ int runDoctor(const DoctorArgs& a, std::ostream& out) {
     } else {
       const double share = (*tight)["share"];
       found.push_back({"start tube", share > 0.9 ? "warn" : "ok",
-                       "certified from task.x0; its half-width takes up to " + fmt(100 * share, 2) +
-                           " % of the centre's margin to `" +
+                       "certified from task.x0; its half-width takes up to " +
+                           significant(100 * share, 2) + " % of the centre's margin to `" +
                            (*tight)["constraint"].get<std::string>() + "` (closest approach " +
-                           fmt((*tight)["margin"].get<double>()) +
-                           " at t = " + fmt((*tight)["t"].get<double>()) + ")" +
+                           significant((*tight)["margin"].get<double>()) +
+                           " at t = " + significant((*tight)["t"].get<double>()) + ")" +
                            (share > 0.9 ? ": little room for a larger W or a faster task" : "")});
     }
   } else {
@@ -160,24 +172,36 @@ int runDoctor(const DoctorArgs& a, std::ostream& out) {
   const double s = w["largest"];
   if (!ctrl) {
     std::string fix;
-    if (w["set_only"].get<bool>())
-      fix = ": the start tube exists without the terminal set (up to " + fmt(s) +
-            " x W), so W is not the cause: see the invariant set's finding, or set "
+    if (w["set_only"].get<bool>()) {
+      fix = ": the start tube exists without the terminal set (up to " + scaled(s) +
+            "), so W is not the cause: see the invariant set's finding, or set "
             "tube.terminal_set = \"none\"";
-    else if (s > 0)
-      fix = ": W is too large. A start tube exists up to " + fmt(s) +
-            " x W: " + joined(w["keys"].get<std::vector<std::string>>()) +
-            " (or raise tube.K_max: larger gains keep the tube smaller)";
-    else
-      fix =
-          ": not even at W / 256, so not the disturbance: check that task.x0 lies inside the "
-          "state constraints and that the task can be reached within the input box";
+    } else {
+      // The start tube's size moves the multipliers' shift (method section 4) as much as W does.
+      const double eps = epsThatStarts(cfg);
+      j["start"]["eps_that_starts"] = eps > 0 ? json(eps) : json(nullptr);
+      const std::string epsFix =
+          eps > 0 ? "set tube.eps = " + significant(eps) + " (a start tube of that size certifies)"
+                  : "";
+      if (s > 0)
+        fix = ": W is too large. A start tube exists up to " + scaled(s) + ": " +
+              joined(w["keys"].get<std::vector<std::string>>()) +
+              (eps > 0 ? "; or " + epsFix : "") +
+              " (or raise tube.K_max: larger gains keep the tube smaller)";
+      else if (eps > 0)
+        fix = ": not even at W / 256, so not the disturbance, but the start tube's size: " + epsFix;
+      else
+        fix =
+            ": not even at W / 256 nor at tube.eps x 10^-2 to 10^2, so neither the "
+            "disturbance nor the start tube's size: check that task.x0 lies inside the "
+            "state constraints and that the task can be reached within the input box";
+    }
     found.push_back({"start tube", "fail", "no start tube: " + error + fix});
   } else {
     const bool bounded = w["bounded"];
     found.push_back({"disturbance", bounded && s < 1.3 ? "warn" : "ok",
                      std::string("a start tube exists up to ") + (bounded ? "" : "at least ") +
-                         fmt(s) + " x W (" + joined(w["keys"].get<std::vector<std::string>>()) +
+                         scaled(s) + " (" + joined(w["keys"].get<std::vector<std::string>>()) +
                          ")"});
   }
 
@@ -193,16 +217,15 @@ int runDoctor(const DoctorArgs& a, std::ostream& out) {
                         {"smallest_trace", set.smallestTrace}};
   if (set.status != InvariantStatus::Ok)
     found.push_back({"invariant set", wantSet ? "fail" : "ok",
-                     std::string("no robust invariant set at task.xref (") + to_string(set.status) +
-                         ")" +
+                     "no robust invariant set at task.xref (" + invariantFailure(set) + ")" +
                          (wantSet ? ": tube.terminal_set = \"" + cfg.tube.terminalSet +
-                                        "\" needs one; a smaller W, or tube.terminal_set = "
+                                        "\" needs one; that, or tube.terminal_set = "
                                         "\"none\" (the backup tail alone)"
                                   : " (tube.terminal_set = \"none\" does not use one)")});
   else
     found.push_back({"invariant set", !setOk && wantSet ? "fail" : "ok",
-                     "found at task.xref: state margin " + fmt(set.check.stateMarginMin) +
-                         ", input margin " + fmt(set.check.inputMarginMin) +
+                     "found at task.xref: state margin " + significant(set.check.stateMarginMin) +
+                         ", input margin " + significant(set.check.inputMarginMin) +
                          (setOk ? "" : " (not verified)")});
 
   // 4. A few adversarial runs: latency, the terminal set, the closed loop.
@@ -221,20 +244,22 @@ int runDoctor(const DoctorArgs& a, std::ostream& out) {
     // (docs/realtime.md), so the latency in seconds is compared with its number.
     const std::string& unit = info.timeUnit;
     const std::string delayText =
-        "tube.delay = " + fmt(delay) + " " + unit +
-        (unit == "s" ? ""
-                     : " (`realtime` runs one " + unit +
-                           " of the model in one wall-clock second: " + fmt(delay * 1e3) + " ms)");
+        "tube.delay = " + significant(delay) + " " + unit +
+        (unit == "s"
+             ? ""
+             : " (`realtime` runs one " + unit +
+                   " of the model in one wall-clock second: " + significant(delay * 1e3) + " ms)");
     if (p99 > delay)
       found.push_back(
           {"latency", "fail",
-           "the high level takes " + fmt(p99 * 1e3) +
+           "the high level takes " + significant(p99 * 1e3) +
                " ms (p99 of a sample: RTIs and certification) on this machine, above " + delayText +
-               ": `realtime` would publish late or never. Set tube.delay = " + fmt(suggest, 4) +
-               " or more (the p99 and room for a slower host)"});
+               ": `realtime` would publish late or never. Set tube.delay = " +
+               significant(suggest, 4) + " or more (the p99 and room for a slower host)"});
     else
       found.push_back({"latency", p99 > 0.8 * delay ? "warn" : "ok",
-                       "p99 " + fmt(p99 * 1e3) + " ms of the high level against " + delayText +
+                       "p99 " + significant(p99 * 1e3) + " ms of the high level against " +
+                           delayText +
                            (p99 > 0.8 * delay ? ": little room for a slower or busier host" : "")});
     const std::int64_t published =
         t["samples"].get<std::int64_t>() - t["fallbacks"].get<std::int64_t>();
@@ -277,8 +302,8 @@ int runDoctor(const DoctorArgs& a, std::ostream& out) {
               : f.status == "warn" ? "WARN"
                                    : "FAIL")
           << " " << f.check << ": " << f.message << "\n";
-    out << "doctor: " << (ok ? "ok" : "a failure is predicted") << " (" << fmt(clock.us() * 1e-6, 2)
-        << " s)\n";
+    out << "doctor: " << (ok ? "ok" : "a failure is predicted") << " ("
+        << significant(clock.us() * 1e-6, 2) << " s)\n";
   }
   return ok ? 0 : 1;
 }

@@ -1,5 +1,6 @@
 // `tubempc invariant [CONFIG]`: the robust invariant terminal set of the scenario's target
 // (docs/invariant.md), checked in double precision and by simulation, for the config's model.
+#include <algorithm>
 #include <iomanip>
 #include <nlohmann/json.hpp>
 
@@ -14,11 +15,49 @@ namespace {
 constexpr double kSimTol = 1e-6;  // on the extrapolated excess (docs/invariant.md)
 
 std::vector<double> asVector(const VecX& v) { return {v.data(), v.data() + v.size()}; }
+
+nlohmann::json missesJson(const InvariantMisses& m) {
+  return {{"radii_outside_domain", m.radiiOutsideDomain},
+          {"infeasible", m.infeasible},
+          {"bounder_invalid", m.bounder},
+          {"phi", m.phi},
+          {"input_margin", m.inputMargin},
+          {"state_margin", m.stateMargin}};
+}
 }  // namespace
+
+std::string invariantFailure(const InvariantReport& set) {
+  std::string s = std::string(to_string(set.status)) + " (" + std::to_string(set.lmis) + " LMIs";
+  const InvariantMisses& m = set.misses;
+  const std::string counts = m.text();
+  s += (counts.empty() ? "" : ": " + counts) + ")";
+  if (set.status != InvariantStatus::NotFound) return s;
+  // The reason most candidates failed names the key (the first that applies).
+  const int most = std::max(
+      {m.radiiOutsideDomain, m.infeasible, m.bounder, m.phi, m.inputMargin, m.stateMargin});
+  if (most == 0) return s;
+  if (most == m.stateMargin)
+    s += ": the sets reach past a state constraint: a smaller tube.terminal_set_radius, or "
+         "tube.terminal_set_radius_scale below 1 on the states near their limits";
+  else if (most == m.radiiOutsideDomain || most == m.bounder)
+    s += ": the bounder's domain is smaller than the radii: a smaller "
+         "tube.terminal_set_radius (or its scale on the states it is sensitive to)";
+  else if (most == m.inputMargin)
+    s += ": the set's law needs more input than the box leaves at u_ref: a smaller W, or a "
+         "target with more input margin";
+  else
+    s += ": no gain holds a set of these radii against W: a smaller W, or another "
+         "tube.terminal_set_radius (and its scale per state)";
+  return s;
+}
 
 nlohmann::json invariantJson(const ScenarioConfig& cfg, const InvariantReport& set) {
   if (set.status != InvariantStatus::Ok)
-    return {{"error", to_string(set.status)}, {"lmis", set.lmis}, {"held", false}};
+    return {{"error", to_string(set.status)},
+            {"message", invariantFailure(set)},
+            {"lmis", set.lmis},
+            {"misses", missesJson(set.misses)},
+            {"held", false}};
   const InvariantSimResult& sim = set.sim;
   const bool held = set.check.ok() && sim.finite && set.simHalf.finite &&
                     set.simExcess <= kSimTol && sim.inputViolations == 0 &&
@@ -60,9 +99,9 @@ int runInvariant(const InvariantArgs& a, std::ostream& out) {
   const InvariantReport set = findModel(cfg.model.name).invariant(cfg, a.grid, a.starts);
   if (set.status != InvariantStatus::Ok) {
     if (a.json)
-      out << nlohmann::json{{"error", to_string(set.status)}, {"lmis", set.lmis}}.dump() << "\n";
+      out << invariantJson(cfg, set).dump() << "\n";
     else
-      out << "invariant set: " << to_string(set.status) << " (" << set.lmis << " LMIs)\n";
+      out << "invariant set: " << invariantFailure(set) << "\n";
     return 1;
   }
   const nlohmann::json j = invariantJson(cfg, set);

@@ -24,7 +24,7 @@ void addTubeCheckOptions(CLI::App& cmd, TubeCheckArgs& a) {
                  "nonlinearity bounder, one the config's model has (default: its tube.bounder; "
                  "docs/bounder.md)");
   cmd.add_flag("--json", a.json, "print one JSON object");
-  cmd.add_option("--horizon", s.horizon, "tube horizon [s]")
+  cmd.add_option("--horizon", s.horizon, "tube horizon [the model's time unit]")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   cmd.add_option("--intervals", s.intervals, "hold intervals")
@@ -33,11 +33,12 @@ void addTubeCheckOptions(CLI::App& cmd, TubeCheckArgs& a) {
   cmd.add_option("--steps", s.steps, "RK4 steps per interval of the heuristic tube")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  cmd.add_option("--fine-step", s.check.fineStep, "plant and low-level period [s]")
+  cmd.add_option("--fine-step", s.check.fineStep,
+                 "plant and low-level period [the model's time unit]")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   cmd.add_option("--disturbance-hold", s.check.disturbanceHold,
-                 "piecewise-constant disturbance period [s]")
+                 "piecewise-constant disturbance period [the model's time unit]")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   cmd.add_option("--disturbance-scale", s.check.disturbanceScale,
@@ -48,10 +49,17 @@ void addTubeCheckOptions(CLI::App& cmd, TubeCheckArgs& a) {
                  "keep the centre input this fraction of each half-range inside U")
       ->check(CLI::Range(0.0, 0.99))
       ->capture_default_str();
-  cmd.add_option("--eps", s.eps, "Q(0) = eps I")->check(CLI::PositiveNumber)->capture_default_str();
+  cmd.add_option("--eps", a.eps, "Q(0) = eps I (default: the scenario's tube.eps)")
+      ->check(CLI::PositiveNumber);
   cmd.add_option("--jobs", s.check.jobs, "worker threads")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+}
+
+LqrTubeCheck tubeCheckDefaults(const ScenarioConfig& c) {
+  LqrTubeCheck s;
+  s.eps = c.tube.eps;  // the start tube the controller would start from
+  return s;
 }
 
 nlohmann::json tubeCheckJson(const TubeCheckReport& rep, const LqrTubeCheck& s) {
@@ -69,6 +77,7 @@ nlohmann::json tubeCheckJson(const TubeCheckReport& rep, const LqrTubeCheck& s) 
       {"uniform", r.maxRatio[0]}, {"boundary", r.maxRatio[1]}, {"adversarial", r.maxRatio[2]}};
   j["max_tube_ratio_after_start"] = r.maxRatioAfterStart;
   j["fine_step"] = s.check.fineStep;
+  j["eps"] = s.eps;
   j["fine_steps"] = r.fineSteps;
   j["fine_grid_violations_7"] = r.fineGridViolations7;
   j["fine_grid_indefinite_Q"] = r.fineGridIndefinite;
@@ -94,8 +103,10 @@ int runTubeCheck(const TubeCheckArgs& a, std::ostream& out) {
     cfg.tube.bounder = a.bounder;
     validateScenario(cfg, "--bounder");  // one the model has
   }
-  a.scenario.validate();
-  const TubeCheckReport rep = findModel(cfg.model.name).tubeCheck(cfg, a.scenario);
+  LqrTubeCheck check = a.scenario;
+  check.eps = a.eps.value_or(cfg.tube.eps);
+  check.validate();
+  const TubeCheckReport rep = findModel(cfg.model.name).tubeCheck(cfg, check);
   const auto& r = rep.result;
   if (rep.status != HeuristicStatus::Ok) {
     if (a.json)
@@ -104,7 +115,7 @@ int runTubeCheck(const TubeCheckArgs& a, std::ostream& out) {
       out << "heuristic tube failed: " << to_string(rep.status) << "\n";
     return 1;
   }
-  const nlohmann::json j = tubeCheckJson(rep, a.scenario);
+  const nlohmann::json j = tubeCheckJson(rep, check);
   const bool held = j["held"].get<bool>();
   if (a.json) {
     out << j.dump() << "\n";
@@ -112,7 +123,7 @@ int runTubeCheck(const TubeCheckArgs& a, std::ostream& out) {
     out << std::setprecision(6);
     out << "tube check: " << cfg.model.name << ", bounder " << rep.bounder << ", " << r.runs
         << " runs, seed " << a.scenario.check.seed << ", fine step " << a.scenario.check.fineStep
-        << " s\n";
+        << ", eps " << check.eps << "\n";
     for (std::size_t k = 0; k < rep.intervals.size(); ++k) {
       const auto& h = rep.intervals[k];
       out << "  interval " << k << ": lambda " << h.lambda << ", kappa " << h.kappa << ", alpha "

@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "tubempc/core/error.hpp"
+#include "tubempc/core/format.hpp"
 #include "tubempc/embedded.hpp"
 #include "tubempc/scenario/key_table.hpp"
 #include "tubempc/scenario/model_registry.hpp"
@@ -24,13 +25,6 @@ namespace tubempc {
 namespace {
 
 using keys::fmt;
-
-// A computed quotient, to 6 digits ("5e+11", not "499999999999.99994").
-std::string approx(double v) {
-  std::array<char, 32> buf{};
-  std::snprintf(buf.data(), buf.size(), "%.6g", v);
-  return buf.data();
-}
 
 // "key[i]" (indices from 0) names one entry of an array.
 std::string entry(const std::string& key, Eigen::Index i) {
@@ -144,13 +138,13 @@ void validateScenario(const ScenarioConfig& c, const std::string& source) {
   if (!(std::round(u.loop.dt / u.certifyStep) <= limits::kMaxPerInterval))
     k.fail("tube.certify_step",
            "tube.dt / tube.certify_step must be <= " + std::to_string(limits::kMaxPerInterval) +
-               " grid steps per interval (got " + approx(u.loop.dt / u.certifyStep) + ")");
+               " grid steps per interval (got " + significant(u.loop.dt / u.certifyStep, 6) + ")");
 
   if (!(s.duration / s.finePeriod <= limits::kMaxFineSteps))
     k.fail(s.finePeriod < ScenarioConfig{}.sim.finePeriod ? "sim.fine_period" : "sim.duration",
            "sim.duration / sim.fine_period must be <= " +
                std::to_string(static_cast<long long>(limits::kMaxFineSteps)) +
-               " fine steps per run (got " + approx(s.duration / s.finePeriod) + ")");
+               " fine steps per run (got " + significant(s.duration / s.finePeriod, 6) + ")");
   for (const auto& [key, period] :
        {std::pair{"ce.period", c.ce.loop.period}, std::pair{"tube.period", u.loop.period}})
     if (!(s.duration >= period))

@@ -7,6 +7,7 @@
 #include <variant>
 
 #include "tubempc/core/error.hpp"
+#include "tubempc/core/format.hpp"
 #include "tubempc/scenario/key_table.hpp"
 
 namespace tubempc {
@@ -14,11 +15,6 @@ namespace tubempc {
 namespace {
 
 // A suggested setting: three significant digits, as a user would type it.
-std::string threeDigits(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.3g", v);
-  return buf;
-}
 
 }  // namespace
 
@@ -34,11 +30,11 @@ std::vector<std::string> scaleDisturbance(ScenarioConfig& c, double s) {
       const keys::Field field = k.field.ref(c);
       std::string value;
       if (double* const* v = std::get_if<double*>(&field)) {
-        value = threeDigits(** v *= f);
+        value = significant(** v *= f);
       } else if (VecX* const* x = std::get_if<VecX*>(&field)) {
         **x *= f;
         for (Eigen::Index i = 0; i < (*x)->size(); ++i)
-          value += (i ? ", " : "[") + threeDigits((**x)(i));
+          value += (i ? ", " : "[") + significant((**x)(i));
         value += "]";
       } else {
         throw InvalidInput("model." + std::string(k.name) + " sizes W but is not a number");

@@ -786,7 +786,7 @@ std::string withConfigKeyTables(std::string_view markdown) {
         keys::findBlock(md, t.label).count > 0)
       continue;
     const std::string name = t.label.substr(7);
-    const std::string section = "\n### The " + name + " model (`name = \"" + name +
+    const std::string section = "\n### The " + name + " (`name = \"" + name +
                                 "\"`)\n\nIts states, inputs and units, in a sentence.\n\n" +
                                 keys::marker(t.label) + "\n" + std::string(keys::kEndMarker) + "\n";
     md.insert(afterModels, section);

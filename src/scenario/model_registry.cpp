@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "tubempc/core/error.hpp"
+#include "tubempc/core/format.hpp"
 #include "tubempc/scenario/model_folder.hpp"
 
 namespace tubempc {
@@ -30,11 +31,6 @@ const ModelEntry* folderEntry(std::string_view folder, const ModelEntry& entry) 
 
 namespace {
 // 6 significant digits: a text for people ("0.300017", not "0.3000170110093768").
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
 }  // namespace
 
 std::string ModelInfo::constraintText(int k) const {
@@ -45,14 +41,14 @@ std::string ModelInfo::constraintText(int k) const {
     const std::string name = i < static_cast<Eigen::Index>(states.size())
                                  ? states[static_cast<std::size_t>(i)].name
                                  : "x" + std::to_string(i + 1);
-    const std::string mag = std::abs(a) == 1 ? "" : num(std::abs(a)) + " ";
+    const std::string mag = std::abs(a) == 1 ? "" : significant(std::abs(a), 6) + " ";
     if (lhs.empty())
       lhs = (a < 0 ? "-" : "") + mag + name;
     else
       lhs += (a < 0 ? " - " : " + ") + mag + name;
   }
   if (lhs.empty()) lhs = "0";
-  return lhs + " <= " + num(c(k));
+  return lhs + " <= " + significant(c(k), 6);
 }
 
 }  // namespace tubempc

@@ -10,6 +10,7 @@
 #include <initializer_list>
 
 #include "tubempc/core/error.hpp"
+#include "tubempc/core/format.hpp"
 #include "tubempc/rti/rti_memory.hpp"
 #include "tubempc/scenario/model_registry.hpp"
 #include "tubempc/sim/closed_loop.hpp"
@@ -53,12 +54,6 @@ std::string culprit(std::initializer_list<Factor> fs) {
   for (const Factor& f : fs)
     if (f.ratio > best->ratio) best = &f;
   return best->key;
-}
-
-std::string gb(double bytes) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.3g", bytes * 1e-9);
-  return buf;
 }
 
 std::string str(double v) {
@@ -198,9 +193,10 @@ void checkMemory(const ScenarioConfig& c, const MemoryShape& shape, const std::s
     if (!largest || p.bytes > largest->bytes) largest = &p;
   }
   if (!(total <= limits::kMaxMemoryBytes) && largest)
-    throw InvalidInput(source + ": " + largest->key + ": the run would need about " + gb(total) +
-                       " GB of memory (limit " + gb(limits::kMaxMemoryBytes) + " GB), " +
-                       gb(largest->bytes) + " GB of it for " + largest->what);
+    throw InvalidInput(source + ": " + largest->key + ": the run would need about " +
+                       significant(total * 1e-9) + " GB of memory (limit " +
+                       significant(limits::kMaxMemoryBytes * 1e-9) + " GB), " +
+                       significant(largest->bytes * 1e-9) + " GB of it for " + largest->what);
 }
 
 }  // namespace tubempc

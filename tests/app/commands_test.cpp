@@ -9,6 +9,8 @@
 
 #include "quadrotor/bounder.hpp"
 #include "test_util.hpp"
+#include "tubempc/scenario/model_registry.hpp"
+#include "tubempc/scenario/scenario.hpp"
 #include "tubempc/tube/invariant_set.hpp"
 
 using tubempc::testing::runApp;
@@ -83,27 +85,28 @@ TEST(BenchCommand, EveryModelIsBenchmarkedFromItsScenarioFile) {
   const std::string models = std::string(TUBEMPC_SOURCE_DIR) + "/models/";
   for (const std::string& m : tubempc::testing::modelsWithScenarioFiles()) {
     const auto c =
-        runApp("bench --ce-rtis 10 --tube-rtis 3 --json " + models + m + "/scenario.toml");
+        runApp("bench --ce-rtis 10 --tube-rtis 6 --json " + models + m + "/scenario.toml");
     ASSERT_EQ(c.status, 0) << m << ": " << c.out;
     const auto j = nlohmann::json::parse(c.out);
     EXPECT_EQ(j.at("model"), m);
     EXPECT_FALSE(j.contains("ce")) << m;  // the paper's rows are the quadrotor's
     EXPECT_FALSE(j.contains("paper_us")) << m;
     EXPECT_EQ(j.at("ce_shipped").at("rtis"), 10) << m;
-    EXPECT_EQ(j.at("tube_shipped").at("rtis"), 3) << m;
+    EXPECT_EQ(j.at("tube_shipped").at("rtis"), 6) << m;
     EXPECT_EQ(j.at("ce_shipped").at("failed_rtis"), 0) << m;
     // The tube row runs the controller of `tubempc run`: its trust region may reject a step
     // (then retried, and counted as that RTI's status), nothing else may fail. Driven as a raw
     // RTI without the controller's references, the CSTR's failed with "integration failed"
-    // from its third RTI on: the status counts are what showed it.
+    // from its third RTI on: the status counts are what showed it. The chemostat's first sample
+    // rejects three steps before its trust region is small enough.
     const auto& st = j.at("tube_shipped").at("rti_status");
-    EXPECT_GE(st.value("ok", 0), 2) << m << " " << st.dump();
-    EXPECT_EQ(st.value("ok", 0) + st.value("step rejected", 0), 3) << m << " " << st.dump();
+    EXPECT_GE(st.value("ok", 0), 3) << m << " " << st.dump();
+    EXPECT_EQ(st.value("ok", 0) + st.value("step rejected", 0), 6) << m << " " << st.dump();
     EXPECT_GT(j.at("tube_shipped").at("rti_us").at("median").get<double>(), 0.0) << m;
     // Every shipped scenario allows the zero-order mode (terminal set none or backup).
     ASSERT_TRUE(j.contains("tube_zero_order")) << m;
     const auto& zs = j.at("tube_zero_order").at("rti_status");
-    EXPECT_EQ(zs.value("ok", 0), 3) << m << " " << zs.dump();
+    EXPECT_EQ(zs.value("ok", 0), 6) << m << " " << zs.dump();
   }
 }
 
@@ -276,7 +279,12 @@ TEST(ModelCommands, InvariantAndTubeCheckRunOnEveryModelsScenario) {
     EXPECT_EQ(j.at("bounder"), "auto") << m;
     EXPECT_LE(j.at("max_tube_ratio").get<double>(), 1.0 + 1e-6) << m;
     EXPECT_TRUE(j.at("held").get<bool>()) << m;
+    // The start tube is the scenario's size unless --eps says otherwise.
+    EXPECT_EQ(j.at("eps").get<double>(), tubempc::findModel(m).defaults().tube.eps) << m;
   }
+  const auto eps = runApp("tube-check --json --runs 1 --eps 2e-4 " + models + "cstr/scenario.toml");
+  ASSERT_EQ(eps.status, 0) << eps.out;
+  EXPECT_EQ(nlohmann::json::parse(eps.out).at("eps").get<double>(), 2e-4);
   const auto bad = runApp("tube-check --bounder trace " + models + "cstr/scenario.toml");
   EXPECT_EQ(bad.status, 2) << bad.out;
   EXPECT_NE(bad.out.find("model cstr has the bounders \"auto\""), std::string::npos) << bad.out;

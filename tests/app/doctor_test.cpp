@@ -5,9 +5,13 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <nlohmann/json.hpp>
 #include <regex>
+#include <sstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "test_util.hpp"
 
@@ -27,15 +31,22 @@ fs::path scratch(const std::string& name) {
   return p;
 }
 
-// The pendulum's scenario file with `from` replaced by `to` (a whole line), written to dir.
-std::string pendulumWith(const fs::path& dir, const std::string& from, const std::string& to) {
-  std::string text = readFile(kSource + "/models/pendulum/scenario.toml");
-  const auto at = text.find("\n" + from + "\n");
-  EXPECT_NE(at, std::string::npos) << from;
-  if (at != std::string::npos) text.replace(at + 1, from.size(), to);
+// A model's scenario file with each `from` replaced by its `to` (whole lines), written to dir.
+std::string scenarioWith(const fs::path& dir, const std::string& model,
+                         const std::vector<std::pair<std::string, std::string>>& edits) {
+  std::string text = readFile(kSource + "/models/" + model + "/scenario.toml");
+  for (const auto& [from, to] : edits) {
+    const auto at = text.find("\n" + from + "\n");
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) text.replace(at + 1, from.size(), to);
+  }
   const fs::path p = dir / "scenario.toml";
   std::ofstream(p) << text;
   return p.string();
+}
+
+std::string pendulumWith(const fs::path& dir, const std::string& from, const std::string& to) {
+  return scenarioWith(dir, "pendulum", {{from, to}});
 }
 
 struct Doctor {
@@ -140,6 +151,40 @@ TEST(Doctor, AStartThatOnlyTheSetBlocksIsNotBlamedOnW) {
   const auto run = runApp("run " + none.string() + " --runs 1 --controller tube -q --no-figures " +
                           "--out " + (dir / "run").string());
   EXPECT_EQ(run.status, 0) << run.out;
+}
+
+// A start that fails for the start tube's size, not for W: the chemostat started at a low
+// dilution rate, where Monod's curvature is large. The doctor names the tube.eps that starts,
+// and the real run starts with it and not without.
+TEST(Doctor, AStartTubeOfTheWrongSizeIsNamedWithTheEpsThatStarts) {
+  const fs::path dir = scratch("eps");
+  const std::vector<std::pair<std::string, std::string>> task = {
+      {"S_max = 0.81", "S_max = 0.32"},
+      {"w_1 = 0.03", "w_1 = 0.01"},
+      {"w_2 = 0.06", "w_2 = 0.02"},
+      {"x0 = [4.766666666667, 0.466666666667]", "x0 = [4.975, 0.05]"},
+      {"xref = [4.6, 0.8]", "xref = [4.85, 0.3]"}};
+  const std::string cfg = scenarioWith(dir, "chemostat", task);
+  const Doctor d = doctor(cfg);
+  EXPECT_EQ(d.status, 1) << d.out;
+  const std::string message = finding(d, "start tube").value("message", "");
+  EXPECT_NE(message.find("not the disturbance, but the start tube's size: set tube.eps = "),
+            std::string::npos)
+      << d.out;
+  const json eps = d.j.at("start").at("eps_that_starts");
+  ASSERT_TRUE(eps.is_number()) << d.out;
+  const auto run = runApp("run " + cfg + " --runs 1 --controller tube -q --no-figures --out " +
+                          (dir / "run").string());
+  EXPECT_EQ(run.status, 2) << run.out;
+  EXPECT_NE(run.out.find("cannot start a tube from x0"), std::string::npos) << run.out;
+  std::ostringstream to;
+  to << "eps = " << std::setprecision(17) << eps.get<double>();
+  auto fixed = task;
+  fixed.emplace_back("eps = 0.003", to.str());
+  const auto ok =
+      runApp("run " + scenarioWith(dir, "chemostat", fixed) +
+             " --runs 1 --controller tube -q --no-figures --out " + (dir / "fixed").string());
+  EXPECT_EQ(ok.status, 0) << ok.out;  // starts, and holds
 }
 
 TEST(Doctor, PredictsADelayBelowTheLatencyAndRealtimeThenPublishesNothing) {

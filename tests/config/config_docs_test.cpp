@@ -59,8 +59,8 @@ TEST(ConfigDocs, KeyTablesAreTheGeneratedText) {
 // table and the line, and regenerating the copy restores the docs.
 TEST(ConfigDocs, AChangedDefaultInTheDocsIsAMismatch) {
   const std::string docs = readFile(kDocs);
-  const std::string row = "| `horizon` | float | 3.0 | s |";
-  const std::string altered = replaced(docs, row, "| `horizon` | float | 4.0 | s |");
+  const std::string row = "| `horizon` | float | 3.0 | time unit |";
+  const std::string altered = replaced(docs, row, "| `horizon` | float | 4.0 | time unit |");
   const std::vector<std::string> m = configKeyTableMismatches(altered);
   ASSERT_EQ(m.size(), 1u) << join(m);
   EXPECT_EQ(m[0].rfind("[tube.braking]: line 5 of the key table differs", 0), 0u) << m[0];
@@ -103,7 +103,9 @@ TEST(ConfigDocs, RegeneratingAddsAMissingModelsSection) {
   const std::string regenerated = withConfigKeyTables(without);
   EXPECT_TRUE(configKeyTableMismatches(regenerated).empty())
       << join(configKeyTableMismatches(regenerated));
-  const auto section = regenerated.find("### The pendulum model (`name = \"pendulum\"`)");
+  // Headed like the hand-written sections, with the placeholder the docs test rejects.
+  const auto section = regenerated.find(
+      "### The pendulum (`name = \"pendulum\"`)\n\nIts states, inputs and units, in a sentence.");
   ASSERT_NE(section, std::string::npos);
   EXPECT_LT(regenerated.find("<!-- keys:begin [model: quadtank] -->"), section);
   EXPECT_LT(section, regenerated.find("## `[task]`"));

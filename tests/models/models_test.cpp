@@ -11,12 +11,14 @@
 #include <tuple>
 #include <vector>
 
+#include "chemostat/chemostat.hpp"
 #include "cstr/cstr.hpp"
 #include "pendulum/pendulum.hpp"
 #include "pvtol/pvtol.hpp"
 #include "quadrotor/quadrotor.hpp"
 #include "quadtank/quadtank.hpp"
 #include "test_util.hpp"
+#include "tubempc/app/commands.hpp"
 #include "tubempc/model/derivatives.hpp"
 #include "tubempc/model/equilibrium.hpp"
 #include "tubempc/scenario/model_registry.hpp"
@@ -86,7 +88,8 @@ struct Typed {
 };
 using RegisteredTypes = std::tuple<Typed<Quadrotor, QuadrotorParams>, Typed<Cstr, CstrParams>,
                                    Typed<QuadTank, QuadTankParams>, Typed<Pendulum, PendulumParams>,
-                                   Typed<VanDerPol, VanDerPolParams>, Typed<Pvtol, PvtolParams>>;
+                                   Typed<VanDerPol, VanDerPolParams>, Typed<Pvtol, PvtolParams>,
+                                   Typed<Chemostat, ChemostatParams>>;
 
 // Calls f(Typed<M, P>{}) for the type of the model named `name`; false when it has none here.
 template <class F>
@@ -156,10 +159,10 @@ Sampled sampleAutoBounder(const ScenarioConfig& c, const std::vector<double>& ra
   return out;
 }
 
-// `tubempc tube-check CONFIG` with `runs` runs (its defaults otherwise: what step 4 of
-// docs/tutorial.md asks of a new model).
-LqrTubeCheck commandCheck(int runs, double disturbanceScale = 1.0) {
-  LqrTubeCheck s;
+// `tubempc tube-check CONFIG` with `runs` runs (its defaults otherwise, the start tube's size
+// from the scenario: what step 4 of docs/tutorial.md asks of a new model).
+LqrTubeCheck commandCheck(const ScenarioConfig& c, int runs, double disturbanceScale = 1.0) {
+  LqrTubeCheck s = app::tubeCheckDefaults(c);
   s.check.runs = runs;
   s.check.jobs = 1;
   s.check.disturbanceScale = disturbanceScale;
@@ -214,14 +217,14 @@ TEST(ModelsAutoBounder, EveryRegisteredModelsTubeHoldsAndBreaksFarOutsideW) {
   for (const ModelEntry* e : registeredModels()) {
     SCOPED_TRACE(e->name);
     const ScenarioConfig c = withAutoBounder(*e);
-    const TubeCheckReport rep = e->tubeCheck(c, commandCheck(3));  // each disturbance kind
+    const TubeCheckReport rep = e->tubeCheck(c, commandCheck(c, 3));  // each disturbance kind
     EXPECT_EQ(rep.bounder, "auto");
     ASSERT_EQ(rep.status, HeuristicStatus::Ok) << to_string(rep.status);
     ASSERT_TRUE(rep.result.ok);
     EXPECT_LE(rep.result.maxTubeRatio, 1.0 + 1e-6);
     EXPECT_EQ(rep.result.inputBoundViolations, 0);
     EXPECT_EQ(rep.result.fineGridIndefinite, 0);
-    LqrTubeCheck far = commandCheck(3, 6.0);
+    LqrTubeCheck far = commandCheck(c, 3, 6.0);
     far.check.fineStep = 1e-4;  // leaving the tube by far needs no fine grid to be seen
     EXPECT_GT(e->tubeCheck(c, far).result.maxTubeRatio, 1.0);
   }
@@ -235,7 +238,7 @@ TEST(ModelsAutoBounder, RemainderLiesInOmegaOnEveryRegisteredModel) {
   for (const ModelEntry* e : registeredModels()) {
     SCOPED_TRACE(e->name);
     const ScenarioConfig c = withAutoBounder(*e);
-    LqrTubeCheck size = commandCheck(1);
+    LqrTubeCheck size = commandCheck(c, 1);
     size.check.fineStep = 1e-3;  // only the tube's end is looked at: a coarse grid will do
     const TubeCheckReport rep = e->tubeCheck(c, size);
     ASSERT_EQ(rep.status, HeuristicStatus::Ok) << to_string(rep.status);

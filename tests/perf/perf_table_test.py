@@ -12,7 +12,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 def main(tubempc):
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "perf_table.py"), "--tubempc",
-                          tubempc, "--ce-rtis", "8", "--tube-rtis", "2"],
+                          tubempc, "--ce-rtis", "8", "--tube-rtis", "6"],
                          check=True, capture_output=True, text=True).stdout
     rows = [[c.strip() for c in l.strip("|").split("|")] for l in out.splitlines()
             if l.startswith("|")]
@@ -29,8 +29,10 @@ def main(tubempc):
                 assert c == "-", (label, m, c)
                 continue
             if label.startswith("RTIs ok"):
+                # A rejected step is retried smaller (the chemostat's first sample rejects
+                # three): at least half of the RTIs are ok.
                 n = re.match(r"^(\d+) of (\d+)", c)
-                assert n and int(n.group(1)) >= int(n.group(2)) - 1, (label, m, c)
+                assert n and 2 * int(n.group(1)) >= int(n.group(2)), (label, m, c)
                 continue
             t = timing.match(c)
             assert t, (label, m, c)

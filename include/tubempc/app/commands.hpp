@@ -2,6 +2,7 @@
 #pragma once
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -17,14 +18,19 @@ struct ScenarioConfig;
 namespace tubempc::app {
 
 struct TubeCheckArgs {
-  std::string config;   ///< TOML file; empty: the embedded default scenario
-  std::string bounder;  ///< the tube.bounder to use, one the model has; empty: the config's
-  LqrTubeCheck scenario;
+  std::string config;         ///< TOML file; empty: the embedded default scenario
+  std::string bounder;        ///< the tube.bounder to use, one the model has; empty: the config's
+  LqrTubeCheck scenario;      ///< the command's own flags (docs/tutorial.md, step 4)
+  std::optional<double> eps;  ///< Q(0) = eps I; unset: the scenario's tube.eps
   bool json = false;
 };
 
 /// Registers --runs, --seed, --bounder, --json and the tube/discretisation options.
 void addTubeCheckOptions(CLI::App& cmd, TubeCheckArgs& a);
+
+/// The check `tube-check CONFIG` runs without flags: the command's own horizon, intervals and
+/// fine grid, and the start tube's size tube.eps of the scenario `c`.
+LqrTubeCheck tubeCheckDefaults(const ScenarioConfig& c);
 
 /// Runs the check and prints it (JSON with --json). Returns 0 when the tube held
 /// (max ratio <= 1 + 1e-6, no input-bound violation), 1 otherwise; throws InvalidInput.
@@ -33,6 +39,10 @@ int runTubeCheck(const TubeCheckArgs& a, std::ostream& out);
 /// What `tube-check --json` prints for a report of the check `s`; "held" says whether the tube
 /// held ({"error": status, "held": false} when the heuristic tube failed).
 nlohmann::json tubeCheckJson(const TubeCheckReport& rep, const LqrTubeCheck& s);
+
+/// A failed search in one line: the status, how its candidates failed, and the key to change
+/// (docs/invariant.md, "When no set is found").
+std::string invariantFailure(const InvariantReport& set);
 
 struct BenchArgs {
   std::string config;  ///< TOML file; empty: the embedded default scenario

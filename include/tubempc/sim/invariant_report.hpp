@@ -18,6 +18,7 @@ struct InvariantReport {
   double smallestTrace = INFINITY, scale = 1;  ///< InvariantSet's
   InvariantCheck check;
   int lmis = 0, verified = 0;
+  InvariantMisses misses;      ///< why the candidates failed (a failed search's advice)
   double seconds = 0;          ///< the SDP search's wall time
   int simStarts = 0;           ///< boundary points simulated (0: no set to simulate)
   double simStep = 0;          ///< the simulation's step h [model time unit]
@@ -58,6 +59,7 @@ InvariantReport invariantReport(const ScenarioConfig& c, const M& m, const Bound
   r.check = set.check;
   r.lmis = set.lmis;
   r.verified = set.verified;
+  r.misses = set.misses;
   shippedSetFor(c, m, b, r.storedSet);
   if (r.storedSet.empty()) r.storedSet = "verified";
   if (set.status != InvariantStatus::Ok) return r;

@@ -95,11 +95,9 @@ HeuristicTube<Dyn> buildHeuristicTube(const Dyn& dyn, const Vec<Dyn::nx>& x0, do
         return fail(HeuristicStatus::BounderInvalid, k);
       hi.lambda = heuristicLambda<nx, nw>(B, sys.W.Q, Qeval, opt);
       hi.kappa = heuristicKappa<nx>(Om, Qeval, opt);
-      if (!stabilisableShift<nx, nu>(A, G, opt, hi.lambda, hi.kappa))
+      if (!stabilisableShift<nx, nu>(A, G, opt, hi.lambda, hi.kappa, Kt))
         return fail(HeuristicStatus::RiccatiFailed, k);
       const double shift = riccatiShift(hi.lambda, hi.kappa);
-      if (riccatiGain<nx, nu>(A, G, shift, Kt) != CareStatus::Ok)
-        return fail(HeuristicStatus::RiccatiFailed, k);
       const Mat<nx, nx> Ahat = A + shift * Mat<nx, nx>::Identity();
       hi.hurwitzUnscaled = isHurwitz(Ahat - G * Kt);
 

@@ -79,11 +79,11 @@ inline double riccatiShift(double lambda, double kappa) {
 /// kappa by one factor (the other alone where one reaches its cap) until the shift is
 /// opt.shiftSafety of the largest shift the CARE still solves (found by bisection); any positive
 /// multipliers give a valid tube (method section 2), and these are only the start guess (method
-/// section 4). Returns false when no shift does (A itself is not stabilisable) or the caps stop it.
+/// section 4). Kt is the Riccati gain at the final shift. Returns false when no shift does (A
+/// itself is not stabilisable) or the caps stop it.
 template <int NX, int NU>
 bool stabilisableShift(const Mat<NX, NX>& A, const Mat<NX, NU>& G, const HeuristicOptions& opt,
-                       double& lambda, double& kappa) {
-  Mat<NU, NX> Kt;
+                       double& lambda, double& kappa, Mat<NU, NX>& Kt) {
   const double shift = riccatiShift(lambda, kappa);
   if (riccatiGain<NX, NU>(A, G, shift, Kt) == CareStatus::Ok) return true;
   if (riccatiGain<NX, NU>(A, G, 0.0, Kt) != CareStatus::Ok) return false;
@@ -104,7 +104,9 @@ bool stabilisableShift(const Mat<NX, NX>& A, const Mat<NX, NU>& G, const Heurist
     else if (lambda >= opt.lambdaMax && 2.0 * target > 1.0 / lambda)
       kappa = std::min(1.0 / (2.0 * target - 1.0 / lambda), opt.kappaMax);
   }
-  return riccatiShift(lambda, kappa) <= target * (1.0 + 1e-12);
+  const double lowered = riccatiShift(lambda, kappa);
+  return lowered <= target * (1.0 + 1e-12) &&
+         riccatiGain<NX, NU>(A, G, lowered, Kt) == CareStatus::Ok;
 }
 
 /// The largest alpha with u_x +- alpha sqrt(Kt_i Q Kt_i^T) inside [lo, hi] (method (7)).

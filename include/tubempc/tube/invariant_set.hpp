@@ -84,6 +84,31 @@ struct InvariantCheck {
   }
 };
 
+/// Why the search's candidates failed, one count per reason (the first that applies): what a
+/// failed search says to change (docs/invariant.md, "When no set is found").
+struct InvariantMisses {
+  int radiiOutsideDomain = 0;  ///< radii D at which the bounder is outside its domain
+  int infeasible = 0;          ///< LMIs without a (positive definite) solution
+  int bounder = 0;             ///< the model's bounder invalid at the candidate
+  int phi = 0;                 ///< Phi <= 0 failed in double precision
+  int inputMargin = 0;         ///< the tightened input bounds (7) failed
+  int stateMargin = 0;         ///< a state constraint (10) failed
+  /// "180 infeasible, 30 failed Phi <= 0, ...": the nonzero counts.
+  std::string text() const {
+    std::string s;
+    const auto add = [&](int n, const char* what) {
+      if (n > 0) s += (s.empty() ? "" : ", ") + std::to_string(n) + " " + what;
+    };
+    add(radiiOutsideDomain, "radii outside the bounder's domain");
+    add(infeasible, "LMIs infeasible");
+    add(bounder, "bounder invalid");
+    add(phi, "failed Phi <= 0");
+    add(inputMargin, "failed the input margin");
+    add(stateMargin, "failed the state margin");
+    return s;
+  }
+};
+
 template <int NX, int NU>
 struct InvariantSet {
   InvariantStatus status = InvariantStatus::NotFound;
@@ -95,8 +120,9 @@ struct InvariantSet {
   double smallestTrace = INFINITY;  ///< trace of the smallest set (the Largest search's shape)
   double scale = 1;                 ///< Largest: Q >= scale Q_small (1 for Smallest)
   InvariantCheck check;
-  int lmis = 0;         ///< LMIs solved
-  int verified = 0;     ///< of which passed checkInvariantSet
+  int lmis = 0;      ///< LMIs solved
+  int verified = 0;  ///< of which passed checkInvariantSet
+  InvariantMisses misses;
   bool stored = false;  ///< taken from the model's stored set (scenario/stored_invariant_set.hpp)
 };
 
@@ -231,14 +257,21 @@ InvariantSet<M::nx, M::nu> computeInvariantSet(const M& m, const B& bounder, con
     p.M0 += pt.kappa * Om1;
     const LmiSolution sol = solveInvariantLmi(p);
     ++out.lmis;
-    if (sol.status != LmiStatus::Ok) return INFINITY;
+    InvariantMisses& miss = out.misses;
+    if (sol.status != LmiStatus::Ok) return ++miss.infeasible, INFINITY;
     const Mat<nx, nx> Q = 0.5 * (sol.Q + sol.Q.transpose());
     Eigen::LLT<Mat<nx, nx>> llt(Q);
-    if (llt.info() != Eigen::Success) return INFINITY;
+    if (llt.info() != Eigen::Success) return ++miss.infeasible, INFINITY;
     const Mat<nu, nx> K = llt.solve(Mat<nx, nu>(sol.Y.transpose())).transpose();
     const InvariantCheck c =
         checkInvariantSet(m, bounder, xref, out.uref, Q, K, pt.lambda, pt.kappa);
-    if (!c.ok()) return INFINITY;
+    if (!c.ok()) {
+      ++(!c.bounderValid        ? miss.bounder
+         : c.maxEigPhi > 0      ? miss.phi
+         : c.inputMarginMin < 0 ? miss.inputMargin
+                                : miss.stateMargin);
+      return INFINITY;
+    }
     ++out.verified;
     const double tr = Q.trace();
     // With a shape the score is the verified scale: the largest t with Q >= t S in double
@@ -283,7 +316,10 @@ InvariantSet<M::nx, M::nu> computeInvariantSet(const M& m, const B& bounder, con
     double best = INFINITY, bestD = 0;
     Point bestPt{0, 0};
     for (double D : radii) {
-      if (!atRadius(D)) continue;
+      if (!atRadius(D)) {
+        ++out.misses.radiiOutsideDomain;
+        continue;
+      }
       for (int a = 0; a < g; ++a)
         for (int b = 0; b < g; ++b) {
           const Point pt{logAt(opt.lambdaMin, opt.lambdaMax, a / double(g - 1)),
