@@ -66,9 +66,33 @@ std::vector<Key> quadrotorKeys() {
   };
 }
 
+// 2. The default scenario, the embedded one (examples/quadrotor.toml spells it out): the
+// paper's task of Table I with the terminal ingredients of method 8.4 that keep the tube
+// controller safe.
 ScenarioConfig quadrotorDefaults() {
-  ScenarioConfig c;  // ScenarioConfig's own defaults are the quadrotor's scenario
-  c.model.params = QuadrotorParams{};
+  ScenarioConfig c;
+  c.scenario = "quadrotor";
+  c.model.name = "quadrotor";
+  const QuadrotorParams p;
+  c.model.params = p;
+  c.task.x0 = (VecX(10) << 0, 2, 0, 0, 0, 0, 0, 0, 0, 0).finished();
+  c.task.xref = (VecX(10) << 3, 3, 10, 0, 0, 0, 0, 0, 0, 0).finished();
+  c.task.Pdiag = (VecX(10) << 1, 1, 1, 0, 0, 0, 0, 0, 0, 0).finished();
+  for (LoopConfig* l : {&c.ce.loop, &c.tube.loop}) {
+    l->dt = 0.2;
+    l->period = 0.2;
+    l->Rdiag = VecX::Constant(3, 1e-2);
+  }
+  c.ce.loop.N = 6;
+  c.ce.loop.steps = 3;
+  c.tube.loop.N = 3;
+  c.tube.loop.steps = 6;  // the paper's 3 lets Q lose definiteness (method section 8)
+  // The hand-over delay: well above the latency `tubempc realtime` measures (docs/realtime.md).
+  c.tube.loop.delay = 0.02;
+  c.tube.bounder = "trace";  // Lemma 1 (bounder.hpp)
+  // The braking tail's input: 0.6 of the lower pitch bound, no roll, hover thrust.
+  c.tube.braking.input = Vec<3>(-0.6 * M_PI / 9, 0.0, p.g / p.kT);
+  c.tube.terminalSetRadiusScale = VecX::Ones(10);
   return c;
 }
 

@@ -270,9 +270,9 @@ toml::table parseToml(std::string_view text, const std::string& source) {
 // The model.name of a TOML text, before anything else is read: it picks the keys.
 std::string modelName(const toml::table& root, const std::string& source) {
   const toml::node* m = root.get("model");
-  if (!m || !m->is_table()) return ScenarioConfig{}.model.name;
+  if (!m || !m->is_table()) return kDefaultModel;
   const toml::node* n = m->as_table()->get("name");
-  if (!n) return ScenarioConfig{}.model.name;
+  if (!n) return kDefaultModel;
   const auto* s = n->as_string();
   if (!s) fail(source, "model.name", "expected a string (got " + typeName(*n) + ")");
   return s->get();
@@ -588,7 +588,9 @@ struct DocTable {
 const std::vector<DocTable>& docTables() {
   static const std::vector<DocTable> d = [] {
     std::vector<DocTable> out;
-    for (const Table& t : commonDefinitions()) out.push_back({std::string(t.name), &t, {}});
+    // The common keys are shown with the default scenario's values.
+    const ScenarioConfig common = findModel(kDefaultModel).defaults();
+    for (const Table& t : commonDefinitions()) out.push_back({std::string(t.name), &t, common});
     for (const ModelEntry* m : registeredModels())
       for (const Table& t : definitions(m->name))
         if (t.name == "model") out.push_back({"model: " + std::string(m->name), &t, m->defaults()});

@@ -9,10 +9,13 @@
 #include "quadrotor/instances.hpp"  // the shared instances
 #include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/core/error.hpp"
+#include "tubempc/scenario/model_registry.hpp"
 
 using namespace tubempc;
 
 namespace {
+
+ScenarioConfig defaults() { return findModel(kDefaultModel).defaults(); }
 std::string error(const std::string& toml) {
   try {
     parseScenario(toml, "t");
@@ -38,7 +41,7 @@ TEST(CeConfig, SoftWeightParsesAndRejectsNegativeAndNan) {
 }
 
 TEST(CeConfig, InfiniteWeightRoundTripsThroughToToml) {
-  ScenarioConfig c;
+  ScenarioConfig c = defaults();
   c.ce.softWeight = INFINITY;
   c.ce.terminalLqr = true;
   const std::string text = toToml(c);

@@ -27,6 +27,9 @@ const std::string kExample = std::string(TUBEMPC_SOURCE_DIR) + "/examples/quadro
 
 using testing::readFile;
 
+// The embedded default scenario's model's defaults (the quadrotor's).
+ScenarioConfig defaults() { return findModel(kDefaultModel).defaults(); }
+
 std::string join(const std::vector<std::string>& v) {
   std::string s;
   for (const auto& x : v) s += x + "\n";
@@ -133,10 +136,9 @@ TEST(ExampleFile, SpellsOutEveryKeyWithItsDefault) {
   const std::string text = readFile(kExample);
   EXPECT_TRUE(keysMissingFrom(text, kExample).empty()) << join(keysMissingFrom(text, kExample));
   const ScenarioConfig parsed = loadScenario(kExample);
-  EXPECT_TRUE(differingKeys(parsed, ScenarioConfig{}).empty())
-      << join(differingKeys(parsed, ScenarioConfig{}));
+  EXPECT_TRUE(differingKeys(parsed, defaults()).empty()) << join(differingKeys(parsed, defaults()));
   // The embedded copy is the same file.
-  EXPECT_TRUE(differingKeys(defaultScenario(), ScenarioConfig{}).empty());
+  EXPECT_TRUE(differingKeys(defaultScenario(), defaults()).empty());
 }
 
 // Each registered model's scenario file models/<name>/scenario.toml spells out every key with
@@ -194,18 +196,18 @@ TEST(ExampleFile, AMissingKeyOrAChangedValueIsReported) {
                                       "tube.braking.horizon", "tube.braking.points",
                                       "tube.braking.margin"}));
   const std::string changed = replaced(text, "margin = 0.25", "margin = 0.3");
-  EXPECT_EQ(differingKeys(parseScenario(changed, "x"), ScenarioConfig{}),
+  EXPECT_EQ(differingKeys(parseScenario(changed, "x"), defaults()),
             std::vector<std::string>{"tube.braking.margin"});
   EXPECT_THROW(keysMissingFrom("a = = 1", "x"), InvalidInput);
 }
 
 TEST(KeyDefinitions, ToTomlWritesEveryKeyAndDiffersWhereTheConfigDoes) {
-  EXPECT_TRUE(keysMissingFrom(toToml(ScenarioConfig{}), "echo").empty());
-  ScenarioConfig c;
+  EXPECT_TRUE(keysMissingFrom(toToml(defaults()), "echo").empty());
+  ScenarioConfig c = defaults();
   c.tube.loop.N = 2;
   c.sim.seed = 7;
   c.task.x0(1) = 1.5;
-  EXPECT_EQ(differingKeys(c, ScenarioConfig{}),
+  EXPECT_EQ(differingKeys(c, defaults()),
             (std::vector<std::string>{"task.x0", "tube.N", "sim.seed"}));
 }
 

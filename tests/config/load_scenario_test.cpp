@@ -17,6 +17,10 @@
 namespace tubempc {
 namespace {
 
+// The embedded default scenario's model's defaults (the quadrotor's): what a file without
+// [model] starts from.
+ScenarioConfig defaults() { return findModel(kDefaultModel).defaults(); }
+
 const std::string kExamples = std::string(TUBEMPC_SOURCE_DIR) + "/examples/";
 
 // Dotted keys where a and b differ (exact comparison: the files spell the C++ defaults out
@@ -128,19 +132,32 @@ std::string validateError(const ScenarioConfig& c) {
   return "";
 }
 
-TEST(LoadScenario, ExampleFileIsTheStructDefault) {
+TEST(LoadScenario, ExampleFileIsTheDefaultModelsDefaults) {
   const ScenarioConfig c = loadScenario(kExamples + "quadrotor.toml");
-  EXPECT_TRUE(differences(c, ScenarioConfig{}).empty()) << join(differences(c, ScenarioConfig{}));
+  EXPECT_TRUE(differences(c, defaults()).empty()) << join(differences(c, defaults()));
 }
 
-TEST(LoadScenario, EmbeddedDefaultIsTheStructDefault) {
+TEST(LoadScenario, EmbeddedDefaultIsTheDefaultModelsDefaults) {
   const ScenarioConfig c = defaultScenario();
-  EXPECT_TRUE(differences(c, ScenarioConfig{}).empty()) << join(differences(c, ScenarioConfig{}));
-  EXPECT_NO_THROW(validateScenario(ScenarioConfig{}, "code"));
+  EXPECT_TRUE(differences(c, defaults()).empty()) << join(differences(c, defaults()));
+  EXPECT_NO_THROW(validateScenario(defaults(), "code"));
+}
+
+// The struct itself names no model: its model-sized arrays are empty, and a scenario built from
+// it alone is refused for want of a model, not run with another model's numbers.
+TEST(LoadScenario, TheStructNamesNoModel) {
+  const ScenarioConfig bare;
+  EXPECT_TRUE(bare.model.name.empty());
+  EXPECT_EQ(bare.task.x0.size(), 0);
+  EXPECT_EQ(bare.tube.loop.Rdiag.size(), 0);
+  EXPECT_EQ(bare.tube.braking.input.size(), 0);
+  EXPECT_EQ(bare.tube.terminalSetRadiusScale.size(), 0);
+  EXPECT_NE(validateError(bare).find("code: "), std::string::npos) << validateError(bare);
+  EXPECT_NE(validateError(bare).find("model"), std::string::npos) << validateError(bare);
 }
 
 TEST(LoadScenario, EmptyFileGivesTheDefaults) {
-  EXPECT_TRUE(differences(parseScenario("", "empty"), ScenarioConfig{}).empty());
+  EXPECT_TRUE(differences(parseScenario("", "empty"), defaults()).empty());
 }
 
 TEST(LoadScenario, PaperExampleDiffersExactlyWhereStated) {
@@ -148,7 +165,7 @@ TEST(LoadScenario, PaperExampleDiffersExactlyWhereStated) {
   const std::vector<std::string> expected{"scenario",          "tube.steps",
                                           "tube.delay",        "tube.iterations",
                                           "tube.terminal_lqr", "tube.braking.enabled"};
-  EXPECT_EQ(differences(p, ScenarioConfig{}), expected) << join(differences(p, ScenarioConfig{}));
+  EXPECT_EQ(differences(p, defaults()), expected) << join(differences(p, defaults()));
   EXPECT_EQ(p.scenario, "quadrotor-paper");
   EXPECT_EQ(p.tube.loop.iterations, 1);
   EXPECT_EQ(p.tube.loop.steps, 3);
@@ -158,10 +175,10 @@ TEST(LoadScenario, PaperExampleDiffersExactlyWhereStated) {
 }
 
 TEST(LoadScenario, ToTomlRoundTrips) {
-  const ScenarioConfig d{};
+  const ScenarioConfig d = defaults();
   EXPECT_TRUE(differences(parseScenario(toToml(d), "echo"), d).empty());
 
-  ScenarioConfig c;
+  ScenarioConfig c = defaults();
   c.scenario = "my-run_2.b";
   QuadrotorParams qp;
   qp.d0 = 1.0 / 3.0;
@@ -194,7 +211,7 @@ TEST(LoadScenario, OverridesOnlyTheKeysPresentAndAcceptsIntegersForFloats) {
   EXPECT_EQ(c.tube.eps, 1.0);
   EXPECT_EQ(c.sim.runs, 3);
   EXPECT_EQ(c.sim.seed, 0u);
-  ScenarioConfig expected;
+  ScenarioConfig expected = defaults();
   expected.tube.eps = 1.0;
   expected.sim.runs = 3;
   expected.sim.seed = 0;
@@ -307,15 +324,15 @@ TEST(LoadScenarioErrors, SyntaxErrorNamesTheLine) {
 }
 
 TEST(LoadScenarioErrors, ValidateChecksStructsBuiltInCode) {
-  ScenarioConfig c;
+  ScenarioConfig c = defaults();
   c.tube.eps = std::nan("");
   EXPECT_NE(validateError(c).find("code: tube.eps: must be a finite number"), std::string::npos)
       << validateError(c);
-  c = ScenarioConfig{};
+  c = defaults();
   c.task.x0.resize(3);
   EXPECT_NE(validateError(c).find("code: task.x0: expected 10 entries"), std::string::npos)
       << validateError(c);
-  c = ScenarioConfig{};
+  c = defaults();
   c.sim.seed = ~std::uint64_t{0};
   EXPECT_NE(validateError(c).find("code: sim.seed: must be < 2^63"), std::string::npos)
       << validateError(c);
@@ -443,7 +460,7 @@ TEST(MemoryEstimate, ScalesWithItsKeysAndMatchesTheRunOptions) {
       if (p.what.find(what) != std::string::npos) return p.bytes;
     return -1.0;
   };
-  ScenarioConfig c;
+  ScenarioConfig c = defaults();
   const double base = total(c, shape);
   EXPECT_GT(base, 1e6);  // the default: some MB
   EXPECT_LT(base, 1e9);
@@ -456,7 +473,7 @@ TEST(MemoryEstimate, ScalesWithItsKeysAndMatchesTheRunOptions) {
   moreRecorded.recordRuns = 2 * shape.recordRuns;
   EXPECT_GT(part(c, moreRecorded, "tube MPC samples"), 1.5 * r1);
   // Each worker thread has its own publication buffers and solvers.
-  c = ScenarioConfig{};
+  c = defaults();
   MemoryShape four = shape;
   four.jobs = 4;
   EXPECT_GT(part(c, four, "publication buffers"), 1.5 * part(c, shape, "publication buffers"));

@@ -17,7 +17,7 @@ std::vector<std::string> configTables();
 
 /// Every key of a scenario for `model`, dotted ("scenario", "model.d0", "tube.braking.points"),
 /// in file order.
-std::vector<std::string> configKeyNames(std::string_view model = "quadrotor");
+std::vector<std::string> configKeyNames(std::string_view model = kDefaultModel);
 
 /// The markdown table of one TOML table's keys (key | type | default | unit | meaning | valid
 /// range), defaults from ScenarioConfig{} (a model's table: from its default scenario). Throws

@@ -59,8 +59,9 @@ struct ModelEntry {
   int nx, nu, nw;
   /// The [model] table's keys after `name`: the model's parameters, bound with modelParam.
   std::vector<keys::Key> (*keys)();
-  /// The model's default scenario: ScenarioConfig{} with the model's parameters and every
-  /// model-sized vector (task, input weights, braking input) filled in.
+  /// The model's default scenario: ScenarioConfig{} (which names no model) with the model's
+  /// name, parameters and every model-sized vector (task, input weights, braking input, the
+  /// set's radius scale) filled in, and the settings the model needs other than the struct's.
   ScenarioConfig (*defaults)();
   /// Names, units and the system data of the configured model; throws InvalidInput for
   /// parameters the model rejects.

@@ -1,11 +1,13 @@
 // A closed-loop scenario: the model and its parameters, the task, both controllers' settings,
-// the disturbance and the Monte Carlo run. The defaults ARE the embedded default scenario (the
-// paper's quadrotor task, Table I, with the terminal ingredients of method 8.4 that keep the tube
-// controller safe); examples/quadrotor.toml spells the same values out, key by key.
+// the disturbance and the Monte Carlo run. The struct names no model: the arrays sized by one
+// (the task, the input weights, the braking input, the set's radius scale) start empty, and the
+// model name empty. A scenario starts from its model's defaults (ModelEntry::defaults, which
+// sets those and whatever else the model needs), so the initialisers below are the defaults
+// of the settings a model leaves alone.
 //
 // Each member below is one TOML key, defined (name, range, unit, doc) by its entry in
-// src/scenario/config_keys.cpp, which binds to the member; the member's initialiser is the
-// key's default. A member without an entry is not read, checked or written.
+// src/scenario/config_keys.cpp, which binds to the member. A member without an entry is not
+// read, checked or written.
 #pragma once
 #include <any>
 #include <cmath>
@@ -16,36 +18,38 @@
 
 namespace tubempc {
 
+/// The model of the embedded default scenario (examples/quadrotor.toml): the one a scenario
+/// without `[model] name` runs.
+inline constexpr const char* kDefaultModel = "quadrotor";
+
 /// The model: its registered name (scenario/model_registry.hpp) and its parameters, which the
 /// model's entry defines as the [model] table's other keys (held type-erased so that the
 /// config names no model; read them with modelParams<P>).
 struct ModelConfig {
-  std::string name = "quadrotor";
+  std::string name;
   std::any params;
 };
 
 /// The task: start, target, state weight (each sized by the model: nx entries).
 struct TaskConfig {
-  VecX x0 = (VecX(10) << 0, 2, 0, 0, 0, 0, 0, 0, 0, 0).finished();
-  VecX xref = (VecX(10) << 3, 3, 10, 0, 0, 0, 0, 0, 0, 0).finished();
-  VecX Pdiag = (VecX(10) << 1, 1, 1, 0, 0, 0, 0, 0, 0, 0).finished();
+  VecX x0, xref, Pdiag;
 };
 
 /// Settings common to both controllers' OCPs and their place in the loop.
 struct LoopConfig {
-  int N = 3;                             ///< shooting intervals
-  int steps = 3;                         ///< RK4 steps per interval
-  double dt = 0.2;                       ///< interval length [s]
-  VecX Rdiag = VecX::Constant(3, 1e-2);  ///< input weight on u - u_hover
-  double period = 0.2;                   ///< MPC period [s] (a multiple of the fine period)
-  double delay = 0.0;                    ///< modelled computation delay [s] (< period)
-  int iterations = 1;                    ///< SQP iterations per sample (1 = RTI)
-  bool shift = true;                     ///< shift the previous solution before each sample
+  int N = 3;            ///< shooting intervals
+  int steps = 3;        ///< RK4 steps per interval
+  double dt = 0.2;      ///< interval length [time unit]
+  VecX Rdiag;           ///< input weight on u - u_ref (nu entries)
+  double period = 0.2;  ///< MPC period [time unit] (a multiple of the fine period)
+  double delay = 0.0;   ///< modelled computation delay [time unit] (< period)
+  int iterations = 1;   ///< SQP iterations per sample (1 = RTI)
+  bool shift = true;    ///< shift the previous solution before each sample
 };
 
 struct CeConfig {
   bool enabled = true;
-  LoopConfig loop{6, 3, 0.2, VecX::Constant(3, 1e-2), 0.2, 0.0, 1, true};
+  LoopConfig loop;
   /// Exact L1 penalty weight of the soft state constraints [per m of excess and s]; 0 or inf:
   /// hard constraints (the relaxed QP when infeasible). docs/run.md explains the trade.
   double softWeight = 10.0;
@@ -61,18 +65,17 @@ struct CeConfig {
 /// (docs/handover.md), horizon rounded up to whole intervals.
 struct BrakingConfig {
   bool enabled = true;
-  VecX input = (VecX(3) << -0.6 * M_PI / 9, 0.0, 9.8 / 0.91).finished();  ///< 0.6 lo1, hover
-  double horizon = 3.0;                                                   ///< [s]
+  VecX input;            ///< the constant input of the tail (nu entries, inside U)
+  double horizon = 3.0;  ///< [time unit]
   int points = 30;       ///< constraint instants, evenly spaced in (0, horizon]
   double margin = 0.25;  ///< [m] (smaller margins left some tubes' tails uncertifiable)
 };
 
 struct TubeConfig {
   bool enabled = true;
-  /// delay 0.02 s: well above the latency `tubempc realtime` measures (docs/realtime.md).
-  LoopConfig loop{3, 6, 0.2, VecX::Constant(3, 1e-2), 0.2, 0.02, 2, true};
-  std::string bounder = "trace";  ///< trace | volume | printed
-  double eps = 1e-4;              ///< Q(0) = eps I
+  LoopConfig loop{.iterations = 2};
+  std::string bounder = "auto";  ///< one the model has (docs/bounder.md)
+  double eps = 1e-4;             ///< Q(0) = eps I
   double wLambdaKappa = 1e-4, wK = 1e-4;
   double lambdaMin = 0.1, lambdaMax = 100.0, kappaMin = 0.1, kappaMax = 1000.0, Kmax = 3.0;
   bool terminalLqr = true;       ///< terminal cost: the hover LQR cost-to-go of the centre
@@ -98,7 +101,7 @@ struct TubeConfig {
   /// The invariant set's radius bound: Q(k, k) <= (D scale_k)^2 on the components Omega
   /// depends on, for D in radius x {0.1, 0.25, 0.5, 1} (docs/invariant.md).
   double terminalSetRadius = 0.2;
-  VecX terminalSetRadiusScale = VecX::Ones(10);
+  VecX terminalSetRadiusScale;     ///< nx entries
   double terminalSetWeight = 1e3;  ///< soft containment: w max(0, g - 1)^2
 };
 
@@ -120,7 +123,7 @@ struct SimConfig {
 };
 
 struct ScenarioConfig {
-  std::string scenario = "quadrotor";  ///< name; results go to results/<scenario>/
+  std::string scenario;  ///< name; results go to results/<scenario>/
   ModelConfig model;
   TaskConfig task;
   CeConfig ce;
