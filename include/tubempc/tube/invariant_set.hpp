@@ -93,7 +93,7 @@ struct InvariantMisses {
   int phi = 0;                 ///< Phi <= 0 failed in double precision
   int inputMargin = 0;         ///< the tightened input bounds (7) failed
   int stateMargin = 0;         ///< a state constraint (10) failed
-  /// "180 infeasible, 30 failed Phi <= 0, ...": the nonzero counts.
+  /// "180 LMIs infeasible, 36 failed Phi <= 0": the nonzero counts.
   std::string text() const {
     std::string s;
     const auto add = [&](int n, const char* what) {
