@@ -6,9 +6,9 @@
 #include <memory>
 
 #include "quadrotor/bounder.hpp"
-#include "quadrotor/instances.hpp"  // the shared instances
 #include "quadrotor/settings.hpp"
 #include "quadrotor/task.hpp"
+#include "support/quadrotor_instances.hpp"  // the shared instances
 #include "tubempc/control/tube_init.hpp"
 
 using namespace tubempc;

@@ -3,8 +3,8 @@
 #include <benchmark/benchmark.h>
 
 #include "quadrotor/bounder.hpp"
-#include "quadrotor/instances.hpp"  // the shared instances
 #include "quadrotor/task.hpp"
+#include "support/quadrotor_instances.hpp"  // the shared instances
 #include "tubempc/tube/heuristic_tube.hpp"
 
 using namespace tubempc;

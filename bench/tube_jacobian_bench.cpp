@@ -5,7 +5,7 @@
 #include <benchmark/benchmark.h>
 
 #include "quadrotor/bounder.hpp"
-#include "quadrotor/instances.hpp"  // the shared instances
+#include "support/quadrotor_instances.hpp"  // the shared instances
 #include "tubempc/tube/tube_jacobian.hpp"
 
 using namespace tubempc;

@@ -4,7 +4,17 @@ include(GoogleTest)
 # The allocation counter and its own test, compiled once and linked into every test executable
 # (an object library: a static one would drop the test's registration).
 add_library(tubempc_alloc_counter OBJECT alloc_counter.cpp alloc_counter_test.cpp)
-target_link_libraries(tubempc_alloc_counter PRIVATE tubempc_commands tubempc_warnings GTest::gtest)
+target_link_libraries(tubempc_alloc_counter PRIVATE tubempc_core tubempc_warnings GTest::gtest)
+
+# What a folder's tests link: the layer they test. The core's and the integrator's tests (on
+# small problems of their own) need the core alone, the commands' (app, report) and the
+# every-model tests (models) the command layer; the rest test the library on the quadrotor's
+# fixtures (tubempc_test_support, over tubempc::scenario).
+set(TEST_LINK_core tubempc_core)
+set(TEST_LINK_integrator tubempc_core)
+set(TEST_LINK_app tubempc_commands)
+set(TEST_LINK_report tubempc_commands)
+set(TEST_LINK_models tubempc_commands)
 
 # One test executable per folder (tests/<folder>/*_test.cpp -> test_<folder>): the folders
 # mirror include/tubempc/, and one binary per folder keeps link times sane on 2 cores.
@@ -18,7 +28,11 @@ foreach(dir ${TEST_DIRS})
       target_link_options(test_${dir} PRIVATE
         -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free
         -Wl,--wrap=aligned_alloc,--wrap=posix_memalign)
-      target_link_libraries(test_${dir} PRIVATE tubempc_commands tubempc_warnings GTest::gtest GTest::gtest_main
+      set(layer tubempc_test_support)
+      if(DEFINED TEST_LINK_${dir})
+        set(layer ${TEST_LINK_${dir}})
+      endif()
+      target_link_libraries(test_${dir} PRIVATE ${layer} tubempc_warnings GTest::gtest GTest::gtest_main
                                                 nlohmann_json::nlohmann_json)
       if(TARGET PkgConfig::IPOPT)
         target_link_libraries(test_${dir} PRIVATE PkgConfig::IPOPT)
@@ -134,7 +148,7 @@ set_tests_properties(PerfTable.EveryModelHasAColumn Package.InstalledConsumerBui
                      PROPERTIES LABELS slow TIMEOUT 900)
 if(CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT TUBEMPC_NATIVE AND NOT TUBEMPC_SANITIZE)
   add_executable(tubempc_rti_instructions perf/rti_instructions.cpp)
-  target_link_libraries(tubempc_rti_instructions PRIVATE tubempc_commands tubempc_warnings)
+  target_link_libraries(tubempc_rti_instructions PRIVATE tubempc_test_support tubempc_warnings)
   add_test(NAME InstructionBudget.CeAndTubeRtiWithinBudget
            COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/perf/instruction_budget.py
                    $<TARGET_FILE:tubempc_rti_instructions>

@@ -82,13 +82,7 @@ ScenarioConfig chemostatDefaults() {
   c.task.x0 = (VecX(2) << 4.766666666667, 0.466666666667).finished();  // D = 0.35
   c.task.xref = (VecX(2) << 4.6, 0.8).finished();                      // D = 0.4
   c.task.Pdiag = (VecX(2) << 10.0, 1.0).finished();
-  for (LoopConfig* l : {&c.ce.loop, &c.tube.loop}) {
-    l->N = 10;
-    l->steps = 2;
-    l->dt = 0.1;
-    l->period = 0.1;
-    l->Rdiag = VecX::Constant(1, 1e-2);
-  }
+  setDiscretisation(c, {.N = 10, .steps = 2, .dt = 0.1, .Rdiag = VecX::Constant(1, 1e-2)});
   c.ce.softWeight = 1e4;  // above the constraint multipliers (docs/tutorial.md, step 2)
   // One RTI per sample (the G(x) path, docs/troubleshooting.md); the hand-over delay 0.04 h is
   // the latency bound of `tubempc realtime`, where an hour runs as a second: 40 ms, above the
@@ -99,7 +93,6 @@ ScenarioConfig chemostatDefaults() {
   // (10) kept 0.01 g/L inside the limit at the nodes: with the pendulum's 0.005 the tube between
   // the nodes crossed it near the target and one run in 200 fell back until its tubes expired.
   c.tube.stateBackoff = 0.01;
-  c.tube.bounder = "auto";
   c.tube.braking.enabled = false;
   c.tube.braking.input = VecX::Constant(1, 0.4);
   // No robust invariant set fits the 0.01 g/L between the target and the limit at this W
@@ -117,7 +110,7 @@ ScenarioConfig chemostatDefaults() {
 ModelInfo chemostatInfo(const ScenarioConfig& c) {
   const Chemostat m(modelParams<P>(c.model));
   return makeModelInfo(m, {{"biomass", "g/L"}, {"substrate", "g/L"}}, {{"dilution", "1/h"}}, "h",
-                       {0, 1}, {"auto"});
+                       {0, 1});
 }
 
 // 4. The model's own checks.

@@ -102,16 +102,10 @@ ScenarioConfig cstrDefaults() {
   c.task.x0 = (VecX(2) << 0.25, -15.0).finished();
   c.task.xref = VecX::Zero(2);
   c.task.Pdiag = (VecX(2) << 1e4, 1.0).finished();
-  for (LoopConfig* l : {&c.ce.loop, &c.tube.loop}) {
-    l->N = 10;
-    l->steps = 4;  // 2 broke the tube's RK4 of Q for the gains used
-    l->dt = 0.1;   // minutes
-    l->period = 0.1;
-    l->Rdiag = VecX::Constant(1, 1e-3);
-  }
+  // dt in minutes; 4 RK4 steps, as 2 broke the tube's RK4 of Q for the gains used.
+  setDiscretisation(c, {.N = 10, .steps = 4, .dt = 0.1, .Rdiag = VecX::Constant(1, 1e-3)});
   c.ce.softWeight = 1e5;     // above the multipliers: CE crosses only by the disturbance
   c.tube.loop.delay = 0.02;  // min; 0.01 let the plant leave a tube in real time (docs/realtime.md)
-  c.tube.bounder = "auto";
   c.tube.eps = 1e-6;
   c.tube.Kmax = 20.0;  // K of coolant per K and per mol/L; 200 made the RK4 of Q unstable
   c.tube.Kstep = 0.5;
@@ -131,8 +125,7 @@ ScenarioConfig cstrDefaults() {
 
 ModelInfo cstrInfo(const ScenarioConfig& c) {
   const Cstr m(modelParams<P>(c.model));
-  return makeModelInfo(m, {{"dC_A", "mol/L"}, {"dT", "K"}}, {{"T_c", "K"}}, "min", {0, 1},
-                       {"auto"});
+  return makeModelInfo(m, {{"dC_A", "mol/L"}, {"dT", "K"}}, {{"T_c", "K"}}, "min", {0, 1});
 }
 
 void cstrCheck(const ScenarioConfig& c, const std::string& source) {

@@ -56,15 +56,8 @@ ScenarioConfig pendulumDefaults() {
   c.task.x0 = VecX::Zero(2);
   c.task.xref = (VecX(2) << 0.9, 0.0).finished();
   c.task.Pdiag = (VecX(2) << 10.0, 0.1).finished();
-  for (LoopConfig* l : {&c.ce.loop, &c.tube.loop}) {
-    l->N = 10;
-    l->steps = 2;
-    l->dt = 0.1;
-    l->period = 0.1;
-    l->Rdiag = VecX::Constant(1, 1e-2);
-  }
+  setDiscretisation(c, {.N = 10, .steps = 2, .dt = 0.1, .Rdiag = VecX::Constant(1, 1e-2)});
   c.tube.loop.delay = 0.01;  // the real-time latency with room for a slow host (docs/realtime.md)
-  c.tube.bounder = "auto";
   c.tube.braking.enabled = false;
   c.tube.braking.input = VecX::Zero(1);
   c.tube.terminalSet = "backup";  // its tubes reach the largest set (docs/invariant.md)
@@ -78,8 +71,7 @@ ScenarioConfig pendulumDefaults() {
 // 3. Names and units for the outputs.
 ModelInfo pendulumInfo(const ScenarioConfig& c) {
   const Pendulum m(modelParams<P>(c.model));
-  return makeModelInfo(m, {{"angle", "rad"}, {"rate", "rad/s"}}, {{"torque", "N m"}}, "s", {0, 1},
-                       {"auto"});
+  return makeModelInfo(m, {{"angle", "rad"}, {"rate", "rad/s"}}, {{"torque", "N m"}}, "s", {0, 1});
 }
 
 // 4. The model's own checks.

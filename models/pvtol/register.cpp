@@ -74,13 +74,7 @@ ScenarioConfig pvtolDefaults() {
   c.task.x0 = (VecX(6) << 0.0, 1.0, 0, 0, 0, 0).finished();
   c.task.xref = (VecX(6) << 3.0, 1.0, 0, 0, 0, 0).finished();
   c.task.Pdiag = (VecX(6) << 1.0, 1.0, 0, 0.1, 0.1, 0).finished();
-  for (LoopConfig* l : {&c.ce.loop, &c.tube.loop}) {
-    l->N = 10;
-    l->steps = 2;
-    l->dt = 0.1;
-    l->period = 0.1;
-    l->Rdiag = VecX::Constant(2, 1e-2);
-  }
+  setDiscretisation(c, {.N = 10, .steps = 2, .dt = 0.1, .Rdiag = VecX::Constant(2, 1e-2)});
   // One RTI per sample and a 2 ms certification grid (the tube's time constants are 0.1 s and
   // more) keep the high level's latency well inside the 80 ms hand-over delay; the
   // dual-number tube Jacobian and the G(x) bounder make it that slow (docs/models.md).
@@ -90,7 +84,6 @@ ScenarioConfig pvtolDefaults() {
   // (10) between the RK4 nodes on the approach to the wall: 0.005 left 4 of 60 samples per
   // run falling back (the one-iteration RTI's plan, re-integrated, crosses it), 0.02 two.
   c.tube.stateBackoff = 0.02;
-  c.tube.bounder = "auto";
   c.tube.braking.enabled = false;
   c.tube.braking.input = (VecX(2) << 9.81, 0.0).finished();
   // The invariant set exists (`tubempc invariant`) but the tubes' ends never lie inside it
@@ -113,7 +106,7 @@ ModelInfo pvtolInfo(const ScenarioConfig& c) {
                         {"vx", "m/s"},
                         {"vy", "m/s"},
                         {"roll rate", "rad/s"}},
-                       {{"thrust", "m/s²"}, {"moment", "rad/s²"}}, "s", {0, 1}, {"auto"});
+                       {{"thrust", "m/s²"}, {"moment", "rad/s²"}}, "s", {0, 1});
 }
 
 // 4. The model's own checks.

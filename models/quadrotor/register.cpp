@@ -1,13 +1,10 @@
 // The quadrotor of the paper (Table I) as a registered model (scenario/model_registry.hpp): its
 // [model] keys, its default scenario (examples/quadrotor.toml), names and units for the
-// outputs, the checks its Lemma 1 bounder needs, and the scenario run with that bounder or the
-// automatic one.
+// outputs, the checks its Lemma 1 bounder needs, its two bounders (the automatic one and
+// Lemma 1's), and the paper's settings as the reference rows of bench and validate.
 #include <cmath>
 
 #include "quadrotor/bounder.hpp"
-#include "quadrotor/from_config.hpp"
-#include "quadrotor/instances.hpp"  // the shared instances
-#include "quadrotor/run_auto.hpp"
 #include "quadrotor/settings.hpp"
 #include "tubempc/compose/model_checks.hpp"
 #include "tubempc/compose/model_commands.hpp"
@@ -78,13 +75,7 @@ ScenarioConfig quadrotorDefaults() {
   c.task.x0 = (VecX(10) << 0, 2, 0, 0, 0, 0, 0, 0, 0, 0).finished();
   c.task.xref = (VecX(10) << 3, 3, 10, 0, 0, 0, 0, 0, 0, 0).finished();
   c.task.Pdiag = (VecX(10) << 1, 1, 1, 0, 0, 0, 0, 0, 0, 0).finished();
-  for (LoopConfig* l : {&c.ce.loop, &c.tube.loop}) {
-    l->dt = 0.2;
-    l->period = 0.2;
-    l->Rdiag = VecX::Constant(3, 1e-2);
-  }
-  c.ce.loop.N = 6;
-  c.ce.loop.steps = 3;
+  setDiscretisation(c, {.N = 6, .steps = 3, .dt = 0.2, .Rdiag = VecX::Constant(3, 1e-2)});
   c.tube.loop.N = 3;
   c.tube.loop.steps = 6;  // the paper's 3 lets Q lose definiteness (method section 8)
   // The hand-over delay: well above the latency `tubempc realtime` measures (docs/realtime.md).
@@ -97,21 +88,20 @@ ScenarioConfig quadrotorDefaults() {
 }
 
 ModelInfo quadrotorInfo(const ScenarioConfig& c) {
-  const Quadrotor m(quadrotorParams(c.model));
-  ModelInfo info =
-      makeModelInfo(m,
-                    {{"p_x", "m"},
-                     {"p_y", "m"},
-                     {"p_z", "m"},
-                     {"v_x", "m/s"},
-                     {"v_y", "m/s"},
-                     {"v_z", "m/s"},
-                     {"pitch", "rad"},
-                     {"roll", "rad"},
-                     {"pitch rate", "rad/s"},
-                     {"roll rate", "rad/s"}},
-                    {{"pitch cmd", "rad"}, {"roll cmd", "rad"}, {"thrust", "m/s² / kT"}}, "s",
-                    {0, 2}, {"auto", "trace", "volume", "printed"});
+  const Quadrotor m(modelParams<QuadrotorParams>(c.model));
+  ModelInfo info = makeModelInfo(
+      m,
+      {{"p_x", "m"},
+       {"p_y", "m"},
+       {"p_z", "m"},
+       {"v_x", "m/s"},
+       {"v_y", "m/s"},
+       {"v_z", "m/s"},
+       {"pitch", "rad"},
+       {"roll", "rad"},
+       {"pitch rate", "rad/s"},
+       {"roll rate", "rad/s"}},
+      {{"pitch cmd", "rad"}, {"roll cmd", "rad"}, {"thrust", "m/s² / kT"}}, "s", {0, 2});
   info.domainLimits = static_cast<int>(QuadrotorBounder(m).domainLimits().size());
   info.paperModel = true;
   return info;
@@ -120,7 +110,7 @@ ModelInfo quadrotorInfo(const ScenarioConfig& c) {
 // The Lemma 1 bounder is defined for |q_j| + sqrt(Q_jj) below its limit on the tilt angles
 // (tan), and the start tube is E(x0, tube.eps I).
 void quadrotorCheck(const ScenarioConfig& c, const std::string& source) {
-  const Quadrotor m(quadrotorParams(c.model));
+  const Quadrotor m(modelParams<QuadrotorParams>(c.model));
   checkTaskEquilibrium(m, c, source);
   const QuadrotorBounder bounder(m);
   for (const auto& [j, lim] : bounder.domainLimits()) {
@@ -137,119 +127,71 @@ void quadrotorCheck(const ScenarioConfig& c, const std::string& source) {
   }
 }
 
+// The bounders: Lemma 1's in the form tube.bounder names, and the automatic one with Lemma 1's
+// domain (|pitch|, |roll| + radius <= 1.3, away from tan's pole), which the tube OCP then
+// imposes (docs/bounder.md, "Using it").
 QuadrotorBounder lemma1(const Quadrotor& m, const ScenarioConfig& c) {
   return QuadrotorBounder(m, QuadrotorBounder::parseForm(c.tube.bounder));
 }
 
-ScenarioResult quadrotorRun(const ScenarioConfig& c, const ScenarioRunOptions& o) {
-  const Quadrotor m(quadrotorParams(c.model));
-  if (c.tube.bounder == "auto") return runQuadrotorAuto(m, c, o);
-  return runScenarioWith(m, lemma1(m, c), c, o);
+AutoBounder<Quadrotor> automatic(const Quadrotor& m, const ScenarioConfig&) {
+  AutoBounderOptions o;
+  for (const auto& [j, lim] : QuadrotorBounder(m).domainLimits())
+    o.domainLimits.push_back({j, lim});
+  return AutoBounder<Quadrotor>(m, o);
 }
 
-InvariantReport quadrotorInvariant(const ScenarioConfig& c, int grid, int starts) {
-  const Quadrotor m(quadrotorParams(c.model));
-  if (c.tube.bounder == "auto") return quadrotorAutoInvariant(m, c, grid, starts);
-  return invariantReport(c, m, lemma1(m, c), grid, starts);
-}
-
-TubeCheckReport quadrotorTubeCheck(const ScenarioConfig& c, const LqrTubeCheck& s) {
-  const Quadrotor m(quadrotorParams(c.model));
-  if (c.tube.bounder == "auto") return quadrotorAutoTubeCheck(m, c, s);
-  return tubeCheckAt(m, lemma1(m, c), c, s);
-}
-
-RealtimeOutcome quadrotorRealtime(const ScenarioConfig& c, const RealtimeRun& r) {
-  const Quadrotor m(quadrotorParams(c.model));
-  if (c.tube.bounder == "auto") return quadrotorAutoRealtime(m, c, r);
-  return runRealtimeWith(m, lemma1(m, c), c, r);
-}
-
-// `tubempc bench`: the paper's settings first (models/quadrotor/settings.hpp: one RTI per
-// 0.2 s sample, 3 RK4 steps, no terminal ingredients), then the configured (shipped) ones.
-RtiBenchReport quadrotorBench(const ScenarioConfig& c, int ceRtis, int tubeRtis,
-                              std::uint64_t seed) {
-  RtiBenchReport r;
+// `tubempc bench`'s reference rows: the paper's settings (models/quadrotor/settings.hpp: one RTI
+// per 0.2 s sample, 3 RK4 steps, no terminal ingredients) and the paper's figures.
+void paperBench(int ceRtis, int tubeRtis, std::uint64_t seed, RtiBenchReport& r) {
   r.referenceUs = {{"ce_rti", 159},
                    {"tube_rti", 81600},
                    {"acado_here_ce_rti", 19},
                    {"acado_here_tube_rti", 4900}};
-  {
-    const Quadrotor m;
-    const QuadrotorTask task;
-    const CeOcpSettings ce = quadrotorCeSettings(m, task);
-    // The paper's OCPs become infeasible on the way (method section 8.4): each flight is timed
-    // up to its first failed RTI, then restarts from x0.
-    BenchLoop paper;
-    paper.restartOnFailure = true;
-    r.rows.push_back(benchCe("ce", m, ce, RtiOptions{}, task.x0, ceRtis, paper, seed));
-    RtiOptions opt;
-    opt.rolloutNodes = true;
-    opt.meritLineSearch = true;
-    r.rows.push_back(benchTube("tube", m, QuadrotorBounder(m), quadrotorTubeSettings(m, task), ce,
-                               opt, task.x0, tubeRtis, paper, seed + 1));
-  }
-  const Quadrotor m(quadrotorParams(c.model));
-  if (c.tube.bounder == "auto")
-    quadrotorAutoBench(m, c, ceRtis, tubeRtis, seed, r);
-  else
-    benchShipped(c, m, lemma1(m, c), ceRtis, tubeRtis, seed, r);
-  return r;
+  const Quadrotor m;
+  const QuadrotorTask task;
+  const CeOcpSettings ce = quadrotorCeSettings(m, task);
+  // The paper's OCPs become infeasible on the way (method section 8.4): each flight is timed
+  // up to its first failed RTI, then restarts from x0.
+  BenchLoop paper;
+  paper.restartOnFailure = true;
+  r.rows.push_back(benchCe("ce", m, ce, RtiOptions{}, task.x0, ceRtis, paper, seed));
+  RtiOptions opt;
+  opt.rolloutNodes = true;
+  opt.meritLineSearch = true;
+  r.rows.push_back(benchTube("tube", m, QuadrotorBounder(m), quadrotorTubeSettings(m, task), ce,
+                             opt, task.x0, tubeRtis, paper, seed + 1));
 }
 
-// `tubempc validate`: the paper's settings first (ce, tube: 3 RK4 steps, no terminal
-// ingredients, free gains), then the configured (shipped) ones.
-std::unique_ptr<ScenarioController> quadrotorController(const ScenarioConfig& c, bool tube) {
-  const Quadrotor m(quadrotorParams(c.model));
-  if (c.tube.bounder == "auto") return quadrotorAutoController(m, c, tube);
-  return makeControllerWith(m, lemma1(m, c), c, tube);
-}
-
-ValidationReport quadrotorValidate(const ScenarioConfig& c, const ValidationOptions& o) {
-  ValidationReport r;
-  r.model = c.model.name;
-  if (o.paper) {
-    const Quadrotor m;
-    const QuadrotorTask task;
-    IpoptOptions io;
-    io.maxIter = o.ipoptIterations;
-    const CeOcpSettings ce = quadrotorCeSettings(m, task);
-    r.blocks.push_back(validateCe("ce", m, ce, task.x0, io, o.tol));
-    if (!o.ceOnly)
-      r.blocks.push_back(validateTube(
-          "tube", m, QuadrotorBounder(m), ce, quadrotorTubeSettings(m, task), task.x0,
-          tubeSqpOptions(), false, o.sqpIterations, stalledObjectiveAcceptance(io), o.tol));
-  }
-  if (!o.shipped) return r;
-  const Quadrotor m(quadrotorParams(c.model));
-  if (c.tube.bounder == "auto")
-    quadrotorAutoValidate(m, c, o, r);
-  else
-    validateShipped(c, m, lemma1(m, c), o, r);
-  return r;
+// `tubempc validate`'s reference blocks: the paper's settings (ce, tube: 3 RK4 steps, no
+// terminal ingredients, free gains).
+void paperValidate(const ValidationOptions& o, ValidationReport& r) {
+  const Quadrotor m;
+  const QuadrotorTask task;
+  IpoptOptions io;
+  io.maxIter = o.ipoptIterations;
+  const CeOcpSettings ce = quadrotorCeSettings(m, task);
+  r.blocks.push_back(validateCe("ce", m, ce, task.x0, io, o.tol));
+  if (!o.ceOnly)
+    r.blocks.push_back(validateTube("tube", m, QuadrotorBounder(m), ce,
+                                    quadrotorTubeSettings(m, task), task.x0, tubeSqpOptions(),
+                                    false, o.sqpIterations, stalledObjectiveAcceptance(io), o.tol));
 }
 
 }  // namespace
 
 const ModelEntry& modelEntry_quadrotor() {
-  static const ModelEntry e{.name = "quadrotor",
-                            .summary =
-                                "the paper's quadrotor (Table I): 10 states, 3 inputs, "
-                                "wind; a wall x1 <= 4",
-                            .nx = Quadrotor::nx,
-                            .nu = Quadrotor::nu,
-                            .nw = Quadrotor::nw,
-                            .keys = quadrotorKeys,
-                            .defaults = quadrotorDefaults,
-                            .info = quadrotorInfo,
-                            .check = quadrotorCheck,
-                            .run = quadrotorRun,
-                            .invariant = quadrotorInvariant,
-                            .tubeCheck = quadrotorTubeCheck,
-                            .realtime = quadrotorRealtime,
-                            .bench = quadrotorBench,
-                            .controller = quadrotorController,
-                            .validate = quadrotorValidate};
+  static const ModelEntry e = modelEntry<Quadrotor>(
+      {.name = "quadrotor",
+       .summary = "the paper's quadrotor (Table I): 10 states, 3 inputs, wind; a wall x1 <= 4",
+       .keys = quadrotorKeys,
+       .defaults = quadrotorDefaults,
+       .info = quadrotorInfo,
+       .check = quadrotorCheck,
+       .referenceBench = paperBench,
+       .referenceValidate = paperValidate},
+      {bounderEntry<Quadrotor, QuadrotorParams, automatic>({"auto"}),
+       bounderEntry<Quadrotor, QuadrotorParams, lemma1>({"trace", "volume", "printed"})});
   return e;
 }
 

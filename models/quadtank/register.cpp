@@ -89,17 +89,11 @@ ScenarioConfig quadtankDefaults() {
   c.task.x0 = x0;
   c.task.xref = xref;
   c.task.Pdiag = (VecX(4) << 1.0, 1.0, 0.0, 0.0).finished();
-  for (LoopConfig* l : {&c.ce.loop, &c.tube.loop}) {
-    l->N = 8;
-    l->steps = 3;  // 10 s x 2 steps left most tube RTIs failing
-    l->dt = 5.0;   // seconds
-    l->period = 5.0;
-    l->Rdiag = VecX::Constant(2, 1e-2);
-  }
+  // dt in seconds; 10 s x 2 RK4 steps left most tube RTIs failing.
+  setDiscretisation(c, {.N = 8, .steps = 3, .dt = 5.0, .Rdiag = VecX::Constant(2, 1e-2)});
   // 5 fine periods, far above the latency: the fast loop swaps tubes up to one fine period
   // late, and a delay of one fine period let the plant leave its tube (docs/realtime.md).
   c.tube.loop.delay = 0.25;
-  c.tube.bounder = "auto";
   c.tube.eps = 1e-4;
   c.tube.lambdaMax = 1e4;  // time constants of minutes (docs/models.md)
   c.tube.kappaMax = 1e5;
@@ -125,7 +119,7 @@ ScenarioConfig quadtankDefaults() {
 ModelInfo quadtankInfo(const ScenarioConfig& c) {
   const QuadTank m(modelParams<P>(c.model));
   return makeModelInfo(m, {{"h1", "cm"}, {"h2", "cm"}, {"h3", "cm"}, {"h4", "cm"}},
-                       {{"pump 1", "V"}, {"pump 2", "V"}}, "s", {0, 1}, {"auto"});
+                       {{"pump 1", "V"}, {"pump 2", "V"}}, "s", {0, 1});
 }
 
 void quadtankCheck(const ScenarioConfig& c, const std::string& source) {

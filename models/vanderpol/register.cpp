@@ -56,13 +56,7 @@ ScenarioConfig vanderpolDefaults() {
   c.task.x0 = (VecX(2) << 1.5, 0.0).finished();
   c.task.xref = VecX::Zero(2);
   c.task.Pdiag = (VecX(2) << 10.0, 1.0).finished();
-  for (LoopConfig* l : {&c.ce.loop, &c.tube.loop}) {
-    l->N = 15;
-    l->steps = 2;
-    l->dt = 0.1;
-    l->period = 0.1;
-    l->Rdiag = VecX::Constant(1, 1e-2);
-  }
+  setDiscretisation(c, {.N = 15, .steps = 2, .dt = 0.1, .Rdiag = VecX::Constant(1, 1e-2)});
   // Above the multipliers: the nominal CE plan keeps |x2| <= v_max (the default 10 cut 0.035
   // into it), so CE crosses only by the disturbance.
   c.ce.softWeight = 1e4;
@@ -72,7 +66,6 @@ ScenarioConfig vanderpolDefaults() {
   // (10) between RK4 nodes at the x2 limit: 0.005 left 20 of 1200 samples falling back with
   // the 0.05 delay (68 under adversarial ones with a 0.01 delay); 0.02 none.
   c.tube.stateBackoff = 0.02;
-  c.tube.bounder = "auto";
   c.tube.braking.enabled = false;
   c.tube.braking.input = VecX::Zero(1);
   c.tube.terminalSet = "backup";
@@ -86,7 +79,7 @@ ScenarioConfig vanderpolDefaults() {
 // 3. Names and units for the outputs.
 ModelInfo vanderpolInfo(const ScenarioConfig& c) {
   const VanDerPol m(modelParams<P>(c.model));
-  return makeModelInfo(m, {{"x1", "-"}, {"x2", "1/s"}}, {{"u", "1/s²"}}, "s", {0, 1}, {"auto"});
+  return makeModelInfo(m, {{"x1", "-"}, {"x2", "1/s"}}, {{"u", "1/s²"}}, "s", {0, 1});
 }
 
 // 4. The model's own checks.

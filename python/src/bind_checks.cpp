@@ -5,8 +5,8 @@
 #include "bindings.hpp"
 #include "convert.hpp"
 #include "tubempc/app/commands.hpp"
+#include "tubempc/compose/dispatch.hpp"
 #include "tubempc/compose/load_scenario.hpp"
-#include "tubempc/scenario/model_registry.hpp"
 #include "tubempc/sim/invariant_report.hpp"
 
 namespace tubempc::python {
@@ -33,7 +33,7 @@ void bindChecks(py::module_& m) {
         nlohmann::json j;
         {
           py::gil_scoped_release release;
-          j = app::tubeCheckJson(findModel(cfg.model.name).tubeCheck(cfg, s), s);
+          j = app::tubeCheckJson(scenarioTubeCheck(cfg, s), s);
         }
         return toPython(j);
       },
@@ -49,7 +49,7 @@ void bindChecks(py::module_& m) {
         nlohmann::json j;
         {
           py::gil_scoped_release release;
-          j = app::invariantJson(cfg, findModel(cfg.model.name).invariant(cfg, grid, starts));
+          j = app::invariantJson(cfg, scenarioInvariant(cfg, grid, starts));
         }
         return toPython(j);
       },

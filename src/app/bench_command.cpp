@@ -1,14 +1,14 @@
 // `tubempc bench [CONFIG]`: per-RTI latency of certainty-equivalent and tube MPC of the
 // config's model in a closed loop (the paper's Table II split), median / p99 / max over many
 // RTIs (sim/rti_bench.hpp), with the scenario's (shipped) settings; for the quadrotor also with
-// the paper's settings (its entry's rows).
+// the paper's settings (its entry's reference rows).
 #include <iomanip>
 #include <nlohmann/json.hpp>
 
 #include "tubempc/app/commands.hpp"
 #include "tubempc/app/rti_samples.hpp"
+#include "tubempc/compose/dispatch.hpp"
 #include "tubempc/compose/load_scenario.hpp"
-#include "tubempc/scenario/model_registry.hpp"
 #include "tubempc/sim/rti_bench.hpp"
 
 namespace tubempc::app {
@@ -45,7 +45,7 @@ int runBench(const BenchArgs& a, std::ostream& out) {
   if (a.ceRtis < 1 || a.tubeRtis < 1)
     throw InvalidInput("bench: --ce-rtis and --tube-rtis must be >= 1");
   const ScenarioConfig cfg = a.config.empty() ? defaultScenario() : loadScenario(a.config);
-  const RtiBenchReport rep = findModel(cfg.model.name).bench(cfg, a.ceRtis, a.tubeRtis, a.seed);
+  const RtiBenchReport rep = scenarioBench(cfg, a.ceRtis, a.tubeRtis, a.seed);
   nlohmann::json j;
   j["model"] = rep.model;
   std::vector<std::string> names;

@@ -206,7 +206,7 @@ int runDoctor(const DoctorArgs& a, std::ostream& out) {
   }
 
   // 3. The robust invariant set at the target.
-  const InvariantReport set = entry.invariant(cfg, 3, 8);
+  const InvariantReport set = scenarioInvariant(cfg, 3, 8);
   const bool wantSet = cfg.tube.terminalSet != "none";
   const bool setOk = set.status == InvariantStatus::Ok && set.check.ok();
   j["invariant_set"] = {{"status", to_string(set.status)},

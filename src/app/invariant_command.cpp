@@ -5,8 +5,8 @@
 #include <nlohmann/json.hpp>
 
 #include "tubempc/app/commands.hpp"
+#include "tubempc/compose/dispatch.hpp"
 #include "tubempc/compose/load_scenario.hpp"
-#include "tubempc/scenario/model_registry.hpp"
 #include "tubempc/sim/invariant_report.hpp"
 
 namespace tubempc::app {
@@ -17,12 +17,9 @@ constexpr double kSimTol = 1e-6;  // on the extrapolated excess (docs/invariant.
 std::vector<double> asVector(const VecX& v) { return {v.data(), v.data() + v.size()}; }
 
 nlohmann::json missesJson(const InvariantMisses& m) {
-  return {{"radii_outside_domain", m.radiiOutsideDomain},
-          {"infeasible", m.infeasible},
-          {"bounder_invalid", m.bounder},
-          {"phi", m.phi},
-          {"input_margin", m.inputMargin},
-          {"state_margin", m.stateMargin}};
+  nlohmann::json j = nlohmann::json::object();
+  for (const InvariantMissReason& r : kInvariantMissReasons) j[r.json] = m.*r.count;
+  return j;
 }
 }  // namespace
 
@@ -96,7 +93,7 @@ nlohmann::json invariantJson(const ScenarioConfig& cfg, const InvariantReport& s
 
 int runInvariant(const InvariantArgs& a, std::ostream& out) {
   const ScenarioConfig cfg = a.config.empty() ? defaultScenario() : loadScenario(a.config);
-  const InvariantReport set = findModel(cfg.model.name).invariant(cfg, a.grid, a.starts);
+  const InvariantReport set = scenarioInvariant(cfg, a.grid, a.starts);
   if (set.status != InvariantStatus::Ok) {
     if (a.json)
       out << invariantJson(cfg, set).dump() << "\n";

@@ -8,8 +8,8 @@
 
 #include "tubempc/app/commands.hpp"
 #include "tubempc/app/rti_samples.hpp"
+#include "tubempc/compose/dispatch.hpp"
 #include "tubempc/compose/load_scenario.hpp"
-#include "tubempc/scenario/model_registry.hpp"
 #include "tubempc/sim/realtime_run.hpp"
 
 namespace tubempc::app {
@@ -48,7 +48,7 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
     throw InvalidInput("realtime: --duration must be in (0, 600] s (got " +
                        std::to_string(a.run.duration) + ")");
   const ScenarioConfig cfg = a.config.empty() ? defaultScenario() : loadScenario(a.config);
-  const RealtimeOutcome o = findModel(cfg.model.name).realtime(cfg, a.run);
+  const RealtimeOutcome o = scenarioRealtime(cfg, a.run);
   const RealtimeOptions& ro = o.options;
   const RealtimeReport& r = o.loop;
   const RunResult& res = o.plant;

@@ -4,8 +4,8 @@
 #include <nlohmann/json.hpp>
 
 #include "tubempc/app/commands.hpp"
+#include "tubempc/compose/dispatch.hpp"
 #include "tubempc/compose/load_scenario.hpp"
-#include "tubempc/scenario/model_registry.hpp"
 
 namespace tubempc::app {
 
@@ -106,7 +106,7 @@ int runTubeCheck(const TubeCheckArgs& a, std::ostream& out) {
   LqrTubeCheck check = a.scenario;
   check.eps = a.eps.value_or(cfg.tube.eps);
   check.validate();
-  const TubeCheckReport rep = findModel(cfg.model.name).tubeCheck(cfg, check);
+  const TubeCheckReport rep = scenarioTubeCheck(cfg, check);
   const auto& r = rep.result;
   if (rep.status != HeuristicStatus::Ok) {
     if (a.json)

@@ -1,15 +1,15 @@
 // `tubempc validate [CONFIG]`: our SQP iterated to convergence against Ipopt on the same
 // discretised NLP (same RK4, costs, constraints), for certainty-equivalent and tube MPC from
 // the task's x0 of the config's model (validate/ocp_validation.hpp), with the scenario's
-// (shipped) settings; for the quadrotor also with the paper's (its entry's blocks: 3 RK4 steps,
-// no terminal ingredients). The shipped tube problem has its feedback gains frozen
+// (shipped) settings; for the quadrotor also with the paper's (its entry's reference blocks: 3 RK4
+// steps, no terminal ingredients). The shipped tube problem has its feedback gains frozen
 // (docs/solver.md says why).
 #include <iomanip>
 #include <nlohmann/json.hpp>
 
 #include "tubempc/app/commands.hpp"
+#include "tubempc/compose/dispatch.hpp"
 #include "tubempc/compose/load_scenario.hpp"
-#include "tubempc/scenario/model_registry.hpp"
 #include "tubempc/validate/ocp_validation.hpp"
 
 namespace tubempc::app {
@@ -54,7 +54,7 @@ int runValidate(const ValidateArgs& a, std::ostream& out) {
   o.paper = a.settings != "shipped";
   o.shipped = a.settings != "paper";
   o.full = a.settings == "all";
-  const ValidationReport rep = findModel(cfg.model.name).validate(cfg, o);
+  const ValidationReport rep = scenarioValidation(cfg, o);
   if (rep.blocks.empty())
     throw InvalidInput("validate: model " + cfg.model.name +
                        " has no paper settings: use --settings shipped");

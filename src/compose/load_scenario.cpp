@@ -81,12 +81,10 @@ void checkModelTask(const Checker& k, const ScenarioConfig& c, const ModelInfo& 
       k.fail(entry("tube.braking.input", i),
              "outside the input box [" + fmt(info.uLo(i)) + ", " + fmt(info.uHi(i)) + "] of " +
                  info.inputs[static_cast<std::size_t>(i)].name + " (got " + fmt(b(i)) + ")");
-  if (std::find(info.bounders.begin(), info.bounders.end(), c.tube.bounder) ==
-      info.bounders.end()) {
-    std::string list;
-    for (const std::string& n : info.bounders) list += (list.empty() ? "\"" : ", \"") + n + "\"";
-    k.fail("tube.bounder", "model " + c.model.name + " has the bounders " + list + " (got \"" +
-                               c.tube.bounder + "\")");
+  try {
+    findModel(c.model.name).bounder(c.tube.bounder);
+  } catch (const InvalidInput& e) {
+    k.fail("tube.bounder", e.what());
   }
 }
 

@@ -2,7 +2,6 @@
 #include "tubempc/scenario/model_registry.hpp"
 
 #include <cmath>
-#include <cstdio>
 #include <stdexcept>
 
 #include "tubempc/core/error.hpp"
@@ -21,6 +20,17 @@ const ModelEntry& findModel(std::string_view name) {
                      ")");
 }
 
+const BounderEntry& ModelEntry::bounder(std::string_view b) const {
+  std::string list;
+  for (const BounderEntry& e : bounders)
+    for (std::string_view n : e.names) {
+      if (n == b) return e;
+      list += (list.empty() ? "\"" : ", \"") + std::string(n) + "\"";
+    }
+  throw InvalidInput("model " + std::string(name) + " has the bounders " + list + " (got \"" +
+                     std::string(b) + "\")");
+}
+
 const ModelEntry* folderEntry(std::string_view folder, const ModelEntry& entry) {
   if (entry.name != folder)
     throw std::logic_error("models/" + std::string(folder) +
@@ -28,10 +38,6 @@ const ModelEntry* folderEntry(std::string_view folder, const ModelEntry& entry) 
                            "\": a model's name must be its folder's");
   return &entry;
 }
-
-namespace {
-// 6 significant digits: a text for people ("0.300017", not "0.3000170110093768").
-}  // namespace
 
 std::string ModelInfo::constraintText(int k) const {
   std::string lhs;

@@ -5,8 +5,8 @@
 #include <cmath>
 #include <string>
 
-#include "quadrotor/from_config.hpp"
-#include "quadrotor/instances.hpp"  // the shared instances
+#include "support/quadrotor_config.hpp"
+#include "support/quadrotor_instances.hpp"  // the shared instances
 #include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/core/error.hpp"
 #include "tubempc/scenario/model_registry.hpp"

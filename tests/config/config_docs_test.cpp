@@ -1,13 +1,17 @@
 // The key definitions (src/scenario/config_keys.cpp) against what is derived from them or must
-// agree with them: the key tables of docs/config.md, examples/quadrotor.toml and toToml.
+// agree with them: the key tables of docs/config.md, the models' scenario files
+// (examples/quadrotor.toml, models/<name>/scenario.toml) and toToml.
 //
-// To regenerate the docs' key tables after changing a key:
+// A model's defaults are written once, in its entry's defaults(); the docs' key tables and the
+// values of the scenario files are generated from them (the files' comments are hand-written).
+// To regenerate both after changing a key or a default:
 //   TUBEMPC_UPDATE_DOCS=1 build/tests/test_config
-//   --gtest_filter=ConfigDocs.KeyTablesAreTheGeneratedText
+//   --gtest_filter='ConfigDocs.KeyTablesAreTheGeneratedText:ModelScenarioFiles.*'
 #include <gtest/gtest.h>
 
 #include <cstdlib>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 #include <string>
@@ -34,6 +38,68 @@ std::string join(const std::vector<std::string>& v) {
   std::string s;
   for (const auto& x : v) s += x + "\n";
   return s;
+}
+
+// The scenario file of `model`: the quadrotor's is the embedded default, examples/quadrotor.toml.
+std::string scenarioFile(const std::string& model) {
+  return model == kDefaultModel
+             ? kExample
+             : std::string(TUBEMPC_SOURCE_DIR) + "/models/" + model + "/scenario.toml";
+}
+
+// The value of every key of c as toToml writes it, by dotted name ("tube.braking.points").
+std::map<std::string, std::string> tomlValues(const ScenarioConfig& c) {
+  std::map<std::string, std::string> v;
+  std::istringstream in(toToml(c));
+  std::string line, table;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    if (line[0] == '[') {
+      table = line.substr(1, line.find(']') - 1) + ".";
+      continue;
+    }
+    const auto eq = line.find(" = ");
+    if (eq != std::string::npos) v[table + line.substr(0, eq)] = line.substr(eq + 3);
+  }
+  return v;
+}
+
+// A scenario file with every `key = value` line's value replaced by c's, its comments kept
+// (an inline comment stays in its column where the value leaves room). Keys the file has and
+// c has not are left as they are (keysMissingFrom and loadScenario report them).
+std::string withValuesOf(const std::string& text, const ScenarioConfig& c) {
+  const std::map<std::string, std::string> values = tomlValues(c);
+  std::istringstream in(text);
+  std::ostringstream out;
+  std::string line, table;
+  while (std::getline(in, line)) {
+    const auto start = line.find_first_not_of(' ');
+    const auto eq = line.find('=');
+    if (start != std::string::npos && line[start] == '[') {
+      table = line.substr(start + 1, line.find(']') - start - 1) + ".";
+    } else if (start != std::string::npos && line[start] != '#' && eq != std::string::npos) {
+      std::string key = line.substr(start, eq - start);
+      key.erase(key.find_last_not_of(' ') + 1);
+      // An inline comment starts at a '#' outside a string.
+      std::string::size_type hash = std::string::npos;
+      bool quoted = false;
+      for (auto i = eq; i < line.size() && hash == std::string::npos; ++i) {
+        if (line[i] == '"') quoted = !quoted;
+        if (line[i] == '#' && !quoted) hash = i;
+      }
+      if (const auto it = values.find(table + key); it != values.end()) {
+        std::string lead = line.substr(0, start) + key + " = " + it->second;
+        if (hash != std::string::npos) {
+          const std::string comment = line.substr(hash);
+          lead.append(lead.size() + 1 < hash ? hash - lead.size() : 2, ' ');
+          lead += comment;
+        }
+        line = lead;
+      }
+    }
+    out << line << "\n";
+  }
+  return out.str();
 }
 
 // `text` with the first occurrence of `from` replaced by `to` (which must occur).
@@ -141,16 +207,23 @@ TEST(ExampleFile, SpellsOutEveryKeyWithItsDefault) {
   EXPECT_TRUE(differingKeys(defaultScenario(), defaults()).empty());
 }
 
-// Each registered model's scenario file models/<name>/scenario.toml spells out every key with
-// the model's default (the quadrotor's is examples/quadrotor.toml, above); each model's [model]
-// keys are in its table of docs/config.md.
-TEST(ModelScenarioFiles, SpellOutEveryKeyWithTheModelsDefault) {
+// Each registered model's scenario file (scenarioFile) spells out every key, and its values are
+// the model's defaults, generated from them (comments kept); each model's [model] keys are in
+// its table of docs/config.md.
+TEST(ModelScenarioFiles, ValuesAreGeneratedFromTheModelsDefaults) {
+  const bool update = std::getenv("TUBEMPC_UPDATE_DOCS") != nullptr;
   for (const ModelEntry* m : registeredModels()) {
     const std::string name(m->name);
-    const std::string path = name == "quadrotor" ? kExample
-                                                 : std::string(TUBEMPC_SOURCE_DIR) + "/models/" +
-                                                       name + "/scenario.toml";
-    const std::string text = readFile(path);
+    const std::string path = scenarioFile(name);
+    std::string text = readFile(path);
+    const std::string generated = withValuesOf(text, m->defaults());
+    if (update && generated != text) {
+      std::ofstream(path, std::ios::binary) << generated;
+      text = generated;
+    }
+    EXPECT_EQ(generated, text) << path << ": its values are not the model's defaults; "
+                               << "regenerate them with TUBEMPC_UPDATE_DOCS=1 "
+                               << "(tests/config/config_docs_test.cpp)";
     EXPECT_TRUE(keysMissingFrom(text, path).empty()) << join(keysMissingFrom(text, path));
     const ScenarioConfig parsed = loadScenario(path);
     EXPECT_EQ(parsed.model.name, name);
@@ -164,6 +237,22 @@ TEST(ModelScenarioFiles, SpellOutEveryKeyWithTheModelsDefault) {
           << key;
     }
   }
+}
+
+// ...and the generation keeps the comments and their column, rewrites a changed value (a
+// string's too) and leaves other lines alone.
+TEST(ModelScenarioFiles, GeneratingRewritesValuesAndKeepsComments) {
+  const ScenarioConfig d = defaults();
+  const std::string file = readFile(kExample);
+  EXPECT_EQ(withValuesOf(file, d), file);
+  const std::string changed = replaced(replaced(file, "margin = 0.25", "margin = 0.35"),
+                                       "name = \"quadrotor\"  ", "name = \"q\"          ");
+  EXPECT_NE(changed, file);
+  EXPECT_EQ(withValuesOf(changed, d), file);
+  EXPECT_EQ(withValuesOf("# a = 1\n[tube.braking]\npoints = 7  # the tail\n", d),
+            "# a = 1\n[tube.braking]\npoints = 30  # the tail\n");
+  EXPECT_EQ(withValuesOf("[tube]\nbounder = \"a#b\" # c\n", d),
+            "[tube]\nbounder = \"trace\"  # c\n");
 }
 
 // A model's parameter of another model is an unknown key; a model-sized array of the wrong

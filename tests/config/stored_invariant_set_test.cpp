@@ -8,7 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "quadrotor/bounder.hpp"
-#include "quadrotor/from_config.hpp"
+#include "support/quadrotor_config.hpp"
 #include "test_util.hpp"
 #include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/core/error.hpp"

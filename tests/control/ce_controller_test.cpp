@@ -10,8 +10,8 @@
 #include <string>
 
 #include "alloc_counter.hpp"
-#include "quadrotor/from_config.hpp"
-#include "quadrotor/instances.hpp"  // the shared instances
+#include "support/quadrotor_config.hpp"
+#include "support/quadrotor_instances.hpp"  // the shared instances
 #include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/sim/closed_loop.hpp"
 

@@ -16,8 +16,8 @@
 
 #include "alloc_counter.hpp"
 #include "quadrotor/bounder.hpp"
-#include "quadrotor/from_config.hpp"
-#include "quadrotor/instances.hpp"  // the shared instances
+#include "support/quadrotor_config.hpp"
+#include "support/quadrotor_instances.hpp"  // the shared instances
 #include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/control/ce_controller.hpp"
 #include "tubempc/core/ellipsoid.hpp"

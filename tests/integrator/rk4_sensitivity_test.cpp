@@ -1,105 +1,70 @@
-// The RK4 sensitivities are the exact derivatives of the discrete integrator: they must
-// agree with central finite differences of the same integrator (1e-6 relative).
+// The RK4 integrator and its sensitivities on a small nonlinear system of the test's own: the
+// sensitivities are the exact derivatives of the discrete integrator (finite differences of the
+// same integrator, 1e-6 relative), the integrator converges with order 4, and a fixed sparsity
+// pattern gives the scan's numbers or is caught. The quadrotor's 65-state tube ODE is checked
+// the same way in tests/tube/tube_sensitivity_test.cpp.
 #include "tubempc/integrator/rk4_sensitivity.hpp"
 
+#include <gtest/gtest-spi.h>
 #include <gtest/gtest.h>
 
-#include "quadrotor/bounder.hpp"
-#include "quadrotor/instances.hpp"  // the shared instances
-#include "test_util.hpp"
-#include "tubempc/ocp/ce_ocp.hpp"
-#include "tubempc/ocp/tube_ocp.hpp"
+#include <cmath>
+
+#include "sensitivity_check.hpp"
 
 using namespace tubempc;
 
 namespace {
-template <class Prob>
-void checkSensitivities(const Prob& p, const VecX& x0, const VecX& u, double h, int steps,
-                        double tol) {
-  const int nx = p.dims().nx, nu = p.dims().nu;
-  auto dyn = [&](const VecX& x, const VecX& uu, VecX& xd, MatXX* J) {
-    return p.dynamics(x, uu, xd, J);
-  };
-  Rk4Sensitivity rk(nx, nu);
-  VecX x = x0;
-  MatXX X = MatXX::Zero(nx, nx + nu);
-  X.leftCols(nx).setIdentity();
-  for (int s = 0; s < steps; ++s) ASSERT_TRUE(rk.step(dyn, x, X, u, h));
-  auto flow = [&](const Eigen::VectorXd& xu) {
-    VecX xx = xu.head(nx);
-    const VecX uu = xu.tail(nu);
-    for (int s = 0; s < steps; ++s) rk.step(dyn, xx, uu, h);
-    return Eigen::VectorXd(xx);
-  };
-  Eigen::VectorXd xu(nx + nu);
-  xu << x0, u;
-  EXPECT_LT((flow(xu) - x).norm(), 1e-12 * (1 + x.norm()));  // same integrator
-  const MatXX F = tubempc::testing::fdJacobian(flow, xu, 1e-6);
-  const double rel = (F - X).cwiseAbs().maxCoeff() / std::max(1.0, F.cwiseAbs().maxCoeff());
-  EXPECT_LT(rel, tol);
+
+// A damped pendulum (x0, x1) driven by a third state with a cubic decay and a bilinear input:
+//   x0' = x1,  x1' = -sin x0 - 0.3 x1 + x1 x2 + u0,  x2' = -x2^3 + x0 u1,
+// with its Jacobian [f_x f_u] by hand. Zeros in f_x: (0,0), (0,2), (2,1).
+constexpr int kNx = 3, kNu = 2;
+
+bool small(const VecX& x, const VecX& u, VecX& xd, MatXX* J) {
+  xd(0) = x(1);
+  xd(1) = -std::sin(x(0)) - 0.3 * x(1) + x(1) * x(2) + u(0);
+  xd(2) = -x(2) * x(2) * x(2) + x(0) * u(1);
+  if (J) {
+    J->setZero();
+    (*J)(0, 1) = 1;
+    (*J)(1, 0) = -std::cos(x(0));
+    (*J)(1, 1) = -0.3 + x(2);
+    (*J)(1, 2) = x(1);
+    (*J)(1, 3) = 1;
+    (*J)(2, 0) = u(1);
+    (*J)(2, 2) = -3 * x(2) * x(2);
+    (*J)(2, 4) = x(0);
+  }
+  return true;
 }
+
+const VecX kX0 = (VecX(kNx) << 0.7, -0.4, 0.5).finished();
+const VecX kU = (VecX(kNu) << 0.3, -0.8).finished();
+
 }  // namespace
 
-TEST(Rk4Sensitivity, QuadrotorMatchesFiniteDifferences) {
-  Quadrotor m;
-  CeOcpSettings s;
-  s.xref = VecX::Zero(10);
-  s.uref = m.hoverInput();
-  s.Pdiag = VecX::Ones(10);
-  s.Rdiag = VecX::Ones(3);
-  CeOcp<Quadrotor> p(m, s);
-  VecX x = VecX::LinSpaced(10, -0.3, 0.4);
-  VecX u(3);
-  u << 0.1, -0.2, 11.0;
-  checkSensitivities(p, x, u, 0.2 / 3, 3, 1e-6);
+TEST(Rk4Sensitivity, SmallSystemMatchesFiniteDifferences) {
+  tubempc::testing::checkSensitivities(small, kNx, kNu, kX0, kU, 0.1, 5, 1e-6);
 }
 
-TEST(Rk4Sensitivity, TubeMatchesFiniteDifferences) {
-  using Dyn = TubeDynamics<Quadrotor, QuadrotorBounder>;
-  Quadrotor m;
-  QuadrotorBounder b(m);
-  TubeOcpSettings s;
-  s.xref = VecX::Zero(10);
-  s.uref = m.hoverInput();
-  s.Pdiag = VecX::Ones(10);
-  s.Rdiag = VecX::Ones(3);
-  TubeOcp<Dyn> p(Dyn(m, b), s);
-  std::mt19937_64 rng(3);
-  const Mat<10, 10> Q = tubempc::testing::randomSpd<10>(rng, 1e-4, 1e-2);
-  Vec<10> q = Vec<10>::LinSpaced(-0.3, 0.3);
-  const VecX z = Dyn::Layout::packState(q, Q);
-  Mat<3, 10> K = 0.3 * Mat<3, 10>::Random();
-  const VecX v = Dyn::Layout::packControls(0.8, 5.0, Vec<3>(0.05, -0.05, 10.0), K);
-  checkSensitivities(p, z, v, 0.2 / 3, 3, 1e-6);
+// ...and the check can fail: a Jacobian with one entry wrong is caught.
+TEST(Rk4Sensitivity, AWrongJacobianEntryIsCaught) {
+  const auto wrong = [](const VecX& x, const VecX& u, VecX& xd, MatXX* J) {
+    small(x, u, xd, J);
+    if (J) (*J)(1, 2) *= 1.01;
+    return true;
+  };
+  EXPECT_NONFATAL_FAILURE(tubempc::testing::checkSensitivities(wrong, kNx, kNu, kX0, kU, 0.1, 5, 1e-6),
+                          "rel");
 }
-
-namespace {
-// The quadrotor's certainty-equivalent OCP with unit weights (its dynamics are what is tested).
-CeOcp<Quadrotor> quadrotorCe(const Quadrotor& m) {
-  CeOcpSettings s;
-  s.xref = VecX::Zero(10);
-  s.uref = m.hoverInput();
-  s.Pdiag = VecX::Ones(10);
-  s.Rdiag = VecX::Ones(3);
-  return CeOcp<Quadrotor>(m, s);
-}
-}  // namespace
 
 TEST(Rk4Sensitivity, FourthOrderConvergence) {
   // Halving h divides the error by about 16 (against a fine reference).
-  Quadrotor m;
-  const CeOcp<Quadrotor> p = quadrotorCe(m);
-  auto dyn = [&](const VecX& x, const VecX& uu, VecX& xd, MatXX* J) {
-    return p.dynamics(x, uu, xd, J);
-  };
-  Rk4Sensitivity rk(10, 3);
-  VecX x0 = VecX::Zero(10);
-  x0(6) = 0.5;
-  x0(9) = 2.0;
-  const VecX u = m.hoverInput() + Vec<3>(0.3, -0.3, 1.0);
+  Rk4Sensitivity rk(kNx, kNu);
   auto run = [&](int n) {
-    VecX x = x0;
-    for (int i = 0; i < n; ++i) rk.step(dyn, x, u, 1.0 / n);
+    VecX x = kX0;
+    for (int i = 0; i < n; ++i) rk.step(small, x, kU, 2.0 / n);
     return x;
   };
   const VecX ref = run(4096);
@@ -108,54 +73,45 @@ TEST(Rk4Sensitivity, FourthOrderConvergence) {
 }
 
 // A fixed pattern of F_x gives the scan's sensitivities bit for bit when it covers every
-// nonzero (here: all of F_x, the densest superset), and a pattern that misses one is caught
-// by verifyNext() and the scan takes over (same result again).
+// nonzero (here: all of F_x, the densest superset, and the exact pattern), and a pattern that
+// misses one is caught by verifyNext() and the scan takes over (same result again).
 TEST(Rk4Sensitivity, FixedPatternEqualsTheScanAndAWrongOneIsCaught) {
-  Quadrotor m;
-  const CeOcp<Quadrotor> p = quadrotorCe(m);
-  auto dyn = [&](const VecX& x, const VecX& uu, VecX& xd, MatXX* J) {
-    return p.dynamics(x, uu, xd, J);
-  };
-  const VecX x0 = VecX::LinSpaced(10, -0.3, 0.4);
-  VecX u(3);
-  u << 0.1, -0.2, 11.0;
   auto integrate = [&](Rk4Sensitivity& rk, VecX& x, Rk4Sensitivity::RowMat& X) {
-    x = x0;
-    X = Rk4Sensitivity::RowMat::Zero(10, 13);
-    X.leftCols(10).setIdentity();
+    x = kX0;
+    X = Rk4Sensitivity::RowMat::Zero(kNx, kNx + kNu);
+    X.leftCols(kNx).setIdentity();
     rk.verifyNext();
-    for (int i = 0; i < 3; ++i) ASSERT_TRUE(rk.step(dyn, x, X, u, 0.05));
+    for (int i = 0; i < 3; ++i) ASSERT_TRUE(rk.step(small, x, X, kU, 0.05));
   };
-  Rk4Sensitivity scan(10, 3), dense(10, 3), wrong(10, 3);
-  dense.setPattern(MatXX::Ones(10, 13));
-  VecX xd(10);
-  MatXX J = MatXX::Zero(10, 13);
-  ASSERT_TRUE(p.dynamics(x0, u, xd, &J));
-  MatXX missing = (J.array() != 0).cast<double>().matrix();
-  int r = 0;
-  while (missing.row(r).head(10).isZero()) ++r;
-  for (int c = 0; c < 10; ++c)
-    if (missing(r, c) != 0) {
-      missing(r, c) = 0;
-      break;
-    }
+  VecX xd(kNx);
+  MatXX J = MatXX::Zero(kNx, kNx + kNu);
+  ASSERT_TRUE(small(kX0, kU, xd, &J));
+  const MatXX exact = (J.array() != 0).cast<double>().matrix();
+  MatXX missing = exact;
+  missing(1, 2) = 0;  // x1' depends on x2
+  Rk4Sensitivity scan(kNx, kNu), dense(kNx, kNu), tight(kNx, kNu), wrong(kNx, kNu);
+  dense.setPattern(MatXX::Ones(kNx, kNx + kNu));
+  tight.setPattern(exact);
   wrong.setPattern(missing);
-  VecX xa, xb, xc;
-  Rk4Sensitivity::RowMat Xa, Xb, Xc;
+  VecX xa, xb, xc, xt;
+  Rk4Sensitivity::RowMat Xa, Xb, Xc, Xt;
   integrate(scan, xa, Xa);
   integrate(dense, xb, Xb);
+  integrate(tight, xt, Xt);
   integrate(wrong, xc, Xc);
   EXPECT_TRUE(dense.fixedPattern());
   EXPECT_FALSE(dense.patternViolated());
+  EXPECT_TRUE(tight.fixedPattern());
   EXPECT_EQ(xa, xb);
   EXPECT_EQ(Xa, Xb);
+  EXPECT_EQ(Xa, Xt);
   EXPECT_TRUE(wrong.patternViolated());
   EXPECT_FALSE(wrong.fixedPattern());
   EXPECT_EQ(Xa, Xc);
   // The column-major interface integrates through a row-major copy: the same numbers.
-  VecX x = x0;
-  MatXX X = MatXX::Zero(10, 13);
-  X.leftCols(10).setIdentity();
-  for (int i = 0; i < 3; ++i) ASSERT_TRUE(scan.step(dyn, x, X, u, 0.05));
+  VecX x = kX0;
+  MatXX X = MatXX::Zero(kNx, kNx + kNu);
+  X.leftCols(kNx).setIdentity();
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(scan.step(small, x, X, kU, 0.05));
   EXPECT_EQ(MatXX(Xa), X);
 }

@@ -19,6 +19,7 @@
 #include "quadtank/quadtank.hpp"
 #include "test_util.hpp"
 #include "tubempc/app/commands.hpp"
+#include "tubempc/compose/dispatch.hpp"
 #include "tubempc/model/derivatives.hpp"
 #include "tubempc/model/equilibrium.hpp"
 #include "tubempc/scenario/model_registry.hpp"
@@ -217,7 +218,7 @@ TEST(ModelsAutoBounder, EveryRegisteredModelsTubeHoldsAndBreaksFarOutsideW) {
   for (const ModelEntry* e : registeredModels()) {
     SCOPED_TRACE(e->name);
     const ScenarioConfig c = withAutoBounder(*e);
-    const TubeCheckReport rep = e->tubeCheck(c, commandCheck(c, 3));  // each disturbance kind
+    const TubeCheckReport rep = scenarioTubeCheck(c, commandCheck(c, 3));  // each disturbance kind
     EXPECT_EQ(rep.bounder, "auto");
     ASSERT_EQ(rep.status, HeuristicStatus::Ok) << to_string(rep.status);
     ASSERT_TRUE(rep.result.ok);
@@ -226,7 +227,7 @@ TEST(ModelsAutoBounder, EveryRegisteredModelsTubeHoldsAndBreaksFarOutsideW) {
     EXPECT_EQ(rep.result.fineGridIndefinite, 0);
     LqrTubeCheck far = commandCheck(c, 3, 6.0);
     far.check.fineStep = 1e-4;  // leaving the tube by far needs no fine grid to be seen
-    EXPECT_GT(e->tubeCheck(c, far).result.maxTubeRatio, 1.0);
+    EXPECT_GT(scenarioTubeCheck(c, far).result.maxTubeRatio, 1.0);
   }
 }
 
@@ -240,7 +241,7 @@ TEST(ModelsAutoBounder, RemainderLiesInOmegaOnEveryRegisteredModel) {
     const ScenarioConfig c = withAutoBounder(*e);
     LqrTubeCheck size = commandCheck(c, 1);
     size.check.fineStep = 1e-3;  // only the tube's end is looked at: a coarse grid will do
-    const TubeCheckReport rep = e->tubeCheck(c, size);
+    const TubeCheckReport rep = scenarioTubeCheck(c, size);
     ASSERT_EQ(rep.status, HeuristicStatus::Ok) << to_string(rep.status);
     const std::vector<double>& radius = rep.result.tubeRadiusEnd;
     ASSERT_EQ(radius.size(), static_cast<std::size_t>(e->nx));

@@ -15,8 +15,8 @@
 #include <string>
 
 #include "quadrotor/bounder.hpp"
-#include "quadrotor/from_config.hpp"
-#include "quadrotor/instances.hpp"  // the shared instances
+#include "support/quadrotor_config.hpp"
+#include "support/quadrotor_instances.hpp"  // the shared instances
 #include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/control/tube_controller.hpp"
 #include "tubempc/control/tube_init.hpp"

@@ -11,8 +11,8 @@
 #include <vector>
 
 #include "quadrotor/bounder.hpp"
-#include "quadrotor/from_config.hpp"
-#include "quadrotor/instances.hpp"
+#include "support/quadrotor_config.hpp"
+#include "support/quadrotor_instances.hpp"
 #include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/control/ce_controller.hpp"
 #include "tubempc/control/tube_controller.hpp"

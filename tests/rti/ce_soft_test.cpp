@@ -5,9 +5,9 @@
 #include <gtest/gtest.h>
 
 #include "alloc_counter.hpp"
-#include "quadrotor/instances.hpp"  // the shared instances
 #include "quadrotor/settings.hpp"
 #include "quadrotor/task.hpp"
+#include "support/quadrotor_instances.hpp"  // the shared instances
 #include "test_util.hpp"
 #include "tubempc/rti/rti_solver.hpp"
 

@@ -7,9 +7,9 @@
 #include <random>
 
 #include "alloc_counter.hpp"
-#include "quadrotor/instances.hpp"  // the shared instances
 #include "quadrotor/settings.hpp"
 #include "quadrotor/task.hpp"
+#include "support/quadrotor_instances.hpp"  // the shared instances
 #include "tubempc/rti/rti_solver.hpp"
 
 using namespace tubempc;

@@ -5,9 +5,9 @@
 
 #include "alloc_counter.hpp"
 #include "quadrotor/bounder.hpp"
-#include "quadrotor/instances.hpp"  // the shared instances
 #include "quadrotor/settings.hpp"
 #include "quadrotor/task.hpp"
+#include "support/quadrotor_instances.hpp"  // the shared instances
 #include "test_util.hpp"
 #include "tubempc/control/tube_init.hpp"
 

@@ -6,8 +6,8 @@
 #include <string>
 
 #include "test_util.hpp"
+#include "tubempc/compose/dispatch.hpp"
 #include "tubempc/compose/load_scenario.hpp"
-#include "tubempc/scenario/model_registry.hpp"
 #include "tubempc/sim/lqr_tube_check.hpp"
 
 using namespace tubempc;
@@ -18,7 +18,7 @@ namespace {
 // The check of the default scenario's model (the quadrotor, Lemma 1's trace form).
 TubeCheckReport defaultTubeCheck(const LqrTubeCheck& s) {
   const ScenarioConfig c = defaultScenario();
-  return findModel(c.model.name).tubeCheck(c, s);
+  return scenarioTubeCheck(c, s);
 }
 }  // namespace
 

@@ -11,8 +11,8 @@
 
 #include "alloc_counter.hpp"
 #include "quadrotor/bounder.hpp"
-#include "quadrotor/instances.hpp"  // the shared instances
 #include "quadrotor/settings.hpp"
+#include "support/quadrotor_instances.hpp"  // the shared instances
 #include "test_util.hpp"
 #include "tubempc/tube/auto_bounder.hpp"
 

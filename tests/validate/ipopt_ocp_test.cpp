@@ -10,9 +10,9 @@
 #include <random>
 
 #include "quadrotor/bounder.hpp"
-#include "quadrotor/instances.hpp"  // the shared instances
 #include "quadrotor/settings.hpp"
 #include "quadrotor/task.hpp"
+#include "support/quadrotor_instances.hpp"  // the shared instances
 #include "tubempc/control/tube_init.hpp"
 #include "tubempc/rti/rti_solver.hpp"
 

@@ -10,8 +10,8 @@
 #include <random>
 
 #include "quadrotor/bounder.hpp"
-#include "quadrotor/from_config.hpp"
-#include "quadrotor/instances.hpp"  // the shared instances
+#include "support/quadrotor_config.hpp"
+#include "support/quadrotor_instances.hpp"  // the shared instances
 #include "test_util.hpp"
 #include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/control/tube_init.hpp"

@@ -1,6 +1,8 @@
-// The commands of a model's entry (scenario/model_registry.hpp) over the generic code, so that an
-// entry names its model once: AutoCommands<M, P> builds the model M from its parameters P
-// (ScenarioConfig::model.params) and runs each command with the automatic bounder.
+// The commands of a model's entry (scenario/model_registry.hpp) over the generic code, written
+// once for every model and bounder: bounderEntry<M, P, make> builds the model M from its
+// parameters P (ScenarioConfig::model.params) and its bounder with make(m, c), and runs each
+// command with them; modelEntry fills in the sizes and the bounders, autoEntry a model whose
+// one bounder is the automatic one.
 #pragma once
 #include "tubempc/scenario/model_registry.hpp"
 #include "tubempc/sim/invariant_report.hpp"
@@ -24,59 +26,76 @@ TubeCheckReport tubeCheckAt(const M& m, const Bounder& b, const ScenarioConfig& 
                          equilibriumInput(m, xref), s);
 }
 
-template <InputAffineModel M, class P>
-struct AutoCommands {
+/// Every command with the model M (parameters P) and the bounder make(m, c).
+template <InputAffineModel M, class P, auto make>
+struct BounderCommands {
   static ScenarioResult run(const ScenarioConfig& c, const ScenarioRunOptions& o) {
     const M m(modelParams<P>(c.model));
-    return runScenarioWith(m, AutoBounder<M>(m), c, o);
+    return runScenarioWith(m, make(m, c), c, o);
   }
   static InvariantReport invariant(const ScenarioConfig& c, int grid, int starts) {
     const M m(modelParams<P>(c.model));
-    return invariantReport(c, m, AutoBounder<M>(m), grid, starts);
+    return invariantReport(c, m, make(m, c), grid, starts);
   }
   static TubeCheckReport tubeCheck(const ScenarioConfig& c, const LqrTubeCheck& s) {
     const M m(modelParams<P>(c.model));
-    return tubeCheckAt(m, AutoBounder<M>(m), c, s);
+    return tubeCheckAt(m, make(m, c), c, s);
   }
   static RealtimeOutcome realtime(const ScenarioConfig& c, const RealtimeRun& r) {
     const M m(modelParams<P>(c.model));
-    return runRealtimeWith(m, AutoBounder<M>(m), c, r);
+    return runRealtimeWith(m, make(m, c), c, r);
   }
-  static RtiBenchReport bench(const ScenarioConfig& c, int ceRtis, int tubeRtis,
-                              std::uint64_t seed) {
+  static void bench(const ScenarioConfig& c, int ceRtis, int tubeRtis, std::uint64_t seed,
+                    RtiBenchReport& out) {
     const M m(modelParams<P>(c.model));
-    RtiBenchReport r;
-    benchShipped(c, m, AutoBounder<M>(m), ceRtis, tubeRtis, seed, r);
-    return r;
+    benchShipped(c, m, make(m, c), ceRtis, tubeRtis, seed, out);
   }
   static std::unique_ptr<ScenarioController> controller(const ScenarioConfig& c, bool tube) {
     const M m(modelParams<P>(c.model));
-    return makeControllerWith(m, AutoBounder<M>(m), c, tube);
+    return makeControllerWith(m, make(m, c), c, tube);
   }
-  static ValidationReport validate(const ScenarioConfig& c, const ValidationOptions& o) {
+  static void validate(const ScenarioConfig& c, const ValidationOptions& o, ValidationReport& out) {
     const M m(modelParams<P>(c.model));
-    ValidationReport r;
-    r.model = c.model.name;
-    if (o.shipped) validateShipped(c, m, AutoBounder<M>(m), o, r);
-    return r;
+    validateShipped(c, m, make(m, c), o, out);
   }
 };
 
-/// The entry of a model with the automatic bounder: `e` gives the name, summary, keys,
-/// defaults, info and checks; the sizes and every command come from M and AutoCommands<M, P>.
-template <InputAffineModel M, class P>
-ModelEntry autoEntry(ModelEntry e) {
+/// The bounder entry serving the tube.bounder values `names`: the model M built from P, the
+/// bounder by make(const M&, const ScenarioConfig&).
+template <InputAffineModel M, class P, auto make>
+BounderEntry bounderEntry(std::vector<std::string_view> names) {
+  using C = BounderCommands<M, P, make>;
+  return {.names = std::move(names),
+          .run = C::run,
+          .invariant = C::invariant,
+          .tubeCheck = C::tubeCheck,
+          .realtime = C::realtime,
+          .bench = C::bench,
+          .controller = C::controller,
+          .validate = C::validate};
+}
+
+/// The automatic bounder of M with its default options (tube/auto_bounder.hpp).
+template <InputAffineModel M>
+AutoBounder<M> automaticBounder(const M& m, const ScenarioConfig&) {
+  return AutoBounder<M>(m);
+}
+
+/// The entry of the model M: `e` gives the name, summary, keys, defaults, info and checks (and
+/// any reference rows); the sizes come from M, the commands from `bounders`.
+template <InputAffineModel M>
+ModelEntry modelEntry(ModelEntry e, std::vector<BounderEntry> bounders) {
   e.nx = M::nx;
   e.nu = M::nu;
   e.nw = M::nw;
-  e.run = AutoCommands<M, P>::run;
-  e.invariant = AutoCommands<M, P>::invariant;
-  e.tubeCheck = AutoCommands<M, P>::tubeCheck;
-  e.realtime = AutoCommands<M, P>::realtime;
-  e.bench = AutoCommands<M, P>::bench;
-  e.controller = AutoCommands<M, P>::controller;
-  e.validate = AutoCommands<M, P>::validate;
+  e.bounders = std::move(bounders);
   return e;
+}
+
+/// The entry of a model whose one bounder is the automatic one ("auto").
+template <InputAffineModel M, class P>
+ModelEntry autoEntry(ModelEntry e) {
+  return modelEntry<M>(std::move(e), {bounderEntry<M, P, automaticBounder<M>>({"auto"})});
 }
 
 }  // namespace tubempc

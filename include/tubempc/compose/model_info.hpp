@@ -11,8 +11,7 @@ namespace tubempc {
 
 template <InputAffineModel M>
 ModelInfo makeModelInfo(const M& m, std::vector<Quantity> states, std::vector<Quantity> inputs,
-                        std::string timeUnit, std::array<int, 2> plotStates,
-                        std::vector<std::string> bounders) {
+                        std::string timeUnit, std::array<int, 2> plotStates) {
   if (states.size() != M::nx || inputs.size() != M::nu)
     throw std::logic_error(std::string(M::kName) + ": one name per state and per input");
   ModelInfo info;
@@ -26,7 +25,6 @@ ModelInfo makeModelInfo(const M& m, std::vector<Quantity> states, std::vector<Qu
   info.qw = m.system().W.q;
   info.Qw = m.system().W.Q;
   info.plotStates = plotStates;
-  info.bounders = std::move(bounders);
   return info;
 }
 

@@ -43,14 +43,42 @@ struct ModelInfo {
   VecX uLo, uHi;  ///< the input box
   VecX qw;        ///< the disturbance set W = E(q_w, Q_w)
   MatXX Qw;
-  std::array<int, 2> plotStates{};    ///< the 3-D figures show (t, x_a, x_b)
-  std::vector<std::string> bounders;  ///< valid tube.bounder values ("auto" always)
+  std::array<int, 2> plotStates{};  ///< the 3-D figures show (t, x_a, x_b)
   /// The bounder's domain limits |q_j| + sqrt(Q_jj) <= l: two tube OCP rows each.
   int domainLimits = 0;
   /// The model is the paper's (its Table II figures are this model's reference).
   bool paperModel = false;
   /// "p_x <= 4": constraint row k in the states' names.
   std::string constraintText(int k) const;
+};
+
+/// One nonlinearity bounder Omega of a model (method section 2) and every command run with it; a
+/// model lists one per bounder it has (compose/model_commands.hpp writes them from the model and
+/// the bounder).
+struct BounderEntry {
+  /// The tube.bounder values it serves ("auto"; one bounder may have several forms).
+  std::vector<std::string_view> names;
+  /// The whole scenario (sim/scenario_run.hpp).
+  ScenarioResult (*run)(const ScenarioConfig&, const ScenarioRunOptions&);
+  /// `tubempc invariant`: the invariant set at task.xref, `grid` values of lambda and kappa per
+  /// radius, `starts` boundary points simulated (sim/invariant_report.hpp).
+  InvariantReport (*invariant)(const ScenarioConfig&, int grid, int starts);
+  /// `tubempc tube-check`: the heuristic tube along a clipped LQR path from task.x0 to
+  /// task.xref, checked by Monte Carlo (sim/lqr_tube_check.hpp).
+  TubeCheckReport (*tubeCheck)(const ScenarioConfig&, const LqrTubeCheck&);
+  /// `tubempc realtime`: both levels on two threads for `run.duration` wall-clock seconds with
+  /// a simulated plant (sim/realtime_runner.hpp).
+  RealtimeOutcome (*realtime)(const ScenarioConfig&, const RealtimeRun& run);
+  /// `tubempc bench`: appends the closed-loop RTI timings of the configured controllers,
+  /// `ceRtis` and `tubeRtis` RTIs (sim/rti_bench.hpp).
+  void (*bench)(const ScenarioConfig&, int ceRtis, int tubeRtis, std::uint64_t seed,
+                RtiBenchReport& out);
+  /// A controller of the configured scenario, the tube one when `tube`, started from task.x0
+  /// (sim/scenario_controller.hpp: the Python bindings' controllers).
+  std::unique_ptr<ScenarioController> (*controller)(const ScenarioConfig&, bool tube);
+  /// `tubempc validate`: appends our SQP against Ipopt on the configured OCPs
+  /// (validate/ocp_validation.hpp).
+  void (*validate)(const ScenarioConfig&, const ValidationOptions&, ValidationReport& out);
 };
 
 struct ModelEntry {
@@ -69,26 +97,17 @@ struct ModelEntry {
   /// The checks that need the model itself (e.g. a hand-written bounder's domain); after the
   /// model-independent ones. Throws InvalidInput "<source>: <key>: <msg>".
   void (*check)(const ScenarioConfig&, const std::string& source);
-  /// The whole scenario (sim/scenario_run.hpp).
-  ScenarioResult (*run)(const ScenarioConfig&, const ScenarioRunOptions&);
-  /// `tubempc invariant`: the invariant set at task.xref with tube.bounder, `grid` values of
-  /// lambda and kappa per radius, `starts` boundary points simulated (sim/invariant_report.hpp).
-  InvariantReport (*invariant)(const ScenarioConfig&, int grid, int starts);
-  /// `tubempc tube-check`: the heuristic tube along a clipped LQR path from task.x0 to
-  /// task.xref with tube.bounder, checked by Monte Carlo (sim/lqr_tube_check.hpp).
-  TubeCheckReport (*tubeCheck)(const ScenarioConfig&, const LqrTubeCheck&);
-  /// `tubempc realtime`: both levels on two threads for `run.duration` wall-clock seconds with
-  /// a simulated plant (sim/realtime_runner.hpp).
-  RealtimeOutcome (*realtime)(const ScenarioConfig&, const RealtimeRun& run);
-  /// `tubempc bench`: the closed-loop RTI timings of the configured controllers, `ceRtis` and
-  /// `tubeRtis` RTIs (sim/rti_bench.hpp); a model may add rows (the quadrotor: the paper's).
-  RtiBenchReport (*bench)(const ScenarioConfig&, int ceRtis, int tubeRtis, std::uint64_t seed);
-  /// A controller of the configured scenario, the tube one when `tube`, started from task.x0
-  /// (sim/scenario_controller.hpp: the Python bindings' controllers).
-  std::unique_ptr<ScenarioController> (*controller)(const ScenarioConfig&, bool tube);
-  /// `tubempc validate`: our SQP against Ipopt on the configured OCPs
-  /// (validate/ocp_validation.hpp); a model may add blocks (the quadrotor: the paper's).
-  ValidationReport (*validate)(const ScenarioConfig&, const ValidationOptions&);
+  /// Its bounders, the automatic one ("auto") first: every model has it.
+  std::vector<BounderEntry> bounders;
+  /// Rows `tubempc bench` times before the configured ones and blocks `tubempc validate` checks
+  /// before them, on settings of the model's own (the quadrotor: the paper's); null for none.
+  void (*referenceBench)(int ceRtis, int tubeRtis, std::uint64_t seed,
+                         RtiBenchReport& out) = nullptr;
+  void (*referenceValidate)(const ValidationOptions&, ValidationReport& out) = nullptr;
+
+  /// The bounder serving tube.bounder = `name`; throws InvalidInput "model <m> has the
+  /// bounders \"auto\", ... (got \"<name>\")" (the scenario's checks add the key).
+  const BounderEntry& bounder(std::string_view name) const;
 };
 
 /// Every registered model, in folder order (generated by CMake from models/*/register.cpp).

@@ -10,7 +10,6 @@
 // read, checked or written.
 #pragma once
 #include <any>
-#include <cmath>
 #include <cstdint>
 #include <string>
 
@@ -130,5 +129,24 @@ struct ScenarioConfig {
   TubeConfig tube;
   SimConfig sim;
 };
+
+/// Both controllers' discretisation in a model's defaults(): N intervals of `steps` RK4 steps
+/// of dt each, an MPC update every dt, and the input weight diag(Rdiag); the loops' other
+/// settings stay.
+struct Discretisation {
+  int N;
+  int steps;
+  double dt;
+  VecX Rdiag;
+};
+inline void setDiscretisation(ScenarioConfig& c, const Discretisation& d) {
+  for (LoopConfig* l : {&c.ce.loop, &c.tube.loop}) {
+    l->N = d.N;
+    l->steps = d.steps;
+    l->dt = d.dt;
+    l->period = d.dt;
+    l->Rdiag = d.Rdiag;
+  }
+}
 
 }  // namespace tubempc

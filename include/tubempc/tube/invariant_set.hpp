@@ -13,6 +13,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -93,21 +94,33 @@ struct InvariantMisses {
   int phi = 0;                 ///< Phi <= 0 failed in double precision
   int inputMargin = 0;         ///< the tightened input bounds (7) failed
   int stateMargin = 0;         ///< a state constraint (10) failed
-  /// "180 LMIs infeasible, 36 failed Phi <= 0": the nonzero counts.
-  std::string text() const {
-    std::string s;
-    const auto add = [&](int n, const char* what) {
-      if (n > 0) s += (s.empty() ? "" : ", ") + std::to_string(n) + " " + what;
-    };
-    add(radiiOutsideDomain, "radii outside the bounder's domain");
-    add(infeasible, "LMIs infeasible");
-    add(bounder, "bounder invalid");
-    add(phi, "failed Phi <= 0");
-    add(inputMargin, "failed the input margin");
-    add(stateMargin, "failed the state margin");
-    return s;
-  }
+  /// "180 infeasible, 36 failed Phi <= 0": the nonzero counts (of the LMIs solved).
+  std::string text() const;
 };
+
+/// Each reason of InvariantMisses: its count, its name in JSON and its wording in text().
+struct InvariantMissReason {
+  int InvariantMisses::*count;
+  const char* json;
+  const char* text;
+};
+inline constexpr std::array<InvariantMissReason, 6> kInvariantMissReasons{{
+    {&InvariantMisses::radiiOutsideDomain, "radii_outside_domain",
+     "radii outside the bounder's domain"},
+    {&InvariantMisses::infeasible, "infeasible", "infeasible"},
+    {&InvariantMisses::bounder, "bounder_invalid", "bounder invalid"},
+    {&InvariantMisses::phi, "phi", "failed Phi <= 0"},
+    {&InvariantMisses::inputMargin, "input_margin", "failed the input margin"},
+    {&InvariantMisses::stateMargin, "state_margin", "failed the state margin"},
+}};
+
+inline std::string InvariantMisses::text() const {
+  std::string s;
+  for (const InvariantMissReason& r : kInvariantMissReasons)
+    if (const int n = this->*r.count; n > 0)
+      s += (s.empty() ? "" : ", ") + std::to_string(n) + " " + r.text;
+  return s;
+}
 
 template <int NX, int NU>
 struct InvariantSet {

@@ -1,6 +1,6 @@
-// The quadrotor's heavy template instances, compiled once in the library
-// (models/quadrotor/instances_*.cpp) instead of in every file that uses them: the tube and
-// certainty-equivalent RTI solvers, OCPs and controllers and their closed loops, which
+// The quadrotor's heavy template instances for the tests and benchmarks, compiled once
+// (tests/support/quadrotor_instances_*.cpp) instead of in every file that uses them: the tube
+// and certainty-equivalent RTI solvers, OCPs and controllers and their closed loops, which
 // shortens the build of every file that uses them (docs/performance.md, "Build time").
 // Include it in every file that uses them (before their first use); it changes no code.
 #pragma once

@@ -1,5 +1,5 @@
-// The quadrotor's tube OCP and RTI solver instances (instances.hpp).
-#include "quadrotor/instances.hpp"
+// The quadrotor's tube OCP and RTI solver instances (quadrotor_instances.hpp).
+#include "support/quadrotor_instances.hpp"
 
 namespace tubempc {
 

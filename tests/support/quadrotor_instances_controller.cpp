@@ -1,5 +1,5 @@
-// The quadrotor's tube controller and its closed loop (instances.hpp).
-#include "quadrotor/instances.hpp"
+// The quadrotor's tube controller and its closed loop (quadrotor_instances.hpp).
+#include "support/quadrotor_instances.hpp"
 
 namespace tubempc {
 

@@ -1,6 +1,6 @@
 // The quadrotor's certainty-equivalent OCP, RTI solver, controller and closed loop
-// (instances.hpp).
-#include "quadrotor/instances.hpp"
+// (quadrotor_instances.hpp).
+#include "support/quadrotor_instances.hpp"
 
 namespace tubempc {
 

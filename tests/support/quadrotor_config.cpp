@@ -1,8 +1,8 @@
 // The quadrotor's parameters and its controllers' settings with the Lemma 1 bounder.
-#include "quadrotor/from_config.hpp"
+#include "support/quadrotor_config.hpp"
 
 #include "quadrotor/bounder.hpp"
-#include "quadrotor/instances.hpp"  // the shared instances
+#include "support/quadrotor_instances.hpp"  // the shared instances
 #include "tubempc/scenario/model_registry.hpp"
 
 namespace tubempc {

@@ -1,5 +1,5 @@
-// The quadrotor's model and the settings of its two controllers with its Lemma 1 bounder of
-// tube.bounder (the generic forms: scenario/controller_settings.hpp).
+// For the tests and benchmarks: the quadrotor's model and the settings of its two controllers
+// with its Lemma 1 bounder of tube.bounder (the generic forms: scenario/controller_settings.hpp).
 // Set-up code: allocates, throws InvalidInput (unknown model, terminal ingredients failing).
 #pragma once
 #include "quadrotor/quadrotor.hpp"
