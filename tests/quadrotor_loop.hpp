@@ -41,7 +41,7 @@ struct QuadrotorLoop {
   }
   /// The scenario's duration, fine period and hold, the given disturbance and seed, the
   /// position error.
-  ClosedLoopOptions options(const char* disturbance, std::uint64_t seed = 1) const {
+  ClosedLoopOptions options(SimDisturbance disturbance, std::uint64_t seed = 1) const {
     ClosedLoopOptions o;
     o.duration = cfg.sim.duration;
     o.finePeriod = cfg.sim.finePeriod;

@@ -62,7 +62,8 @@ int main(int argc, char** argv) {
   ctrl.initialise(x0, ceCentreInputs(CeOcp<Duffing>(m, ce), x0, s.N), &start);
 
   ClosedLoopOptions run;  // 4 s on a 20 us low level, the disturbance pushing outwards
-  run.duration = 4.0, run.disturbance = "adversarial", run.scale = argc > 1 ? atof(argv[1]) : 1;
+  run.duration = 4.0, run.disturbance = SimDisturbance::Adversarial;
+  run.scale = argc > 1 ? atof(argv[1]) : 1;
   const RunResult r = runTubeLoop(ctrl, start, x0, xref, LoopTiming{0.1, 0.01}, run);
   std::printf(
       "closest to the wall %.3f, tube exits %d (largest ratio %.3f), input violations %d,"

@@ -97,7 +97,7 @@ ScenarioConfig chemostatDefaults() {
   c.tube.braking.input = VecX::Constant(1, 0.4);
   // No robust invariant set fits the 0.01 g/L between the target and the limit at this W
   // (`tubempc invariant`: every LMI infeasible): the tubes stop short of the target instead.
-  c.tube.terminalSet = "none";
+  c.tube.terminalSet = TerminalSetUse::None;
   c.tube.terminalSetRadiusScale = VecX::Ones(2);
   c.sim.duration = 3.0;
   c.sim.finePeriod = 1e-3;

@@ -93,7 +93,8 @@ ScenarioConfig cstrDefaults() {
   ScenarioConfig c;
   c.scenario = "cstr";
   c.model.name = "cstr";
-  c.tube.terminalSet = "none";  // no tube reaches its invariant set (docs/invariant.md)
+  c.tube.terminalSet =
+      TerminalSetUse::None;  // no tube reaches its invariant set (docs/invariant.md)
   P p;
   p.Tmax = 354.0;  // the runaway limit 4 K above the target: the heat-up rides it
   c.model.params = p;
@@ -114,7 +115,8 @@ ScenarioConfig cstrDefaults() {
   c.tube.stateBackoff = 0.2;       // no (10) failures at the heat-up peak (0.1: 2.5 % fallbacks)
   c.tube.braking.enabled = false;  // the operating point is unstable: no constant-input tail
   c.tube.braking.input = VecX::Constant(1, 300.0);
-  c.tube.terminalSet = "none";  // its tubes end larger than the set (docs/invariant.md)
+  c.tube.terminalSet =
+      TerminalSetUse::None;  // its tubes end larger than the set (docs/invariant.md)
   c.tube.terminalSetRadiusScale = VecX::Ones(2);
   c.sim.duration = 4.0;
   c.sim.finePeriod = 1e-3;

@@ -60,7 +60,8 @@ ScenarioConfig pendulumDefaults() {
   c.tube.loop.delay = 0.01;  // the real-time latency with room for a slow host (docs/realtime.md)
   c.tube.braking.enabled = false;
   c.tube.braking.input = VecX::Zero(1);
-  c.tube.terminalSet = "backup";  // its tubes reach the largest set (docs/invariant.md)
+  c.tube.terminalSet =
+      TerminalSetUse::Backup;  // its tubes reach the largest set (docs/invariant.md)
   c.tube.terminalSetRadiusScale = VecX::Ones(2);
   c.sim.duration = 3.0;
   c.sim.finePeriod = 1e-4;

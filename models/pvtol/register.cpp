@@ -88,7 +88,7 @@ ScenarioConfig pvtolDefaults() {
   c.tube.braking.input = (VecX(2) << 9.81, 0.0).finished();
   // The invariant set exists (`tubempc invariant`) but the tubes' ends never lie inside it
   // 0.1 m from the wall: the certified backup tail is the backup.
-  c.tube.terminalSet = "none";
+  c.tube.terminalSet = TerminalSetUse::None;
   c.tube.terminalSetRadiusScale = VecX::Ones(6);
   c.sim.duration = 6.0;
   c.sim.finePeriod = 5e-4;

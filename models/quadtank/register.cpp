@@ -76,7 +76,8 @@ ScenarioConfig quadtankDefaults() {
   ScenarioConfig c;
   c.scenario = "quadtank";
   c.model.name = "quadtank";
-  c.tube.terminalSet = "none";  // no tube reaches its invariant set (docs/invariant.md)
+  c.tube.terminalSet =
+      TerminalSetUse::None;  // no tube reaches its invariant set (docs/invariant.md)
   P p;
   p.hMax = 12.13;  // the overflow limit 0.13 cm above the target: the rise rides it
   c.model.params = p;
@@ -106,7 +107,8 @@ ScenarioConfig quadtankDefaults() {
   c.tube.braking.input = u;
   // The invariant set's radius as a fraction of each level: the upper tanks are near empty,
   // where the square-root outflow's bound grows without limit.
-  c.tube.terminalSet = "none";  // no invariant set below the overflow limit (docs/invariant.md)
+  c.tube.terminalSet =
+      TerminalSetUse::None;  // no invariant set below the overflow limit (docs/invariant.md)
   c.tube.terminalSetRadius = 0.6;
   c.tube.terminalSetRadiusScale = xref;
   c.sim.duration = 400.0;

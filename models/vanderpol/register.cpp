@@ -68,7 +68,7 @@ ScenarioConfig vanderpolDefaults() {
   c.tube.stateBackoff = 0.02;
   c.tube.braking.enabled = false;
   c.tube.braking.input = VecX::Zero(1);
-  c.tube.terminalSet = "backup";
+  c.tube.terminalSet = TerminalSetUse::Backup;
   c.tube.terminalSetRadiusScale = VecX::Ones(2);
   c.sim.duration = 6.0;
   c.sim.finePeriod = 1e-3;

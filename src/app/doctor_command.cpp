@@ -96,7 +96,7 @@ json margins(const TubeGrid& g, const ModelInfo& info) {
 // failed with the set but works at W without it is the set's failure, not W's: "set_only".
 json largestScale(const ScenarioConfig& cfg, bool startsAtOne) {
   ScenarioConfig base = cfg;
-  base.tube.terminalSet = "none";
+  base.tube.terminalSet = TerminalSetUse::None;
   auto works = [&](double s) {
     ScenarioConfig c = base;
     scaleDisturbance(c, s);
@@ -207,7 +207,7 @@ int runDoctor(const DoctorArgs& a, std::ostream& out) {
 
   // 3. The robust invariant set at the target.
   const InvariantReport set = scenarioInvariant(cfg, 3, 8);
-  const bool wantSet = cfg.tube.terminalSet != "none";
+  const bool wantSet = cfg.tube.terminalSet != TerminalSetUse::None;
   const bool setOk = set.status == InvariantStatus::Ok && set.check.ok();
   j["invariant_set"] = {{"status", to_string(set.status)},
                         {"verified", setOk},
@@ -216,12 +216,13 @@ int runDoctor(const DoctorArgs& a, std::ostream& out) {
                         {"trace", set.trace},
                         {"smallest_trace", set.smallestTrace}};
   if (set.status != InvariantStatus::Ok)
-    found.push_back({"invariant set", wantSet ? "fail" : "ok",
-                     "no robust invariant set at task.xref (" + invariantFailure(set) + ")" +
-                         (wantSet ? ": tube.terminal_set = \"" + cfg.tube.terminalSet +
-                                        "\" needs one; that, or tube.terminal_set = "
-                                        "\"none\" (the backup tail alone)"
-                                  : " (tube.terminal_set = \"none\" does not use one)")});
+    found.push_back(
+        {"invariant set", wantSet ? "fail" : "ok",
+         "no robust invariant set at task.xref (" + invariantFailure(set) + ")" +
+             (wantSet ? ": tube.terminal_set = \"" + std::string(choiceName(cfg.tube.terminalSet)) +
+                            "\" needs one; that, or tube.terminal_set = "
+                            "\"none\" (the backup tail alone)"
+                      : " (tube.terminal_set = \"none\" does not use one)")});
   else
     found.push_back({"invariant set", !setOk && wantSet ? "fail" : "ok",
                      "found at task.xref: state margin " + significant(set.check.stateMarginMin) +
@@ -232,7 +233,7 @@ int runDoctor(const DoctorArgs& a, std::ostream& out) {
   if (ctrl) {
     ScenarioConfig c = cfg;
     c.sim.runs = a.runs;
-    c.sim.disturbance = "adversarial";
+    c.sim.disturbance = SimDisturbance::Adversarial;
     ScenarioRunOptions opt = campaignOptions(c, "tube", 1, source);
     opt.recordRuns = 0;
     const json t = runSummary(c, runCampaign(c, opt, source, "tube")).at(tubeKey(c));
@@ -265,13 +266,15 @@ int runDoctor(const DoctorArgs& a, std::ostream& out) {
         t["samples"].get<std::int64_t>() - t["fallbacks"].get<std::int64_t>();
     const std::int64_t inSet = t["tubes_ending_in_terminal_set"];
     j["terminal"] = {{"published", published}, {"ending_in_set", inSet}};
-    if (cfg.tube.terminalSet == "backup" || cfg.tube.terminalSet == "soft")
+    if (cfg.tube.terminalSet == TerminalSetUse::Backup ||
+        cfg.tube.terminalSet == TerminalSetUse::Soft)
       found.push_back(
           {"terminal set", inSet > 0 ? "ok" : "fail",
            std::to_string(inSet) + " of " + std::to_string(published) +
                " published tubes ended inside the invariant set" +
                (inSet > 0 ? ""
-                          : ": with tube.terminal_set = \"" + cfg.tube.terminalSet +
+                          : ": with tube.terminal_set = \"" +
+                                std::string(choiceName(cfg.tube.terminalSet)) +
                                 "\" the set never carries the plant. Make it larger "
                                 "(tube.terminal_set_size = \"largest\", "
                                 "tube.terminal_set_radius), the horizon longer (tube.N), or "

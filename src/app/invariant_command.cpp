@@ -61,7 +61,7 @@ nlohmann::json invariantJson(const ScenarioConfig& cfg, const InvariantReport& s
                     set.simHalf.inputViolations == 0;
   const auto& c = set.check;
   nlohmann::json j{{"model", cfg.model.name},
-                   {"size", cfg.tube.terminalSetSize},
+                   {"size", choiceName(cfg.tube.terminalSetSize)},
                    {"bounder", cfg.tube.bounder},
                    {"trace", set.trace},
                    {"smallest_trace", set.smallestTrace},
@@ -109,11 +109,11 @@ int runInvariant(const InvariantArgs& a, std::ostream& out) {
     out << j.dump() << "\n";
   } else {
     out << std::setprecision(6) << "invariant set at x_ref (" << cfg.model.name << ", bounder "
-        << cfg.tube.bounder << ", " << cfg.tube.terminalSetSize << "): trace " << set.trace
-        << " (smallest " << set.smallestTrace << ", Q >= " << set.scale << " Q_smallest), lambda "
-        << set.lambda << ", kappa " << set.kappa << ", D " << set.radius << "\n  max eig Phi "
-        << c.maxEigPhi << ", input margin " << c.inputMarginMin << ", state margin "
-        << c.stateMarginMin << " (" << set.lmis << " LMIs, " << set.seconds
+        << cfg.tube.bounder << ", " << choiceName(cfg.tube.terminalSetSize) << "): trace "
+        << set.trace << " (smallest " << set.smallestTrace << ", Q >= " << set.scale
+        << " Q_smallest), lambda " << set.lambda << ", kappa " << set.kappa << ", D " << set.radius
+        << "\n  max eig Phi " << c.maxEigPhi << ", input margin " << c.inputMarginMin
+        << ", state margin " << c.stateMarginMin << " (" << set.lmis << " LMIs, " << set.seconds
         << " s)\n  simulated from " << set.simStarts << " boundary points at step " << set.simStep
         << ", adversarial: max ratio " << sim.maxRatio << " (half step " << set.simHalf.maxRatio
         << ", extrapolated excess " << set.simExcess << "), input violations "

@@ -82,7 +82,7 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
                          {"mpc_period_s", ro.mpcPeriod},
                          {"latency_bound_s", ro.latencyBound},
                          {"model", cfg.model.name},
-                         {"disturbance", cfg.sim.disturbance},
+                         {"disturbance", choiceName(cfg.sim.disturbance)},
                          {"disturbance_scale", cfg.sim.disturbanceScale},
                          {"fast_loop_hz", r.fastRateHz},
                          {"fast_steps", r.fastSteps},
@@ -130,7 +130,7 @@ int runRealtimeCommand(const RealtimeArgs& a, std::ostream& out) {
         << r.mpcLatencyUs.p99 * 1e-3 << ", max " << r.mpcLatencyUs.max * 1e-3 << " (bound "
         << ro.latencyBound * 1e3 << " ms); " << r.published << " published, " << notPublished
         << " not published, " << r.deadlineMisses << " deadline misses, " << r.handoverRejects
-        << " hand-over rejects\nplant (" << cfg.sim.disturbance
+        << " hand-over rejects\nplant (" << choiceName(cfg.sim.disturbance)
         << " disturbance): " << res.tubeExits << " tube exits (max (x-q)^T Q^-1 (x-q) "
         << res.maxTubeRatio << "), max constraint value " << res.maxExcess << ", "
         << res.inputViolations << " input-bound violations, " << res.tailSteps

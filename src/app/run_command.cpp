@@ -158,12 +158,12 @@ json settingsJson(const ScenarioConfig& c) {
   tube["terminal_lqr"] = c.tube.terminalLqr;
   tube["braking"] = c.tube.braking.enabled;
   tube["bounder"] = c.tube.bounder;
-  tube["handover"] = c.tube.handover;
-  tube["mode"] = c.tube.mode;
-  tube["zero_order_multipliers"] = c.tube.zeroOrderMultipliers;
-  tube["terminal_set"] = c.tube.terminalSet;
+  tube["handover"] = choiceName(c.tube.handover);
+  tube["mode"] = choiceName(c.tube.mode);
+  tube["zero_order_multipliers"] = choiceName(c.tube.zeroOrderMultipliers);
+  tube["terminal_set"] = choiceName(c.tube.terminalSet);
   tube["terminal_set_weight"] = c.tube.terminalSetWeight;
-  tube["terminal_set_size"] = c.tube.terminalSetSize;
+  tube["terminal_set_size"] = choiceName(c.tube.terminalSetSize);
   tube["terminal_set_radius"] = c.tube.terminalSetRadius;
   json ce = loop(c.ce.loop);
   const double w = c.ce.softWeight;
@@ -173,7 +173,7 @@ json settingsJson(const ScenarioConfig& c) {
           {"tube", tube},
           {"sim",
            {{"fine_period", c.sim.finePeriod},
-            {"disturbance", c.sim.disturbance},
+            {"disturbance", choiceName(c.sim.disturbance)},
             {"disturbance_scale", c.sim.disturbanceScale},
             {"disturbance_hold", c.sim.disturbanceHold}}}};
 }
@@ -348,7 +348,7 @@ ScenarioRunOptions campaignOptions(ScenarioConfig& cfg, const std::string& contr
   if (controller != "ce" && controller != "tube" && controller != "both" && controller != "tube-zo")
     throw InvalidInput("run: controller (--controller) must be ce, tube, tube-zo or both (got '" +
                        controller + "')");
-  if (controller == "tube-zo") cfg.tube.mode = "zero_order";
+  if (controller == "tube-zo") cfg.tube.mode = TubeMode::ZeroOrder;
   validateScenario(cfg, source);
   if (jobs < 0 || jobs > limits::kMaxJobs)
     throw InvalidInput("run: jobs (--jobs) must be in 0.." + std::to_string(limits::kMaxJobs));

@@ -127,9 +127,10 @@ void validateScenario(const ScenarioConfig& c, const std::string& source) {
   if (!(u.kappaMin <= u.kappaMax))
     k.fail("tube.kappa_min",
            "must be <= tube.kappa_max = " + fmt(u.kappaMax) + " (got " + fmt(u.kappaMin) + ")");
-  if (u.mode == "zero_order" && (u.terminalSet == "soft" || u.terminalSet == "hard"))
+  if (u.mode == TubeMode::ZeroOrder &&
+      (u.terminalSet == TerminalSetUse::Soft || u.terminalSet == TerminalSetUse::Hard))
     k.fail("tube.mode", "\"zero_order\" needs tube.terminal_set = \"none\" or \"backup\" (got \"" +
-                            u.terminalSet +
+                            std::string(choiceName(u.terminalSet)) +
                             "\"): a soft or hard terminal set is a term of the full "
                             "tube OCP");
   k.multiple("tube.dt", u.loop.dt, u.certifyStep, "tube.certify_step");

@@ -189,7 +189,6 @@ std::vector<Table> makeDefinitions() {
             .doc = "shift the previous solution before each sample"},
            {.name = "bounder",
             .field = at<&S::tube, &TubeConfig::bounder>,
-            .range = oneOf({"auto", "trace", "volume", "printed"}),
             .doc = "the nonlinearity bounder `Omega`. `\"auto\"`: the automatic bounder of "
                    "any model ([bounder.md](bounder.md)). The quadrotor's Lemma 1: "
                    "`\"trace\"`: smallest trace, `\"volume\"`: smallest volume, "
@@ -281,13 +280,11 @@ std::vector<Table> makeDefinitions() {
             .doc = "(10) is kept this far inside each state constraint at the OCP nodes"},
            {.name = "handover",
             .field = at<&S::tube, &TubeConfig::handover>,
-            .range = oneOf({"fuse", "enclose", "inherit"}),
             .doc = "the initial set at the hand-over instant: `\"fuse\"` (intersection of the "
                    "two below), `\"enclose\"` (the motion over the delay), `\"inherit\"` (the "
                    "active tube's cross-section); `docs/handover.md`"},
            {.name = "mode",
             .field = at<&S::tube, &TubeConfig::mode>,
-            .range = oneOf({"full", "zero_order"}),
             .doc = "`\"full\"`: the tube OCP (65 states, 35 controls for the quadrotor) at "
                    "every sample; `\"zero_order\"`: the gains `(lambda, kappa, K)` of the "
                    "start tube kept, `Q` propagated along the last centre path, and only the "
@@ -298,14 +295,12 @@ std::vector<Table> makeDefinitions() {
                     "`tubempc run --controller tube-zo` sets it"},
            {.name = "zero_order_multipliers",
             .field = at<&S::tube, &TubeConfig::zeroOrderMultipliers>,
-            .range = oneOf({"heuristic", "fixed"}),
             .doc = "the zero-order mode's `(lambda, kappa)` per interval: `\"heuristic\"`, those "
                    "of [method 4](method.md#4-the-initial-guess) at the interval's start on the "
                    "propagated tube; `\"fixed\"`, the start tube's, shifted with `K`",
             .also = "read only when `mode = \"zero_order\"`"},
            {.name = "terminal_set",
             .field = at<&S::tube, &TubeConfig::terminalSet>,
-            .range = oneOf({"none", "backup", "soft", "hard"}),
             .doc = "the robust invariant set at `task.xref` (`tubempc invariant`, "
                    "`docs/invariant.md`): `\"backup\"` the low level's endless backup after "
                    "every tube that ends inside it; `\"soft\"` also a penalty on the excess of "
@@ -313,7 +308,6 @@ std::vector<Table> makeDefinitions() {
                    "constraint; `\"none\"` not computed"},
            {.name = "terminal_set_size",
             .field = at<&S::tube, &TubeConfig::terminalSetSize>,
-            .range = oneOf({"largest", "smallest"}),
             .doc = "which invariant set: `\"smallest\"` trace, or `\"largest\"` scaled "
                    "copy of the smallest (the one tubes can reach; `docs/invariant.md`)"},
            {.name = "terminal_set_radius",
@@ -382,7 +376,6 @@ std::vector<Table> makeDefinitions() {
                    "hold of input and disturbance"},
            {.name = "disturbance",
             .field = at<&S::sim, &SimConfig::disturbance>,
-            .range = oneOf({"uniform", "boundary", "adversarial", "none"}),
             .doc =
                 "`\"uniform\"`: uniform in `W`, piecewise constant. `\"boundary\"`: uniform "
                 "on the boundary of `W`, piecewise constant. `\"adversarial\"`: on the "

@@ -16,12 +16,19 @@ TubeControllerOptions tubeControllerOptions(const ScenarioConfig& c) {
   o.iterations = c.tube.loop.iterations;
   o.shift = c.tube.loop.shift;
   o.perInterval = static_cast<int>(std::lround(c.tube.loop.dt / c.tube.certifyStep));
-  o.zeroOrder = c.tube.mode == "zero_order";
-  o.zeroOrderHeuristicMultipliers = c.tube.zeroOrderMultipliers == "heuristic";
-  const std::string& h = c.tube.handover;
-  o.handover = h == "enclose"   ? HandoverMethod::Enclose
-               : h == "inherit" ? HandoverMethod::Inherit
-                                : HandoverMethod::Fuse;
+  o.zeroOrder = c.tube.mode == TubeMode::ZeroOrder;
+  o.zeroOrderHeuristicMultipliers = c.tube.zeroOrderMultipliers == ZeroOrderMultipliers::Heuristic;
+  switch (c.tube.handover) {
+    case TubeHandover::Fuse:
+      o.handover = HandoverMethod::Fuse;
+      break;
+    case TubeHandover::Enclose:
+      o.handover = HandoverMethod::Enclose;
+      break;
+    case TubeHandover::Inherit:
+      o.handover = HandoverMethod::Inherit;
+      break;
+  }
   if (c.tube.braking.enabled) {
     o.tail.input = c.tube.braking.input;
     o.tail.intervals = static_cast<int>(std::ceil(c.tube.braking.horizon / c.tube.loop.dt - 1e-9));

@@ -217,6 +217,17 @@ class Reader {
                      *out = s->get();
                    },
                    [&](VecX* out) { *out = vector(n, entriesFor(k, model_), key); },
+                   [&](const Choice& out) {
+                     const auto* s = n.as_string();
+                     if (!s) fail(source_, key, "expected a string (got " + typeName(n) + ")");
+                     const std::string& v = s->get();
+                     std::string list;
+                     for (std::size_t i = 0; i < out.names.size(); ++i) {
+                       if (v == out.names[i]) return out.set(out.at, i);
+                       list += (list.empty() ? "\"" : ", \"") + std::string(out.names[i]) + "\"";
+                     }
+                     fail(source_, key, "must be one of " + list + " (got \"" + v + "\")");
+                   },
                },
                k.field.ref(c));
   }
@@ -348,6 +359,7 @@ class Checker {
                 fail(key, "must be < 2^63 (got " + std::to_string(*v) + ")");
             },
             [&](const bool*) {},
+            [&](const ConstChoice&) {},  // read as one of its names
             [&](const std::string* v) { string(k.range, key, *v); },
             [&](const VecX* v) {
               const Eigen::Index n = entriesFor(k, model_);
@@ -385,13 +397,6 @@ class Checker {
                                             "0123456789._-") != std::string::npos))
       fail(key,
            "must be a non-empty name of letters, digits, '.', '_' and '-' (got \"" + v + "\")");
-    if (r.oneOf.empty()) return;
-    std::string list;
-    for (std::string_view a : r.oneOf) {
-      if (v == a) return;
-      list += (list.empty() ? "\"" : ", \"") + std::string(a) + "\"";
-    }
-    fail(key, "must be one of " + list + " (got \"" + v + "\")");
   }
 
   const std::string& source_;
@@ -426,6 +431,7 @@ std::string tomlValue(const ConstField& f) {
                         [](const std::uint64_t* v) { return std::to_string(*v); },
                         [](const bool* v) { return std::string(*v ? "true" : "false"); },
                         [](const std::string* v) { return quote(*v); },
+                        [](const ConstChoice& v) { return quote(std::string(v.name())); },
                         [](const VecX* v) {
                           std::string out = "[";
                           for (Eigen::Index i = 0; i < v->size(); ++i)
@@ -491,6 +497,7 @@ std::string docType(const Key& k, const ConstField& f) {
                         [](const std::uint64_t*) { return std::string("integer"); },
                         [](const bool*) { return std::string("boolean"); },
                         [](const std::string*) { return std::string("string"); },
+                        [](const ConstChoice&) { return std::string("string"); },
                         [&k](const VecX*) { return entriesText(k) + " numbers"; },
                     },
                     f);
@@ -503,6 +510,7 @@ std::string docDefault(const ConstField& f) {
                         [](const std::uint64_t* v) { return std::to_string(*v); },
                         [](const bool* v) { return std::string(*v ? "true" : "false"); },
                         [](const std::string* v) { return "`\"" + *v + "\"`"; },
+                        [](const ConstChoice& v) { return "`\"" + std::string(v.name()) + "\"`"; },
                         [](const VecX* v) {
                           std::string out = "`[";
                           for (Eigen::Index i = 0; i < v->size(); ++i)
@@ -558,7 +566,11 @@ std::string docRange(const Key& k, const ConstField& f) {
                        std::string s;
                        if (r.plainName)
                          s = "non-empty; only letters, digits, `.`, `_`, `-`; not `.` or `..`";
-                       for (std::string_view a : r.oneOf)
+                       return s;
+                     },
+                     [](const ConstChoice& c) {
+                       std::string s;
+                       for (std::string_view a : c.names)
                          s += (s.empty() ? "`\"" : ", `\"") + std::string(a) + "\"`";
                        return s;
                      },
@@ -662,15 +674,17 @@ std::vector<Table> checkedDefinitions(std::vector<Table> tables) {
       const std::string key = dotted(t.name, k.name);
       if (!names.insert(key).second) bad(key, "defined twice");
       const Field f = k.field.ref(c);
-      if (!members.insert(std::visit([](auto* p) -> const void* { return p; }, f)).second)
-        bad(key, "binds to the member of another key");
+      const void* member =
+          std::visit(Overloaded{[](auto* p) -> const void* { return p; },
+                                [](const Choice& c) -> const void* { return c.at; }},
+                     f);
+      if (!members.insert(member).second) bad(key, "binds to the member of another key");
       const bool vec = std::holds_alternative<VecX*>(f);
       const bool num = vec || std::holds_alternative<double*>(f) || std::holds_alternative<int*>(f);
       const bool str = std::holds_alternative<std::string*>(f);
       if (vec != (k.entries != 0)) bad(key, "`entries` is for arrays, and arrays need it");
       if (!num && !k.range.bounds.empty()) bad(key, "bounds on a key that is no number");
-      if (!str && (!k.range.oneOf.empty() || k.range.plainName))
-        bad(key, "a string range on a key that is no string");
+      if (!str && k.range.plainName) bad(key, "a string range on a key that is no string");
       if (!k.range.finite && !vec && !std::holds_alternative<double*>(f))
         bad(key, "orInfinite() on a key that is no float");
     }
@@ -854,12 +868,14 @@ std::vector<std::string> differingKeys(const ScenarioConfig& a, const ScenarioCo
   for (const Table& t : keys::definitions(a.model.name))
     for (const Key& k : t.keys) {
       const bool same = std::visit(
-          [](const auto* x, const auto* y) {
-            using X = std::decay_t<decltype(*x)>;
-            using Y = std::decay_t<decltype(*y)>;
+          [](const auto& x, const auto& y) {
+            using X = std::decay_t<decltype(x)>;
+            using Y = std::decay_t<decltype(y)>;
             if constexpr (!std::is_same_v<X, Y>) {
               return false;
-            } else if constexpr (std::is_same_v<X, VecX>) {
+            } else if constexpr (std::is_same_v<X, keys::ConstChoice>) {
+              return x.get(x.at) == y.get(y.at);
+            } else if constexpr (std::is_same_v<X, const VecX*>) {
               return x->size() == y->size() && (x->array() == y->array()).all();
             } else {
               return *x == *y;

@@ -197,7 +197,7 @@ TEST(LoadScenario, ToTomlRoundTrips) {
   c.tube.bounder = "printed";
   c.tube.braking.input << 0.1, -0.2, 0.0;
   c.tube.braking.points = 1;
-  c.sim.disturbance = "none";
+  c.sim.disturbance = SimDisturbance::None;
   c.sim.seed = (std::uint64_t{1} << 63) - 1;
   c.sim.exitTol = 0.0;
   const std::string text = toToml(c);
@@ -259,7 +259,9 @@ TEST(LoadScenarioErrors, OutOfRange) {
   EXPECT_ERROR("[tube]\nlambda_min = 200\n", "config.toml: tube.lambda_min: must be <=");
   EXPECT_ERROR("[tube]\nkappa_min = 0\n", "config.toml: tube.kappa_min: must be > 0");
   EXPECT_ERROR("[tube]\nw_K = -1e-3\n", "config.toml: tube.w_K: must be >= 0");
-  EXPECT_ERROR("[tube]\nbounder = \"box\"\n", "config.toml: tube.bounder: must be one of");
+  EXPECT_ERROR("[tube]\nbounder = \"box\"\n",
+               "config.toml: tube.bounder: model quadrotor has the bounders \"auto\", \"trace\", "
+               "\"volume\", \"printed\" (got \"box\")");
   EXPECT_ERROR("[tube]\ndt = 0.2005\n", "config.toml: tube.dt: must be an integer multiple of");
   EXPECT_ERROR("[tube.braking]\npoints = 0\n", "config.toml: tube.braking.points: must be >= 1");
   EXPECT_ERROR("[sim]\nseed = -1\n", "config.toml: sim.seed: must be >= 0 (got -1)");

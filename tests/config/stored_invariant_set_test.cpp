@@ -37,7 +37,7 @@ TEST(StoredInvariantSet, TheQuadrotorsShippedSetVerifiesAndIsTheControllersSet) 
   EXPECT_GE(set.check.stateMarginMin, 0);
   EXPECT_GT(set.scale, 1);  // the largest set, not the smallest
   // The controller's settings take it (the search would not set `stored`, and takes seconds).
-  ASSERT_EQ(q.c.tube.terminalSet, "backup");
+  ASSERT_EQ(q.c.tube.terminalSet, TerminalSetUse::Backup);
   const InvariantSet<10, 3> used = terminalInvariantSet(q.c, q.m, q.b);
   EXPECT_TRUE(used.stored);
   const TubeOcpSettings s = tubeSettings(q.c, q.m);
@@ -96,7 +96,7 @@ TEST(StoredInvariantSet, ASetTheCheckRejectsIsNotUsed) {
 
   // Another size of set is not taken either.
   ScenarioConfig smallest = q.c;
-  smallest.tube.terminalSetSize = "smallest";
+  smallest.tube.terminalSetSize = TerminalSetSize::Smallest;
   EXPECT_EQ(shippedSetFor(smallest, q.m, q.b, why).status, InvariantStatus::NotFound);
   EXPECT_EQ(why, "it is the largest set, not the smallest");
 }

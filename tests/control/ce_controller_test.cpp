@@ -26,7 +26,7 @@ RunResult nominalRun(const ScenarioConfig& cfg) {
   CeController<Quadrotor> c(ocp, ceRtiOptions(), cfg.ce.loop.iterations, cfg.ce.loop.shift);
   c.initialise(cfg.task.x0);
   ClosedLoopOptions o;
-  o.disturbance = "none";
+  o.disturbance = SimDisturbance::None;
   o.duration = cfg.sim.duration;
   o.finePeriod = 1e-3;
   o.errorWeight = cfg.task.Pdiag;  // the position error

@@ -466,7 +466,7 @@ TEST_F(TubeControllerTest, CertaintyEquivalentLoopCrossesTheWallUndisturbed) {
   CeController<Quadrotor> cc(ce, RtiOptions{}, cfg.ce.loop.iterations, cfg.ce.loop.shift);
   cc.initialise(w().x0());
   ClosedLoopOptions o;
-  o.disturbance = "none";
+  o.disturbance = SimDisturbance::None;
   o.duration = 6.0;
   o.finePeriod = 1e-3;
   const LoopTiming lt{cfg.ce.loop.period, cfg.ce.loop.delay};

@@ -27,7 +27,7 @@ constexpr int nx = Dyn::nx, nu = Dyn::nu, nv = Dyn::nv;
 // The default scenario in the zero-order mode.
 ScenarioConfig zeroOrderScenario() {
   ScenarioConfig c = defaultScenario();
-  c.tube.mode = "zero_order";
+  c.tube.mode = TubeMode::ZeroOrder;
   return c;
 }
 
@@ -112,10 +112,11 @@ TEST_F(ZeroOrder, ABackoffWiderThanTheInputRangeClosesTheBox) {
 
 TEST_F(ZeroOrder, ClosedLoopWithDelayKeepsTheWallAndItsTubes) {
   ASSERT_GT(w().cfg.tube.loop.delay, 0.0);
-  for (const char* dist : {"none", "uniform", "adversarial"})
+  for (SimDisturbance dist :
+       {SimDisturbance::None, SimDisturbance::Uniform, SimDisturbance::Adversarial})
     for (std::uint64_t seed : {1, 2}) {
       const RunResult r = w().run(w().options(dist, seed));
-      const std::string what = std::string(dist) + " seed " + std::to_string(seed);
+      const std::string what = std::string(choiceName(dist)) + " seed " + std::to_string(seed);
       EXPECT_EQ(r.tubeExits, 0) << what << ": max ratio " << r.maxTubeRatio;
       EXPECT_FALSE(r.violated()) << what << ": max excess " << r.maxExcess;
       EXPECT_EQ(r.inputViolations, 0) << what;
@@ -163,7 +164,7 @@ TEST_F(ZeroOrder, CertificationRejectsWhatTheBackoffsLetThrough) {
 
 TEST_F(ZeroOrder, RefusesATerminalSetInTheOcp) {
   ScenarioConfig cfg = zeroOrderScenario();
-  cfg.tube.terminalSet = "hard";
+  cfg.tube.terminalSet = TerminalSetUse::Hard;
   try {
     validateScenario(cfg, "test");
     FAIL() << "a hard terminal set with the zero-order mode was accepted";

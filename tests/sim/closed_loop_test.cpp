@@ -9,6 +9,7 @@
 
 #include <memory>
 #include <string>
+#include <string_view>
 
 #include "quadrotor_loop.hpp"
 
@@ -24,7 +25,7 @@ class ClosedLoop : public ::testing::Test {
   static void SetUpTestSuite() { w_ = std::make_unique<World>(); }
   static void TearDownTestSuite() { w_.reset(); }
   static const World& w() { return *w_; }
-  static ClosedLoopOptions options(const char* disturbance, std::uint64_t seed = 1) {
+  static ClosedLoopOptions options(SimDisturbance disturbance, std::uint64_t seed = 1) {
     return w().options(disturbance, seed);
   }
 
@@ -32,7 +33,7 @@ class ClosedLoop : public ::testing::Test {
   inline static std::unique_ptr<World> w_;
 };
 
-void expectSafe(const RunResult& r, const char* what) {
+void expectSafe(const RunResult& r, std::string_view what) {
   EXPECT_EQ(r.tubeExits, 0) << what << ": max ratio " << r.maxTubeRatio;
   EXPECT_LE(r.maxTubeRatio, 1.0 + 1e-3) << what;
   EXPECT_FALSE(r.violated()) << what << ": max excess " << r.maxExcess;
@@ -45,14 +46,16 @@ void expectSafe(const RunResult& r, const char* what) {
 
 TEST_F(ClosedLoop, DefaultScenarioHasADelayAndEveryTubeHoldsTheStateAtHandover) {
   ASSERT_GT(w().cfg.tube.loop.delay, 0.0);  // the shipped default is not zero-delay
-  for (const char* d : {"none", "uniform", "adversarial"}) {
+  for (SimDisturbance d :
+       {SimDisturbance::None, SimDisturbance::Uniform, SimDisturbance::Adversarial}) {
+    const std::string name(choiceName(d));
     const RunResult r = w().run(options(d));
-    expectSafe(r, d);
-    EXPECT_EQ(r.expiredSteps, 0) << d;
+    expectSafe(r, name);
+    EXPECT_EQ(r.expiredSteps, 0) << name;
     // Nearly every sample publishes (docs/run.md: fallbacks), and the plant gets to hover.
-    EXPECT_LE(r.fallbacks, 2) << d;
-    EXPECT_LT(r.finalError, 0.3) << d;
-    RecordProperty(std::string(d) + "_max_ratio", std::to_string(r.maxTubeRatio));
+    EXPECT_LE(r.fallbacks, 2) << name;
+    EXPECT_LT(r.finalError, 0.3) << name;
+    RecordProperty(name + "_max_ratio", std::to_string(r.maxTubeRatio));
   }
 }
 
@@ -62,7 +65,7 @@ TEST_F(ClosedLoop, FrozenHighLevelRunsOnTheBackupTailUntilItEnds) {
   ASSERT_GE(tail, 3.0);
   for (double from : {1.0, 2.0, 3.0}) {
     // 0.5 s: the horizon and the start of the tail carry the plant, then MPC resumes.
-    ClosedLoopOptions o = options("uniform", 7);
+    ClosedLoopOptions o = options(SimDisturbance::Uniform, 7);
     o.freezeFrom = from;
     o.freezeFor = 0.5;
     const RunResult shortFreeze = w().run(o);
@@ -83,7 +86,7 @@ TEST_F(ClosedLoop, FrozenHighLevelRunsOnTheBackupTailUntilItEnds) {
 
 TEST_F(ClosedLoop, DisturbancesFarOutsideWAreCaughtByTheChecks) {
   // Nothing is promised outside W: the exit count and the guard must see it.
-  ClosedLoopOptions o = options("adversarial", 3);
+  ClosedLoopOptions o = options(SimDisturbance::Adversarial, 3);
   o.scale = 4.0;
   o.duration = 3.0;
   const RunResult r = w().run(o);
@@ -97,13 +100,13 @@ TEST_F(ClosedLoop, LongRunsStayCertifiedAtHover) {
   // (a proximal term) the gains drifted and from t = 16 s on the backup tail failed (7) in
   // 16 of 20 samples; the tail then ran out and the braking input flew the quadrotor 78 m
   // from the target (control/tube_controller.hpp).
-  for (const char* d : {"none", "uniform"}) {
+  for (SimDisturbance d : {SimDisturbance::None, SimDisturbance::Uniform}) {
     ClosedLoopOptions o = options(d, 5);
     o.duration = 20.0;
     const RunResult r = w().run(o);
-    expectSafe(r, d);
-    EXPECT_LE(r.fallbacks, r.samples / 50) << d;  // at most 2 %
-    EXPECT_EQ(r.expiredSteps, 0) << d;
-    EXPECT_LT(r.finalError, 0.1) << d;
+    expectSafe(r, choiceName(d));
+    EXPECT_LE(r.fallbacks, r.samples / 50) << choiceName(d);  // at most 2 %
+    EXPECT_EQ(r.expiredSteps, 0) << choiceName(d);
+    EXPECT_LT(r.finalError, 0.1) << choiceName(d);
   }
 }

@@ -26,7 +26,7 @@ RunOutcome runCampaign(const ScenarioConfig& cfg, const ScenarioRunOptions& opt,
 /// The tube controller's key in the summary: "tube", or "tube_zero_order" in the zero-order
 /// mode, so that its figures are never read as the full mode's.
 inline const char* tubeKey(const ScenarioConfig& cfg) {
-  return cfg.tube.mode == "zero_order" ? "tube_zero_order" : "tube";
+  return cfg.tube.mode == TubeMode::ZeroOrder ? "tube_zero_order" : "tube";
 }
 
 /// summary.json of a whole campaign (run or merged), without the keys the figures add

@@ -6,20 +6,12 @@
 #include <memory>
 #include <string>
 
+#include "tubempc/scenario/model_registry.hpp"  // the commands' report types, declared
 #include "tubempc/scenario/scenario.hpp"
 #include "tubempc/sim/scenario_controller.hpp"
 #include "tubempc/sim/scenario_run.hpp"
 
 namespace tubempc {
-
-struct InvariantReport;
-struct LqrTubeCheck;
-struct TubeCheckReport;
-struct RealtimeOutcome;
-struct RealtimeRun;
-struct RtiBenchReport;
-struct ValidationOptions;
-struct ValidationReport;
 
 /// The whole scenario (sim/scenario_run.hpp).
 ScenarioResult runScenario(const ScenarioConfig& cfg, const ScenarioRunOptions& opt);

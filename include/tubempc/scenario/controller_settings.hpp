@@ -86,8 +86,8 @@ InvariantSet<M::nx, M::nu> invariantSet(const ScenarioConfig& c, const M& m, con
   o.radii.clear();
   for (double f : {0.1, 0.25, 0.5, 1.0}) o.radii.push_back(f * c.tube.terminalSetRadius);
   o.radiusScale = c.tube.terminalSetRadiusScale;
-  o.objective = c.tube.terminalSetSize == "smallest" ? InvariantObjective::Smallest
-                                                     : InvariantObjective::Largest;
+  o.objective = c.tube.terminalSetSize == TerminalSetSize::Smallest ? InvariantObjective::Smallest
+                                                                    : InvariantObjective::Largest;
   return computeInvariantSet(m, b, Vec<M::nx>(c.task.xref), o);
 }
 
@@ -122,17 +122,17 @@ TubeOcpSettings tubeSettings(const ScenarioConfig& c, const M& m, const Bounder&
   if (t.braking.enabled)
     s.tail = brakingTail(m, c.task.xref, s.uref, t.braking.input, t.braking.horizon,
                          t.braking.points, t.braking.margin);
-  if (t.terminalSet != "none") {
+  if (t.terminalSet != TerminalSetUse::None) {
     const InvariantSet<M::nx, M::nu> set = terminalInvariantSet(c, m, b);
     if (set.status != InvariantStatus::Ok)
       throw InvalidInput(std::string("tube.terminal_set: ") + to_string(set.status) +
-                         (t.terminalSet == "backup"
+                         (t.terminalSet == TerminalSetUse::Backup
                               ? " (tube.terminal_set = \"none\" runs without the set)"
                               : ""));
     using Mode = TubeOcpSettings::TerminalSet::Mode;
-    s.terminalSet.mode = t.terminalSet == "hard"   ? Mode::Hard
-                         : t.terminalSet == "soft" ? Mode::Soft
-                                                   : Mode::Backup;
+    s.terminalSet.mode = t.terminalSet == TerminalSetUse::Hard   ? Mode::Hard
+                         : t.terminalSet == TerminalSetUse::Soft ? Mode::Soft
+                                                                 : Mode::Backup;
     s.terminalSet.centre = set.xref;
     s.terminalSet.shape = set.Q;
     s.terminalSet.weight = t.terminalSetWeight;

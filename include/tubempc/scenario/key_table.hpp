@@ -7,8 +7,10 @@
 // code in validateScenario (src/compose/load_scenario.cpp).
 #pragma once
 #include <cstdint>
+#include <span>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <variant>
 #include <vector>
 
@@ -16,11 +18,48 @@
 
 namespace tubempc::keys {
 
+/// A member of an enum type E (scenario.hpp): a string key whose value is one of
+/// choiceNames(E{}), the enum's value its index there.
+struct Choice {
+  void* at;
+  std::span<const std::string_view> names;
+  std::size_t (*get)(const void*);
+  void (*set)(void*, std::size_t);
+};
+struct ConstChoice {
+  const void* at;
+  std::span<const std::string_view> names;
+  std::size_t (*get)(const void*);
+  std::string_view name() const { return names[get(at)]; }
+};
+
 /// The member a key binds to; the alternative is the key's TOML type (float, integer, integer
-/// >= 0, boolean, string, array of numbers).
-using Field = std::variant<double*, int*, std::uint64_t*, bool*, std::string*, VecX*>;
+/// >= 0, boolean, string, array of numbers, a string of a few names).
+using Field = std::variant<double*, int*, std::uint64_t*, bool*, std::string*, VecX*, Choice>;
 using ConstField = std::variant<const double*, const int*, const std::uint64_t*, const bool*,
-                                const std::string*, const VecX*>;
+                                const std::string*, const VecX*, ConstChoice>;
+
+namespace detail {
+template <class T>
+std::size_t choiceIndex(const void* p) {
+  return static_cast<std::size_t>(*static_cast<const T*>(p));
+}
+template <class T>
+Field field(T* p) {
+  if constexpr (std::is_enum_v<T>)
+    return Choice{p, choiceNames(T{}), choiceIndex<T>,
+                  [](void* q, std::size_t i) { *static_cast<T*>(q) = static_cast<T>(i); }};
+  else
+    return p;
+}
+template <class T>
+ConstField constField(const T* p) {
+  if constexpr (std::is_enum_v<T>)
+    return ConstChoice{p, choiceNames(T{}), choiceIndex<T>};
+  else
+    return p;
+}
+}  // namespace detail
 
 struct Binding {
   Field (*ref)(ScenarioConfig&);
@@ -31,8 +70,8 @@ struct Binding {
 /// &TubeConfig::eps>.
 template <auto... Members>
 inline constexpr Binding at{
-    [](ScenarioConfig& c) -> Field { return &(c.*....*Members); },
-    [](const ScenarioConfig& c) -> ConstField { return &(c.*....*Members); }};
+    [](ScenarioConfig& c) -> Field { return detail::field(&(c.*....*Members)); },
+    [](const ScenarioConfig& c) -> ConstField { return detail::constField(&(c.*....*Members)); }};
 
 /// One bound of a valid range. A value v passes when `v op value` holds (In: value <= v <= hi);
 /// NaN passes none.
@@ -45,12 +84,12 @@ struct Bound {
 
 /// The valid range of a key (of each entry, for arrays), checked in this order: finiteness,
 /// then the bounds one by one. Messages: "must be a finite number (got v)", "must be <op>
-/// <bound><why> (got v)", "must be one of "a", "b" (got "x")".
+/// <bound><why> (got v)". A choice (an enum member) reads only its names: "must be one of "a",
+/// "b" (got "x")".
 struct Range {
   bool finite = true;  ///< floats: NaN and infinities are rejected first
   std::vector<Bound> bounds;
-  std::vector<std::string_view> oneOf;  ///< strings: the allowed values
-  bool plainName = false;               ///< strings: one plain path component (a folder name)
+  bool plainName = false;  ///< strings: one plain path component (a folder name)
 
   Range gt(double v) const { return with({Bound::Op::Gt, v}); }
   Range ge(double v) const { return with({Bound::Op::Ge, v}); }
@@ -91,11 +130,6 @@ inline Range gt(double v) { return Range{}.gt(v); }
 inline Range ge(double v) { return Range{}.ge(v); }
 inline Range within(double lo, double hi) { return Range{}.within(lo, hi); }
 inline Range between(double lo, double hi) { return Range{}.between(lo, hi); }
-inline Range oneOf(std::vector<std::string_view> allowed) {
-  Range r;
-  r.oneOf = std::move(allowed);
-  return r;
-}
 inline Range plainName() {
   Range r;
   r.plainName = true;

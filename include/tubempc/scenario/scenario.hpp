@@ -10,8 +10,12 @@
 // read, checked or written.
 #pragma once
 #include <any>
+#include <array>
 #include <cstdint>
+#include <span>
 #include <string>
+#include <string_view>
+#include <type_traits>
 
 #include "tubempc/core/types.hpp"
 
@@ -33,6 +37,47 @@ struct ModelConfig {
 struct TaskConfig {
   VecX x0, xref, Pdiag;
 };
+
+/// The keys whose value is one of a few names (`tube.terminal_set = "backup"`) are held as
+/// enums; choiceNames(E{}) lists the names in the enum's order, and the key table reads and
+/// writes them (scenario/key_table.hpp).
+enum class TubeHandover : std::uint8_t { Fuse, Enclose, Inherit };
+enum class TubeMode : std::uint8_t { Full, ZeroOrder };
+enum class ZeroOrderMultipliers : std::uint8_t { Heuristic, Fixed };
+enum class TerminalSetUse : std::uint8_t { None, Backup, Soft, Hard };
+enum class TerminalSetSize : std::uint8_t { Largest, Smallest };
+enum class SimDisturbance : std::uint8_t { Uniform, Boundary, Adversarial, None };
+
+namespace choices {
+inline constexpr std::array<std::string_view, 3> kHandover{"fuse", "enclose", "inherit"};
+inline constexpr std::array<std::string_view, 2> kMode{"full", "zero_order"};
+inline constexpr std::array<std::string_view, 2> kMultipliers{"heuristic", "fixed"};
+inline constexpr std::array<std::string_view, 4> kTerminalSet{"none", "backup", "soft", "hard"};
+inline constexpr std::array<std::string_view, 2> kSetSize{"largest", "smallest"};
+inline constexpr std::array<std::string_view, 4> kDisturbance{"uniform", "boundary", "adversarial",
+                                                              "none"};
+}  // namespace choices
+
+constexpr std::span<const std::string_view> choiceNames(TubeHandover) { return choices::kHandover; }
+constexpr std::span<const std::string_view> choiceNames(TubeMode) { return choices::kMode; }
+constexpr std::span<const std::string_view> choiceNames(ZeroOrderMultipliers) {
+  return choices::kMultipliers;
+}
+constexpr std::span<const std::string_view> choiceNames(TerminalSetUse) {
+  return choices::kTerminalSet;
+}
+constexpr std::span<const std::string_view> choiceNames(TerminalSetSize) {
+  return choices::kSetSize;
+}
+constexpr std::span<const std::string_view> choiceNames(SimDisturbance) {
+  return choices::kDisturbance;
+}
+
+/// The name of a choice as the scenario file writes it: choiceName(TerminalSetUse::Backup) is
+/// "backup".
+template <class E>
+requires std::is_enum_v<E>
+constexpr std::string_view choiceName(E e) { return choiceNames(e)[static_cast<std::size_t>(e)]; }
 
 /// Settings common to both controllers' OCPs and their place in the loop.
 struct LoopConfig {
@@ -81,22 +126,22 @@ struct TubeConfig {
   double lqrStateWeight = 1e-3;  ///< LQR state weight diag(P) + this I
   double lqrInputWeight = 1e-2;  ///< LQR input weight this I
   BrakingConfig braking;
-  double certifyStep = 1e-3;      ///< certification / publication grid [s] (divides dt)
-  double Kstep = 0.02;            ///< a gain entry changes by at most this per RTI step
-  double inputBackoff = 0.02;     ///< (7) kept this fraction of each half-range inside U
-  double stateBackoff = 0.005;    ///< (10) kept this far inside X [m]
-  std::string handover = "fuse";  ///< initial set under a delay: fuse | enclose | inherit
+  double certifyStep = 1e-3;    ///< certification / publication grid [s] (divides dt)
+  double Kstep = 0.02;          ///< a gain entry changes by at most this per RTI step
+  double inputBackoff = 0.02;   ///< (7) kept this fraction of each half-range inside U
+  double stateBackoff = 0.005;  ///< (10) kept this far inside X [m]
+  TubeHandover handover = TubeHandover::Fuse;  ///< initial set under a delay
   /// full: the tube OCP at every sample; zero_order: fixed gains, the centre problem with
   /// back-offs from the propagated Q (docs/method.md section 10).
-  std::string mode = "full";
+  TubeMode mode = TubeMode::Full;
   /// zero_order: (lambda, kappa) per interval from the heuristics on the propagated tube
   /// (heuristic) or the start tube's (fixed).
-  std::string zeroOrderMultipliers = "heuristic";
-  /// The invariant set: none | backup | soft | hard. The quadrotor's tubes reach it from about
-  /// 5 s on; its stored set (models/quadrotor/invariant_set.json) spares the SDP's seconds at
+  ZeroOrderMultipliers zeroOrderMultipliers = ZeroOrderMultipliers::Heuristic;
+  /// The invariant set's use (none | backup | soft | hard). The quadrotor's tubes reach it from
+  /// about 5 s on; its stored set (models/quadrotor/invariant_set.json) spares the SDP's seconds at
   /// every controller start (docs/invariant.md).
-  std::string terminalSet = "backup";
-  std::string terminalSetSize = "largest";  ///< which set: largest | smallest
+  TerminalSetUse terminalSet = TerminalSetUse::Backup;
+  TerminalSetSize terminalSetSize = TerminalSetSize::Largest;  ///< which set
   /// The invariant set's radius bound: Q(k, k) <= (D scale_k)^2 on the components Omega
   /// depends on, for D in radius x {0.1, 0.25, 0.5, 1} (docs/invariant.md).
   double terminalSetRadius = 0.2;
@@ -105,11 +150,11 @@ struct TubeConfig {
 };
 
 struct SimConfig {
-  double duration = 6.0;                ///< simulated time [s]
-  double finePeriod = 20e-6;            ///< low-level period [s]
-  std::string disturbance = "uniform";  ///< uniform | boundary | adversarial | none
-  double disturbanceHold = 0.01;        ///< a new disturbance every this many seconds
-  double disturbanceScale = 1.0;        ///< w = q_w + scale (w' - q_w), w' in W (1: in W)
+  double duration = 6.0;      ///< simulated time [s]
+  double finePeriod = 20e-6;  ///< low-level period [s]
+  SimDisturbance disturbance = SimDisturbance::Uniform;
+  double disturbanceHold = 0.01;  ///< a new disturbance every this many seconds
+  double disturbanceScale = 1.0;  ///< w = q_w + scale (w' - q_w), w' in W (1: in W)
   int runs = 200;
   std::uint64_t seed = 1;
   double exitTol = 1e-3;  ///< a tube exit is (x-q)^T Q^-1 (x-q) > 1 + exitTol

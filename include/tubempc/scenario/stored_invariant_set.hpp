@@ -93,8 +93,9 @@ InvariantSet<M::nx, M::nu> shippedSetFor(const ScenarioConfig& c, const M& m, co
   }
   const StoredInvariantSet s =
       parseStoredInvariantSet(text, "models/" + c.model.name + "/invariant_set.json");
-  if (s.size != c.tube.terminalSetSize) {
-    why = "it is the " + s.size + " set, not the " + c.tube.terminalSetSize;
+  if (s.size != choiceName(c.tube.terminalSetSize)) {
+    why =
+        "it is the " + s.size + " set, not the " + std::string(choiceName(c.tube.terminalSetSize));
     return {};
   }
   return verifyStoredSet(s, m, bounder, Vec<M::nx>(c.task.xref), why);

@@ -15,6 +15,7 @@
 #include "tubempc/control/ce_controller.hpp"
 #include "tubempc/control/tube_controller.hpp"
 #include "tubempc/core/timer.hpp"
+#include "tubempc/scenario/scenario.hpp"
 #include "tubempc/sim/disturbance.hpp"
 #include "tubempc/sim/plant.hpp"
 
@@ -28,7 +29,7 @@ struct LoopTiming {
 struct ClosedLoopOptions {
   double duration = 6.0;
   double finePeriod = 20e-6;
-  std::string disturbance = "uniform";  ///< uniform | boundary | adversarial | none
+  SimDisturbance disturbance = SimDisturbance::Uniform;
   double hold = 0.01;
   double scale = 1.0;
   double exitTol = 1e-3;
@@ -121,15 +122,16 @@ class DisturbanceSource {
         kind_(o.disturbance),
         scale_(o.scale),
         pw_(W,
-            o.disturbance == "boundary" || o.disturbance == "adversarial"
+            o.disturbance == SimDisturbance::Boundary ||
+                    o.disturbance == SimDisturbance::Adversarial
                 ? DisturbanceKind::Boundary
                 : DisturbanceKind::Uniform,
             o.hold, o.seed) {}
   /// `push` is the direction in state-rate space to push along (adversarial mode).
   template <class Bm, class Vx>
   Vec<NW> at(double t, const Bm& B, const Vx& push) {
-    if (kind_ == "none") return W_.q;
-    if (kind_ == "adversarial") {
+    if (kind_ == SimDisturbance::None) return W_.q;
+    if (kind_ == SimDisturbance::Adversarial) {
       const Vec<NW> g = B.transpose() * push;
       const double n = std::sqrt(std::max(g.dot(W_.Q * g), 0.0));
       if (n > 0) return W_.q + scale_ * (W_.Q * g) / n;
@@ -139,7 +141,7 @@ class DisturbanceSource {
 
  private:
   Ellipsoid<NW> W_;
-  std::string kind_;
+  SimDisturbance kind_;
   double scale_;
   PiecewiseDisturbance<NW> pw_;
 };

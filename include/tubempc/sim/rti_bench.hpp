@@ -177,7 +177,7 @@ void benchShipped(const ScenarioConfig& cfg, const M& m, const Bounder& b, int c
       benchTubeController("tube_shipped", cfg, m, b, ce, tubeRtis, loop(cfg.tube.loop), seed + 1));
   // The zero-order mode of the same scenario (method section 10), where its terminal set allows.
   ScenarioConfig zo = cfg;
-  zo.tube.mode = "zero_order";
+  zo.tube.mode = TubeMode::ZeroOrder;
   if (!ZeroOrderOcp<TubeDynamics<M, Bounder>>::unsupported(tubeSettings(zo, m, b)))
     out.rows.push_back(benchTubeController("tube_zero_order", zo, m, b, ce, tubeRtis,
                                            loop(zo.tube.loop), seed + 1));

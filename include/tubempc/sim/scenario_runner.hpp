@@ -22,7 +22,7 @@ inline ClosedLoopOptions loopOptions(const ScenarioConfig& c, std::uint64_t seed
   ClosedLoopOptions o;
   o.duration = c.sim.duration;
   o.finePeriod = c.sim.finePeriod;
-  o.disturbance = nominal ? "none" : c.sim.disturbance;
+  o.disturbance = nominal ? SimDisturbance::None : c.sim.disturbance;
   o.hold = c.sim.disturbanceHold;
   o.scale = c.sim.disturbanceScale;
   o.exitTol = c.sim.exitTol;
