@@ -1,7 +1,7 @@
 // A small model of the tests' own, for the layers that take any model (OCPs, the RTI): a cart
 // on a spring with cubic drag, pushed towards a wall.
 //   state x: x1 = position, x2 = velocity;  input u: u1 = acceleration, |u1| <= 1
-//   disturbance w: w1 = an acceleration, |w1| <= 0.1;  constraint x1 <= 1 (the wall)
+//   disturbance w: w1 = an acceleration, |w1| <= 0.1;  constraint x1 <= wall (1 by default)
 //   x1' = x2,  x2' = -0.5 x1 - 0.2 x2 - 0.3 x2^3 + w1 + u1
 // Its equilibrium at x1 = p needs u1 = 0.5 p.
 #pragma once
@@ -15,13 +15,13 @@ class Cart {
   static constexpr const char* kName = "cart";
   static constexpr double kWall = 1.0;
 
-  Cart() {
+  explicit Cart(double wall = kWall) {
     sys_.G(1, 0) = 1.0;
     sys_.U.lo = Vec<nu>::Constant(-1.0);
     sys_.U.hi = Vec<nu>::Constant(1.0);
     sys_.X.C = MatX<nx>::Zero(nx, 1);
     sys_.X.C(0, 0) = 1.0;
-    sys_.X.c = VecX::Constant(1, kWall);
+    sys_.X.c = VecX::Constant(1, wall);
     sys_.W.q.setZero();
     sys_.W.Q = Mat<nw, nw>::Constant(0.01);
     validate(sys_, kName);

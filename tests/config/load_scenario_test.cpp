@@ -10,6 +10,8 @@
 
 #include "quadrotor/quadrotor.hpp"
 #include "tubempc/core/error.hpp"
+#include "tubempc/scenario/config_keys.hpp"
+#include "tubempc/scenario/key_table.hpp"
 #include "tubempc/scenario/model_registry.hpp"
 #include "tubempc/sim/memory_estimate.hpp"
 #include "tubempc/sim/scenario_run.hpp"
@@ -145,6 +147,50 @@ TEST(LoadScenario, EmbeddedDefaultIsTheDefaultModelsDefaults) {
 
 // The struct itself names no model: its model-sized arrays are empty, and a scenario built from
 // it alone is refused for want of a model, not run with another model's numbers.
+// The keys held as enums (scenario.hpp): each reads every one of its names and writes it back
+// as read, and refuses any other string with the list of its names.
+TEST(LoadScenario, ChoiceKeysReadEveryNameAndRefuseOthers) {
+  int choices = 0;
+  const ScenarioConfig d = findModel(kDefaultModel).defaults();
+  for (const keys::Table& t : keys::definitions(kDefaultModel))
+    for (const keys::Key& k : t.keys) {
+      const keys::ConstField f = k.field.get(d);
+      const auto* c = std::get_if<keys::ConstChoice>(&f);
+      if (!c) continue;
+      ++choices;
+      const std::string key =
+          (t.name.empty() ? "" : std::string(t.name) + ".") + std::string(k.name);
+      const std::string head = t.name.empty() ? "" : "[" + std::string(t.name) + "]\n";
+      std::string list;
+      for (std::string_view name : c->names) {
+        SCOPED_TRACE(key + " = " + std::string(name));
+        const std::string line = std::string(k.name) + " = \"" + std::string(name) + "\"";
+        ScenarioConfig read;
+        try {
+          read = keys::readKeys(head + line + "\n", "x");
+        } catch (const InvalidInput& e) {
+          ADD_FAILURE() << e.what();
+          continue;
+        }
+        const keys::ConstField back = k.field.get(read);
+        EXPECT_EQ(std::get<keys::ConstChoice>(back).name(), name);
+        EXPECT_NE(toToml(read).find("\n" + line + "\n"), std::string::npos);
+        list += (list.empty() ? "\"" : ", \"") + std::string(name) + "\"";
+      }
+      try {
+        keys::readKeys(head + std::string(k.name) + " = \"maybe\"\n", "x");
+        ADD_FAILURE() << key << " accepted \"maybe\"";
+      } catch (const InvalidInput& e) {
+        EXPECT_NE(std::string(e.what()).find("x: " + key + ": must be one of " + list +
+                                             " (got \"maybe\")"),
+                  std::string::npos)
+            << e.what();
+      }
+    }
+  EXPECT_EQ(choices,
+            6);  // handover, mode, zero_order_multipliers, terminal_set(_size), disturbance
+}
+
 TEST(LoadScenario, TheStructNamesNoModel) {
   const ScenarioConfig bare;
   EXPECT_TRUE(bare.model.name.empty());

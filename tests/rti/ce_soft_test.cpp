@@ -1,24 +1,32 @@
-// The certainty-equivalent OCP with soft state constraints (exact L1 slacks, ce_ocp.hpp): its
-// derivatives are exact, the penalty is exact (the hard solution wherever that exists and the
-// weight exceeds the multipliers; a smaller weight buys excess), and past the wall the QP stays
-// feasible without relaxation.
+// The certainty-equivalent OCP with soft state constraints (exact L1 slacks, ce_ocp.hpp), on
+// the tests' cart at a wall (tests/cart_model.hpp): its derivatives are exact, the penalty is
+// exact (the hard solution wherever that exists and the weight exceeds the multipliers; a
+// smaller weight buys excess), and past the wall the QP stays feasible without relaxation.
 #include <gtest/gtest.h>
 
 #include "alloc_counter.hpp"
-#include "quadrotor/settings.hpp"
-#include "quadrotor/task.hpp"
-#include "support/quadrotor_instances.hpp"  // the shared instances
+#include "cart_model.hpp"
 #include "test_util.hpp"
+#include "tubempc/ocp/ce_ocp.hpp"
 #include "tubempc/rti/rti_solver.hpp"
 
 using namespace tubempc;
+using tubempc::testing::Cart;
 
 namespace {
-using Ocp = CeOcp<Quadrotor>;
-constexpr int nx = 10, nu = 3;
+using Ocp = CeOcp<Cart>;
+constexpr int nx = 2, nu = 1;
 
-CeOcpSettings softSettings(const Quadrotor& m, double w, const QuadrotorTask& task = {}) {
-  CeOcpSettings s = quadrotorCeSettings(m, task);
+// From rest to x1 = 0.9, 2 s ahead (the RTI tests' problem), with the L1 weight w.
+CeOcpSettings softSettings(double w, double target = 0.9) {
+  CeOcpSettings s;
+  s.N = 10;
+  s.steps = 2;
+  s.dt = 0.2;
+  s.xref = (VecX(nx) << target, 0.0).finished();
+  s.uref = Cart::holdingInput(target);
+  s.Pdiag = VecX::Ones(nx);
+  s.Rdiag = VecX::Constant(nu, 1e-2);
   s.softWeight = w;
   return s;
 }
@@ -53,8 +61,8 @@ double exactWeight(const RtiSolver<Ocp>& rti, const OcpDims& d) {
 }  // namespace
 
 TEST(CeSoft, SlackProblemDerivativesMatchFiniteDifferences) {
-  Quadrotor m;
-  CeOcpSettings s = softSettings(m, 7.0);
+  const Cart m;
+  CeOcpSettings s = softSettings(7.0);
   s.PT = MatXX::Identity(nx, nx) + 0.1 * MatXX::Ones(nx, nx);  // a full terminal weight too
   const Ocp p(m, s);
   const OcpDims& d = p.dims();
@@ -62,8 +70,8 @@ TEST(CeSoft, SlackProblemDerivativesMatchFiniteDifferences) {
   ASSERT_EQ(d.nu, nu + 1);
   EXPECT_EQ(d.nhT, 0);  // the end node of the last interval carries the row instead
   Eigen::VectorXd z(nx + d.nu);
-  z << VecX::LinSpaced(nx, -0.3, 4.4), 0.1, -0.2, 11.0, 0.35;
-  for (int node : {0, 1, 3}) {
+  z << 0.7, -0.6, 0.3, 0.35;
+  for (int node : {0, 1, 2}) {
     NodeEval e(d.nx, d.nu, d.nr, d.nh);
     ASSERT_TRUE(p.node(0, node, z.head(nx), z.tail(d.nu), e, true));
     MatXX J(d.nr + d.nh + 1, nx + d.nu);
@@ -111,27 +119,25 @@ TEST(CeSoft, SlackProblemDerivativesMatchFiniteDifferences) {
 }
 
 TEST(CeSoft, ZeroOrInfiniteWeightIsTheHardProblem) {
-  Quadrotor m;
+  const Cart m;
   for (double w : {0.0, double(INFINITY)}) {
-    const Ocp p(m, softSettings(m, w));
+    const Ocp p(m, softSettings(w));
     EXPECT_EQ(p.slacks(), 0);
     EXPECT_EQ(p.dims().nu, nu);
     EXPECT_EQ(p.dims().nhT, 1);
   }
-  EXPECT_THROW(Ocp(m, softSettings(m, -1.0)), InvalidInput);
-  EXPECT_THROW(Ocp(m, softSettings(m, NAN)), InvalidInput);
+  EXPECT_THROW(Ocp(m, softSettings(-1.0)), InvalidInput);
+  EXPECT_THROW(Ocp(m, softSettings(NAN)), InvalidInput);
 }
 
-// A wall the target lies behind (x1 <= 2.5, target x1 = 3): the hard optimum presses on it
+// A wall the target lies behind (x1 <= 0.6, target x1 = 0.9): the hard optimum presses on it
 // with a positive multiplier. Above the exactness weight the soft optimum is the hard one;
 // well below it the soft optimum buys excess to track.
 TEST(CeSoft, PenaltyIsExactAboveTheMultipliersAndCutsInBelow) {
-  QuadrotorParams par;
-  par.wall = 2.5;
-  const Quadrotor m(par);
-  VecX x = QuadrotorTask{}.xref;
-  x(0) = 2.0;  // at rest 1 m from the target, 0.5 m from the wall
-  const Ocp hard(m, softSettings(m, 0.0));
+  const double wall = 0.6;
+  const Cart m(wall);
+  const VecX x = (VecX(nx) << 0.4, 0.0).finished();  // at rest 0.2 from the wall
+  const Ocp hard(m, softSettings(0.0));
   RtiSolver<Ocp> rh(hard);
   const std::vector<VecX> uh = solve(hard, x, rh);
   ASSERT_EQ(rh.prepare(), RtiStatus::Ok);
@@ -140,7 +146,7 @@ TEST(CeSoft, PenaltyIsExactAboveTheMultipliersAndCutsInBelow) {
   ASSERT_GT(wStar, 0.1) << "the wall must be active in the hard optimum";
   RecordProperty("exactWeight", std::to_string(wStar));
 
-  const Ocp soft(m, softSettings(m, 2.0 * wStar));
+  const Ocp soft(m, softSettings(2.0 * wStar));
   RtiSolver<Ocp> rs(soft);
   const std::vector<VecX> us = solve(soft, x, rs);
   for (int k = 0; k < hard.dims().N; ++k) {
@@ -148,7 +154,7 @@ TEST(CeSoft, PenaltyIsExactAboveTheMultipliersAndCutsInBelow) {
     EXPECT_LT(us[k](nu), 1e-8) << "interval " << k;
   }
 
-  const Ocp cheap(m, softSettings(m, 0.25 * wStar));
+  const Ocp cheap(m, softSettings(0.25 * wStar));
   RtiSolver<Ocp> rc(cheap);
   const std::vector<VecX> uc = solve(cheap, x, rc);
   double maxSlack = 0, maxX1 = -INFINITY;
@@ -157,21 +163,18 @@ TEST(CeSoft, PenaltyIsExactAboveTheMultipliersAndCutsInBelow) {
   for (int k = 0; k < cheap.dims().N; ++k)
     for (int s = 0; s <= cheap.dims().steps; ++s) maxX1 = std::max(maxX1, rc.nodeState(k, s)(0));
   EXPECT_GT(maxSlack, 1e-3);
-  EXPECT_GT(maxX1, par.wall + 1e-3);
+  EXPECT_GT(maxX1, wall + 1e-3);
 }
 
 // Past the wall the hard QP is infeasible (ce_rti_test); the soft one is solved as it is: no
-// relaxation, the first slack covers the measurement's own excess, and it pitches away from
-// the wall. Allocation-free like the hard RTI.
+// relaxation, the first slack covers the measurement's own excess, and it brakes. Allocation-
+// free like the hard RTI.
 TEST(CeSoft, QpPastTheWallIsFeasibleAndBrakes) {
-  Quadrotor m;
-  QuadrotorTask task;
-  const Ocp p(m, softSettings(m, 10.0));
+  const Cart m;
+  const Ocp p(m, softSettings(10.0));
   RtiSolver<Ocp> rti(p);  // relaxInfeasible off
-  solve(p, task.x0, rti);
-  VecX past = task.x0;
-  past(0) = 4.2;  // 0.2 m beyond the wall, flying towards it
-  past(3) = 1.0;
+  solve(p, VecX::Zero(nx), rti);
+  const VecX past = (VecX(nx) << 1.2, 1.0).finished();  // 0.2 beyond the wall, driving on
   ASSERT_EQ(rti.prepare(), RtiStatus::Ok);
   ASSERT_EQ(rti.feedback(past), RtiStatus::Ok);
   EXPECT_FALSE(rti.info().relaxed);

@@ -7,18 +7,19 @@
 #include <random>
 
 #include "alloc_counter.hpp"
-#include "quadrotor/settings.hpp"
-#include "quadrotor/task.hpp"
-#include "support/quadrotor_instances.hpp"  // the shared instances
+#include "cart_model.hpp"
+#include "tubempc/ocp/ce_ocp.hpp"
 #include "tubempc/rti/rti_solver.hpp"
 
 using namespace tubempc;
+using tubempc::testing::Cart;
 
 namespace {
-// The quadrotor's certainty-equivalent problem with a pattern: the union of the nonzeros of
-// [F_x F_u] at random points (or that union less one entry, a wrong pattern).
-struct PatternedCe : CeOcp<Quadrotor> {
-  PatternedCe(const Quadrotor& m, const CeOcpSettings& s, bool dropOne) : CeOcp<Quadrotor>(m, s) {
+// The cart's certainty-equivalent problem (tests/cart_model.hpp; f_x has a structural zero)
+// with a pattern: the union of the nonzeros of [F_x F_u] at random points (or that union less
+// one entry, a wrong pattern).
+struct PatternedCe : CeOcp<Cart> {
+  PatternedCe(const Cart& m, const CeOcpSettings& s, bool dropOne) : CeOcp<Cart>(m, s) {
     const int nx = dims().nx, nu = dims().nu;
     pattern = MatXX::Zero(nx, nx + nu);
     std::mt19937_64 rng(7);
@@ -27,7 +28,7 @@ struct PatternedCe : CeOcp<Quadrotor> {
     MatXX J(nx, nx + nu);
     for (int i = 0; i < 20; ++i) {
       for (int j = 0; j < nx; ++j) x(j) = U(rng);
-      for (int j = 0; j < nu; ++j) u(j) = 5.0 + U(rng);
+      for (int j = 0; j < nu; ++j) u(j) = U(rng);
       J.setZero();
       EXPECT_TRUE(dynamics(x, u, xd, &J));
       pattern = pattern.cwiseMax((J.array() != 0).cast<double>().matrix());
@@ -54,23 +55,36 @@ void run(RtiSolver<P>& rti, const VecX& x0, int n) {
   }
 }
 
+constexpr int kN = 10;
+
+CeOcpSettings cartSettings() {
+  CeOcpSettings s;
+  s.N = kN;
+  s.steps = 2;
+  s.dt = 0.2;
+  s.xref = (VecX(2) << 0.9, 0.0).finished();
+  s.uref = Cart::holdingInput(0.9);
+  s.Pdiag = VecX::Ones(2);
+  s.Rdiag = VecX::Constant(1, 1e-2);
+  return s;
+}
+
 class RtiPattern : public ::testing::Test {
  protected:
-  Quadrotor m;
-  QuadrotorTask task;
-  CeOcpSettings s = quadrotorCeSettings(m);
-  std::vector<VecX> u0 = std::vector<VecX>(6, VecX(m.hoverInput()));
+  Cart m;
+  CeOcpSettings s = cartSettings();
+  const VecX x0 = VecX::Zero(2);
+  std::vector<VecX> u0 = std::vector<VecX>(kN, VecX(s.uref));
 };
 }  // namespace
 
 TEST_F(RtiPattern, SameQpAsTheScanBitForBitAndNoAllocation) {
-  CeOcp<Quadrotor> plain(m, s);
+  CeOcp<Cart> plain(m, s);
   PatternedCe patterned(m, s, false);
-  RtiSolver<CeOcp<Quadrotor>> a(plain);
+  RtiSolver<CeOcp<Cart>> a(plain);
   RtiSolver<PatternedCe> b(patterned);
-  ASSERT_TRUE(a.setControls(task.x0, u0));
-  ASSERT_TRUE(b.setControls(task.x0, u0));
-  const VecX x0 = task.x0;  // a VecX: binding a fixed-size x0 to const VecX& would allocate
+  ASSERT_TRUE(a.setControls(x0, u0));
+  ASSERT_TRUE(b.setControls(x0, u0));
   run(a, x0, 4);
   run(b, x0, 1);  // warm-up, as in ce_rti_test.cpp
   {
@@ -83,19 +97,19 @@ TEST_F(RtiPattern, SameQpAsTheScanBitForBitAndNoAllocation) {
   EXPECT_EQ(a.qp().A, b.qp().A);
   EXPECT_EQ(a.qp().lbA, b.qp().lbA);
   EXPECT_EQ(a.qp().ubA, b.qp().ubA);
-  for (int k = 0; k < 6; ++k) EXPECT_EQ(a.controls()[k], b.controls()[k]);
+  for (int k = 0; k < kN; ++k) EXPECT_EQ(a.controls()[k], b.controls()[k]);
 }
 
 TEST_F(RtiPattern, AMissingNonzeroFallsBackToTheScan) {
-  CeOcp<Quadrotor> plain(m, s);
+  CeOcp<Cart> plain(m, s);
   PatternedCe wrong(m, s, true);
-  RtiSolver<CeOcp<Quadrotor>> a(plain);
+  RtiSolver<CeOcp<Cart>> a(plain);
   RtiSolver<PatternedCe> b(wrong);
-  ASSERT_TRUE(a.setControls(task.x0, u0));
-  ASSERT_TRUE(b.setControls(task.x0, u0));
-  run(a, task.x0, 2);
-  run(b, task.x0, 2);
+  ASSERT_TRUE(a.setControls(x0, u0));
+  ASSERT_TRUE(b.setControls(x0, u0));
+  run(a, x0, 2);
+  run(b, x0, 2);
   EXPECT_EQ(a.qp().H, b.qp().H);
   EXPECT_EQ(a.qp().g, b.qp().g);
-  for (int k = 0; k < 6; ++k) EXPECT_EQ(a.controls()[k], b.controls()[k]);
+  for (int k = 0; k < kN; ++k) EXPECT_EQ(a.controls()[k], b.controls()[k]);
 }
