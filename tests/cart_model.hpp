@@ -3,9 +3,10 @@
 //   state x: x1 = position, x2 = velocity;  input u: u1 = acceleration, |u1| <= 1
 //   disturbance w: w1 = an acceleration, |w1| <= 0.1;  constraint x1 <= wall (1 by default)
 //   x1' = x2,  x2' = -0.5 x1 - 0.2 x2 - 0.3 x2^3 + w1 + u1
-// Its equilibrium at x1 = p needs u1 = 0.5 p.
+// Its equilibrium at x1 = p needs u1 = 0.5 p. cartCeSettings is the tests' problem on it.
 #pragma once
 #include "tubempc/model/system.hpp"
+#include "tubempc/ocp/ce_ocp.hpp"
 
 namespace tubempc::testing {
 
@@ -43,5 +44,20 @@ class Cart {
 };
 
 static_assert(InputAffineModel<Cart>);
+
+/// Certainty-equivalent MPC of the cart to x1 = target at rest, 2 s ahead (10 intervals of 2
+/// RK4 steps), unit state weight, input weight 1e-2, L1 weight `softWeight` (0: hard).
+inline CeOcpSettings cartCeSettings(double target = 0.9, double softWeight = 0) {
+  CeOcpSettings s;
+  s.N = 10;
+  s.steps = 2;
+  s.dt = 0.2;
+  s.xref = (VecX(2) << target, 0.0).finished();
+  s.uref = Cart::holdingInput(target);
+  s.Pdiag = VecX::Ones(2);
+  s.Rdiag = VecX::Constant(1, 1e-2);
+  s.softWeight = softWeight;
+  return s;
+}
 
 }  // namespace tubempc::testing

@@ -14,19 +14,7 @@ using namespace tubempc;
 using tubempc::testing::Cart;
 
 namespace {
-constexpr int kN = 10, kSteps = 2;
-
-CeOcpSettings cartSettings() {
-  CeOcpSettings s;
-  s.N = kN;
-  s.steps = kSteps;
-  s.dt = 0.2;
-  s.xref = (VecX(2) << 0.9, 0.0).finished();
-  s.uref = Cart::holdingInput(0.9);
-  s.Pdiag = VecX::Ones(2);
-  s.Rdiag = VecX::Constant(1, 1e-2);
-  return s;
-}
+constexpr int kN = 10, kSteps = 2;  // cartCeSettings()
 
 // From rest at the origin, the start controls hold the cart where it will be.
 class CeRti : public ::testing::Test {
@@ -36,7 +24,7 @@ class CeRti : public ::testing::Test {
   }
   Cart m;
   VecX x0 = VecX::Zero(2);
-  CeOcp<Cart> p{m, cartSettings()};
+  CeOcp<Cart> p{m, tubempc::testing::cartCeSettings()};
   RtiSolver<CeOcp<Cart>> rti{p};
 };
 }  // namespace

@@ -17,19 +17,7 @@ namespace {
 using Ocp = CeOcp<Cart>;
 constexpr int nx = 2, nu = 1;
 
-// From rest to x1 = 0.9, 2 s ahead (the RTI tests' problem), with the L1 weight w.
-CeOcpSettings softSettings(double w, double target = 0.9) {
-  CeOcpSettings s;
-  s.N = 10;
-  s.steps = 2;
-  s.dt = 0.2;
-  s.xref = (VecX(nx) << target, 0.0).finished();
-  s.uref = Cart::holdingInput(target);
-  s.Pdiag = VecX::Ones(nx);
-  s.Rdiag = VecX::Constant(nu, 1e-2);
-  s.softWeight = w;
-  return s;
-}
+CeOcpSettings softSettings(double w) { return tubempc::testing::cartCeSettings(0.9, w); }
 
 // [r; h; c] of node s of an interval as a function of z = (x, u).
 Eigen::VectorXd nodeValues(const Ocp& p, int s, const Eigen::VectorXd& z) {

@@ -55,24 +55,12 @@ void run(RtiSolver<P>& rti, const VecX& x0, int n) {
   }
 }
 
-constexpr int kN = 10;
-
-CeOcpSettings cartSettings() {
-  CeOcpSettings s;
-  s.N = kN;
-  s.steps = 2;
-  s.dt = 0.2;
-  s.xref = (VecX(2) << 0.9, 0.0).finished();
-  s.uref = Cart::holdingInput(0.9);
-  s.Pdiag = VecX::Ones(2);
-  s.Rdiag = VecX::Constant(1, 1e-2);
-  return s;
-}
+constexpr int kN = 10;  // cartCeSettings()
 
 class RtiPattern : public ::testing::Test {
  protected:
   Cart m;
-  CeOcpSettings s = cartSettings();
+  CeOcpSettings s = tubempc::testing::cartCeSettings();
   const VecX x0 = VecX::Zero(2);
   std::vector<VecX> u0 = std::vector<VecX>(kN, VecX(s.uref));
 };
