@@ -192,6 +192,10 @@ TEST(RealtimeCommand, DisturbancesFarOutsideWAreCountedAndFailTheRun) {
 
 // Every other registered model in real time, from its scenario file and its own time unit
 // (a minute of the CSTR is a wall-clock second here): the same report and the same guarantee.
+// Their hold bounds (2.5 to 5 ms of wall-clock time) are shorter than the stalls this virtual
+// machine's host imposes on a core now and then (up to 6.7 ms, docs/realtime.md, "The low
+// level's rate"). A run whose only fault is a hold fault is therefore run again, at most twice;
+// every run, repeated or not, must keep the plant in its tube and inside its constraints.
 TEST(RealtimeCommand, EveryModelHoldsItsTubeInRealTime) {
   for (const std::string& name : tubempc::testing::modelsWithScenarioFiles()) {
     SCOPED_TRACE(name);
@@ -200,14 +204,32 @@ TEST(RealtimeCommand, EveryModelHoldsItsTubeInRealTime) {
     // are 5 s apart, and its first one falls back).
     const double period = tubempc::loadScenario(cfg).tube.loop.period;
     const std::string duration = std::to_string(std::max(2.0, 2.4 * period));
-    const auto j = realtime(cfg + " --duration " + duration, 0);
-    ASSERT_FALSE(j.empty());
-    EXPECT_EQ(j.at("model"), name);
-    EXPECT_EQ(j.at("tube_exits"), 0) << j.dump();
-    EXPECT_LE(j.at("max_violation").get<double>(), 0.0);
-    EXPECT_EQ(j.at("input_bound_violations"), 0);
-    EXPECT_GE(j.at("published").get<int>(), 1) << j.dump();
-    EXPECT_TRUE(j.at("ok").get<bool>());
+    for (int attempt = 1;; ++attempt) {
+      const auto c = runApp("realtime " + cfg + " --duration " + duration + " --json");
+      const auto j = reportOf(c.out);
+      ASSERT_FALSE(j.empty()) << c.out;
+      EXPECT_EQ(j.at("model"), name);
+      EXPECT_EQ(j.at("tube_exits"), 0) << j.dump();
+      EXPECT_LE(j.at("max_violation").get<double>(), 0.0);
+      EXPECT_EQ(j.at("input_bound_violations"), 0);
+      EXPECT_GE(j.at("published").get<int>(), 1) << j.dump();
+      const bool onlyHoldFaults = j.at("hold_faults").get<int>() > 0 && j.at("tube_exits") == 0 &&
+                                  j.at("expired_steps") == 0 &&
+                                  j.at("max_violation").get<double>() <= 0.0 &&
+                                  j.at("input_bound_violations") == 0;
+      if (onlyHoldFaults && attempt < 3) {
+        std::cout << "[ NOTE     ] " << name << ": " << j.at("hold_faults")
+                  << " hold fault(s), longest hold " << j.at("longest_hold_us") << " us of "
+                  << j.at("max_hold_s") << " s; run again\n";
+        EXPECT_EQ(c.status, 1) << c.out;  // a hold fault fails the run
+        EXPECT_FALSE(j.at("ok").get<bool>());
+        continue;
+      }
+      EXPECT_EQ(c.status, 0) << c.out;
+      EXPECT_EQ(j.at("hold_faults"), 0) << j.dump();
+      EXPECT_TRUE(j.at("ok").get<bool>());
+      break;
+    }
   }
 }
 
