@@ -6,12 +6,13 @@ include(GoogleTest)
 add_library(tubempc_alloc_counter OBJECT alloc_counter.cpp alloc_counter_test.cpp)
 target_link_libraries(tubempc_alloc_counter PRIVATE tubempc_core tubempc_warnings GTest::gtest)
 
-# What a folder's tests link: the layer they test. The core's and the integrator's tests (on
-# small problems of their own) need the core alone, the commands' (app, report) and the
+# What a folder's tests link: the layer they test. The core's, the integrator's and the QP's
+# tests (on small problems of their own) need the core alone, the commands' (app, report) and the
 # every-model tests (models) the command layer; the rest test the library on the quadrotor's
 # fixtures (tubempc_test_support, over tubempc::scenario).
 set(TEST_LINK_core tubempc_core)
 set(TEST_LINK_integrator tubempc_core)
+set(TEST_LINK_qp tubempc_core)
 set(TEST_LINK_app tubempc_commands)
 set(TEST_LINK_report tubempc_commands)
 set(TEST_LINK_models tubempc_commands)

@@ -180,6 +180,29 @@ void paperValidate(const ValidationOptions& o, ValidationReport& r) {
 
 }  // namespace
 
+// The heaviest instances of the commands above, defined here explicitly so that the tests and
+// benchmarks, which declare them extern (tests/support/quadrotor_instances.hpp), link these
+// instead of compiling their own.
+using QuadrotorTube = TubeDynamics<Quadrotor, QuadrotorBounder>;
+template class TubeJacobian<QuadrotorTube>;
+template class TubeOcp<QuadrotorTube>;
+template class RtiSolver<TubeOcp<QuadrotorTube>>;
+template class TubeController<QuadrotorTube>;
+template class CeOcp<Quadrotor>;
+template class RtiSolver<CeOcp<Quadrotor>>;
+template class CeController<Quadrotor>;
+template TubeInit<QuadrotorTube> initialiseTube<QuadrotorTube>(TubeOcp<QuadrotorTube>&, const VecX&,
+                                                               const std::vector<VecX>&,
+                                                               const RtiOptions&, int, double,
+                                                               const HeuristicOptions&);
+template std::vector<VecX> ceCentreInputs<Quadrotor>(const CeOcp<Quadrotor>&, const VecX&, int,
+                                                     int);
+template RunResult runTubeLoop<QuadrotorTube>(TubeController<QuadrotorTube>&,
+                                              const PublishedTube<10, 3>&, const VecX&, const VecX&,
+                                              const LoopTiming&, const ClosedLoopOptions&);
+template RunResult runCeLoop<Quadrotor>(CeController<Quadrotor>&, const Quadrotor&, const VecX&,
+                                        const VecX&, const LoopTiming&, const ClosedLoopOptions&);
+
 const ModelEntry& modelEntry_quadrotor() {
   static const ModelEntry e = modelEntry<Quadrotor>(
       {.name = "quadrotor",

@@ -1,8 +1,8 @@
-// The quadrotor's heavy template instances for the tests and benchmarks, compiled once
-// (tests/support/quadrotor_instances_*.cpp) instead of in every file that uses them: the tube
-// and certainty-equivalent RTI solvers, OCPs and controllers and their closed loops, which
-// shortens the build of every file that uses them (docs/performance.md, "Build time").
-// Include it in every file that uses them (before their first use); it changes no code.
+// The quadrotor's heavy template instances for the tests and benchmarks: the tube and
+// certainty-equivalent RTI solvers, OCPs and controllers and their closed loops. The library
+// defines them once (models/quadrotor/register.cpp, whose commands use them); declared extern
+// here, they are linked from there instead of compiled again in every file that uses them
+// (docs/performance.md, "Build time"). Include it before their first use; it changes no code.
 #pragma once
 #include "quadrotor/bounder.hpp"
 #include "tubempc/control/ce_controller.hpp"

@@ -1,5 +1,5 @@
-// Real closed-loop QPs (docs/qp.md, "Warm start"): the tube QPs of a short closed loop of the
-// quadrotor tube controller on the default scenario, recorded after each sample and replayed
+// The QP solver on the QPs of a real closed loop (docs/qp.md, "Warm start"): the tube QPs of a
+// short closed loop of the quadrotor tube controller on the default scenario, recorded after each sample and replayed
 // warm-started from the previous sample's active set (the situation of the closed loop, where
 // the warm start drops many rows). The QP is strictly convex, so the warm solve must agree
 // with a cold solve (another active-set path) and with an independent LU solve of the KKT
