@@ -36,7 +36,9 @@ foreach(dir ${TEST_DIRS})
       target_link_libraries(test_${dir} PRIVATE ${layer} tubempc_warnings GTest::gtest GTest::gtest_main
                                                 nlohmann_json::nlohmann_json)
       if(TARGET PkgConfig::IPOPT)
+        # Also for the binaries that link the core alone (the QP's test against Ipopt).
         target_link_libraries(test_${dir} PRIVATE PkgConfig::IPOPT)
+        target_compile_definitions(test_${dir} PRIVATE TUBEMPC_HAVE_IPOPT=1)
       endif()
       target_include_directories(test_${dir} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
       target_compile_definitions(test_${dir} PRIVATE

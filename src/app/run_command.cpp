@@ -25,6 +25,7 @@
 #include "tubempc/compose/load_scenario.hpp"
 #include "tubempc/core/timer.hpp"
 #include "tubempc/embedded.hpp"
+#include "tubempc/scenario/config_keys.hpp"
 #include "tubempc/scenario/model_registry.hpp"
 #include "tubempc/sim/memory_estimate.hpp"
 #include "tubempc/sim/scenario_run.hpp"
@@ -147,35 +148,6 @@ json modelJson(const ScenarioConfig& c) {
           {"constraints", rows},
           {"weighted_states", weighted},
           {"plot_states", {info.plotStates[0], info.plotStates[1]}}};
-}
-
-json settingsJson(const ScenarioConfig& c) {
-  auto loop = [](const LoopConfig& l) {
-    return json{{"N", l.N},           {"steps", l.steps}, {"dt", l.dt},
-                {"period", l.period}, {"delay", l.delay}, {"iterations", l.iterations}};
-  };
-  json tube = loop(c.tube.loop);
-  tube["terminal_lqr"] = c.tube.terminalLqr;
-  tube["braking"] = c.tube.braking.enabled;
-  tube["bounder"] = c.tube.bounder;
-  tube["handover"] = choiceName(c.tube.handover);
-  tube["mode"] = choiceName(c.tube.mode);
-  tube["zero_order_multipliers"] = choiceName(c.tube.zeroOrderMultipliers);
-  tube["terminal_set"] = choiceName(c.tube.terminalSet);
-  tube["terminal_set_weight"] = c.tube.terminalSetWeight;
-  tube["terminal_set_size"] = choiceName(c.tube.terminalSetSize);
-  tube["terminal_set_radius"] = c.tube.terminalSetRadius;
-  json ce = loop(c.ce.loop);
-  const double w = c.ce.softWeight;
-  ce["soft_weight"] = w > 0 && std::isfinite(w) ? json(w) : json("hard");
-  ce["terminal_lqr"] = c.ce.terminalLqr;
-  return {{"ce", ce},
-          {"tube", tube},
-          {"sim",
-           {{"fine_period", c.sim.finePeriod},
-            {"disturbance", choiceName(c.sim.disturbance)},
-            {"disturbance_scale", c.sim.disturbanceScale},
-            {"disturbance_hold", c.sim.disturbanceHold}}}};
 }
 
 class CsvWriter {
@@ -388,7 +360,7 @@ json runSummary(const ScenarioConfig& cfg, const RunOutcome& o) {
          {"recorded_runs", recordedRuns(cfg.sim.runs, o.recordRuns)},
          {"jobs", o.jobs},
          {"config", o.configName},
-         {"settings", settingsJson(cfg)},
+         {"settings", summarySettings(cfg)},
          {"elapsed_s", o.elapsedS}};
   if (o.mergedShards > 0) s["merged_shards"] = o.mergedShards;
   const std::string unit = s["model"].value("time_unit", "");

@@ -81,16 +81,19 @@ std::vector<Table> makeDefinitions() {
             .field = at<&S::ce, &CeConfig::loop, &LoopConfig::N>,
             .range = between(1, limits::kMaxN),
             .doc = "shooting intervals (horizon `N dt`)",
-            .also = ">= `tube.N`"},
+            .also = ">= `tube.N`",
+            .summary = true},
            {.name = "steps",
             .field = at<&S::ce, &CeConfig::loop, &LoopConfig::steps>,
             .range = between(1, limits::kMaxSteps),
-            .doc = "RK4 steps per interval"},
+            .doc = "RK4 steps per interval",
+            .summary = true},
            {.name = "dt",
             .field = at<&S::ce, &CeConfig::loop, &LoopConfig::dt>,
             .range = gt(0),
             .unit = "time unit",
-            .doc = "interval length"},
+            .doc = "interval length",
+            .summary = true},
            {.name = "R",
             .field = at<&S::ce, &CeConfig::loop, &LoopConfig::Rdiag>,
             .entries = nu,
@@ -101,18 +104,21 @@ std::vector<Table> makeDefinitions() {
             .range = gt(0),
             .unit = "time unit",
             .doc = "MPC period",
-            .also = "an integer multiple of `sim.fine_period`; <= `sim.duration`"},
+            .also = "an integer multiple of `sim.fine_period`; <= `sim.duration`",
+            .summary = true},
            {.name = "delay",
             .field = at<&S::ce, &CeConfig::loop, &LoopConfig::delay>,
             .range = ge(0),
             .unit = "time unit",
             .doc = "modelled computation delay: the new input is applied this long after the "
                    "measurement",
-            .also = "< `ce.period`; an integer multiple of `sim.fine_period`"},
+            .also = "< `ce.period`; an integer multiple of `sim.fine_period`",
+            .summary = true},
            {.name = "iterations",
             .field = at<&S::ce, &CeConfig::loop, &LoopConfig::iterations>,
             .range = iterations,
-            .doc = "SQP iterations per sample (1 = real-time iteration)"},
+            .doc = "SQP iterations per sample (1 = real-time iteration)",
+            .summary = true},
            {.name = "shift",
             .field = at<&S::ce, &CeConfig::loop, &LoopConfig::shift>,
             .doc = "shift the previous solution before each sample"},
@@ -126,13 +132,15 @@ std::vector<Table> makeDefinitions() {
                    "the wall the QP stays feasible. Small: cuts into the wall to track; large: "
                    "brakes and returns at saturated inputs, and with this horizon overshoots "
                    "(docs/run.md, \"The certainty-equivalent baseline\")",
-            .also = "with `0` or `inf` an infeasible QP is solved relaxed"},
+            .also = "with `0` or `inf` an infeasible QP is solved relaxed",
+            .summary = true},
            {.name = "terminal_lqr",
             .field = at<&S::ce, &CeConfig::terminalLqr>,
             .doc = "terminal cost: the hover LQR cost-to-go of tube MPC (weights "
                    "`tube.lqr_state_weight`, `tube.lqr_input_weight`); not in the paper, and "
                    "with it CE does not cross the wall in the default scenario",
-            .also = "needs `(task.xref, hover input)` to be an equilibrium (see Errors)"},
+            .also = "needs `(task.xref, hover input)` to be an equilibrium (see Errors)",
+            .summary = true},
        }},
       {"tube",
        {
@@ -145,20 +153,23 @@ std::vector<Table> makeDefinitions() {
             .range = between(1, limits::kMaxN),
             .doc = "shooting intervals (horizon `N dt`)",
             .also = "<= `ce.N` (the first guess takes the first `tube.N` controls of the `[ce]` "
-                    "solution)"},
+                    "solution)",
+            .summary = true},
            {.name = "steps",
             .field = at<&S::tube, &TubeConfig::loop, &LoopConfig::steps>,
             .range = between(1, limits::kMaxSteps),
             .doc = "RK4 steps per interval (the paper: 3). Measured: with 3 steps (h = 67 ms) "
                    "the coarse RK4 of the Q equation lets Q lose definiteness in the rollout "
                    "after about 4.4 s of the default scenario, every later step is rejected "
-                   "and the controller loses the plant; with 6 it holds"},
+                   "and the controller loses the plant; with 6 it holds",
+            .summary = true},
            {.name = "dt",
             .field = at<&S::tube, &TubeConfig::loop, &LoopConfig::dt>,
             .range = gt(0),
             .unit = "time unit",
             .doc = "interval length",
-            .also = "an integer multiple of `tube.certify_step`"},
+            .also = "an integer multiple of `tube.certify_step`",
+            .summary = true},
            {.name = "R",
             .field = at<&S::tube, &TubeConfig::loop, &LoopConfig::Rdiag>,
             .entries = nu,
@@ -169,7 +180,8 @@ std::vector<Table> makeDefinitions() {
             .range = gt(0),
             .unit = "time unit",
             .doc = "MPC period",
-            .also = "an integer multiple of `sim.fine_period`; <= `sim.duration`"},
+            .also = "an integer multiple of `sim.fine_period`; <= `sim.duration`",
+            .summary = true},
            {.name = "delay",
             .field = at<&S::tube, &TubeConfig::loop, &LoopConfig::delay>,
             .range = ge(0),
@@ -179,11 +191,13 @@ std::vector<Table> makeDefinitions() {
                    "(`docs/handover.md`); in `tubempc realtime` the latency bound (must be > 0 "
                    "there). 0.02 is 2.5 times the largest latency measured on this machine "
                    "(`docs/realtime.md`)",
-            .also = "< `tube.period`; an integer multiple of `sim.fine_period`"},
+            .also = "< `tube.period`; an integer multiple of `sim.fine_period`",
+            .summary = true},
            {.name = "iterations",
             .field = at<&S::tube, &TubeConfig::loop, &LoopConfig::iterations>,
             .range = iterations,
-            .doc = "SQP iterations per sample (the paper: 1)"},
+            .doc = "SQP iterations per sample (the paper: 1)",
+            .summary = true},
            {.name = "shift",
             .field = at<&S::tube, &TubeConfig::loop, &LoopConfig::shift>,
             .doc = "shift the previous solution before each sample"},
@@ -195,7 +209,8 @@ std::vector<Table> makeDefinitions() {
                    "`\"printed\"`: the paper's printed form, which is not a valid bounder "
                    "([method section 6](method.md#6-the-quadrotor-example)) and is kept only "
                    "for comparison.",
-            .also = "one the model has: `\"auto\"` for every model"},
+            .also = "one the model has: `\"auto\"` for every model",
+            .summary = true},
            {.name = "eps",
             .field = at<&S::tube, &TubeConfig::eps>,
             .range = gt(0),
@@ -241,7 +256,8 @@ std::vector<Table> makeDefinitions() {
             .doc = "terminal cost: the hover LQR cost-to-go of the centre, "
                    "`(q(T) - x_ref)^T P_T (q(T) - x_ref)` "
                    "([method 8.4](method.md#84-the-papers-horizon-cannot-stop-in-time))",
-            .also = "needs an equilibrium `xref`"},
+            .also = "needs an equilibrium `xref`",
+            .summary = true},
            {.name = "lqr_state_weight",
             .field = at<&S::tube, &TubeConfig::lqrStateWeight>,
             .range = gt(0),
@@ -282,7 +298,8 @@ std::vector<Table> makeDefinitions() {
             .field = at<&S::tube, &TubeConfig::handover>,
             .doc = "the initial set at the hand-over instant: `\"fuse\"` (intersection of the "
                    "two below), `\"enclose\"` (the motion over the delay), `\"inherit\"` (the "
-                   "active tube's cross-section); `docs/handover.md`"},
+                   "active tube's cross-section); `docs/handover.md`",
+            .summary = true},
            {.name = "mode",
             .field = at<&S::tube, &TubeConfig::mode>,
             .doc = "`\"full\"`: the tube OCP (65 states, 35 controls for the quadrotor) at "
@@ -292,30 +309,35 @@ std::vector<Table> makeDefinitions() {
                    "constraints tightened by that `Q`; certified like the full mode "
                    "([method 10](method.md#10-the-zero-order-tube-mode))",
             .also = "`\"zero_order\"` needs `terminal_set` `\"none\"` or `\"backup\"`; "
-                    "`tubempc run --controller tube-zo` sets it"},
+                    "`tubempc run --controller tube-zo` sets it",
+            .summary = true},
            {.name = "zero_order_multipliers",
             .field = at<&S::tube, &TubeConfig::zeroOrderMultipliers>,
             .doc = "the zero-order mode's `(lambda, kappa)` per interval: `\"heuristic\"`, those "
                    "of [method 4](method.md#4-the-initial-guess) at the interval's start on the "
                    "propagated tube; `\"fixed\"`, the start tube's, shifted with `K`",
-            .also = "read only when `mode = \"zero_order\"`"},
+            .also = "read only when `mode = \"zero_order\"`",
+            .summary = true},
            {.name = "terminal_set",
             .field = at<&S::tube, &TubeConfig::terminalSet>,
             .doc = "the robust invariant set at `task.xref` (`tubempc invariant`, "
                    "`docs/invariant.md`): `\"backup\"` the low level's endless backup after "
                    "every tube that ends inside it; `\"soft\"` also a penalty on the excess of "
                    "`E(q(T), Q(T))` over it in the tube OCP, `\"hard\"` a terminal "
-                   "constraint; `\"none\"` not computed"},
+                   "constraint; `\"none\"` not computed",
+            .summary = true},
            {.name = "terminal_set_size",
             .field = at<&S::tube, &TubeConfig::terminalSetSize>,
             .doc = "which invariant set: `\"smallest\"` trace, or `\"largest\"` scaled "
-                   "copy of the smallest (the one tubes can reach; `docs/invariant.md`)"},
+                   "copy of the smallest (the one tubes can reach; `docs/invariant.md`)",
+            .summary = true},
            {.name = "terminal_set_radius",
             .field = at<&S::tube, &TubeConfig::terminalSetRadius>,
             .range = gt(0),
             .unit = "units of the states (times the scale)",
             .doc = "the invariant set's largest radius `D` on the components `Omega` depends "
-                   "on: `Q(k, k) <= (D scale_k)^2`, for `D` in this times 0.1, 0.25, 0.5, 1"},
+                   "on: `Q(k, k) <= (D scale_k)^2`, for `D` in this times 0.1, 0.25, 0.5, 1",
+            .summary = true},
            {.name = "terminal_set_radius_scale",
             .field = at<&S::tube, &TubeConfig::terminalSetRadiusScale>,
             .entries = kNx,
@@ -326,14 +348,16 @@ std::vector<Table> makeDefinitions() {
             .field = at<&S::tube, &TubeConfig::terminalSetWeight>,
             .range = gt(0),
             .doc = "weight of the soft terminal containment (`w max(0, g - 1)^2`, g <= 1 "
-                   "inside)"},
+                   "inside)",
+            .summary = true},
        }},
       {"tube.braking",
        {
            {.name = "enabled",
             .field = at<&S::tube, &TubeConfig::braking, &BrakingConfig::enabled>,
             .doc = "impose the tail",
-            .also = "needs an equilibrium `xref`"},
+            .also = "needs an equilibrium `xref`",
+            .summary = true},
            {.name = "input",
             .field = at<&S::tube, &TubeConfig::braking, &BrakingConfig::input>,
             .entries = nu,
@@ -373,7 +397,8 @@ std::vector<Table> makeDefinitions() {
             .range = gt(0),
             .unit = "time unit",
             .doc = "low-level period: plant RK4 step, evaluation of the feedback law `mu`, "
-                   "hold of input and disturbance"},
+                   "hold of input and disturbance",
+            .summary = true},
            {.name = "disturbance",
             .field = at<&S::sim, &SimConfig::disturbance>,
             .doc =
@@ -381,18 +406,21 @@ std::vector<Table> makeDefinitions() {
                 "on the boundary of `W`, piecewise constant. `\"adversarial\"`: on the "
                 "boundary, chosen at every fine step; for tube MPC it pushes `x` away from "
                 "the tube centre, for CE MPC it pushes along the constraint normals. `\"none\"`: "
-                "`w = q_w`. The nominal run is always `\"none\"`."},
+                "`w = q_w`. The nominal run is always `\"none\"`.",
+            .summary = true},
            {.name = "disturbance_hold",
             .field = at<&S::sim, &SimConfig::disturbanceHold>,
             .range = finite(),
             .unit = "time unit",
             .doc = "a new random disturbance every this many seconds",
-            .also = ">= `sim.fine_period` (need not be a multiple of it)"},
+            .also = ">= `sim.fine_period` (need not be a multiple of it)",
+            .summary = true},
            {.name = "disturbance_scale",
             .field = at<&S::sim, &SimConfig::disturbanceScale>,
             .range = ge(0),
             .doc = "`w = q_w + scale (w' - q_w)` with `w'` from `W`. 1 stays in `W`; > 1 "
-                   "leaves it (beyond the tube's guarantee)."},
+                   "leaves it (beyond the tube's guarantee).",
+            .summary = true},
            {.name = "runs",
             .field = at<&S::sim, &SimConfig::runs>,
             .range = between(1, limits::kMaxRuns),

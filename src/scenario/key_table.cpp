@@ -13,6 +13,7 @@
 #include <limits>
 #include <map>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <set>
 #include <sstream>
@@ -746,6 +747,35 @@ using keys::Table;
 std::vector<std::string> configTables() {
   std::vector<std::string> out;
   for (const keys::DocTable& t : keys::docTables()) out.push_back(t.label);
+  return out;
+}
+
+nlohmann::json summarySettings(const ScenarioConfig& c) {
+  using nlohmann::json;
+  auto number = [](double v) { return std::isfinite(v) ? json(v) : json(keys::fmt(v)); };
+  json out = json::object();
+  for (const Table& t : keys::definitions(c.model.name))
+    for (const Key& k : t.keys) {
+      if (!k.summary) continue;
+      std::string path = "/" + keys::dotted(t.name, k.name);
+      std::replace(path.begin(), path.end(), '.', '/');  // tube.braking.enabled: nested
+      out[json::json_pointer(path)] =
+          std::visit(keys::Overloaded{
+                         [&](const double* v) { return number(*v); },
+                         [](const int* v) { return json(*v); },
+                         [](const std::uint64_t* v) { return json(*v); },
+                         [](const bool* v) { return json(*v); },
+                         [](const std::string* v) { return json(*v); },
+                         [](const keys::ConstChoice& v) { return json(std::string(v.name())); },
+                         [&](const VecX* v) {
+                           json a = json::array();
+                           for (Eigen::Index i = 0; i < v->size(); ++i)
+                             a.push_back(number((*v)(i)));
+                           return a;
+                         },
+                     },
+                     k.field.get(c));
+    }
   return out;
 }
 

@@ -2,6 +2,7 @@
 // definitions (src/scenario/config_keys.cpp, one entry per key), and the checks that keep the docs
 // and examples/quadrotor.toml in step with them (tests/config/config_docs_test.cpp).
 #pragma once
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -37,6 +38,12 @@ std::string withConfigKeyTables(std::string_view markdown);
 /// that is missing, duplicated, unknown or different (naming its first differing line). Empty
 /// when every table is exactly the generated text.
 std::vector<std::string> configKeyTableMismatches(std::string_view markdown);
+
+/// The keys marked as a run's settings (`summary` in their definition), table by table as
+/// {"ce": {"N": 6, ...}, "tube": {..., "braking": {"enabled": true}}, "sim": {...}}: the
+/// settings block of summary.json. Choices are their names, arrays arrays, and non-finite
+/// floats the strings "inf", "-inf", "nan".
+nlohmann::json summarySettings(const ScenarioConfig& c);
 
 /// The dotted keys whose values differ between a and b (exact comparison), in file order.
 std::vector<std::string> differingKeys(const ScenarioConfig& a, const ScenarioConfig& b);

@@ -154,6 +154,9 @@ struct Key {
   /// becomes E(q_w, s Q_w), so that the scenario doctor can scale any model's W (docs/doctor.md).
   /// HalfWidth: semi-axes, times sqrt(s); Shape: entries of Q_w, times s.
   enum class WScale : std::uint8_t { None, HalfWidth, Shape } scalesW = WScale::None;
+  /// A setting that shapes a run's result: `tubempc run` writes it to summary.json's settings
+  /// block, which the report's settings table shows (summarySettings, config_keys.hpp).
+  bool summary = false;
 };
 
 /// One TOML table: "" is the top level, "tube.braking" a sub-table of [tube].

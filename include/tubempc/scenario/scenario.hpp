@@ -80,6 +80,8 @@ requires std::is_enum_v<E>
 constexpr std::string_view choiceName(E e) { return choiceNames(e)[static_cast<std::size_t>(e)]; }
 
 /// Settings common to both controllers' OCPs and their place in the loop.
+/// Every model sets N, steps, dt and Rdiag in its defaults() (setDiscretisation); the
+/// initialisers only keep a bare LoopConfig valid.
 struct LoopConfig {
   int N = 3;            ///< shooting intervals
   int steps = 3;        ///< RK4 steps per interval
@@ -94,8 +96,9 @@ struct LoopConfig {
 struct CeConfig {
   bool enabled = true;
   LoopConfig loop;
-  /// Exact L1 penalty weight of the soft state constraints [per m of excess and s]; 0 or inf:
-  /// hard constraints (the relaxed QP when infeasible). docs/run.md explains the trade.
+  /// Exact L1 penalty weight of the soft state constraints [per constraint unit of excess and time
+  /// unit]; 0 or inf: hard constraints (the relaxed QP when infeasible). docs/run.md explains the
+  /// trade.
   double softWeight = 10.0;
   /// Terminal cost: the hover LQR cost-to-go of tube MPC (tube.lqr_state_weight,
   /// tube.lqr_input_weight). Off: the paper's certainty-equivalent cost (positions and R).
@@ -103,7 +106,7 @@ struct CeConfig {
 };
 
 /// The backup tail of method 8.4: in the OCP in its linear form (from the terminal tube, apply
-/// the constant input `input` to the model linearised at x_ref for `horizon` seconds and keep
+/// the constant input `input` to the model linearised at x_ref for `horizon` time units and keep
 /// C^T x + sqrt(C^T Q(T) C) <= c - margin at `points` instants of the tail); every published
 /// tube carries the tail itself, integrated and certified like the horizon
 /// (docs/handover.md), horizon rounded up to whole intervals.
@@ -112,7 +115,8 @@ struct BrakingConfig {
   VecX input;            ///< the constant input of the tail (nu entries, inside U)
   double horizon = 3.0;  ///< [time unit]
   int points = 30;       ///< constraint instants, evenly spaced in (0, horizon]
-  double margin = 0.25;  ///< [m] (smaller margins left some tubes' tails uncertifiable)
+  double margin =
+      0.25;  ///< [constraint units] (smaller margins left some tubes' tails uncertifiable)
 };
 
 struct TubeConfig {
@@ -126,10 +130,10 @@ struct TubeConfig {
   double lqrStateWeight = 1e-3;  ///< LQR state weight diag(P) + this I
   double lqrInputWeight = 1e-2;  ///< LQR input weight this I
   BrakingConfig braking;
-  double certifyStep = 1e-3;    ///< certification / publication grid [s] (divides dt)
+  double certifyStep = 1e-3;    ///< certification / publication grid [time unit] (divides dt)
   double Kstep = 0.02;          ///< a gain entry changes by at most this per RTI step
   double inputBackoff = 0.02;   ///< (7) kept this fraction of each half-range inside U
-  double stateBackoff = 0.005;  ///< (10) kept this far inside X [m]
+  double stateBackoff = 0.005;  ///< (10) kept this far inside X [constraint units]
   TubeHandover handover = TubeHandover::Fuse;  ///< initial set under a delay
   /// full: the tube OCP at every sample; zero_order: fixed gains, the centre problem with
   /// back-offs from the propagated Q (docs/method.md section 10).
@@ -150,15 +154,15 @@ struct TubeConfig {
 };
 
 struct SimConfig {
-  double duration = 6.0;      ///< simulated time [s]
-  double finePeriod = 20e-6;  ///< low-level period [s]
+  double duration = 6.0;      ///< simulated time [time unit]
+  double finePeriod = 20e-6;  ///< low-level period [time unit]
   SimDisturbance disturbance = SimDisturbance::Uniform;
-  double disturbanceHold = 0.01;  ///< a new disturbance every this many seconds
+  double disturbanceHold = 0.01;  ///< a new disturbance every this long [time unit]
   double disturbanceScale = 1.0;  ///< w = q_w + scale (w' - q_w), w' in W (1: in W)
   int runs = 200;
   std::uint64_t seed = 1;
   double exitTol = 1e-3;  ///< a tube exit is (x-q)^T Q^-1 (x-q) > 1 + exitTol
-  /// The longest hold of the low level's input the tube's guarantee is taken to cover [s]
+  /// The longest hold of the low level's input the tube's guarantee is taken to cover [time unit]
   /// (docs/realtime.md, "The low level's rate"); a longer fast period is a hold fault.
   double maxHold = 1e-2;
   /// Fault injection: tube MPC's high level publishes nothing in [freezeFrom, freezeFrom +
