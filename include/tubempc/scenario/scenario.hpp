@@ -115,8 +115,8 @@ struct BrakingConfig {
   VecX input;            ///< the constant input of the tail (nu entries, inside U)
   double horizon = 3.0;  ///< [time unit]
   int points = 30;       ///< constraint instants, evenly spaced in (0, horizon]
-  double margin =
-      0.25;  ///< [constraint units] (smaller margins left some tubes' tails uncertifiable)
+  /// [constraint units] (smaller margins left some tubes' tails uncertifiable)
+  double margin = 0.25;
 };
 
 struct TubeConfig {
