@@ -3,7 +3,6 @@
 // one by one, so that a failed run leaves DIR as it was.
 #include <unistd.h>
 
-#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>

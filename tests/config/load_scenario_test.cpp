@@ -145,8 +145,6 @@ TEST(LoadScenario, EmbeddedDefaultIsTheDefaultModelsDefaults) {
   EXPECT_NO_THROW(validateScenario(defaults(), "code"));
 }
 
-// The struct itself names no model: its model-sized arrays are empty, and a scenario built from
-// it alone is refused for want of a model, not run with another model's numbers.
 // The keys held as enums (scenario.hpp): each reads every one of its names and writes it back
 // as read, and refuses any other string with the list of its names.
 TEST(LoadScenario, ChoiceKeysReadEveryNameAndRefuseOthers) {
@@ -187,10 +185,12 @@ TEST(LoadScenario, ChoiceKeysReadEveryNameAndRefuseOthers) {
             << e.what();
       }
     }
-  EXPECT_EQ(choices,
-            6);  // handover, mode, zero_order_multipliers, terminal_set(_size), disturbance
+  // handover, mode, zero_order_multipliers, terminal_set, terminal_set_size, disturbance
+  EXPECT_EQ(choices, 6);
 }
 
+// The struct itself names no model: its model-sized arrays are empty, and a scenario built from
+// it alone is refused for want of a model, not run with another model's numbers.
 TEST(LoadScenario, TheStructNamesNoModel) {
   const ScenarioConfig bare;
   EXPECT_TRUE(bare.model.name.empty());

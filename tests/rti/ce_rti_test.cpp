@@ -14,13 +14,12 @@ using namespace tubempc;
 using tubempc::testing::Cart;
 
 namespace {
-constexpr int kN = 10, kSteps = 2;  // cartCeSettings()
 
 // From rest at the origin, the start controls hold the cart where it will be.
 class CeRti : public ::testing::Test {
  protected:
   void SetUp() override {
-    ASSERT_TRUE(rti.setControls(x0, std::vector<VecX>(kN, VecX(p.startControl()))));
+    ASSERT_TRUE(rti.setControls(x0, std::vector<VecX>(p.dims().N, VecX(p.startControl()))));
   }
   Cart m;
   VecX x0 = VecX::Zero(2);
@@ -35,14 +34,15 @@ TEST_F(CeRti, SqpConvergesAndKeepsTheWallAtEveryNode) {
   EXPECT_LT(rti.iterations(), 50);
   EXPECT_LT(rti.info().stepNorm, 1e-9);
   ASSERT_EQ(rti.prepare(), RtiStatus::Ok);
-  for (int k = 0; k < kN; ++k) {
-    for (int s = 0; s <= kSteps; ++s) EXPECT_LE(rti.nodeState(k, s)(0), Cart::kWall + 1e-7);
+  const int N = p.dims().N, steps = p.dims().steps;
+  for (int k = 0; k < N; ++k) {
+    for (int s = 0; s <= steps; ++s) EXPECT_LE(rti.nodeState(k, s)(0), Cart::kWall + 1e-7);
     EXPECT_LE(rti.controls()[k](0), 1.0 + 1e-9);
     EXPECT_GE(rti.controls()[k](0), -1.0 - 1e-9);
   }
   // It pushes toward the reference (x1: 0 -> 0.9), and the plan gets most of the way.
   EXPECT_GT(rti.controls()[0](0), 0.0);
-  EXPECT_GT(rti.nodeState(kN - 1, kSteps)(0), 0.5);
+  EXPECT_GT(rti.nodeState(N - 1, steps)(0), 0.5);
 }
 
 TEST_F(CeRti, PrepareFeedbackAndShiftAllocateNothing) {

@@ -55,14 +55,12 @@ void run(RtiSolver<P>& rti, const VecX& x0, int n) {
   }
 }
 
-constexpr int kN = 10;  // cartCeSettings()
-
 class RtiPattern : public ::testing::Test {
  protected:
   Cart m;
   CeOcpSettings s = tubempc::testing::cartCeSettings();
   const VecX x0 = VecX::Zero(2);
-  std::vector<VecX> u0 = std::vector<VecX>(kN, VecX(s.uref));
+  std::vector<VecX> u0 = std::vector<VecX>(s.N, VecX(s.uref));
 };
 }  // namespace
 
@@ -85,7 +83,7 @@ TEST_F(RtiPattern, SameQpAsTheScanBitForBitAndNoAllocation) {
   EXPECT_EQ(a.qp().A, b.qp().A);
   EXPECT_EQ(a.qp().lbA, b.qp().lbA);
   EXPECT_EQ(a.qp().ubA, b.qp().ubA);
-  for (int k = 0; k < kN; ++k) EXPECT_EQ(a.controls()[k], b.controls()[k]);
+  for (int k = 0; k < s.N; ++k) EXPECT_EQ(a.controls()[k], b.controls()[k]);
 }
 
 TEST_F(RtiPattern, AMissingNonzeroFallsBackToTheScan) {
@@ -99,5 +97,5 @@ TEST_F(RtiPattern, AMissingNonzeroFallsBackToTheScan) {
   run(b, x0, 2);
   EXPECT_EQ(a.qp().H, b.qp().H);
   EXPECT_EQ(a.qp().g, b.qp().g);
-  for (int k = 0; k < kN; ++k) EXPECT_EQ(a.controls()[k], b.controls()[k]);
+  for (int k = 0; k < s.N; ++k) EXPECT_EQ(a.controls()[k], b.controls()[k]);
 }
